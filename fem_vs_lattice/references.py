@@ -52,7 +52,7 @@ def uniaxial_plane_strain(G, lam, stretch):
     lo, hi = 1e-6, 1.0
     while lateral_residual(hi) < 0:
         hi *= 2.0
-    t = brentq(lateral_residual, lo, hi, xtol=1e-15, rtol=4e-16, maxiter=500)
+    t = brentq(lateral_residual, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=500)
     J = stretch * t
     P_xx = G * stretch + (lam * np.log(J) - G) / stretch
     return {"stretch": float(stretch), "lateral_stretch": float(t), "nominal_stress": float(P_xx)}
