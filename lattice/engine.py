@@ -1,0 +1,216 @@
+"""A LAMMPS session holding one lattice, driven quasi-statically from Python.
+
+The session builds the system from a `Lattice` (builders.py), holds boundary groups in
+displacement control with `fix setforce` (whose vector is the force the solid exerts on the group,
+read before it is zeroed, as the published scripts read the indenter force), and runs energy
+minimisations whose convergence is checked on the force norm, not only on energy.
+
+A minimisation that stops for any reason other than meeting the force tolerance raises
+`MinimizationFailed` with its statistics; a LAMMPS error (e.g. an inverted element) raises
+`LatticeError` carrying LAMMPS's message. No half-converged state is returned as a result.
+"""
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from .builders import Lattice
+from .datafile import coefficient_commands, write_data_file
+from .lammps_library import new_lammps
+
+#: Default tolerance on the largest force component, in units of G r0 (substrate G).
+DEFAULT_FORCE_TOLERANCE = 1e-8
+
+
+class LatticeError(RuntimeError):
+    """LAMMPS stopped with an error; the message is LAMMPS's own."""
+
+
+class MinimizationFailed(RuntimeError):
+    """A minimisation ended without meeting the force tolerance."""
+
+    def __init__(self, message, stats):
+        super().__init__(f"{message}: {stats}")
+        self.stats = stats
+
+
+@dataclass
+class MinimizationStats:
+    stopping_criterion: str
+    iterations: int
+    force_evaluations: int
+    energy: float
+    max_force: float
+    force_norm: float
+
+
+def _id_ranges(ids):
+    """Compress sorted atom ids into LAMMPS 'A:B' ranges."""
+    ids = np.unique(np.asarray(ids, dtype=np.int64))
+    if len(ids) == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(ids) != 1)
+    starts = np.concatenate([[ids[0]], ids[breaks + 1]])
+    ends = np.concatenate([ids[breaks], [ids[-1]]])
+    return [f"{a}" if a == b else f"{a}:{b}" for a, b in zip(starts, ends)]
+
+
+class LatticeSession:
+    """One LAMMPS instance with one lattice (and optionally extra atoms, e.g. an indenter).
+
+    box: ((xlo, xhi), (ylo, yhi)) overriding lattice.box (e.g. room above for an indenter);
+    y is shrink-wrapped unless given, x is periodic when the lattice is.
+    """
+
+    def __init__(self, lattice: Lattice, box=None, workdir=None, min_style="cg",
+                 force_tolerance=DEFAULT_FORCE_TOLERANCE, extra_setup=(), cmdargs=None):
+        self.lattice = lattice
+        self._tmp = None
+        if workdir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="fem_vs_lattice-lmp-")
+            workdir = self._tmp.name
+        self.workdir = workdir
+        self.log_path = os.path.join(workdir, "log.lammps")
+        args = ["-log", self.log_path, "-screen", "none", "-nocite"] if cmdargs is None else cmdargs
+        self.lmp = new_lammps(args)
+        self.min_style = min_style
+        self.force_tolerance = force_tolerance
+        self.force_evaluations = 0
+        self._fix_count = 0
+        data_path = os.path.join(workdir, "lattice.data")
+        write_data_file(data_path, lattice, box)
+        x_boundary = "p" if lattice.periodic_x else "s"
+        self.commands(
+            "units metal",
+            "dimension 2",
+            f"boundary {x_boundary} s p",
+            "atom_style molecular",
+            "atom_modify map array sort 0 0.0",
+            "bond_style harmonic",
+            "improper_style neohookean",
+            *extra_setup,
+            f"read_data {data_path}",
+            *coefficient_commands(lattice),
+            # bonded neighbours one or two spacings apart must be ghost atoms
+            "comm_modify cutoff 3.0",
+            "neighbor 0.5 bin",
+            "neigh_modify delay 0 every 1 check yes",
+            "thermo_style custom step pe fmax fnorm",
+            "thermo_modify norm no",
+            f"min_style {min_style}",
+            "min_modify norm max",
+        )
+        for name, indices in lattice.groups.items():
+            self.define_group(name, np.asarray(indices) + 1)
+
+    # -- commands and state -------------------------------------------------------------
+    def commands(self, *cmds):
+        for cmd in cmds:
+            try:
+                self.lmp.command(cmd)
+            except Exception as exc:  # LAMMPS raises a bare Exception with its message
+                raise LatticeError(f"LAMMPS failed on '{cmd}': {exc}") from exc
+
+    def define_group(self, name, atom_ids):
+        ranges = _id_ranges(atom_ids)
+        if not ranges:
+            raise ValueError(f"group {name} would be empty")
+        for k in range(0, len(ranges), 500):
+            self.commands(f"group {name} id " + " ".join(ranges[k:k + 500]))
+
+    def positions(self) -> np.ndarray:
+        """(n, 2) positions ordered by atom id (unwrapped in x through image flags)."""
+        n = self.lmp.get_natoms()
+        x = np.ctypeslib.as_array(self.lmp.gather_atoms("x", 1, 3)).reshape(n, 3)
+        image = np.ctypeslib.as_array(self.lmp.gather_atoms("image", 0, 1)).astype(np.int64)
+        ix = (image & 1023) - 512
+        (xlo, xhi), _ = self.box()
+        x[:, 0] += ix * (xhi - xlo)
+        return x[:, :2].copy()
+
+    def set_positions(self, positions):
+        n = self.lmp.get_natoms()
+        x = np.zeros((n, 3))
+        x[:, :2] = positions
+        self.lmp.scatter_atoms("x", 1, 3, np.ctypeslib.as_ctypes(x.ravel()))
+        # scattered positions may lie outside the periodic box: remap and rebuild ghosts
+        self.commands("run 0 post no")
+
+    def box(self):
+        lo, hi, *_ = self.lmp.extract_box()
+        return (lo[0], hi[0]), (lo[1], hi[1])
+
+    def hold(self, group, x=True, y=True) -> str:
+        """Hold a group's x and/or y in place (displacement control); returns the fix id whose
+        vector is the force the rest of the system exerts on the group."""
+        self._fix_count += 1
+        fid = f"hold{self._fix_count}_{group}"
+        fx = "0.0" if x else "NULL"
+        fy = "0.0" if y else "NULL"
+        self.commands(f"fix {fid} {group} setforce {fx} {fy} 0.0")
+        return fid
+
+    def held_force(self, fix_id) -> np.ndarray:
+        """(fx, fy) exerted on the held group at the last force evaluation."""
+        from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
+        return np.array([self.lmp.extract_fix(fix_id, LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, k)
+                         for k in (0, 1)])
+
+    def energy(self) -> float:
+        self.commands("run 0 post no")
+        return float(self.lmp.get_thermo("pe"))
+
+    # -- minimisation --------------------------------------------------------------------
+    def minimize(self, force_tolerance=None, max_iterations=100000,
+                 max_force_evaluations=None) -> MinimizationStats:
+        """Minimise the energy until the largest force component is below the tolerance."""
+        ftol = self.force_tolerance if force_tolerance is None else force_tolerance
+        max_eval = max_force_evaluations or 10 * max_iterations
+        self.commands(f"minimize 0.0 {ftol:.6g} {max_iterations} {max_eval}")
+        stats = self._last_minimization_stats()
+        self.force_evaluations += stats.force_evaluations
+        # LAMMPS's line search may stop early ("linesearch alpha is zero") at round-off level;
+        # accept only what truly meets the force tolerance.
+        if not np.isfinite(stats.max_force) or stats.max_force > ftol:
+            raise MinimizationFailed(
+                f"minimisation stopped with max force {stats.max_force:.3e} > tolerance {ftol:.1e}",
+                stats)
+        return stats
+
+    def _last_minimization_stats(self) -> MinimizationStats:
+        with open(self.log_path) as fh:
+            text = fh.read()
+        block = text[text.rfind("Minimization stats:"):]
+        crit = re.search(r"Stopping criterion = (.*)", block)
+        iters = re.search(r"Iterations, force evaluations = (\d+) (\d+)", block)
+        fnorm = re.search(r"Force two-norm initial, final = \S+ (\S+)", block)
+        fmax = re.search(r"Force max component initial, final = \S+ (\S+)", block)
+        energy = re.search(r"Energy initial, next-to-last, final =\s*\n\s*\S+\s+\S+\s+(\S+)", block)
+        if not (crit and iters and fnorm and fmax and energy):
+            raise LatticeError(f"could not read LAMMPS's minimisation statistics from {self.log_path}")
+        return MinimizationStats(
+            stopping_criterion=crit.group(1).strip(),
+            iterations=int(iters.group(1)),
+            force_evaluations=int(iters.group(2)),
+            energy=float(energy.group(1)),
+            max_force=float(fmax.group(1)),
+            force_norm=float(fnorm.group(1)),
+        )
+
+    def close(self):
+        if self.lmp is not None:
+            self.lmp.close()
+            self.lmp = None
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
