@@ -125,9 +125,10 @@ def layered_block(nx: int, layer_rows, layer_materials, periodic_x: bool = False
 
     bonds = np.vstack([diag, edges])
     K = np.concatenate([diag_K, edge_K_all[used]])
-    # bond types by distinct stiffness (rounded so equal sums of floats merge)
-    K_rounded = np.round(K, 12)
-    bond_K, bond_type = np.unique(K_rounded, return_inverse=True)
+    # bond types by distinct stiffness; rounding merges sums of floats that differ by round-off,
+    # and each type keeps an unrounded representative
+    _, first, bond_type = np.unique(np.round(K, 12), return_index=True, return_inverse=True)
+    bond_K = K[first]
 
     lattice = Lattice(
         positions=positions,

@@ -132,6 +132,12 @@ class LatticeSession:
         x[:, 0] += ix * (xhi - xlo)
         return x[:, :2].copy()
 
+    def forces(self) -> np.ndarray:
+        """(n, 2) forces ordered by atom id, after a fresh evaluation."""
+        self.commands("run 0 post no")
+        n = self.lmp.get_natoms()
+        return np.ctypeslib.as_array(self.lmp.gather_atoms("f", 1, 3)).reshape(n, 3)[:, :2].copy()
+
     def set_positions(self, positions):
         n = self.lmp.get_natoms()
         x = np.zeros((n, 3))

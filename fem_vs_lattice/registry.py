@@ -1,0 +1,12 @@
+"""All scenes by name."""
+from .scene_uniaxial import UNIAXIAL
+from .scenes import SceneError
+
+SCENES = {s.name: s for s in (UNIAXIAL,)}
+
+
+def get_scene(name):
+    try:
+        return SCENES[name]
+    except KeyError:
+        raise SceneError(f"unknown scene {name!r}; allowed: {', '.join(SCENES)}") from None

@@ -1,0 +1,38 @@
+"""Run records on disk: JSON written atomically (temporary file, fsync, rename)."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+
+
+def _check_finite(obj, where="result"):
+    """NaN or inf never leaves the project as a number."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        raise ValueError(f"non-finite number in {where}")
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            _check_finite(v, f"{where}.{k}")
+    elif isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            _check_finite(v, f"{where}[{i}]")
+
+
+def write_json(path, record) -> None:
+    _check_finite(record)
+    path = os.fspath(path)
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=directory, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        json.dump(record, fh, indent=1, allow_nan=False)
+        fh.write("\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def read_json(path):
+    with open(path) as fh:
+        return json.load(fh)
