@@ -1,8 +1,10 @@
 """Uniaxial plane-strain stretch of a lattice block (the first scene, a patch test).
 
 Left edge held in x, right edge moved to x = stretch * L and held in x, top and bottom free, the
-bottom-left atom pinned in y. The minimiser starts from positions stretched in x only, so the
-lateral contraction is found, not imposed.
+bottom-left atom pinned in y. The minimiser starts from the volume-preserving guess F = diag(stretch,
+1/stretch), so the lateral stretch is found, not imposed. (Starting from y unchanged squeezes the
+volume of a nearly incompressible block so hard that CG can wander onto a buckled branch of a
+compressed block: seen at stretch 0.7 on a 10 x 10 block.)
 """
 from __future__ import annotations
 
@@ -38,7 +40,7 @@ def stretch_block(G, lam, L, H, stretch, force_tolerance=DEFAULT_FORCE_TOLERANCE
         s.hold("left", x=True, y=False)
         s.hold("pin", x=False, y=True)
         x0 = lattice.positions
-        s.set_positions(np.column_stack([x0[:, 0] * stretch, x0[:, 1]]))
+        s.set_positions(np.column_stack([x0[:, 0] * stretch, x0[:, 1] / stretch]))
         stats = s.minimize()
         x = s.positions()
         fx_right = s.held_force(right)[0]

@@ -87,7 +87,7 @@ def test_reference_state_is_stress_free():
 
 @pytest.mark.parametrize("stretch", [0.7, 1.3])
 def test_uniaxial_matches_the_plane_strain_solution(stretch):
-    out = stretch_block(2.0, 40.0, 10, 8, stretch, force_tolerance=1e-10)
+    out = stretch_block(2.0, 40.0, 10, 10, stretch, force_tolerance=1e-10)
     exact = uniaxial_plane_strain(2.0, 40.0, stretch)
     for key in ("lateral_stretch", "nominal_stress"):
         assert out[key] == pytest.approx(exact[key], rel=1e-6), key

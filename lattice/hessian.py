@@ -1,0 +1,114 @@
+"""The lattice's own stiffness (Hessian of its energy) at a given configuration, assembled in numpy.
+
+LAMMPS gives energies and forces; a bifurcation analysis needs second derivatives, which the
+plugin does not provide. The energy is the one the LAMMPS styles compute (PHYSICS.md):
+
+  springs   E = K |x_a - x_b|^2                 (harmonic, r0 = 0): Hessian 2K [[I, -I], [-I, I]],
+                                                 the same in every configuration;
+  area      E = A0 [lam/2 (ln J)^2 - G ln J - G], J = A / A0, A = 1/2 a x b,
+            a = x1 - x2, b = x4 - x3 (published atom order):
+            Hessian = E''(A) dA (x) dA + E'(A) d2A, with E'(A) = (lam ln J - G)/J and
+            E''(A) = (lam + G - lam ln J) / (J^2 A0).
+
+`energy_and_forces` evaluates the same energy so that a test can check this module against the
+LAMMPS plugin; nothing else in the project should call it instead of LAMMPS.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .builders import Lattice
+
+# d(a x b)/da = R b with R the rotation by -90 degrees: a x b = a^T R b
+_R = np.array([[0.0, 1.0], [-1.0, 0.0]])
+
+
+def _element_vectors(lattice: Lattice, x):
+    """Diagonal vectors a = x1 - x2, b = x4 - x3 of every element, minimum image in x."""
+    e = lattice.elements
+    a = x[e[:, 0]] - x[e[:, 1]]
+    b = x[e[:, 3]] - x[e[:, 2]]
+    if lattice.periodic_x:
+        length = lattice.box[0][1] - lattice.box[0][0]
+        for v in (a, b):
+            v[:, 0] -= length * np.round(v[:, 0] / length)
+    return a, b
+
+
+def _area_law(lattice: Lattice, A):
+    mats = lattice.materials
+    G = np.array([m.G for m in mats])[lattice.element_type - 1]
+    lam = np.array([m.lam for m in mats])[lattice.element_type - 1]
+    if np.any(A <= 0):
+        bad = int(np.argmin(A))
+        raise ValueError(f"element {bad} (atoms {lattice.elements[bad] + 1}) has non-positive "
+                         f"area {A[bad]:.3g}")
+    lnJ = np.log(A)  # A0 = 1
+    energy = 0.5 * lam * lnJ**2 - G * lnJ - G
+    dE = (lam * lnJ - G) / A
+    d2E = (lam + G - lam * lnJ) / A**2
+    return energy, dE, d2E
+
+
+def _spring_vectors(lattice: Lattice, x):
+    d = x[lattice.bonds[:, 0]] - x[lattice.bonds[:, 1]]
+    if lattice.periodic_x:
+        length = lattice.box[0][1] - lattice.box[0][0]
+        d[:, 0] -= length * np.round(d[:, 0] / length)
+    return d
+
+
+def energy_and_forces(lattice: Lattice, x):
+    """Total energy and (n, 2) forces of the lattice at positions x (springs + area terms)."""
+    K = lattice.bond_K[lattice.bond_type - 1]
+    d = _spring_vectors(lattice, x)
+    energy = float(np.sum(K * np.sum(d * d, axis=1)))
+    f = np.zeros_like(x, dtype=float)
+    np.add.at(f, lattice.bonds[:, 0], -2 * K[:, None] * d)
+    np.add.at(f, lattice.bonds[:, 1], 2 * K[:, None] * d)
+    a, b = _element_vectors(lattice, x)
+    A = 0.5 * np.einsum("ei,ij,ej->e", a, _R, b)
+    e_area, dE, _ = _area_law(lattice, A)
+    energy += float(e_area.sum())
+    dA_da, dA_db = 0.5 * b @ _R.T, 0.5 * a @ _R
+    el = lattice.elements
+    for node, sign, vec in ((0, 1, dA_da), (1, -1, dA_da), (3, 1, dA_db), (2, -1, dA_db)):
+        np.add.at(f, el[:, node], -sign * dE[:, None] * vec)
+    return energy, f
+
+
+def stiffness_matrix(lattice: Lattice, x) -> sp.csr_matrix:
+    """Sparse (2n, 2n) Hessian of the lattice energy at positions x; dof 2i+c is atom i, axis c."""
+    n = lattice.n_atoms
+    rows, cols, vals = [], [], []
+
+    # springs: 2K per pair, the same in every configuration
+    K = lattice.bond_K[lattice.bond_type - 1]
+    i, j = lattice.bonds[:, 0], lattice.bonds[:, 1]
+    for c in (0, 1):
+        for p, q, s in ((i, i, 1), (j, j, 1), (i, j, -1), (j, i, -1)):
+            rows.append(2 * p + c)
+            cols.append(2 * q + c)
+            vals.append(s * 2 * K)
+
+    # area terms: dA/dx per element as an (e, 8) vector over the dofs of its four atoms
+    a, b = _element_vectors(lattice, x)
+    A = 0.5 * np.einsum("ei,ij,ej->e", a, _R, b)
+    _, dE, d2E = _area_law(lattice, A)
+    dA_da, dA_db = 0.5 * b @ _R.T, 0.5 * a @ _R
+    grad = np.zeros((len(A), 4, 2))
+    grad[:, 0], grad[:, 1] = dA_da, -dA_da
+    grad[:, 3], grad[:, 2] = dA_db, -dA_db
+    grad = grad.reshape(-1, 8)
+    # d2A: a = S_a x, b = S_b x with S_a = (e1 - e2), S_b = (e4 - e3) per atom slot
+    s_a, s_b = np.array([1.0, -1.0, 0.0, 0.0]), np.array([0.0, 0.0, -1.0, 1.0])
+    d2A = 0.5 * (np.kron(np.outer(s_a, s_b), _R) + np.kron(np.outer(s_b, s_a), _R.T))
+    local = d2E[:, None, None] * grad[:, :, None] * grad[:, None, :] + dE[:, None, None] * d2A
+    dofs = (2 * lattice.elements[:, :, None] + np.arange(2)).reshape(-1, 8)
+    rows.append(np.repeat(dofs, 8, axis=1).ravel())
+    cols.append(np.tile(dofs, (1, 8)).ravel())
+    vals.append(local.ravel())
+
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(2 * n, 2 * n))
