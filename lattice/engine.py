@@ -102,8 +102,11 @@ class LatticeSession:
             "thermo_style custom step pe fmax fnorm",
             "thermo_modify norm no",
             f"min_style {min_style}",
-            "min_modify norm max",
         )
+        # the tolerance is on the largest force component; hftn refuses `min_modify norm` and
+        # stops on the two-norm, which bounds the largest component from above
+        if min_style != "hftn":
+            self.commands("min_modify norm max")
         for name, indices in lattice.groups.items():
             self.define_group(name, np.asarray(indices) + 1)
 
