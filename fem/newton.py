@@ -1,0 +1,604 @@
+r"""Energy-descent Newton solver with load stepping.
+
+Total potential energy at load parameter ``t`` in [0, 1]
+
+.. math::
+
+    E(z; t) = \Pi\big(u, p^*(u)\big) + \sum_k E_k(u, t), \qquad u = S z + g(t),
+
+with the body's internal energy ``Pi`` (:class:`fem.solid.Solid`; in the mixed formulation the
+pressure is eliminated by its exact stationarity condition, so ``E`` is the reduced energy of
+``u``), extra terms ``E_k`` (:class:`EnergyTerm`: dead loads, adhesion, ...) and the constraint
+map of :class:`fem.constraints.Constraints`.
+
+One Newton iteration at fixed ``t``:
+
+1. gradient ``R`` and tangent ``K`` (the symmetric u-p saddle-point matrix in the mixed case,
+   whose u-Schur complement is the Hessian of ``E``);
+2. direction ``d`` from ``(K + mu D) d = -R`` with ``D = |diag K_uu|`` and ``mu = 0`` first;
+   if ``d`` is not a descent direction (``R . d >= 0``: indefinite tangent, e.g. past a limit
+   point) or the line search fails, ``mu`` grows by ``shift_factor`` until the shifted model is
+   convex (its inertia, read off the symmetric factorisation, has no negative direction) and
+   the line search succeeds (modified Newton / Levenberg-Marquardt, tending to scaled steepest
+   descent). That is what lets a step land on a new branch after a snap-through;
+3. backtracking line search with the Armijo condition ``E(z + a d) <= E(z) + c a R.d``; a trial
+   with ``J <= 0`` at any quadrature point has ``E = +inf`` and is cut. Near convergence
+   energy differences drown in round-off; there the residual norm must decrease instead.
+
+At convergence the inertia of the last factorisation tells whether the equilibrium is stable
+(:attr:`StepRecord.unstable_directions`). A symmetric start can converge to an unstable
+(saddle) equilibrium, e.g. a compressed flat film past the wrinkling onset; with
+``NewtonOptions(on_unstable="perturb")`` the solver then pushes the state along the lowest
+eigenmode (:meth:`NewtonSolver.lowest_modes`) and descends again, onto the stable branch.
+
+Converged when ``|R| <= rtol * max(|f_int|, |f_ext|) + atol`` where ``f_int`` is the internal
+force on *all* displacement dofs (so it holds the reactions) and ``f_ext`` the extra terms'
+gradient.
+
+Load steps: from a converged state at ``t0`` the step to ``t1`` starts from the better (lower
+energy, admissible) of the tangent predictor (linearised response to the increment of ``g`` and
+of the loads) and the previous free unknowns; a step that fails is cut (``dt *= cut``), an easy
+one lets ``dt`` grow. After too many cuts :class:`SolverFailed` is raised with the last
+converged state: a half-converged state is never returned.
+
+Linear solver: SuperLU (``scipy.sparse.linalg.splu``) with the ``MMD_AT_PLUS_A`` ordering
+(minimum degree on the symmetric structure ``A^T + A``; our matrices are structurally symmetric,
+and it gives far less fill than the default COLAMD on these 2D meshes — see
+``reports/fem-timing.md``). UMFPACK is not used because scikit-umfpack is not a dependency.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import eigsh, splu
+
+from .constraints import Constraints
+from .solid import Solid
+
+__all__ = ["State", "EnergyTerm", "LinearLoad", "NewtonOptions", "NewtonSolver", "SolverFailed",
+           "Solution", "StepRecord"]
+
+
+@dataclass
+class State:
+    """A state of the body at load parameter ``t``: full displacement dofs ``u`` (n_u) and
+    pressure dofs ``p`` (n_p; empty for the displacement formulation)."""
+
+    t: float
+    u: np.ndarray
+    p: np.ndarray
+
+    def copy(self):
+        return State(self.t, self.u.copy(), self.p.copy())
+
+
+class EnergyTerm:
+    """An extra energy contribution E(u, t) on the displacement dofs (length n_u, node-major).
+
+    Subclasses implement ``energy(u, t) -> float`` (``np.inf`` rejects the state) and
+    ``derivatives(u, t) -> (gradient, hessian)`` with the gradient a length-n_u array and the
+    Hessian a scipy sparse (n_u x n_u) matrix or None (zero). Positions in the deformed
+    configuration are ``solid.node_positions + u.reshape(-1, 2)``.
+    """
+
+    def energy(self, u, t):
+        raise NotImplementedError
+
+    def derivatives(self, u, t):
+        raise NotImplementedError
+
+
+class LinearLoad(EnergyTerm):
+    """Dead load: E = -ramp(t) f . u (f: consistent nodal forces, e.g. Solid.surface_load)."""
+
+    def __init__(self, f, ramp: Callable[[float], float] = lambda t: t):
+        self.f, self.ramp = np.asarray(f, dtype=float), ramp
+
+    def energy(self, u, t):
+        return -self.ramp(t) * float(self.f @ u)
+
+    def derivatives(self, u, t):
+        return -self.ramp(t) * self.f, None
+
+
+@dataclass
+class NewtonOptions:
+    """Tolerances and step control (defaults suit the scenes of this project)."""
+
+    rtol: float = 1e-10            # residual relative to max(|f_int|, |f_ext|)
+    atol: float | None = None      # default (1e-12 max G + 1e-14 max lam) * (body size)
+    max_iterations: int = 40
+    armijo: float = 1e-4
+    max_backtracks: int = 30
+    shift_initial: float = 1e-4    # first mu tried after mu = 0 fails
+    shift_factor: float = 10.0
+    max_shifts: int = 8
+    dt_initial: float = 1.0
+    dt_min: float = 1e-6
+    dt_max: float = 1.0
+    cut: float = 0.5
+    grow: float = 1.5
+    easy_iterations: int = 5       # grow dt after a step that took at most this many
+    max_cuts: int = 20             # consecutive cuts allowed before giving up
+    predictor: str = "tangent"     # "tangent" or "none"
+    on_unstable: str = "accept"    # at an unstable equilibrium: "accept" (record it) or "perturb"
+    perturbation: float = 1e-2     # "perturb": amplitude along the lowest mode / smallest element size
+    max_branch_switches: int = 3
+    ordering: str = "MMD_AT_PLUS_A"
+
+
+@dataclass
+class StepRecord:
+    """One attempted load step: ``t0 -> t1``, accepted or not, with its Newton history
+    (``residuals``, ``energies``, ``step_lengths``, ``shifts`` per iteration)."""
+
+    t0: float
+    t1: float
+    accepted: bool
+    reason: str = ""
+    residuals: list = field(default_factory=list)
+    energies: list = field(default_factory=list)
+    step_lengths: list = field(default_factory=list)
+    shifts: list = field(default_factory=list)
+    min_J: float = float("nan")
+    unstable_directions: int | None = None   # negative Hessian eigenvalues at the end (None: unknown)
+    branch_switches: int = 0                 # times an unstable equilibrium was left (on_unstable)
+
+    @property
+    def iterations(self):
+        return len(self.step_lengths)
+
+
+@dataclass
+class Solution:
+    """Result of :meth:`NewtonSolver.solve`: final ``state``, every attempted step (``steps``),
+    and the states at accepted steps if asked for (``states``)."""
+
+    state: State
+    steps: list
+    states: list
+
+    @property
+    def accepted_steps(self):
+        return [s for s in self.steps if s.accepted]
+
+    @property
+    def newton_iterations(self):
+        return [s.iterations for s in self.accepted_steps]
+
+    @property
+    def load_steps(self):
+        return [s.t1 for s in self.accepted_steps]
+
+    @property
+    def n_cuts(self):
+        return sum(not s.accepted for s in self.steps)
+
+
+class SolverFailed(RuntimeError):
+    """The load path could not be followed. ``last_state`` is the last converged state,
+    ``t_reached`` its load parameter, ``history`` every attempted :class:`StepRecord`."""
+
+    def __init__(self, message, last_state, t_reached, history):
+        super().__init__(message)
+        self.last_state, self.t_reached, self.history = last_state, t_reached, history
+
+
+class _StepFailed(Exception):
+    pass
+
+
+class NewtonSolver:
+    """Follows the equilibrium path of ``solid`` under ``constraints`` and extra ``terms``
+    as the load parameter goes from the state's ``t`` to ``t_end``.
+
+    Public pieces a scene uses: :meth:`solve`, :meth:`equilibrate` (one load value),
+    :meth:`initial_state`, :meth:`total_energy`, :meth:`internal_force` (reactions),
+    :meth:`tangent`, :meth:`unstable_directions` and :meth:`lowest_modes` (stability /
+    bifurcation analysis).
+    Timings of assembly and linear algebra accumulate in :attr:`timings` (seconds).
+    """
+
+    def __init__(self, solid: Solid, constraints: Constraints, terms: Sequence[EnergyTerm] = (),
+                 options: NewtonOptions | None = None):
+        if constraints.n_u != solid.n_u:
+            raise ValueError(f"constraints are for {constraints.n_u} dofs, the solid has {solid.n_u}")
+        self.solid, self.constraints = solid, constraints
+        self.terms = list(terms)
+        self.options = options or NewtonOptions()
+        if self.options.predictor not in ("tangent", "none"):
+            raise ValueError(f"predictor must be 'tangent' or 'none', got {self.options.predictor!r}")
+        if self.options.on_unstable not in ("accept", "perturb"):
+            raise ValueError(f"on_unstable must be 'accept' or 'perturb', got {self.options.on_unstable!r}")
+        self.n_free_u = constraints.n_free
+        self.n_unknowns = self.n_free_u + solid.n_p
+        self.dof_map = np.concatenate([constraints.dof_map, self.n_free_u + np.arange(solid.n_p)])
+        size = float(np.ptp(solid.node_positions, axis=0).max())
+        # default: a force far below any physical one, but above the round-off floor of the
+        # residual, which grows with lam (p = lam ln J carries lam times the error of ln J)
+        self.atol = (self.options.atol if self.options.atol is not None
+                     else 1e-12 * float(solid.G.max()) * size + 1e-14 * float(solid.lam.max()) * size)
+        self._S = None
+        self._h_min = None
+        self._lu_converged, self._lu_state = None, None
+        self.timings = {"assembly": 0.0, "factorization": 0.0, "solve": 0.0, "line_search": 0.0}
+        self.counts = {"assembly": 0, "factorization": 0}
+
+    # ------------------------------------------------------------------ states and energies
+    def _pressure(self, u):
+        return self.solid.pressure_for(u)
+
+    def state_from(self, z, t):
+        """State at load t from free unknowns z (pressure from its stationarity condition)."""
+        u = self.constraints.expand(z, t)
+        if self.solid.min_jacobian(u) <= 0:
+            raise _StepFailed("J <= 0 at a quadrature point")
+        return State(t, u, self._pressure(u))
+
+    def initial_state(self, t=0.0):
+        """Free unknowns zero, prescribed values at t (the reference state for g(0) = 0)."""
+        return self.state_from(np.zeros(self.n_free_u), t)
+
+    def total_energy(self, state):
+        """E = Pi(u, p) + sum_k E_k(u, t); +inf for an inadmissible state."""
+        E = self.solid.energy(state.u, state.p)
+        if not np.isfinite(E):
+            return np.inf
+        for term in self.terms:
+            E += term.energy(state.u, state.t)
+            if not np.isfinite(E):
+                return np.inf
+        return float(E)
+
+    def _trial(self, z, t):
+        """(state, energy) at z; energy inf (state None) when J <= 0 anywhere."""
+        u = self.constraints.expand(z, t)
+        if self.solid.min_jacobian(u) <= 0:
+            return None, np.inf
+        state = State(t, u, self._pressure(u))
+        return state, self.total_energy(state)
+
+    def _selection(self):
+        if self._S is None:
+            self._S = self.constraints.selection_matrix()
+        return self._S
+
+    def _evaluate(self, state, order=2):
+        """Reduced gradient R, tangent K (order 2) and the force scale of ``state``."""
+        tic = time.perf_counter()
+        E, R, K, g_full = self.solid.assemble(state.u, state.p, order=order, dof_map=self.dof_map,
+                                              full_gradient=True)
+        scale = float(np.linalg.norm(g_full[:self.solid.n_u]))
+        ext_norm = 0.0
+        if self.terms:
+            S = self._selection()
+            g_ext = np.zeros(self.solid.n_u)
+            H_ext = None
+            for term in self.terms:
+                E += term.energy(state.u, state.t)
+                g, H = term.derivatives(state.u, state.t)
+                g_ext += g
+                if H is not None and order >= 2:
+                    H_ext = H if H_ext is None else H_ext + H
+            ext_norm = float(np.linalg.norm(g_ext))
+            R = R.copy()
+            R[:self.n_free_u] += self.constraints.reduce_vector(g_ext)
+            if H_ext is not None:
+                H_red = (S.T @ sp.csr_matrix(H_ext) @ S).tocsr()
+                if self.solid.n_p:
+                    H_red = sp.block_diag([H_red, sp.csr_matrix((self.solid.n_p, self.solid.n_p))])
+                K = (K + H_red).tocsr()
+        self.timings["assembly"] += time.perf_counter() - tic
+        self.counts["assembly"] += 1
+        return E, R, K, max(scale, ext_norm)
+
+    def internal_force(self, state):
+        """Internal force dPi/du on every displacement dof (reactions at prescribed dofs)."""
+        _, g, _ = self.solid.assemble(state.u, state.p, order=1)
+        return g[:self.solid.n_u]
+
+    # ------------------------------------------------------------------ linear algebra
+    def _factorize(self, A):
+        """Sparse LU of the symmetric matrix A with symmetric (diagonal) pivoting, so that
+        it is an LDL^T in disguise and its inertia is free: returns (lu, n) with n the number
+        of negative eigenvalues of the energy Hessian (tangent count minus n_p, Haynsworth);
+        if SuperLU had to pivot off the diagonal, n is None and a partial-pivoting LU is used."""
+        tic = time.perf_counter()
+        A = A.tocsc()
+        lu = splu(A, permc_spec=self.options.ordering, diag_pivot_thresh=0.0,
+                  options=dict(SymmetricMode=True))
+        if np.array_equal(lu.perm_r, lu.perm_c):
+            n_negative = int(np.count_nonzero(lu.U.diagonal() < 0)) - self.solid.n_p
+        else:
+            lu, n_negative = splu(A, permc_spec=self.options.ordering), None
+        self.timings["factorization"] += time.perf_counter() - tic
+        self.counts["factorization"] += 1
+        return lu, n_negative
+
+    def _solve(self, lu, b):
+        tic = time.perf_counter()
+        x = lu.solve(b)
+        self.timings["solve"] += time.perf_counter() - tic
+        return x
+
+    def tangent(self, state):
+        """Tangent (Hessian) matrix on the reduced unknowns [free u, p] at ``state``: the
+        symmetric saddle-point matrix [[K_uu, K_up], [K_pu, K_pp]] for the mixed formulation
+        (its first :attr:`n_free_u` rows are displacement), K_uu otherwise; extra terms included."""
+        return self._evaluate(state, order=2)[2]
+
+    def _negative_count(self, A):
+        """Number of negative eigenvalues of the symmetric matrix A (Sylvester's law of inertia
+        on an LDL^T-like factorisation: SuperLU with symmetric, diagonal pivoting); None if
+        SuperLU had to pivot off the diagonal."""
+        lu = splu(A.tocsc(), permc_spec=self.options.ordering, diag_pivot_thresh=0.0,
+                  options=dict(SymmetricMode=True))
+        if not np.array_equal(lu.perm_r, lu.perm_c):
+            return None
+        return int(np.count_nonzero(lu.U.diagonal() < 0))
+
+    def unstable_directions(self, state, K=None):
+        """Number of negative eigenvalues of the energy Hessian (the Schur complement in the
+        mixed case: by Haynsworth inertia additivity, the tangent's count minus n_p, since
+        K_pp = -M_{1/lam} is negative definite). 0 means the state is stable."""
+        K = self.tangent(state) if K is None else K
+        n = self._negative_count(K)
+        return None if n is None else n - self.solid.n_p
+
+    def lowest_modes(self, state, k=6):
+        """The k algebraically smallest eigenvalues of the energy Hessian w.r.t. the free
+        displacement unknowns, K_uu - K_up K_pp^{-1} K_pu (the Schur complement; K_uu for the
+        displacement formulation): K x = omega B x with B = diag(I_u, 0_p), by shift-invert
+        Lanczos about a shift sigma below the lowest eigenvalue. sigma is found from inertia
+        counts of K - sigma B (no eigenvalue below sigma). A negative omega means the state is
+        unstable. Returns (omega, modes), modes as full displacement vectors (n_u x k)."""
+        K = self.tangent(state).tocsc()
+        n_u = self.n_free_u
+        scale = float(np.abs(K.diagonal()[:n_u]).mean())
+        B = sp.diags(np.concatenate([np.ones(n_u), np.zeros(self.solid.n_p)])).tocsc()
+        sigma = -1e-8 * scale
+        for _ in range(60):
+            n_below = self._negative_count((K - sigma * B).tocsc())
+            if n_below is not None and n_below - self.solid.n_p <= 0:
+                break
+            sigma = 4.0 * sigma
+        v0 = np.random.default_rng(0).standard_normal(K.shape[0])     # reproducible Lanczos start
+        omega, vecs = eigsh(K, k=k, M=B, sigma=sigma, which="LM", v0=v0)
+        order = np.argsort(omega)
+        omega, vecs = omega[order], vecs[:n_u, order]
+        return omega, self.constraints.selection_matrix() @ vecs
+
+    # ------------------------------------------------------------------ Newton at fixed t
+    def equilibrate(self, state, t=None, record: StepRecord | None = None):
+        """Newton with energy line search from ``state`` at load ``t`` (default state.t).
+        Returns the converged State; raises SolverFailed if it does not converge."""
+        t = state.t if t is None else t
+        rec = record if record is not None else StepRecord(state.t, t, False)
+        try:
+            start, _ = self._trial(self.constraints.restrict(state.u), t)
+            if start is None:
+                raise _StepFailed("the starting state has J <= 0")
+            out = self._newton(start, rec)
+        except _StepFailed as exc:
+            rec.reason = str(exc)
+            raise SolverFailed(f"no equilibrium at t={t}: {exc}", state, state.t, [rec]) from None
+        rec.accepted = True
+        return out
+
+    def _newton(self, state, rec: StepRecord):
+        o = self.options
+        t = state.t
+        z = self.constraints.restrict(state.u)
+        E, R, K, scale = self._evaluate(state)
+        lu, mu, n_neg_last = None, 0.0, None
+        mu_last = 0.0
+        for it in range(o.max_iterations + 1):
+            rnorm = float(np.linalg.norm(R))
+            rec.residuals.append(rnorm)
+            rec.energies.append(E)
+            if not np.isfinite(rnorm):
+                raise _StepFailed("non-finite residual")
+            if rnorm <= o.rtol * scale + self.atol:
+                rec.min_J = self.solid.min_jacobian(state.u)
+                rec.unstable_directions = n_neg_last if (it > 0 and mu == 0.0) else None
+                # the last factorisation was at the previous iterate, close to this state:
+                # the tangent predictor of the next step reuses it (None: factorise afresh)
+                self._lu_converged = lu if it > 0 else None
+                return state
+            if it == o.max_iterations:
+                break
+            noise = 1e-11 * (self.solid.energy_magnitude(state.u, state.p) + abs(E))
+            accepted = None
+            D = None
+            # shifts tried: 0 first, unless the last iteration needed one (then a tenth of it)
+            first = 0 if mu_last == 0 else max(0, int(round(np.log(mu_last / o.shift_initial)
+                                                           / np.log(o.shift_factor))))
+            for n_shift in range(first, first + o.max_shifts + 1):
+                mu = 0.0 if n_shift == 0 else o.shift_initial * o.shift_factor ** (n_shift - 1)
+                A = K
+                if mu > 0:
+                    if D is None:
+                        d = np.abs(K.diagonal())
+                        d[self.n_free_u:] = 0.0
+                        d[:self.n_free_u] = np.maximum(d[:self.n_free_u], 1e-12 * d[:self.n_free_u].max())
+                        D = sp.diags(d)
+                    A = (K + mu * D).tocsr()
+                try:
+                    lu, n_negative = self._factorize(A)
+                except RuntimeError:          # exactly singular
+                    continue
+                n_neg_last = n_negative
+                if mu > 0 and n_negative is not None and n_negative > 0:
+                    continue                  # a shifted model must be convex: shift more
+                d = self._solve(lu, -R)
+                slope = float(R @ d)
+                if not np.all(np.isfinite(d)) or slope >= 0:
+                    continue
+                dz_c = self._second_order_correction(lu, z, state, d, t)
+                accepted = self._line_search(z, d[:self.n_free_u], dz_c, t, E, slope, rnorm, noise)
+                if accepted is not None:
+                    break
+            mu_last = mu / o.shift_factor if accepted is not None and mu > o.shift_initial else 0.0
+            if accepted is None:
+                raise _StepFailed(f"no descent step found after {o.max_shifts} shifts (iteration {it})")
+            z, state, alpha = accepted
+            rec.step_lengths.append(alpha)
+            rec.shifts.append(mu)
+            E, R, K, scale = self._evaluate(state)
+        raise _StepFailed(f"not converged in {o.max_iterations} iterations "
+                          f"(|R| = {rec.residuals[-1]:.3e}, target {o.rtol * scale + self.atol:.3e})")
+
+    def _second_order_correction(self, lu, z, state, d, t):
+        """Mixed formulation: the Newton step satisfies the pressure equation
+        b(u) - M p = 0 only to first order; its second-order error at u + du is removed by
+        one more solve with the same factorisation, A [du_c, dp_c] = -[0, b(u + du) - M (p + dp)]
+        (the SQP second-order correction). The line search then follows the arc
+        z + a dz + a^2 dz_c, which stays near the stiff incompressibility valley instead of
+        leaving it by O(|du|^2) (an energy cost ~ lam |du|^4 that would force tiny steps)."""
+        if not self.solid.mixed:
+            return None
+        u1 = self.constraints.expand(z + d[:self.n_free_u], t)
+        if self.solid.min_jacobian(u1) <= 0:
+            return None
+        p1 = state.p + d[self.n_free_u:]
+        rhs = np.zeros_like(d)
+        rhs[self.n_free_u:] = -(self.solid.pressure_rhs(u1) - self.solid.pressure_mass() @ p1)
+        corr = self._solve(lu, rhs)
+        return corr[:self.n_free_u] if np.all(np.isfinite(corr)) else None
+
+    def _line_search(self, z, dz, dz_c, t, E0, slope, rnorm0, noise):
+        o = self.options
+        tic = time.perf_counter()
+        try:
+            alpha = 1.0
+            roundoff = -slope < noise
+            for _ in range(o.max_backtracks):
+                z_trial = z + alpha * dz
+                if dz_c is not None:
+                    z_trial = z_trial + alpha**2 * dz_c
+                state, E = self._trial(z_trial, t)
+                if state is not None:
+                    if roundoff:
+                        _, R, _, _ = self._evaluate(state, order=1)
+                        if np.linalg.norm(R) < rnorm0:
+                            return z_trial, state, alpha
+                    elif E <= E0 + o.armijo * alpha * slope:
+                        return z_trial, state, alpha
+                # quadratic model of E along d (safeguarded); plain halving if inadmissible
+                if np.isfinite(E) and not roundoff:
+                    denom = 2.0 * (E - E0 - slope * alpha)
+                    a_new = -slope * alpha**2 / denom if denom > 0 else 0.5 * alpha
+                    alpha = float(np.clip(a_new, 0.1 * alpha, 0.5 * alpha))
+                else:
+                    alpha *= 0.5
+            return None
+        finally:
+            self.timings["line_search"] += time.perf_counter() - tic
+
+    def _leave_unstable(self, state, rec):
+        """If ``state`` is an unstable equilibrium (a negative Hessian eigenvalue), push it along
+        the lowest mode and descend again, so the path continues on a stable branch (e.g. the
+        wrinkled one past the onset of a surface instability)."""
+        o = self.options
+        if self._h_min is None:
+            x = self.solid.mesh.p[:, self.solid.mesh.t]
+            area = 0.5 * np.abs((x[0, 1] - x[0, 0]) * (x[1, 2] - x[1, 0]) - (x[0, 2] - x[0, 0]) * (x[1, 1] - x[1, 0]))
+            self._h_min = float(np.sqrt(area.min()))
+        for _ in range(o.max_branch_switches):
+            n_unstable = rec.unstable_directions
+            if n_unstable is None:
+                n_unstable = self.unstable_directions(state)
+            if n_unstable is None or n_unstable <= 0:
+                return state
+            _, modes = self.lowest_modes(state, k=1)
+            mode = modes[:, 0] / np.abs(modes[:, 0]).max()
+            E0 = self.total_energy(state)
+            for sign in (1.0, -1.0):
+                trial = State(state.t, state.u + sign * o.perturbation * self._h_min * mode, state.p)
+                if self.solid.min_jacobian(trial.u) > 0:
+                    break
+            rec.branch_switches += 1
+            new = self._newton(self._trial(self.constraints.restrict(trial.u), state.t)[0], rec)
+            if self.total_energy(new) >= E0:
+                raise _StepFailed("perturbing an unstable equilibrium did not lower the energy")
+            state = new
+        raise _StepFailed(f"still unstable after {o.max_branch_switches} branch switches")
+
+    # ------------------------------------------------------------------ load stepping
+    def _predict(self, state, t1):
+        """Start of the step to t1: the admissible one of lower energy among the tangent
+        predictor and the previous free unknowns."""
+        z0 = self.constraints.restrict(state.u)
+        candidates = [self._trial(z0, t1)]
+        if self.options.predictor == "tangent" and t1 != state.t:
+            dg = self.constraints.prescribed(t1) - self.constraints.prescribed(state.t)
+            size = float(np.ptp(self.solid.node_positions, axis=0).max())
+            eps = 1e-7 * size / max(float(np.abs(dg).max()), 1e-7 * size)
+            probe = State(state.t + eps * (t1 - state.t), state.u + eps * dg, state.p)
+            if self.solid.min_jacobian(probe.u) > 0:
+                _, R0, _, _ = self._evaluate(state, order=1)
+                _, R1, _, _ = self._evaluate(probe, order=1)
+                lu = self._lu_converged
+                if lu is None or self._lu_state is not state:
+                    lu = self._factorize(self._evaluate(state)[2])[0]
+                self._lu_converged, self._lu_state = lu, state
+                d = self._solve(lu, -(R0 + (R1 - R0) / eps))
+                if np.all(np.isfinite(d)):
+                    candidates.append(self._trial(z0 + d[:self.n_free_u], t1))
+        admissible = [c for c in candidates if c[0] is not None]
+        if not admissible:
+            raise _StepFailed("every predictor has J <= 0 at a quadrature point")
+        return min(admissible, key=lambda c: c[1])[0]
+
+    def solve(self, t_end=1.0, state: State | None = None, dt=None, keep_states=False,
+              callback: Callable[[State], None] | None = None) -> Solution:
+        """Follow the load path from ``state`` (default: equilibrium at t = 0) to ``t_end``
+        with adaptive steps. Raises :class:`SolverFailed` if it cannot get there."""
+        o = self.options
+        steps = []
+        if state is None:
+            rec = StepRecord(0.0, 0.0, False)
+            state = self.equilibrate(self.initial_state(0.0), record=rec)
+            steps.append(rec)
+        states = [state] if keep_states else []
+        t = state.t
+        dt = o.dt_initial if dt is None else dt
+        cuts_in_row = 0
+        direction = 1.0 if t_end >= t else -1.0
+        while direction * (t_end - t) > 1e-12:
+            dt = min(dt, o.dt_max, abs(t_end - t))
+            t1 = t + direction * dt
+            if abs(t_end - t1) < 1e-12 * max(1.0, abs(t_end)):
+                t1 = t_end
+            rec = StepRecord(t, t1, False)
+            steps.append(rec)
+            try:
+                start = self._predict(state, t1)
+                new_state = self._newton(start, rec)
+                if o.on_unstable == "perturb":
+                    new_state = self._leave_unstable(new_state, rec)
+            except _StepFailed as exc:
+                rec.reason = str(exc)
+                cuts_in_row += 1
+                dt *= o.cut
+                if dt < o.dt_min or cuts_in_row > o.max_cuts:
+                    raise SolverFailed(
+                        f"load step failed at t={t:.6g} -> {t1:.6g} ({exc}); gave up after "
+                        f"{cuts_in_row} consecutive cuts (dt = {dt:.3g}, dt_min = {o.dt_min:g})",
+                        state, t, steps) from None
+                continue
+            rec.accepted = True
+            state, t = new_state, t1
+            self._lu_state = state
+            cuts_in_row = 0
+            if keep_states:
+                states.append(state)
+            if callback is not None:
+                callback(state)
+            if rec.iterations <= o.easy_iterations:
+                dt *= o.grow
+        return Solution(state=state, steps=steps, states=states)

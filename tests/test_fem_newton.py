@@ -1,0 +1,199 @@
+"""The Newton solver: consistent tangent, energy descent, step cutting, failure, stability."""
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from fem import (Constraints, EnergyTerm, LinearLoad, NeoHookean, NewtonOptions, NewtonSolver,
+                 Solid, SolverFailed, State, rectangle, solve_uniaxial)
+from fem_vs_lattice.references import uniaxial_plane_strain
+
+
+class QuarticSurfaceSpring(EnergyTerm):
+    """E = k/4 sum_top (y_deformed - c)^4: a nonlinear term on the deformed top surface."""
+
+    def __init__(self, solid, k, c):
+        self.dofs = solid.node_dofs(solid.boundary_nodes("top"), 1)
+        self.y0 = solid.node_positions[solid.boundary_nodes("top"), 1]
+        self.k, self.c, self.n = k, c, solid.n_u
+
+    def energy(self, u, t):
+        return 0.25 * self.k * np.sum((self.y0 + u[self.dofs] - self.c) ** 4)
+
+    def derivatives(self, u, t):
+        s = self.y0 + u[self.dofs] - self.c
+        g = np.zeros(self.n)
+        g[self.dofs] = self.k * s**3
+        H = sp.csr_matrix((3 * self.k * s**2, (self.dofs, self.dofs)), shape=(self.n, self.n))
+        return g, H
+
+
+def bilayer_solid(formulation, degree=2):
+    body = rectangle(1.0, 1.0, 3, 4, film_thickness=0.5)
+    mats = {"substrate": NeoHookean(2.0, 40.0), "film": NeoHookean(20.0, 4000.0)}
+    return Solid(body, mats, formulation=formulation, degree=degree)
+
+
+def uniaxial_solver(lam, stretch, options=None, n=4):
+    solid = Solid(rectangle(1.0, 1.0, n, n), NeoHookean(2.0, lam))
+    c = Constraints(solid.n_u)
+    c.fix(solid.node_dofs(solid.boundary_nodes("left"), 0), 0.0)
+    c.fix(solid.node_dofs(solid.boundary_nodes("right"), 0), lambda t: t * (stretch - 1.0))
+    c.fix(solid.node_dofs(solid.nodes_where(lambda x, y: (x == 0) & (y == 0)), 1), 0.0)
+    return NewtonSolver(solid, c, options=options)
+
+
+@pytest.mark.parametrize("formulation, degree", [("mixed", 2), ("displacement", 2), ("displacement", 1)])
+def test_residual_and_tangent_are_derivatives_of_the_energy(formulation, degree):
+    rng = np.random.default_rng(4)
+    solid = bilayer_solid(formulation, degree)
+    c = Constraints(solid.n_u)
+    c.fix(solid.node_dofs(solid.boundary_nodes("bottom")), 0.0)
+    spring = QuarticSurfaceSpring(solid, k=3.0, c=1.3)
+    solver = NewtonSolver(solid, c, terms=[spring])
+    z = 0.01 * rng.standard_normal(solver.n_free_u)
+    u = c.expand(z, 1.0)
+    assert solid.min_jacobian(u) > 0.5
+    p = solid.pressure_for(u) + 0.3 * rng.standard_normal(solid.n_p)   # off the stationary p too
+    state = State(1.0, u, p)
+    E, R, K, _ = solver._evaluate(state)
+
+    def total(x):
+        zz, pp = x[:solver.n_free_u], x[solver.n_free_u:]
+        st = State(1.0, c.expand(zz, 1.0), pp)
+        return solid.energy(st.u, st.p) + spring.energy(st.u, 1.0)
+
+    def gradient(x):
+        zz, pp = x[:solver.n_free_u], x[solver.n_free_u:]
+        return solver._evaluate(State(1.0, c.expand(zz, 1.0), pp), order=1)[1]
+
+    x0 = np.concatenate([z, p])
+    assert E == pytest.approx(total(x0), rel=1e-13)
+    h = 1e-6
+    for _ in range(3):
+        v = rng.standard_normal(x0.size)
+        fd_slope = (total(x0 + h * v) - total(x0 - h * v)) / (2 * h)
+        assert R @ v == pytest.approx(fd_slope, rel=1e-6, abs=1e-8)
+        fd_hess = (gradient(x0 + h * v) - gradient(x0 - h * v)) / (2 * h)
+        assert np.allclose(K @ v, fd_hess, rtol=1e-5, atol=1e-5 * np.abs(fd_hess).max())
+    assert abs(K - K.T).max() < 1e-10 * abs(K).max()
+
+
+def test_too_large_load_step_is_cut_and_completed():
+    # one load step to 40 % compression of a nearly incompressible block (lam/G = 1e5) with
+    # only 3 Newton iterations allowed per step: it fails, is cut, and the path is completed
+    solver = uniaxial_solver(2e5, 0.6, NewtonOptions(max_iterations=3))
+    sol = solver.solve()
+    assert not sol.steps[1].accepted and sol.steps[1].t1 == 1.0
+    assert sol.n_cuts >= 1 and sol.state.t == 1.0
+    f = solver.internal_force(sol.state)
+    stress = f[solver.solid.node_dofs(solver.solid.boundary_nodes("right"), 0)].sum()
+    assert stress == pytest.approx(uniaxial_plane_strain(2.0, 2e5, 0.6)["nominal_stress"], rel=1e-8)
+
+
+def test_a_step_that_would_invert_elements_is_cut_not_accepted():
+    # without the tangent predictor the first trial moves only the loaded edge, by as much as
+    # the last column of elements is wide: J <= 0 there, so the step is cut
+    solver = uniaxial_solver(40.0, 0.75, NewtonOptions(predictor="none"))
+    sol = solver.solve(keep_states=True)
+    failed = [s for s in sol.steps if not s.accepted]
+    assert failed and all("J <= 0" in s.reason for s in failed)
+    assert any(a < 1.0 for s in sol.accepted_steps for a in s.step_lengths)   # line search worked
+    for state in sol.states:            # every accepted state is admissible at every q-point
+        assert solver.solid.min_jacobian(state.u) > 0
+    assert all(s.min_J > 0 for s in sol.accepted_steps)
+    assert sol.state.t == 1.0
+    assert solver.unstable_directions(sol.state) == 0     # it ends on a stable equilibrium
+
+
+def test_energy_decreases_monotonically_in_every_newton_iteration():
+    solver = uniaxial_solver(2e5, 0.7)
+    sol = solver.solve()
+    for step in sol.accepted_steps:
+        E = np.array(step.energies)
+        assert np.all(np.diff(E) <= 1e-9 * np.abs(E).max())
+
+
+def test_unsolvable_problem_raises_solver_failed_with_the_last_converged_state():
+    solver = uniaxial_solver(40.0, 0.5, NewtonOptions(predictor="none", max_cuts=1))
+    with pytest.raises(SolverFailed) as info:
+        solver.solve()
+    err = info.value
+    assert err.t_reached == 0.0 and err.last_state.t == 0.0
+    assert np.all(np.isfinite(err.last_state.u)) and np.allclose(err.last_state.u[1::2], 0.0)
+    assert len(err.history) >= 2 and not err.history[-1].accepted
+    assert "J <= 0" in err.history[-1].reason
+
+    solver = uniaxial_solver(40.0, 0.7, NewtonOptions(max_iterations=1, max_cuts=3))
+    with pytest.raises(SolverFailed, match="consecutive cuts") as info:
+        solver.solve()
+    assert all(len(s.residuals) <= 2 for s in info.value.history)
+    assert all(np.all(np.isfinite(s.residuals)) for s in info.value.history)
+
+
+def test_lowest_modes_are_the_eigenvalues_of_the_schur_complement():
+    solver = uniaxial_solver(40.0, 0.5)
+    solid = solver.solid
+    ref = uniaxial_plane_strain(2.0, 40.0, 0.5)
+    X = solid.node_positions
+    u = np.zeros(solid.n_u)
+    u[0::2] = -0.5 * X[:, 0]
+    u[1::2] = (ref["lateral_stretch"] - 1.0) * X[:, 1]
+    state = State(1.0, u, solid.pressure_for(u))
+    omega, modes = solver.lowest_modes(state, k=3)
+    K = solver.tangent(state).toarray()
+    n = solver.n_free_u
+    schur = K[:n, :n] - K[:n, n:] @ np.linalg.solve(K[n:, n:], K[n:, :n])
+    assert np.allclose(omega, np.sort(np.linalg.eigvalsh(schur))[:3], rtol=1e-8, atol=1e-10)
+    assert modes.shape == (solid.n_u, 3)
+
+
+def test_energy_descent_leaves_an_unstable_equilibrium_for_a_stable_branch():
+    # the homogeneous state at stretch 0.5 is an equilibrium but unstable on this mesh
+    # (a negative Hessian eigenvalue: the block buckles); descent from a perturbed start
+    # must find a lower-energy, stable equilibrium
+    solver = uniaxial_solver(40.0, 0.5, NewtonOptions(max_iterations=200))
+    solid = solver.solid
+    ref = uniaxial_plane_strain(2.0, 40.0, 0.5)
+    X = solid.node_positions
+    u = np.zeros(solid.n_u)
+    u[0::2] = -0.5 * X[:, 0]
+    u[1::2] = (ref["lateral_stretch"] - 1.0) * X[:, 1]
+    homogeneous = State(1.0, u, solid.pressure_for(u))
+    omega, modes = solver.lowest_modes(homogeneous, k=1)
+    assert omega[0] < 0
+    start = State(1.0, u + 1e-3 * modes[:, 0] / np.abs(modes[:, 0]).max(), homogeneous.p)
+    buckled = solver.equilibrate(start)
+    assert solver.total_energy(buckled) < solver.total_energy(homogeneous) - 1e-4
+    assert solver.lowest_modes(buckled, k=1)[0][0] > 0
+    assert solver.unstable_directions(buckled) == 0 and solver.unstable_directions(homogeneous) == 1
+
+
+def test_periodic_box_compression_is_the_uniaxial_state():
+    # periodic in x with the jump u_x(L) = u_x(0) + (s - 1) L t, bottom on rollers, top free
+    s, G, lam = 0.8, 2.0, 40.0
+    body = rectangle(1.0, 1.0, 4, 4, periodic=True)
+    solid = Solid(body, NeoHookean(G, lam))
+    right, left = solid.periodic_node_pairs()
+    c = Constraints(solid.n_u)
+    c.tie(solid.node_dofs(right, 0), solid.node_dofs(left, 0), lambda t: t * (s - 1.0) * body.L)
+    c.tie(solid.node_dofs(right, 1), solid.node_dofs(left, 1), 0.0)
+    bottom = np.setdiff1d(solid.boundary_nodes("bottom"), right)   # tied slaves follow their masters
+    c.fix(solid.node_dofs(bottom, 1), 0.0)
+    c.fix(solid.node_dofs(solid.nodes_where(lambda x, y: (x == 0) & (y == 0)), 0), 0.0)
+    sol = NewtonSolver(solid, c).solve()
+    u = sol.state.u
+    ref = uniaxial_plane_strain(G, lam, s)
+    top = solid.boundary_nodes("top")
+    assert np.allclose(1.0 + u[solid.node_dofs(top, 1)], ref["lateral_stretch"], rtol=1e-9)
+    assert np.allclose(u[solid.node_dofs(right, 0)] - u[solid.node_dofs(left, 0)], (s - 1.0))
+
+
+def test_dead_surface_load_balances_the_internal_force():
+    solid = bilayer_solid("mixed")
+    c = Constraints(solid.n_u).fix(solid.node_dofs(solid.boundary_nodes("bottom")), 0.0)
+    f = solid.surface_load("top", lambda x, y: (0.0 * x, -0.5 * np.sin(np.pi * x)))
+    assert f[1::2].sum() == pytest.approx(-0.5 * 2 / np.pi, rel=1e-6)
+    sol = NewtonSolver(solid, c, terms=[LinearLoad(f)]).solve()
+    f_int = NewtonSolver(solid, c).internal_force(sol.state)
+    free = c.free_dofs
+    assert np.allclose(f_int[free], f[free], atol=1e-9 * np.abs(f).max())
