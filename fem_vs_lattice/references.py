@@ -56,3 +56,57 @@ def uniaxial_plane_strain(G, lam, stretch):
     J = stretch * t
     P_xx = G * stretch + (lam * np.log(J) - G) / stretch
     return {"stretch": float(stretch), "lateral_stretch": float(t), "nominal_stress": float(P_xx)}
+
+
+# ----------------------------------------------------------------------------------------------
+# Wrinkling of a stiff film on a soft substrate (paper Sec. 3, Eq. 3).
+
+def wrinkle_onset_strain(Gs, Gf):
+    """Critical compressive strain, paper Eq. (3): eps_w = 1/4 (3 Gs / Gf)^(2/3)."""
+    return 0.25 * (3.0 * Gs / Gf) ** (2.0 / 3.0)
+
+
+def wrinkle_wavelength(h, Gs, Gf):
+    """Onset wavelength, paper Eq. (3): lambda_w = 2 pi h (Gf / (3 Gs))^(1/3)."""
+    return 2.0 * np.pi * h * (Gf / (3.0 * Gs)) ** (1.0 / 3.0)
+
+
+# ----------------------------------------------------------------------------------------------
+# 2D (cylindrical) JKR contact on an incompressible half space (paper Sec. 4, Eqs. 4-6), per unit
+# out-of-plane thickness; P > 0 compressive, a the contact half-width. In terms of the plane-strain
+# modulus E* = E/(1 - nu^2) = 4G (nu = 1/2) these are the usual pi E* a^2/(4R) - sqrt(2 pi E* a gamma).
+
+def jkr_force(a, G, R, gamma):
+    """Paper Eq. (4): P = pi G a^2 / R - 2 sqrt(2 pi G a gamma)."""
+    a = np.asarray(a, dtype=float)
+    return np.pi * G * a * a / R - 2.0 * np.sqrt(2.0 * np.pi * G * a * gamma)
+
+
+def jkr_pull_off_force(G, R, gamma):
+    """Magnitude of the pull-off force, paper Eq. (5): |P_cr| = 3 (pi G gamma^2 R / 4)^(1/3).
+
+    The paper's P_cr = -jkr_pull_off_force(...): the minimum of Eq. (4) over a (load control).
+    """
+    return 3.0 * (np.pi * G * gamma * gamma * R / 4.0) ** (1.0 / 3.0)
+
+
+def jkr_pull_off_contact_radius(G, R, gamma):
+    """Contact half-width at pull-off, paper Eq. (6): a_cr = (gamma / (2 pi G))^(1/3) R^(2/3)."""
+    return (gamma / (2.0 * np.pi * G)) ** (1.0 / 3.0) * R ** (2.0 / 3.0)
+
+
+def fit_jkr_gamma(a, P, G, R):
+    """Least-squares gamma from (a, P) points and Eq. (4), G and R given (the paper's fit, Sec. 4).
+
+    Eq. (4) is linear in q = sqrt(gamma): P = A(a) - B(a) q with A = pi G a^2/R and
+    B = 2 sqrt(2 pi G a), so minimising sum (P - A + B q)^2 over q >= 0 is closed form,
+    q = max(0, sum B (A - P) / sum B^2); returns gamma = q^2.
+    """
+    a = np.asarray(a, dtype=float)
+    P = np.asarray(P, dtype=float)
+    if a.shape != P.shape or a.size == 0 or np.any(a < 0):
+        raise ValueError(f"need matching non-empty a >= 0 and P, got shapes {a.shape}, {P.shape}")
+    A = np.pi * G * a * a / R
+    B = 2.0 * np.sqrt(2.0 * np.pi * G * a)
+    q = max(0.0, float(np.sum(B * (A - P)) / np.sum(B * B)))
+    return q * q
