@@ -183,16 +183,21 @@ def _registry_average_profile(g, eps, sigma, rc, stiffness_regularization):
     return E.sum(-1), dE.sum(-1), d2E.sum(-1)
 
 
+def _pair_offsets(g, rc, registry):
+    """Horizontal offsets n - s (columns) and vertical distances g + j (..., rows, 1) of the
+    lattice atoms an indenter particle at registry s and gap g can reach."""
+    n_max = int(np.ceil(rc)) + 1
+    dx = np.arange(-n_max, n_max + 1, dtype=float) - registry
+    return dx, np.asarray(g, dtype=float)[..., None, None] + _rows(rc)[:, None]
+
+
 def _fixed_registry_profile(g, eps, sigma, rc, registry):
     """(A2) summed directly: phi, dphi/dg, d2phi/dg2 at registry s, for g > 0.
 
     dphi/dg is the (negative) LAMMPS force, sum of V'(r) d/r over pairs inside rc; it jumps by
     V'(rc) d/rc where a pair crosses rc (the shifted energy has a kink there).
     """
-    g = np.asarray(g, dtype=float)
-    n_max = int(np.ceil(rc)) + 1
-    dx = np.arange(-n_max, n_max + 1, dtype=float) - registry          # n - s
-    d = g[..., None, None] + _rows(rc)[:, None]                          # (..., rows, 1)
+    dx, d = _pair_offsets(g, rc, registry)
     r = np.sqrt(dx * dx + d * d)
     inside = r < rc
     r_safe = np.where(inside, r, rc)
@@ -206,12 +211,11 @@ def _fixed_registry_profile(g, eps, sigma, rc, registry):
 
 def _lattice_pair_density(g, rc, registry):
     """N(g): pairs inside the cutoff per unit length (registry average: sum_j 2 L_j)."""
-    d = np.asarray(g, dtype=float)[..., None] + _rows(rc)
     if registry is None:
+        d = np.asarray(g, dtype=float)[..., None] + _rows(rc)
         return (2.0 * np.sqrt(np.clip(rc * rc - d * d, 0.0, None)) * (d < rc)).sum(-1)
-    n_max = int(np.ceil(rc)) + 1
-    dx = np.arange(-n_max, n_max + 1, dtype=float) - registry
-    return ((dx * dx + d[..., None] ** 2) < rc * rc).sum(axis=(-2, -1)).astype(float)
+    dx, d = _pair_offsets(g, rc, registry)
+    return ((dx * dx + d * d) < rc * rc).sum(axis=(-2, -1)).astype(float)
 
 
 _CONTINUUM_NODES, _CONTINUUM_WEIGHTS = np.polynomial.legendre.leggauss(96)
