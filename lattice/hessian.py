@@ -24,16 +24,18 @@ from .builders import Lattice
 _R = np.array([[0.0, 1.0], [-1.0, 0.0]])
 
 
-def _element_vectors(lattice: Lattice, x):
+def _minimum_image(lattice: Lattice, d, box_length):
+    if lattice.periodic_x:
+        length = box_length or lattice.box[0][1] - lattice.box[0][0]
+        d[:, 0] -= length * np.round(d[:, 0] / length)
+    return d
+
+
+def _element_vectors(lattice: Lattice, x, box_length):
     """Diagonal vectors a = x1 - x2, b = x4 - x3 of every element, minimum image in x."""
     e = lattice.elements
-    a = x[e[:, 0]] - x[e[:, 1]]
-    b = x[e[:, 3]] - x[e[:, 2]]
-    if lattice.periodic_x:
-        length = lattice.box[0][1] - lattice.box[0][0]
-        for v in (a, b):
-            v[:, 0] -= length * np.round(v[:, 0] / length)
-    return a, b
+    return (_minimum_image(lattice, x[e[:, 0]] - x[e[:, 1]], box_length),
+            _minimum_image(lattice, x[e[:, 3]] - x[e[:, 2]], box_length))
 
 
 def _area_law(lattice: Lattice, A):
@@ -51,23 +53,21 @@ def _area_law(lattice: Lattice, A):
     return energy, dE, d2E
 
 
-def _spring_vectors(lattice: Lattice, x):
-    d = x[lattice.bonds[:, 0]] - x[lattice.bonds[:, 1]]
-    if lattice.periodic_x:
-        length = lattice.box[0][1] - lattice.box[0][0]
-        d[:, 0] -= length * np.round(d[:, 0] / length)
-    return d
+def _spring_vectors(lattice: Lattice, x, box_length):
+    return _minimum_image(lattice, x[lattice.bonds[:, 0]] - x[lattice.bonds[:, 1]], box_length)
 
 
-def energy_and_forces(lattice: Lattice, x):
-    """Total energy and (n, 2) forces of the lattice at positions x (springs + area terms)."""
+def energy_and_forces(lattice: Lattice, x, box_length=None):
+    """Total energy and (n, 2) forces of the lattice at positions x (springs + area terms).
+
+    box_length: current periodic length in x (default: the reference one)."""
     K = lattice.bond_K[lattice.bond_type - 1]
-    d = _spring_vectors(lattice, x)
+    d = _spring_vectors(lattice, x, box_length)
     energy = float(np.sum(K * np.sum(d * d, axis=1)))
     f = np.zeros_like(x, dtype=float)
     np.add.at(f, lattice.bonds[:, 0], -2 * K[:, None] * d)
     np.add.at(f, lattice.bonds[:, 1], 2 * K[:, None] * d)
-    a, b = _element_vectors(lattice, x)
+    a, b = _element_vectors(lattice, x, box_length)
     A = 0.5 * np.einsum("ei,ij,ej->e", a, _R, b)
     e_area, dE, _ = _area_law(lattice, A)
     energy += float(e_area.sum())
@@ -78,7 +78,7 @@ def energy_and_forces(lattice: Lattice, x):
     return energy, f
 
 
-def stiffness_matrix(lattice: Lattice, x) -> sp.csr_matrix:
+def stiffness_matrix(lattice: Lattice, x, box_length=None) -> sp.csr_matrix:
     """Sparse (2n, 2n) Hessian of the lattice energy at positions x; dof 2i+c is atom i, axis c."""
     n = lattice.n_atoms
     rows, cols, vals = [], [], []
@@ -93,7 +93,7 @@ def stiffness_matrix(lattice: Lattice, x) -> sp.csr_matrix:
             vals.append(s * 2 * K)
 
     # area terms: dA/dx per element as an (e, 8) vector over the dofs of its four atoms
-    a, b = _element_vectors(lattice, x)
+    a, b = _element_vectors(lattice, x, box_length)
     A = 0.5 * np.einsum("ei,ij,ej->e", a, _R, b)
     _, dE, d2E = _area_law(lattice, A)
     dA_da, dA_db = 0.5 * b @ _R.T, 0.5 * a @ _R
