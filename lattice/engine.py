@@ -175,15 +175,30 @@ class LatticeSession:
 
     # -- minimisation --------------------------------------------------------------------
     def minimize(self, force_tolerance=None, max_iterations=100000,
-                 max_force_evaluations=None) -> MinimizationStats:
-        """Minimise the energy until the largest force component is below the tolerance."""
+                 max_force_evaluations=None, restarts=5) -> MinimizationStats:
+        """Minimise the energy until the largest force component is below the tolerance.
+
+        CG's line search works on energy differences; on large lattices (~1e5 atoms) these drown
+        in round-off before the forces are small ("linesearch alpha is zero"). A fresh start of
+        the minimiser (new search direction, fresh line search) then still makes progress, so up
+        to `restarts` restarts are made while the largest force keeps falling.
+        """
         ftol = self.force_tolerance if force_tolerance is None else force_tolerance
         max_eval = max_force_evaluations or 10 * max_iterations
-        self.commands(f"minimize 0.0 {ftol:.6g} {max_iterations} {max_eval}")
-        stats = self._last_minimization_stats()
-        self.force_evaluations += stats.force_evaluations
-        # LAMMPS's line search may stop early ("linesearch alpha is zero") at round-off level;
-        # accept only what truly meets the force tolerance.
+        total_iter = total_eval = 0
+        best = np.inf
+        for _ in range(restarts + 1):
+            self.commands(f"minimize 0.0 {ftol:.6g} {max_iterations} {max_eval}")
+            stats = self._last_minimization_stats()
+            total_iter += stats.iterations
+            total_eval += stats.force_evaluations
+            self.force_evaluations += stats.force_evaluations
+            if (stats.max_force <= ftol or not np.isfinite(stats.max_force)
+                    or "alpha is zero" not in stats.stopping_criterion
+                    or stats.max_force >= best):
+                break
+            best = stats.max_force
+        stats.iterations, stats.force_evaluations = total_iter, total_eval
         if not np.isfinite(stats.max_force) or stats.max_force > ftol:
             raise MinimizationFailed(
                 f"minimisation stopped with max force {stats.max_force:.3e} > tolerance {ftol:.1e}",
