@@ -110,7 +110,7 @@ class NewtonOptions:
     """Tolerances and step control (defaults suit the scenes of this project)."""
 
     rtol: float = 1e-10            # residual relative to max(|f_int|, |f_ext|)
-    atol: float | None = None      # default (1e-12 max G + 1e-14 max lam) * (body size)
+    atol: float | None = None      # default (1e-12 max G + 1e-15 max lam) * (body size)
     max_iterations: int = 40
     armijo: float = 1e-4
     max_backtracks: int = 30
@@ -221,7 +221,7 @@ class NewtonSolver:
         # default: a force far below any physical one, but above the round-off floor of the
         # residual, which grows with lam (p = lam ln J carries lam times the error of ln J)
         self.atol = (self.options.atol if self.options.atol is not None
-                     else 1e-12 * float(solid.G.max()) * size + 1e-14 * float(solid.lam.max()) * size)
+                     else 1e-12 * float(solid.G.max()) * size + 1e-15 * float(solid.lam.max()) * size)
         self._S = None
         self._h_min = None
         self._lu_converged, self._lu_state = None, None
@@ -389,15 +389,30 @@ class NewtonSolver:
         rec.accepted = True
         return out
 
-    def _newton(self, state, rec: StepRecord):
+    def _newton(self, state, rec: StepRecord, p_hat=None):
+        """Newton iterations at fixed t from ``state``; returns the converged State.
+
+        Mixed formulation, SQP style: the direction comes from the saddle-point tangent at
+        (u, p_hat), with p_hat a pressure estimate carried along by the Newton updates
+        (p_hat += a dp). Linearising at p*(u) instead would be the Newton step of the reduced
+        energy itself, but p*(u) = lam Proj(ln J) amplifies any volume error by lam, which makes
+        that tangent badly indefinite away from the solution; p_hat stays O(G). Every step must
+        still decrease the (exact, reduced) energy E(u) = Pi(u, p*(u)) + extra terms, and if the
+        SQP model gives no acceptable step, the reduced-energy model (p_hat = p*(u)) is tried.
+        """
         o = self.options
         t = state.t
+        mixed = self.solid.mixed
         z = self.constraints.restrict(state.u)
-        E, R, K, scale = self._evaluate(state)
+        p_hat = state.p.copy() if p_hat is None else p_hat
         lu, mu, n_neg_last = None, 0.0, None
         mu_last = 0.0
         for it in range(o.max_iterations + 1):
-            rnorm = float(np.linalg.norm(R))
+            if mixed:
+                E, R, _, scale = self._evaluate(state, order=1)      # gradient of E(u)
+            else:
+                E, R, K, scale = self._evaluate(state, order=2)
+            rnorm = float(np.linalg.norm(R[:self.n_free_u]))
             rec.residuals.append(rnorm)
             rec.energies.append(E)
             if not np.isfinite(rnorm):
@@ -413,66 +428,94 @@ class NewtonSolver:
                 break
             noise = 1e-11 * (self.solid.energy_magnitude(state.u, state.p) + abs(E))
             accepted = None
-            D = None
-            # shifts tried: 0 first, unless the last iteration needed one (then a tenth of it)
-            first = 0 if mu_last == 0 else max(0, int(round(np.log(mu_last / o.shift_initial)
-                                                           / np.log(o.shift_factor))))
-            for n_shift in range(first, first + o.max_shifts + 1):
-                mu = 0.0 if n_shift == 0 else o.shift_initial * o.shift_factor ** (n_shift - 1)
-                A = K
-                if mu > 0:
-                    if D is None:
-                        d = np.abs(K.diagonal())
-                        d[self.n_free_u:] = 0.0
-                        d[:self.n_free_u] = np.maximum(d[:self.n_free_u], 1e-12 * d[:self.n_free_u].max())
-                        D = sp.diags(d)
-                    A = (K + mu * D).tocsr()
-                try:
-                    lu, n_negative = self._factorize(A)
-                except RuntimeError:          # exactly singular
-                    continue
-                n_neg_last = n_negative
-                if mu > 0 and n_negative is not None and n_negative > 0:
-                    continue                  # a shifted model must be convex: shift more
-                d = self._solve(lu, -R)
-                slope = float(R @ d)
-                if not np.all(np.isfinite(d)) or slope >= 0:
-                    continue
-                dz_c = self._second_order_correction(lu, z, state, d, t)
-                accepted = self._line_search(z, d[:self.n_free_u], dz_c, t, E, slope, rnorm, noise)
+            models = ("sqp", "reduced") if mixed else ("reduced",)
+            for model in models:
+                if mixed:
+                    p_model = p_hat if model == "sqp" else state.p
+                    _, R_model, K, _ = self._evaluate(State(t, state.u, p_model), order=2)
+                else:
+                    p_model, R_model = state.p, R
+                rmodel = float(np.linalg.norm(R_model))
+                D = None
+                # shifts tried: 0 first, unless the last iteration needed one (then a tenth of it)
+                first = 0 if mu_last == 0 else max(0, int(round(np.log(mu_last / o.shift_initial)
+                                                               / np.log(o.shift_factor))))
+                for n_shift in range(first, first + o.max_shifts + 1):
+                    mu = 0.0 if n_shift == 0 else o.shift_initial * o.shift_factor ** (n_shift - 1)
+                    A = K
+                    if mu > 0:
+                        if D is None:
+                            dg = np.abs(K.diagonal())
+                            dg[self.n_free_u:] = 0.0
+                            dg[:self.n_free_u] = np.maximum(dg[:self.n_free_u], 1e-12 * dg[:self.n_free_u].max())
+                            D = sp.diags(dg)
+                        A = (K + mu * D).tocsr()
+                    try:
+                        lu, n_negative = self._factorize(A)
+                    except RuntimeError:          # exactly singular
+                        continue
+                    n_neg_last = n_negative
+                    if mu > 0 and n_negative is not None and n_negative > 0:
+                        continue                  # a shifted model must be convex: shift more
+                    d = self._solve(lu, -R_model)
+                    slope = float(R[:self.n_free_u] @ d[:self.n_free_u])   # dE along du
+                    if not np.all(np.isfinite(d)) or slope >= 0:
+                        continue
+                    dz_c, dp_c = self._second_order_correction(lu, z, p_model, d, t)
+                    accepted = self._line_search(z, d[:self.n_free_u], dz_c, t, E, slope, rnorm, noise,
+                                                 convex=(n_negative == 0), p_model=p_model,
+                                                 dp=d[self.n_free_u:], dp_c=dp_c, rmodel=rmodel)
+                    if accepted is not None:
+                        break
                 if accepted is not None:
                     break
             mu_last = mu / o.shift_factor if accepted is not None and mu > o.shift_initial else 0.0
             if accepted is None:
                 raise _StepFailed(f"no descent step found after {o.max_shifts} shifts (iteration {it})")
-            z, state, alpha = accepted
+            z, state, alpha, p_hat = accepted
             rec.step_lengths.append(alpha)
             rec.shifts.append(mu)
-            E, R, K, scale = self._evaluate(state)
         raise _StepFailed(f"not converged in {o.max_iterations} iterations "
                           f"(|R| = {rec.residuals[-1]:.3e}, target {o.rtol * scale + self.atol:.3e})")
 
-    def _second_order_correction(self, lu, z, state, d, t):
+    def _second_order_correction(self, lu, z, p, d, t):
         """Mixed formulation: the Newton step satisfies the pressure equation
         b(u) - M p = 0 only to first order; its second-order error at u + du is removed by
         one more solve with the same factorisation, A [du_c, dp_c] = -[0, b(u + du) - M (p + dp)]
         (the SQP second-order correction). The line search then follows the arc
         z + a dz + a^2 dz_c, which stays near the stiff incompressibility valley instead of
-        leaving it by O(|du|^2) (an energy cost ~ lam |du|^4 that would force tiny steps)."""
+        leaving it by O(|du|^2) (an energy cost ~ lam |du|^4 that would force tiny steps).
+        Returns (dz_c, dp_c) or (None, None)."""
         if not self.solid.mixed:
-            return None
+            return None, None
         u1 = self.constraints.expand(z + d[:self.n_free_u], t)
         if self.solid.min_jacobian(u1) <= 0:
-            return None
-        p1 = state.p + d[self.n_free_u:]
+            return None, None
+        p1 = p + d[self.n_free_u:]
         rhs = np.zeros_like(d)
         rhs[self.n_free_u:] = -(self.solid.pressure_rhs(u1) - self.solid.pressure_mass() @ p1)
         corr = self._solve(lu, rhs)
-        return corr[:self.n_free_u] if np.all(np.isfinite(corr)) else None
+        if not np.all(np.isfinite(corr)):
+            return None, None
+        return corr[:self.n_free_u], corr[self.n_free_u:]
 
-    def _line_search(self, z, dz, dz_c, t, E0, slope, rnorm0, noise):
+    def _line_search(self, z, dz, dz_c, t, E0, slope, rnorm0, noise, convex=False,
+                     p_model=None, dp=None, dp_c=None, rmodel=None):
+        """Backtracking along z + a dz + a^2 dz_c. Accepted: the Armijo condition on E; in the
+        round-off regime a decrease of |grad E|; and for the full step of a convex model also a
+        10 % decrease of the model's residual even if E rose (the Maratos effect of the stiff
+        incompressibility valley: E's quadratic model is accurate only in a tiny neighbourhood
+        there while Newton's step is right; stability is checked at convergence anyway).
+        Returns (z, state, alpha, p_hat) or None."""
         o = self.options
         tic = time.perf_counter()
+
+        def p_hat_at(alpha, state):
+            if not self.solid.mixed or dp is None:
+                return state.p.copy()
+            p = p_model + alpha * dp
+            return p + alpha**2 * dp_c if dp_c is not None else p
+
         try:
             alpha = 1.0
             roundoff = -slope < noise
@@ -481,13 +524,20 @@ class NewtonSolver:
                 if dz_c is not None:
                     z_trial = z_trial + alpha**2 * dz_c
                 state, E = self._trial(z_trial, t)
+                if state is not None and alpha == 1.0 and convex and not roundoff and \
+                        E > E0 + o.armijo * slope:
+                    ph = p_hat_at(alpha, state)
+                    _, R, _, _ = self._evaluate(State(t, state.u, ph), order=1)
+                    r_ref = rmodel if rmodel is not None else rnorm0
+                    if np.linalg.norm(R) < 0.9 * r_ref:
+                        return z_trial, state, alpha, ph
                 if state is not None:
                     if roundoff:
                         _, R, _, _ = self._evaluate(state, order=1)
-                        if np.linalg.norm(R) < rnorm0:
-                            return z_trial, state, alpha
+                        if np.linalg.norm(R[:self.n_free_u]) < rnorm0:
+                            return z_trial, state, alpha, p_hat_at(alpha, state)
                     elif E <= E0 + o.armijo * alpha * slope:
-                        return z_trial, state, alpha
+                        return z_trial, state, alpha, p_hat_at(alpha, state)
                 # quadratic model of E along d (safeguarded); plain halving if inadmissible
                 if np.isfinite(E) and not roundoff:
                     denom = 2.0 * (E - E0 - slope * alpha)
@@ -533,7 +583,7 @@ class NewtonSolver:
         """Start of the step to t1: the admissible one of lower energy among the tangent
         predictor and the previous free unknowns."""
         z0 = self.constraints.restrict(state.u)
-        candidates = [self._trial(z0, t1)]
+        candidates = [self._trial(z0, t1) + (state.p.copy(),)]
         if self.options.predictor == "tangent" and t1 != state.t:
             dg = self.constraints.prescribed(t1) - self.constraints.prescribed(state.t)
             size = float(np.ptp(self.solid.node_positions, axis=0).max())
@@ -548,11 +598,18 @@ class NewtonSolver:
                 self._lu_converged, self._lu_state = lu, state
                 d = self._solve(lu, -(R0 + (R1 - R0) / eps))
                 if np.all(np.isfinite(d)):
-                    candidates.append(self._trial(z0 + d[:self.n_free_u], t1))
+                    z1 = z0 + d[:self.n_free_u]
+                    p1 = state.p + d[self.n_free_u:]
+                    candidates.append(self._trial(z1, t1) + (p1,))
+                    dz_c, dp_c = self._second_order_correction(lu, z0, state.p, d, t1)
+                    if dz_c is not None:
+                        candidates.append(self._trial(z1 + dz_c, t1) + (p1 + dp_c,))
         admissible = [c for c in candidates if c[0] is not None]
         if not admissible:
             raise _StepFailed("every predictor has J <= 0 at a quadrature point")
-        return min(admissible, key=lambda c: c[1])[0]
+        # the multiplier estimate: from the linearised step (SQP), not lam Proj(ln J)
+        best = min(admissible, key=lambda c: c[1])
+        return best[0], (best[2] if len(best) > 2 else state.p.copy())
 
     def solve(self, t_end=1.0, state: State | None = None, dt=None, keep_states=False,
               callback: Callable[[State], None] | None = None) -> Solution:
@@ -577,8 +634,8 @@ class NewtonSolver:
             rec = StepRecord(t, t1, False)
             steps.append(rec)
             try:
-                start = self._predict(state, t1)
-                new_state = self._newton(start, rec)
+                start, p_hat = self._predict(state, t1)
+                new_state = self._newton(start, rec, p_hat=p_hat)
                 if o.on_unstable == "perturb":
                     new_state = self._leave_unstable(new_state, rec)
             except _StepFailed as exc:

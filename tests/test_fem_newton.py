@@ -33,8 +33,8 @@ def bilayer_solid(formulation, degree=2):
     return Solid(body, mats, formulation=formulation, degree=degree)
 
 
-def uniaxial_solver(lam, stretch, options=None, n=4):
-    solid = Solid(rectangle(1.0, 1.0, n, n), NeoHookean(2.0, lam))
+def uniaxial_solver(lam, stretch, options=None, n=4, formulation="mixed"):
+    solid = Solid(rectangle(1.0, 1.0, n, n), NeoHookean(2.0, lam), formulation=formulation)
     c = Constraints(solid.n_u)
     c.fix(solid.node_dofs(solid.boundary_nodes("left"), 0), 0.0)
     c.fix(solid.node_dofs(solid.boundary_nodes("right"), 0), lambda t: t * (stretch - 1.0))
@@ -80,8 +80,8 @@ def test_residual_and_tangent_are_derivatives_of_the_energy(formulation, degree)
 
 def test_too_large_load_step_is_cut_and_completed():
     # one load step to 40 % compression of a nearly incompressible block (lam/G = 1e5) with
-    # only 3 Newton iterations allowed per step: it fails, is cut, and the path is completed
-    solver = uniaxial_solver(2e5, 0.6, NewtonOptions(max_iterations=3))
+    # only 2 Newton iterations allowed per step: it fails, is cut, and the path is completed
+    solver = uniaxial_solver(2e5, 0.6, NewtonOptions(max_iterations=2))
     sol = solver.solve()
     assert not sol.steps[1].accepted and sol.steps[1].t1 == 1.0
     assert sol.n_cuts >= 1 and sol.state.t == 1.0
@@ -97,7 +97,6 @@ def test_a_step_that_would_invert_elements_is_cut_not_accepted():
     sol = solver.solve(keep_states=True)
     failed = [s for s in sol.steps if not s.accepted]
     assert failed and all("J <= 0" in s.reason for s in failed)
-    assert any(a < 1.0 for s in sol.accepted_steps for a in s.step_lengths)   # line search worked
     for state in sol.states:            # every accepted state is admissible at every q-point
         assert solver.solid.min_jacobian(state.u) > 0
     assert all(s.min_J > 0 for s in sol.accepted_steps)
@@ -105,12 +104,18 @@ def test_a_step_that_would_invert_elements_is_cut_not_accepted():
     assert solver.unstable_directions(sol.state) == 0     # it ends on a stable equilibrium
 
 
-def test_energy_decreases_monotonically_in_every_newton_iteration():
-    solver = uniaxial_solver(2e5, 0.7)
+def test_line_search_decreases_the_energy_of_a_stiff_displacement_only_problem():
+    # displacement-only P2 at lam/G = 1e5: the penalty-like energy valley forces the line
+    # search to backtrack; every accepted iterate lowers the energy and the answer is exact
+    solver = uniaxial_solver(2e5, 0.7, formulation="displacement")
     sol = solver.solve()
+    assert any(a < 1.0 for s in sol.accepted_steps for a in s.step_lengths)
     for step in sol.accepted_steps:
         E = np.array(step.energies)
         assert np.all(np.diff(E) <= 1e-9 * np.abs(E).max())
+    f = solver.internal_force(sol.state)
+    stress = f[solver.solid.node_dofs(solver.solid.boundary_nodes("right"), 0)].sum()
+    assert stress == pytest.approx(uniaxial_plane_strain(2.0, 2e5, 0.7)["nominal_stress"], rel=1e-8)
 
 
 def test_unsolvable_problem_raises_solver_failed_with_the_last_converged_state():
@@ -197,3 +202,16 @@ def test_dead_surface_load_balances_the_internal_force():
     f_int = NewtonSolver(solid, c).internal_force(sol.state)
     free = c.free_dofs
     assert np.allclose(f_int[free], f[free], atol=1e-9 * np.abs(f).max())
+
+
+def test_on_unstable_perturb_continues_on_the_stable_branch():
+    # compressing to stretch 0.5 converges, by symmetry, to the homogeneous state, which is
+    # unstable on this mesh; with on_unstable="perturb" the solver leaves it for a stable one
+    plain = uniaxial_solver(40.0, 0.5)
+    s_plain = plain.solve().state
+    assert plain.unstable_directions(s_plain) >= 1
+    solver = uniaxial_solver(40.0, 0.5, NewtonOptions(on_unstable="perturb", max_iterations=200))
+    sol = solver.solve()
+    assert sum(s.branch_switches for s in sol.accepted_steps) >= 1
+    assert solver.unstable_directions(sol.state) == 0
+    assert solver.total_energy(sol.state) < plain.total_energy(s_plain)

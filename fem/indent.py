@@ -1,0 +1,371 @@
+r"""Indentation and retraction of a rigid adhesive cylinder on a neo-Hookean substrate (paper Sec. 4).
+
+Plane strain, substrate only. Block [0, L] x [0, H]: bottom fixed, sides held in x. The indenter
+(radius ``R``) starts with its lowest point ``initial_gap`` above the surface and moves in
+displacement control; its depth ``d`` (positive down, 0 at the start) is the load parameter
+``t`` of :class:`fem.newton.NewtonSolver`, so the centre is ``c(d) = (x_axis, H + initial_gap + R - d)``.
+The adhesion is the distributed interaction (Ea) of :mod:`fem.adhesion_term`; the total energy
+
+.. math::
+
+    E(u; d) = \Pi(u) + \int_{\Gamma_{top}} \phi\big(|x(X) - c(d)| - R\big)\,dX
+
+is minimised at every depth. The indenter force is its work conjugate,
+``P = dE/dd = -dE_adh/dc_y`` (``P > 0`` compressive, the paper's Eq. 4).
+
+Mirror symmetry (``symmetric=True``): a symmetric indenter on a symmetric block has a symmetric
+equilibrium path, so only x in [0, L/2] is meshed with u_x = 0 on the axis x = 0 (exact, unless a
+symmetry-breaking bifurcation occurred, which the full model would show); energies and forces are
+doubled.
+
+Depth steps (:class:`DepthSteps`): a step is rejected and halved (down to ``min``) while the
+force or the adhesion energy changes by more than its tolerance, and grows after easy steps, so
+the steps are small where the force changes fast. Pull-in (approach) and pull-off (retraction)
+are instabilities: at the depth where the current branch ends, the energy-descent Newton lands
+on the other branch. A change above tolerance that persists at the smallest step is such a snap;
+it is accepted and marked (``jump``), and the path goes on.
+
+The FEM knows nothing about the contact half-width definition: :func:`indent` returns the
+surface (current x and gap of the surface nodes) at every step, and evaluates
+``contact_half_width(x, gap, equilibrium_gap, x_axis)`` if the caller passes one.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .adhesion_term import CylinderAdhesion
+from .constraints import Constraints
+from .export import write_vtu
+from .material import NeoHookean
+from .mesh import graded_rectangle
+from .newton import NewtonOptions, NewtonSolver, SolverFailed
+from .solid import Solid
+
+__all__ = ["IndentationMesh", "DepthSteps", "IndentationFailed", "indentation_problem", "indent"]
+
+
+@dataclass
+class IndentationMesh:
+    """Graded mesh: ``contact_size`` (x spacing and first row height) for |x - x_axis| below
+    ``contact_zone`` (default :meth:`default_contact_zone`), growing by ``growth`` to
+    ``surface_size`` along the surface and to ``bulk_size`` (default H/8) with depth."""
+
+    contact_size: float = 0.5
+    contact_zone: float | None = None
+    surface_size: float = 10.0
+    bulk_size: float | None = None
+    growth: float = 1.25
+    n_quadrature: int = 6           # Gauss points per surface facet for the adhesion integral
+
+    @staticmethod
+    def default_contact_zone(R):
+        """0.3 R + 20: covers 1.5 x the largest contact half-width of the runs in this project
+        (R = 20-400, depths to a compressive force of about the pull-off magnitude)."""
+        return 0.3 * R + 20.0
+
+
+@dataclass
+class DepthSteps:
+    """Adaptive depth increments (length units).
+
+    A step is rejected (and cut, down to ``min``) when the indenter force changes by more than
+    ``max_force_change`` or the adhesion energy by more than ``max_energy_change``; after a
+    step with less than half of either it grows by ``grow`` (up to ``max``). Defaults:
+    ``max_force_change = 0.05 F0`` with the force scale ``F0 = (G gamma^2 R)^(1/3)`` of an
+    adhesive cylinder, ``max_energy_change = 2 gamma`` (about one length unit of adhered
+    surface per contact edge). ``jump_force`` (default ``max_force_change``): force change at a
+    step of size ``min`` above which the step is marked as a jump. ``adaptive=False``: fixed
+    steps of ``initial`` (nothing is rejected; jumps are still marked).
+    """
+
+    initial: float = 0.25
+    min: float = 0.005
+    max: float = 1.0
+    max_force_change: float | None = None
+    max_energy_change: float | None = None
+    jump_force: float | None = None
+    grow: float = 1.5
+    adaptive: bool = True
+    max_steps: int = 5000
+
+
+class IndentationFailed(RuntimeError):
+    """The path could not be followed; ``result`` holds everything up to the last converged step."""
+
+    def __init__(self, message, result):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass
+class IndentationProblem:
+    """The assembled pieces: body, constraints, adhesion term, solver, indenter geometry."""
+
+    solid: Solid
+    constraints: Constraints
+    adhesion: CylinderAdhesion
+    solver: NewtonSolver
+    x_axis: float
+    symmetry_factor: float           # 2 for the half model, 1 for the full one
+    contact_zone: float
+    initial_gap: float
+    R: float
+
+
+def indentation_problem(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, symmetric=True,
+                        mesh: IndentationMesh | None = None, formulation="mixed",
+                        newton_options: NewtonOptions | None = None, gap_function=None):
+    """Build the discretised indentation problem (see the module docstring)."""
+    mesh = mesh or IndentationMesh()
+    for name, value in (("G", G), ("lam", lam), ("R", R), ("L", L), ("H", H), ("initial_gap", initial_gap)):
+        if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    zone = mesh.default_contact_zone(R) if mesh.contact_zone is None else float(mesh.contact_zone)
+    width = 0.5 * L if symmetric else float(L)
+    x_axis = 0.0 if symmetric else 0.5 * L
+    zone = min(zone, width if symmetric else 0.5 * L)
+    contact = (0.0, zone) if symmetric else (x_axis - zone, x_axis + zone)
+    surface_size = min(mesh.surface_size, width, H)
+    contact_size = min(mesh.contact_size, surface_size)
+    bulk_size = H / 8 if mesh.bulk_size is None else mesh.bulk_size
+    body = graded_rectangle(width, H, surface_size=surface_size, contact_zone=contact,
+                            contact_size=contact_size, growth=mesh.growth,
+                            bulk_size=max(bulk_size, surface_size))
+    solid = Solid(body, NeoHookean(G, lam), formulation=formulation)
+    c = Constraints(solid.n_u)
+    bottom = solid.boundary_nodes("bottom")
+    sides = np.setdiff1d(np.concatenate([solid.boundary_nodes("left"), solid.boundary_nodes("right")]), bottom)
+    c.fix(solid.node_dofs(bottom), 0.0)
+    c.fix(solid.node_dofs(sides, 0), 0.0)          # sides held in x; on the axis this is the mirror condition
+    top_of_indenter = H + initial_gap + R
+
+    def center(depth):
+        return np.array([x_axis, top_of_indenter - depth])
+
+    adhesion = CylinderAdhesion(solid, law, R, center, n_quadrature=mesh.n_quadrature,
+                                gap_function=gap_function)
+    options = newton_options or NewtonOptions(max_iterations=60, dt_max=np.inf, dt_initial=np.inf)
+    solver = NewtonSolver(solid, c, terms=[adhesion], options=options)
+    return IndentationProblem(solid, c, adhesion, solver, x_axis, 2.0 if symmetric else 1.0, zone,
+                              float(initial_gap), float(R))
+
+
+@dataclass
+class _Step:
+    depth: float
+    force: float
+    adhesion_energy: float
+    phase: str
+    jump: bool
+    newton_iterations: int
+    min_J: float
+    unstable_directions: int | None
+    contact_radius: float | None
+    surface: dict = field(repr=False)
+
+
+def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0, max_force=None,
+           retract_to=None, symmetric=True, mesh: IndentationMesh | None = None,
+           steps: DepthSteps | None = None, formulation="mixed",
+           newton_options: NewtonOptions | None = None, contact_half_width: Callable | None = None,
+           gap_function=None, progress: Callable[[dict], None] | None = None, vtu_dir=None,
+           keep_surfaces=True):
+    """Indent to ``max_depth`` (or until the force reaches ``max_force``), then retract until the
+    indenter has pulled off (a jump on retraction after which the force is below 5 % of the most
+    tensile one), or down to depth ``retract_to`` if given.
+
+    ``law``: adhesion law object (``evaluate(g)`` or ``energy/traction/stiffness``, ``gamma``,
+    ``equilibrium_gap``, ``rc``). ``contact_half_width(x, gap, equilibrium_gap, x_axis)``: the
+    contact definition to report with (optional). ``vtu_dir``: VTU snapshots at the start, before
+    and after every jump, at the deepest point and at pull-off.
+
+    Returns a dict: ``curve`` (lists ``depth``, ``force``, ``adhesion_energy``, ``contact_radius``,
+    ``phase``, ``jump``, ``newton_iterations``, ``min_J``), ``surfaces`` (per step: surface node
+    ``X``, current ``x``, ``y`` and ``gap``), ``jumps`` (phase, depth, force before/after),
+    ``pull_off_force`` (magnitude of the most tensile force on retraction),
+    ``pull_off_depth``, ``pull_off_contact_radius``, ``pull_in_depth``, ``pull_in_force`` (force
+    just before the approach jump), ``approach_min_force``, ``max_force``, ``x_axis``,
+    ``mesh`` info, ``wall_time_s``, ``timings``, ``rejected_steps``, ``parameters``.
+    Raises :class:`IndentationFailed` (with the partial result) if a depth cannot be reached even
+    at the smallest step.
+    """
+    tic = time.perf_counter()
+    steps = steps or DepthSteps()
+    gamma = float(getattr(law, "gamma", np.nan))
+    force_scale = (G * gamma**2 * R) ** (1.0 / 3.0) if np.isfinite(gamma) and gamma > 0 else 1.0
+    dP_max = steps.max_force_change if steps.max_force_change is not None else 0.05 * force_scale
+    dE_max = (steps.max_energy_change if steps.max_energy_change is not None
+              else (2.0 * gamma if np.isfinite(gamma) and gamma > 0 else np.inf))
+    jump_force = steps.jump_force if steps.jump_force is not None else dP_max
+    if not (0 < steps.min <= steps.initial <= steps.max):
+        raise ValueError(f"need 0 < min <= initial <= max for the depth steps, got {steps!r}")
+    if not (np.isfinite(max_depth) and max_depth > 0):
+        raise ValueError(f"max_depth must be a positive finite number, got {max_depth!r}")
+
+    problem = indentation_problem(G, lam, R, law, L, H, initial_gap=initial_gap, symmetric=symmetric,
+                                  mesh=mesh, formulation=formulation, newton_options=newton_options,
+                                  gap_function=gap_function)
+    solid, solver, term, k = problem.solid, problem.solver, problem.adhesion, problem.symmetry_factor
+    g_eq = getattr(law, "equilibrium_gap", None)
+    vtu_dir = Path(vtu_dir) if vtu_dir is not None else None
+    if vtu_dir is not None:
+        vtu_dir.mkdir(parents=True, exist_ok=True)
+    snapshots = []
+
+    def snapshot(name, state):
+        if vtu_dir is not None:
+            path = vtu_dir / f"{len(snapshots):02d}-{name}-depth{state.t:+.3f}.vtu"
+            write_vtu(path, solid, state.u, state.p)
+            snapshots.append(str(path))
+
+    def measure(state, phase, jump, rec_iterations, min_J, unstable):
+        surf = term.surface(state.u, state.t)
+        a = None
+        if contact_half_width is not None and g_eq is not None:
+            a = float(contact_half_width(surf["x"][:, 0], surf["gap"], g_eq, problem.x_axis))
+        return _Step(depth=float(state.t), force=k * float(term.indenter_force(state.u, state.t)[1]),
+                     adhesion_energy=k * term.energy(state.u, state.t), phase=phase, jump=bool(jump),
+                     newton_iterations=int(rec_iterations), min_J=float(min_J),
+                     unstable_directions=unstable, contact_radius=a,
+                     surface={"X": surf["X"], "x": surf["x"][:, 0], "y": surf["x"][:, 1], "gap": surf["gap"]})
+
+    state = solver.equilibrate(solver.initial_state(0.0))
+    history = [measure(state, "approach", False, 0, solid.min_jacobian(state.u), None)]
+    snapshot("start", state)
+    rejected = 0
+    jumps = []
+    best_pull_off = None          # (force, state) most tensile on retraction
+
+    def result(complete, message=""):
+        return _result(history, jumps, problem, solver, tic, rejected, snapshots, complete, message,
+                       keep_surfaces, dict(G=G, lam=lam, R=R, L=L, H=H, initial_gap=initial_gap,
+                                           max_depth=max_depth, max_force=max_force,
+                                           retract_to=retract_to, symmetric=symmetric,
+                                           formulation=formulation, mesh=asdict(mesh or IndentationMesh()),
+                                           steps=asdict(steps), max_force_change=dP_max,
+                                           max_energy_change=dE_max, jump_force=jump_force,
+                                           gamma=gamma))
+
+    h = steps.initial
+    for phase, direction in (("approach", 1.0), ("retraction", -1.0)):
+        while True:
+            last = history[-1]
+            if phase == "approach":
+                if last.depth >= max_depth - 1e-12 or (max_force is not None and last.force >= max_force):
+                    break
+                target = max_depth
+            else:
+                if retract_to is not None and last.depth <= retract_to + 1e-12:
+                    break
+                if retract_to is None and _detached(history):
+                    break
+                target = retract_to if retract_to is not None else -np.inf
+            if len(history) > steps.max_steps:
+                raise IndentationFailed(f"more than {steps.max_steps} depth steps", result(False, "max_steps"))
+            h_try = min(h, abs(target - last.depth))
+            d1 = last.depth + direction * h_try
+            try:
+                sol = solver.solve(t_end=d1, state=state, dt=h_try)
+            except SolverFailed as exc:
+                if steps.adaptive and h_try > steps.min * (1 + 1e-9):
+                    rejected += 1
+                    h = max(0.5 * h_try, steps.min)
+                    continue
+                raise IndentationFailed(f"{phase}: no equilibrium at depth {d1:.6g} even with the "
+                                        f"smallest step ({h_try:.3g}): {exc}", result(False, str(exc))) from None
+            new_state = sol.state
+            accepted_recs = sol.accepted_steps
+            iters = sum(r.iterations for r in accepted_recs)
+            min_J = min(r.min_J for r in accepted_recs)
+            unstable = accepted_recs[-1].unstable_directions
+            step = measure(new_state, phase, False, iters, min_J, unstable)
+            change = max(abs(step.force - last.force) / dP_max,
+                         abs(step.adhesion_energy - last.adhesion_energy) / dE_max)
+            at_min = h_try <= steps.min * (1 + 1e-9)
+            if steps.adaptive and change > 1.0 and not at_min:
+                rejected += 1
+                h = max(h_try * max(0.125, min(0.5, 0.7 / change)), steps.min)
+                continue
+            step.jump = abs(step.force - last.force) > jump_force and (at_min or not steps.adaptive)
+            if step.jump:
+                jumps.append(dict(phase=phase, depth=step.depth, depth_before=last.depth,
+                                  force_before=last.force, force_after=step.force,
+                                  adhesion_energy_before=last.adhesion_energy,
+                                  adhesion_energy_after=step.adhesion_energy))
+                snapshot(f"{phase}-before-jump", state)
+                snapshot(f"{phase}-after-jump", new_state)
+            history.append(step)
+            state = new_state
+            if phase == "retraction" and (best_pull_off is None or step.force < best_pull_off[0]):
+                best_pull_off = (step.force, state)
+            if progress is not None:
+                progress(dict(phase=phase, depth=step.depth, force=step.force,
+                              contact_radius=step.contact_radius, jump=step.jump, step=h_try,
+                              newton_iterations=iters, wall_time_s=time.perf_counter() - tic))
+            if change < 0.5 or not steps.adaptive:
+                h = min(h_try * (steps.grow if steps.adaptive else 1.0), steps.max)
+            else:
+                h = h_try
+        if phase == "approach":
+            snapshot("deepest", state)
+            h = steps.initial
+    if best_pull_off is not None:
+        snapshot("pull-off", best_pull_off[1])
+    return result(True)
+
+
+def _detached(history):
+    """Pulled off: a jump on retraction, after which |P| is below 5 % of the most tensile force."""
+    retraction = [s for s in history if s.phase == "retraction"]
+    if not any(s.jump for s in retraction):
+        return False
+    most_tensile = min(s.force for s in retraction)
+    return abs(retraction[-1].force) < 0.05 * abs(most_tensile)
+
+
+def _result(history, jumps, problem, solver, tic, rejected, snapshots, complete, message,
+            keep_surfaces, parameters):
+    curve = {name: [getattr(s, name) for s in history]
+             for name in ("depth", "force", "adhesion_energy", "contact_radius", "phase", "jump",
+                          "newton_iterations", "min_J", "unstable_directions")}
+    out = {"curve": curve, "jumps": jumps, "complete": complete, "message": message}
+    retraction = [s for s in history if s.phase == "retraction"]
+    approach = [s for s in history if s.phase == "approach"]
+    if retraction:
+        po = min(retraction, key=lambda s: s.force)
+        out.update(pull_off_force=-po.force if po.force < 0 else 0.0, pull_off_depth=po.depth,
+                   pull_off_contact_radius=po.contact_radius)
+    else:
+        out.update(pull_off_force=None, pull_off_depth=None, pull_off_contact_radius=None)
+    approach_jumps = [j for j in jumps if j["phase"] == "approach"]
+    out["pull_in_depth"] = approach_jumps[0]["depth_before"] if approach_jumps else None
+    out["pull_in_force"] = approach_jumps[0]["force_before"] if approach_jumps else None
+    out["approach_min_force"] = min(s.force for s in approach)
+    out["max_force"] = max(s.force for s in history)
+    out["max_contact_radius"] = (max(s.contact_radius for s in history)
+                                 if history[0].contact_radius is not None else None)
+    out["refined_zone_exceeded"] = (out["max_contact_radius"] is not None
+                                    and out["max_contact_radius"] > problem.contact_zone / 1.5)
+    if keep_surfaces:
+        out["surfaces"] = [s.surface for s in history]
+    out["x_axis"] = problem.x_axis
+    out["min_J"] = min(s.min_J for s in history)
+    out["unstable_steps"] = sum(1 for s in history if s.unstable_directions)
+    solid = problem.solid
+    out["mesh"] = dict(n_elements=solid.body.n_elements, n_unknowns=solver.n_unknowns,
+                       contact_zone=problem.contact_zone,
+                       min_surface_facet=float(problem.adhesion.weights.sum(axis=1).min()))
+    out["rejected_steps"] = rejected
+    out["accepted_steps"] = len(history) - 1
+    out["newton_iterations_total"] = int(sum(s.newton_iterations for s in history))
+    out["timings"] = dict(solver.timings)
+    out["snapshots"] = snapshots
+    out["wall_time_s"] = time.perf_counter() - tic
+    out["parameters"] = parameters
+    return out
