@@ -1,0 +1,574 @@
+r"""Indentation and retraction of a rigid adhesive cylinder on the lattice, in LAMMPS (paper Sec. 4).
+
+Scene (PHYSICS.md, "Adhesion" and "Scene 2"). A substrate block of L x H square elements
+(G, lam; atom type 1), bottom row held in x and y, left and right columns held in x (the
+paper's "symmetry" sides). The indenter is one layer of particles spaced 1 along a circle of
+radius R (type 2, `builders.indenter_arc`), lowest particle on the lattice column x = L/2 (the
+published registry), initially ``initial_gap`` above the surface row y = H. Only the part of the
+arc that can ever come within rc of the solid is kept (see `interacting_reach`).
+
+Interaction: ``pair_style lj/cut rc`` with ``pair_coeff 1 2 eps sigma`` only; solid-solid and
+indenter-indenter pairs are excluded from the neighbour lists (``neigh_modify exclude type 1 1``,
+``exclude type 2 2``; bonded pairs are type 1-1, so ``special_bonds`` does not matter), and only the
+top rows of the solid plus the indenter enter the pair neighbour lists at all
+(``neigh_modify include``), which makes the pair cost negligible next to the bonds.
+``pair_modify shift yes`` changes the reported energy only (forces are the paper's): lj/cut's
+energy jumps by V(rc) when a pair crosses the cutoff, and those jumps stall CG's line search
+("linesearch alpha is zero"); the shifted energy is the potential of LAMMPS's forces
+(`fem_vs_lattice.adhesion`, Eq. A1).
+
+Loading: the indenter is rigid, moved in displacement control by ``displace_atoms`` and held with
+``fix setforce 0 0 0``, whose vector is the force the solid exerts on it (read as the published
+scripts read it). ``depth`` d is the indenter's displacement from the start, positive down; its
+centre is (L/2, H + initial_gap + R - d). The contact force is
+
+.. math::  P = f_y(\text{solid on indenter}),\qquad P > 0 \text{ compressive (paper Eq. 4)}.
+
+At every depth the energy is minimised by LAMMPS (CG, tolerance on the largest force component);
+a CG run that stalls is restarted, then finished by FIRE; no unconverged state is accepted. The
+start guess of the solid is extrapolated linearly from the last two equilibria of the same
+branch (the minimiser then only removes the O(h^2) error); after a jump it is the last state.
+
+Depth steps (`DepthSteps`): a step is rejected and cut (down to ``min``) while the force changes
+by more than ``max_force_change`` or leaves its linear extrapolation along the branch by more
+than ``max_force_deviation``; it grows after easy steps. A step of the smallest size that still
+fails is a discontinuity the minimiser resolved by descending to another branch: it is marked
+as a jump. On approach the first jump is the pull-in (a sudden attraction), on retraction the
+pull-off is the jump that loses the tensile force; the others are the lattice's contact edge
+snapping by one site ("trapping", strong for small R).
+
+The lattice knows nothing about the contact half-width: `indent` returns the surface row at
+every step, and evaluates the caller's ``contact_half_width`` with the caller's ``gap_function``
+(the comparison layer's shared definitions) if given.
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from typing import Callable
+
+import numpy as np
+
+from .builders import Lattice, Material, block, indenter_arc
+from .engine import LatticeSession, MinimizationFailed
+
+__all__ = ["DepthSteps", "IndentationFailed", "IndentationLattice", "indentation_lattice",
+           "interacting_reach", "IndentationSession", "indent"]
+
+#: The smallest indenter radius accepted: a circle of particles spaced 1 needs R >= 2 to have
+#: more than a handful of particles within the interaction range of a lattice site.
+MIN_RADIUS = 2.0
+
+#: LAMMPS metal units: pressure*volume (bar A^3) per energy unit (eV), to read `compute stress/atom`.
+NKTV2P_METAL = 1.6021765e6
+
+
+@dataclass
+class DepthSteps:
+    """Adaptive depth increments (length units).
+
+    A step is rejected (and cut, down to ``min``) when the indenter force changes by more than
+    ``max_force_change`` or departs by more than ``max_force_deviation`` from its linear
+    extrapolation along the current branch (so steps are long where P(d) is straight and short
+    where it bends or jumps); after a step with less than half of both it grows by ``grow`` (up
+    to ``max``). A step of size ``min`` that still fails is an unresolved discontinuity: it is
+    accepted and marked as a jump. ``max_force_deviation=None`` leaves only the force-change
+    rule of `fem.indent.DepthSteps`. ``adaptive=False``: fixed steps of ``initial`` (the paper's
+    protocol is ``initial=0.05, adaptive=False``); jumps are then marked where the force changes
+    by more than ``max_force_change`` in one step.
+    """
+
+    initial: float = 0.25
+    min: float = 0.01
+    max: float = 0.5
+    max_force_change: float = 2.0
+    max_force_deviation: float | None = 0.1
+    grow: float = 1.5
+    adaptive: bool = True
+    max_steps: int = 2000
+
+
+class IndentationFailed(RuntimeError):
+    """The path could not be followed; ``result`` holds everything up to the last accepted step."""
+
+    def __init__(self, message, result):
+        super().__init__(message)
+        self.result = result
+
+
+def _positive(name, value):
+    if not (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value)
+            and value > 0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return float(value)
+
+
+def _whole(name, value, minimum):
+    if not (isinstance(value, (int, float, np.integer, np.floating)) and value == int(value)
+            and value >= minimum):
+        raise ValueError(f"{name} must be a whole number of lattice spacings >= {minimum}, "
+                         f"got {value!r}")
+    return int(value)
+
+
+def interacting_reach(rc, initial_gap, max_depth, margin=3.0):
+    """Height above its lowest point up to which the indenter arc is kept.
+
+    At the deepest point the lowest particle is ``max_depth - initial_gap`` below the undeformed
+    surface y = H; the solid never rises more than ``margin`` above H away from the indenter, so
+    particles higher than rc above that level never interact. (The published scripts keep 50.)
+    The run checks at every step that no solid atom came within rc of the dropped part.
+    """
+    return rc + max(0.0, max_depth - initial_gap) + margin
+
+
+@dataclass
+class IndentationLattice:
+    """Solid block plus indenter particles as one `Lattice` (indenter atoms last, type 2)."""
+
+    lattice: Lattice
+    n_solid: int
+    indenter: np.ndarray         # zero-based atom indices of the indenter
+    surface: np.ndarray          # zero-based indices of the top row, ordered along x
+    x_axis: float
+    arc_top: float               # height of the highest kept particle above the lowest one
+    box: tuple
+
+
+def indentation_lattice(G, lam, R, L, H, *, initial_gap=6.0, reach, interacting_rows):
+    """Build the block and the kept arc; groups: bottom, left, right, top, indenter, interacting."""
+    solid = block(L, H, Material(G, lam))
+    x_axis = 0.5 * L
+    arc = indenter_arc(R, (x_axis, H + initial_gap + R), reach)
+    n0 = solid.n_atoms
+    positions = np.vstack([solid.positions, arc])
+    atom_type = np.concatenate([solid.atom_type, np.full(len(arc), 2)])
+    groups = dict(solid.groups)
+    indenter = np.arange(n0, n0 + len(arc))
+    groups["indenter"] = indenter
+    near_surface = np.flatnonzero(solid.positions[:, 1] >= H - interacting_rows)
+    groups["interacting"] = np.concatenate([near_surface, indenter])
+    top = solid.groups["top"]
+    surface = top[np.argsort(solid.positions[top, 0])]
+    lattice = Lattice(positions=positions, atom_type=atom_type, bonds=solid.bonds,
+                      bond_type=solid.bond_type, bond_K=solid.bond_K, elements=solid.elements,
+                      element_type=solid.element_type, materials=solid.materials,
+                      box=solid.box, periodic_x=False, groups=groups)
+    arc_top = float(arc[:, 1].max() - arc[:, 1].min())
+    box = ((0.0, float(L)), (0.0, float(H + initial_gap + arc_top + 1.0)))
+    return IndentationLattice(lattice, n0, indenter, surface, x_axis, arc_top, box)
+
+
+class IndentationSession:
+    """One LAMMPS session with the block and the rigid indenter, moved by depth."""
+
+    def __init__(self, G, lam, R, eps, sigma, rc, L, H, *, initial_gap=6.0, max_depth=12.0,
+                 force_tolerance=1e-6, neighbor_skin=1.0, workdir=None):
+        self.G, self.lam = _positive("G", G), _positive("lam", lam)
+        self.R = _positive("R", R)
+        self.eps, self.sigma, self.rc = (_positive("eps", eps), _positive("sigma", sigma),
+                                         _positive("rc", rc))
+        self.L, self.H = _whole("L", L, 2), _whole("H", H, 2)
+        self.initial_gap = _positive("initial_gap", initial_gap)
+        self.max_depth = _positive("max_depth", max_depth)
+        if self.L % 2:
+            raise ValueError(f"L must be even so that the indenter's axis x = L/2 is a lattice "
+                             f"column (the published registry), got L = {self.L}")
+        if self.R < MIN_RADIUS:
+            raise ValueError(f"indenter radius R = {self.R:g} is too small for the lattice: "
+                             f"need R >= {MIN_RADIUS:g} lattice spacings")
+        if not self.rc > self.sigma:
+            raise ValueError(f"cutoff rc = {self.rc:g} must exceed sigma = {self.sigma:g}")
+        penetration = self.max_depth - self.initial_gap
+        if penetration > 0.1 * self.H:
+            raise ValueError(
+                f"H = {self.H} is too small for the depth: the indenter would go "
+                f"{penetration:g} below the surface; need H >= 10 x (max_depth - initial_gap) "
+                f"= {10 * penetration:g}")
+        if self.H < 2 * self.rc:
+            raise ValueError(f"H = {self.H} must be at least 2 rc = {2 * self.rc:g}")
+        self.reach = interacting_reach(self.rc, self.initial_gap, self.max_depth)
+        half_width = math.sqrt(max(0.0, 2.0 * self.R * min(self.reach, self.R)
+                                   - min(self.reach, self.R) ** 2))
+        if self.reach >= self.R:
+            half_width = self.R
+        if half_width + self.rc > 0.5 * self.L:
+            raise ValueError(
+                f"the indenter arc (R = {self.R:g}, half-width {half_width:.1f} of the part that "
+                f"can interact) does not fit the block: need L >= 2 (half-width + rc) = "
+                f"{2 * (half_width + self.rc):.0f}, got L = {self.L}")
+        self.force_tolerance = _positive("force_tolerance", force_tolerance)
+        # rows that can come within rc + skin of the indenter (the surface under it may be
+        # compressed, never by half)
+        self.skin = _positive("neighbor_skin", neighbor_skin)
+        rows = int(math.ceil(2.0 * (self.rc + self.skin)))
+        self.model = indentation_lattice(self.G, self.lam, self.R, self.L, self.H,
+                                         initial_gap=self.initial_gap, reach=self.reach,
+                                         interacting_rows=rows)
+        m = self.model
+        self.session = LatticeSession(
+            m.lattice, box=m.box, workdir=workdir, min_style="cg",
+            force_tolerance=self.force_tolerance,
+            extra_setup=[f"pair_style lj/cut {self.rc:.15g}"])
+        s = self.session
+        s.commands(
+            # every pair needs coefficients; only 1-2 pairs are ever in a neighbour list
+            f"pair_coeff * * 0.0 {self.sigma:.15g}",
+            f"pair_coeff 1 2 {self.eps:.15g} {self.sigma:.15g}",
+            "pair_modify shift yes",
+            f"neighbor {self.skin:.15g} bin",
+            "neigh_modify exclude type 1 1 exclude type 2 2",
+            "atom_modify first interacting",
+            "neigh_modify include interacting",
+            "timestep 0.003",  # for FIRE only (metal units, masses 1: ~0.3 of the natural unit)
+        )
+        s.hold("bottom", x=True, y=True)
+        s.hold("left", x=True, y=False)
+        s.hold("right", x=True, y=False)
+        self.indenter_fix = s.hold("indenter", x=True, y=True)
+        self.solid = np.arange(m.n_solid)
+        self.indenter0 = m.lattice.positions[m.indenter].copy()
+        self._lowest = int(np.argmin(self.indenter0[:, 1]))
+        self._extra_evaluations = 0   # run 0 after scattering positions, dumps
+        self._stress_compute = False
+
+    # -- state --------------------------------------------------------------------------
+    @property
+    def atoms(self):
+        return self.model.lattice.n_atoms
+
+    def positions(self):
+        return self.session.positions()
+
+    @property
+    def force_evaluations(self):
+        """All force evaluations so far: minimisers plus single evaluations."""
+        return self.session.force_evaluations + self._extra_evaluations
+
+    def set_positions(self, x):
+        self.session.set_positions(x)
+        self._extra_evaluations += 1
+
+    def depth(self, x=None):
+        x = self.positions() if x is None else x
+        return float(self.indenter0[self._lowest, 1] - x[self.model.indenter[self._lowest], 1])
+
+    def center(self, depth):
+        return np.array([self.model.x_axis, self.H + self.initial_gap + self.R - depth])
+
+    def force(self):
+        """(fx, fy) the solid exerts on the indenter at the last force evaluation."""
+        return self.session.held_force(self.indenter_fix)
+
+    def move_indenter(self, dy):
+        self.session.commands(f"displace_atoms indenter move 0.0 {dy:.17g} 0.0 units box")
+
+    def relax(self, max_restarts=3):
+        """Minimise to the force tolerance: CG, restarted if it stalls, finished by FIRE.
+        Returns (force evaluations, iterations, max force, minimiser used)."""
+        s = self.session
+        evals = iters = 0
+        used = "cg"
+        for attempt in range(max_restarts + 2):
+            fire = attempt == max_restarts + 1
+            if fire:
+                s.commands("min_style fire")
+                used = "cg+fire"
+            try:
+                stats = s.minimize(max_iterations=200000)
+                evals += stats.force_evaluations
+                iters += stats.iterations
+                return evals, iters, stats.max_force, used
+            except MinimizationFailed as exc:
+                evals += exc.stats.force_evaluations
+                iters += exc.stats.iterations
+                last = exc
+            finally:
+                if fire:
+                    s.commands("min_style cg")
+        raise last
+
+    def solid_top(self, x):
+        return float(x[self.solid, 1].max())
+
+    # -- output -------------------------------------------------------------------------
+    def write_dump(self, path, label=""):
+        """Append a frame (id type x y fx fy sxx syy sxy) to a LAMMPS text dump (OVITO reads it).
+
+        s?? is `compute stress/atom` (virial stress times volume, bar A^3 in metal units);
+        sigma = s / (NKTV2P_METAL x atom area), tensile positive; the paper colours by it.
+        """
+        s = self.session
+        if not self._stress_compute:
+            s.commands("compute fvl_stress all stress/atom NULL",
+                       "compute fvl_stress_sum all reduce sum c_fvl_stress[2]")
+            self._stress_compute = True
+        # a thermo output that needs the per-atom virial makes LAMMPS tally it in this run 0
+        s.commands("thermo_style custom step pe fmax fnorm c_fvl_stress_sum", "run 0 post no",
+                   f"write_dump all custom {path} id type x y fx fy c_fvl_stress[1] "
+                   f"c_fvl_stress[2] c_fvl_stress[4] modify sort id append yes",
+                   "thermo_style custom step pe fmax fnorm")
+        self._extra_evaluations += 1
+
+    def close(self):
+        self.session.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *,
+           initial_gap=6.0, max_depth=9.0, max_force=None, retract_to=None,
+           steps: DepthSteps | None = None, force_tolerance=1e-6, neighbor_skin=1.0,
+           extrapolate=True, contact_half_width: Callable | None = None,
+           gap_function: Callable | None = None, equilibrium_gap: float | None = None,
+           progress: Callable[[dict], None] | None = None, dump_path=None,
+           keep_surfaces=True, workdir=None) -> dict:
+    """Indent to ``max_depth`` (or until P reaches ``max_force``), then retract until the
+    indenter has pulled off (a jump on retraction after which |P| is below 5 % of the most
+    tensile force; at the latest back at the start, depth 0), or to ``retract_to`` if given.
+
+    ``contact_half_width(x, gap, equilibrium_gap, x_axis)``, ``gap_function(points, center, R)
+    -> (gap, ...)`` and ``equilibrium_gap``: the shared contact definition, evaluated at every
+    step if all three are given. ``dump_path``: a LAMMPS dump (one frame each) at the start,
+    before and after every jump, at the deepest point and at the most tensile retraction state.
+    ``progress(dict)`` is called after every accepted step.
+
+    Returns a dict: ``curve`` (lists ``depth``, ``force``, ``phase``, ``jump``, ``step``,
+    ``force_evaluations``, ``iterations``, ``minimizer``, ``max_residual``, ``contact_radius``,
+    ``indenter_center``, ``wall_time_s``), ``surfaces`` (per step: reference ``X``, current ``x``,
+    ``y`` of the top row, ordered along x), ``jumps`` (``kind`` pull-in/pull-off/jump, phase,
+    depths and forces before/after), ``pull_off_force`` (magnitude of the most tensile force on
+    retraction), ``pull_off_depth``, ``pull_off_index``, ``pull_off_contact_radius``,
+    ``pull_in_depth``, ``pull_in_force`` (just before the approach jump), ``max_force``,
+    ``x_axis``, ``atoms``, ``solid_atoms``, ``indenter_atoms``, ``force_evaluations_total``,
+    ``rejected_steps``, ``rejected_force_evaluations``, ``accepted_steps``, ``travel``,
+    ``wall_time_s``, ``complete``, ``parameters``.
+    Raises `IndentationFailed` (with the partial result) if a depth cannot be reached.
+    """
+    tic = time.perf_counter()
+    steps = steps or DepthSteps()
+    if not (0 < steps.min <= steps.initial <= steps.max):
+        raise ValueError(f"need 0 < min <= initial <= max for the depth steps, got {steps!r}")
+    _positive("max_force_change", steps.max_force_change)
+    if steps.max_force_deviation is not None:
+        _positive("max_force_deviation", steps.max_force_deviation)
+    if retract_to is not None and not (math.isfinite(retract_to) and retract_to < max_depth):
+        raise ValueError(f"retract_to must be a finite depth below max_depth, got {retract_to!r}")
+    stop_depth = 0.0 if retract_to is None else float(retract_to)
+    if dump_path is not None:
+        dump_path = os.fspath(dump_path)
+        if os.path.exists(dump_path):
+            os.remove(dump_path)  # frames are appended
+
+    ind = IndentationSession(G, lam, R, eps, sigma, rc, L, H, initial_gap=initial_gap,
+                             max_depth=max_depth, force_tolerance=force_tolerance,
+                             neighbor_skin=neighbor_skin, workdir=workdir)
+    m = ind.model
+    X_surface = m.lattice.positions[m.surface, 0]
+    measure_a = (contact_half_width is not None and gap_function is not None
+                 and equilibrium_gap is not None)
+    curve = {k: [] for k in ("depth", "force", "phase", "jump", "step", "force_evaluations",
+                             "iterations", "minimizer", "max_residual", "contact_radius",
+                             "indenter_center", "wall_time_s")}
+    surfaces = []
+    jumps = []
+    snapshots = []
+    counters = dict(rejected=0, rejected_evals=0)
+
+    def snapshot(label, x=None):
+        if dump_path is None:
+            return
+        if x is not None:
+            keep = ind.positions()
+            ind.set_positions(x)
+        ind.write_dump(dump_path, label)
+        snapshots.append(dict(label=label, depth=ind.depth()))
+        if x is not None:
+            ind.set_positions(keep)
+
+    def record(x, force, phase, jump, h, evals, iters, used, residual):
+        depth = ind.depth(x)
+        center = ind.center(depth)
+        xs = x[m.surface]
+        a = None
+        if measure_a:
+            gap = np.asarray(gap_function(xs, center, ind.R)[0])
+            a = float(contact_half_width(xs[:, 0], gap, equilibrium_gap, m.x_axis))
+        for key, value in (("depth", depth), ("force", float(force)), ("phase", phase),
+                           ("jump", bool(jump)), ("step", float(h)), ("force_evaluations", int(evals)),
+                           ("iterations", int(iters)), ("minimizer", used),
+                           ("max_residual", float(residual)), ("contact_radius", a),
+                           ("indenter_center", [float(c) for c in center]),
+                           ("wall_time_s", time.perf_counter() - tic)):
+            curve[key].append(value)
+        if keep_surfaces:
+            surfaces.append({"X": X_surface.tolist(), "x": xs[:, 0].tolist(),
+                             "y": xs[:, 1].tolist()})
+        # the dropped part of the arc must stay out of range of the solid
+        lowest = m.lattice.positions[m.indenter, 1].min() - depth
+        if ind.solid_top(x) > lowest + m.arc_top - rc:
+            raise IndentationFailed(
+                f"the solid rose to within rc of the dropped part of the indenter arc at depth "
+                f"{depth:.4g}; increase the kept reach", result(False, "arc truncated"))
+        if progress is not None:
+            progress(dict(phase=phase, depth=depth, force=float(force), contact_radius=a,
+                          jump=bool(jump), step=float(h), force_evaluations=int(evals),
+                          wall_time_s=time.perf_counter() - tic))
+
+    def result(complete, message=""):
+        return _result(curve, surfaces, jumps, snapshots, ind, counters, tic, complete, message,
+                       keep_surfaces, dict(G=G, lam=lam, R=R, eps=eps, sigma=sigma, rc=rc, L=L, H=H,
+                                           initial_gap=initial_gap, max_depth=max_depth,
+                                           max_force=max_force, retract_to=retract_to,
+                                           steps=asdict(steps),
+                                           force_tolerance=force_tolerance,
+                                           neighbor_skin=neighbor_skin, extrapolate=extrapolate,
+                                           reach=ind.reach, dump_path=dump_path))
+
+    try:
+        evals, iters, residual, used = ind.relax()
+        x = ind.positions()
+        record(x, ind.force()[1], "approach", False, 0.0, evals, iters, used, residual)
+        snapshot("start")
+        history = [x]            # equilibria of the current branch, for the start guess
+        branch = [(0.0, curve["force"][-1])]   # (depth, force) along the current branch
+        best = None              # (force, positions) most tensile on retraction
+        h = steps.initial
+        for phase, direction in (("approach", 1.0), ("retraction", -1.0)):
+            while True:
+                depth, force = curve["depth"][-1], curve["force"][-1]
+                if phase == "approach":
+                    if depth >= max_depth - 1e-9 or (max_force is not None and force >= max_force):
+                        break
+                    target = max_depth
+                else:
+                    if depth <= stop_depth + 1e-9:
+                        break
+                    if retract_to is None and _detached(curve):
+                        break
+                    target = stop_depth
+                if len(curve["depth"]) > steps.max_steps:
+                    raise IndentationFailed(f"more than {steps.max_steps} depth steps",
+                                            result(False, "max_steps"))
+                h_try = min(h, abs(target - depth))
+                d_new = depth + direction * h_try
+                x_old = history[-1]
+                x_new = x_old.copy()
+                x_new[m.indenter, 1] -= direction * h_try
+                if extrapolate and len(history) >= 2:
+                    d_prev, d_last = ind.depth(history[-2]), ind.depth(history[-1])
+                    if abs(d_last - d_prev) > 1e-12:
+                        scale = (direction * h_try) / (d_last - d_prev)
+                        x_new[ind.solid] += scale * (history[-1][ind.solid] - history[-2][ind.solid])
+                ind.set_positions(x_new)
+                try:
+                    evals, iters, residual, used = ind.relax()
+                except MinimizationFailed as exc:
+                    raise IndentationFailed(f"{phase}: no converged minimum at depth {d_new:.6g}: "
+                                            f"{exc}", result(False, str(exc))) from None
+                evals += 1  # the evaluation after scattering the start guess
+                new_force = float(ind.force()[1])
+                change = abs(new_force - force) / steps.max_force_change
+                if steps.max_force_deviation is not None and len(branch) >= 2:
+                    (d0, f0), (d1, f1) = branch[-2], branch[-1]
+                    predicted = f1 + (f1 - f0) * (d_new - d1) / (d1 - d0)
+                    change = max(change, abs(new_force - predicted) / steps.max_force_deviation)
+                at_min = h_try <= steps.min * (1 + 1e-9)
+                if steps.adaptive and change > 1.0 and not at_min:
+                    counters["rejected"] += 1
+                    counters["rejected_evals"] += evals
+                    h = max(h_try * max(0.125, min(0.5, 0.7 / change)), steps.min)
+                    ind.set_positions(x_old)
+                    continue
+                x = ind.positions()
+                jump = change > 1.0 if steps.adaptive else abs(new_force - force) > steps.max_force_change
+                if jump:
+                    jumps.append(dict(kind="jump", phase=phase, depth_before=depth,
+                                      depth=ind.depth(x), force_before=force,
+                                      force_after=new_force, index=len(curve["depth"])))
+                    snapshot(f"{phase}-before-jump-{len(jumps)}", x_old)
+                    snapshot(f"{phase}-after-jump-{len(jumps)}")
+                    history, branch = [x], [(ind.depth(x), new_force)]
+                else:
+                    history = [history[-1], x]
+                    branch = [branch[-1], (ind.depth(x), new_force)]
+                record(x, new_force, phase, jump, h_try, evals, iters, used, residual)
+                if phase == "retraction" and (best is None or new_force < best[0]):
+                    best = (new_force, x)
+                if change < 0.5 or not steps.adaptive:
+                    h = min(h_try * (steps.grow if steps.adaptive else 1.0), steps.max)
+                else:
+                    h = h_try
+            if phase == "approach":
+                snapshot("deepest")
+                h = steps.initial
+        if best is not None:
+            snapshot("most-tensile", best[1])
+        return result(True)
+    finally:
+        ind.close()
+
+
+def _detached(curve):
+    """Pulled off: a jump on retraction, after which |P| is below 5 % of the most tensile force."""
+    idx = [i for i, p in enumerate(curve["phase"]) if p == "retraction"]
+    if not any(curve["jump"][i] for i in idx):
+        return False
+    most_tensile = min(curve["force"][i] for i in idx)
+    return abs(curve["force"][idx[-1]]) < 0.05 * abs(most_tensile)
+
+
+def _label_jumps(jumps, curve):
+    """Pull-in: the first jump on approach, if it is a sudden attraction. Pull-off: the jump on
+    retraction that loses the most tension. Other jumps are the contact edge snapping by a
+    lattice site ("trapping")."""
+    for j in jumps:
+        j["kind"] = "trapping"
+    approach = [j for j in jumps if j["phase"] == "approach"]
+    if approach and approach[0]["force_after"] < approach[0]["force_before"]:
+        approach[0]["kind"] = "pull-in"
+    losses = [j for j in jumps if j["phase"] == "retraction" and j["force_before"] < 0
+              and j["force_after"] > j["force_before"]]
+    if losses:
+        max(losses, key=lambda j: j["force_after"] - j["force_before"])["kind"] = "pull-off"
+
+
+def _result(curve, surfaces, jumps, snapshots, ind, counters, tic, complete, message,
+            keep_surfaces, parameters):
+    out = {"curve": {k: list(v) for k, v in curve.items()}, "jumps": list(jumps),
+           "complete": complete, "message": message}
+    retraction = [i for i, p in enumerate(curve["phase"]) if p == "retraction"]
+    if retraction:
+        i = min(retraction, key=lambda k: curve["force"][k])
+        f = curve["force"][i]
+        out.update(pull_off_force=-f if f < 0 else 0.0, pull_off_depth=curve["depth"][i],
+                   pull_off_index=i, pull_off_contact_radius=curve["contact_radius"][i])
+    else:
+        out.update(pull_off_force=None, pull_off_depth=None, pull_off_index=None,
+                   pull_off_contact_radius=None)
+    _label_jumps(out["jumps"], curve)
+    pull_in = [j for j in out["jumps"] if j["kind"] == "pull-in"]
+    out["pull_in_depth"] = pull_in[0]["depth_before"] if pull_in else None
+    out["pull_in_force"] = pull_in[0]["force_before"] if pull_in else None
+    out["max_force"] = max(curve["force"]) if curve["force"] else None
+    if keep_surfaces:
+        out["surfaces"] = list(surfaces)
+    out["snapshots"] = list(snapshots)
+    out["x_axis"] = ind.model.x_axis
+    out["atoms"] = ind.atoms
+    out["solid_atoms"] = ind.model.n_solid
+    out["indenter_atoms"] = len(ind.model.indenter)
+    out["force_evaluations_total"] = int(ind.force_evaluations)
+    out["rejected_steps"] = counters["rejected"]
+    out["rejected_force_evaluations"] = counters["rejected_evals"]
+    out["accepted_steps"] = max(0, len(curve["depth"]) - 1)
+    out["travel"] = float(np.abs(np.diff(curve["depth"])).sum()) if curve["depth"] else 0.0
+    out["wall_time_s"] = time.perf_counter() - tic
+    out["parameters"] = parameters
+    return out

@@ -1,0 +1,96 @@
+"""Lattice indentation of a rigid adhesive cylinder in LAMMPS (paper Sec. 4): the indenter force is
+the paper's, only indenter-solid pairs act, and the path shows pull-in and a tensile pull-off."""
+import numpy as np
+import pytest
+
+from lattice.indent import DepthSteps, IndentationSession, indent
+
+G, LAM, EPS, SIGMA, RC = 2.0, 40.0, 0.5, 1.5, 6.0
+
+
+def _lj_force_on_indenter(indenter, solid, eps=EPS, sigma=SIGMA, rc=RC):
+    """Total force on the indenter from every indenter-solid pair, summed in numpy."""
+    d = indenter[:, None, :] - solid[None, :, :]
+    r = np.hypot(d[..., 0], d[..., 1])
+    inside = r < rc
+    sr6 = (sigma / np.where(inside, r, 1.0)) ** 6
+    magnitude = np.where(inside, 24.0 * eps * (2.0 * sr6 * sr6 - sr6) / np.where(inside, r, 1.0), 0.0)
+    return np.einsum("ij,ijk->k", magnitude / np.where(inside, r, 1.0), d)
+
+
+@pytest.fixture(scope="module")
+def pressed():
+    """A perturbed block with the indenter 1.8 above the surface: strong repulsion and attraction."""
+    s = IndentationSession(G, LAM, 10.0, EPS, SIGMA, RC, 40, 20, max_depth=6.0)
+    s.move_indenter(-4.2)
+    x = s.positions()
+    rng = np.random.default_rng(5)
+    x[s.solid] += 0.1 * rng.standard_normal((len(s.solid), 2))
+    s.set_positions(x)
+    yield s
+    s.close()
+
+
+def test_the_indenter_force_is_the_sum_of_the_pair_forces(pressed):
+    s = pressed
+    x = s.positions()
+    expected = _lj_force_on_indenter(x[s.model.indenter], x[s.solid])
+    assert abs(expected[1]) > 1.0
+    assert np.allclose(s.force(), expected, rtol=1e-10, atol=1e-12)
+
+
+def test_newtons_third_law_the_solid_feels_minus_the_indenter_force(pressed):
+    s = pressed
+    s.session.define_group("solid", s.solid + 1)
+    s.session.commands("compute solid_pair solid group/group indenter", "run 0 post no")
+    on_solid = s.session.lmp.numpy.extract_compute("solid_pair", 0, 1)[:2]
+    assert np.allclose(on_solid, -s.force(), rtol=1e-10, atol=1e-12)
+
+
+def test_with_the_indenter_out_of_range_the_force_is_exactly_zero():
+    with IndentationSession(G, LAM, 20.0, EPS, SIGMA, RC, 60, 30, initial_gap=RC + 0.01,
+                            max_depth=6.0) as s:
+        s.relax()
+        assert s.force()[1] == 0.0
+        x = s.positions()
+        assert np.array_equal(x[s.solid], s.model.lattice.positions[s.solid])
+
+
+def test_approach_jumps_to_contact_and_retraction_pulls_off_under_tension(tmp_path):
+    dump = tmp_path / "jkr.dump"
+    out = indent(G, LAM, 20.0, EPS, SIGMA, RC, 46, 24, max_depth=4.5, force_tolerance=1e-5,
+                 steps=DepthSteps(initial=0.5, min=0.05, max=0.5, max_force_change=3.0,
+                                  max_force_deviation=2.0),
+                 dump_path=dump)
+    assert out["complete"]
+    pull_in = [j for j in out["jumps"] if j["kind"] == "pull-in"]
+    assert len(pull_in) == 1 and pull_in[0]["phase"] == "approach"
+    # a sudden attraction: the force drops by several times its value before the jump
+    assert pull_in[0]["force_after"] < pull_in[0]["force_before"] - 3.0
+    pull_off = [j for j in out["jumps"] if j["kind"] == "pull-off"]
+    assert len(pull_off) == 1 and pull_off[0]["phase"] == "retraction"
+    # tensile before, (almost) nothing after
+    assert pull_off[0]["force_before"] < -5.0 and abs(pull_off[0]["force_after"]) < 1.0
+    assert out["pull_off_force"] > 5.0
+    assert out["pull_off_depth"] < out["parameters"]["max_depth"]
+    # one dump frame per snapshot, every atom in each
+    frames = dump.read_text().count("ITEM: TIMESTEP")
+    assert frames == len(out["snapshots"]) >= 4
+    assert len(out["surfaces"]) == len(out["curve"]["depth"])
+
+
+def test_bad_input_is_refused():
+    with pytest.raises(ValueError, match="too small for the lattice"):
+        IndentationSession(G, LAM, 1.5, EPS, SIGMA, RC, 60, 30)
+    with pytest.raises(ValueError, match="does not fit the block"):
+        IndentationSession(G, LAM, 200.0, EPS, SIGMA, RC, 60, 30, max_depth=6.0)
+    with pytest.raises(ValueError, match="too small for the depth"):
+        IndentationSession(G, LAM, 20.0, EPS, SIGMA, RC, 60, 20, max_depth=9.0)
+    with pytest.raises(ValueError, match="L must be even"):
+        IndentationSession(G, LAM, 20.0, EPS, SIGMA, RC, 61, 30)
+    with pytest.raises(ValueError, match="whole number of lattice spacings"):
+        IndentationSession(G, LAM, 20.0, EPS, SIGMA, RC, 60.5, 30)
+    with pytest.raises(ValueError, match="eps must be a positive"):
+        IndentationSession(G, LAM, 20.0, 0.0, SIGMA, RC, 60, 30)
+    with pytest.raises(ValueError, match="min <= initial <= max"):
+        indent(G, LAM, 20.0, EPS, SIGMA, RC, 60, 30, steps=DepthSteps(initial=1.0, max=0.5))
