@@ -76,12 +76,19 @@ from .solid import Solid
 __all__ = ["flat_lateral_stretch", "flat_displacement", "bilayer_cell_mesh", "bilayer_solid",
            "FlatCellStability", "cell_critical_strain", "neutral_stability_curve",
            "compress_bilayer", "PathStopped", "SurfaceSelfContact", "surface_self_intersects",
-           "DEFAULT_MESH"]
+           "DEFAULT_MESH", "DEFAULT_STRAINS"]
 
-#: Default mesh of a wrinkle cell: x intervals per wavelength at the top, elements through the
-#: film, row-height growth below it and the largest element size deep down (see the convergence
-#: numbers in tests/test_fem_wrinkle.py).
-DEFAULT_MESH = dict(cells_per_wavelength=32, film_layers=2, growth=1.25, bulk_size=40.0)
+#: Default mesh of a wrinkle cell: x intervals per wavelength at the top (None: the smallest
+#: even number >= 32 that keeps the top elements no longer than ``max_aspect`` times the film's
+#: row height; longer P2 elements bend too stiffly, e.g. +2 % on the onset strain at Gf/Gs = 1e4
+#: with 32 intervals), elements through the film, row-height growth below it and the largest
+#: element size deep down (convergence numbers in tests/test_fem_wrinkle.py).
+DEFAULT_MESH = dict(cells_per_wavelength=None, max_aspect=1.4, film_layers=2, growth=1.25, bulk_size=40.0)
+
+#: Output strains of the post-buckling path: fine steps through the onset (about 0.024 at the
+#: paper's parameters), where the amplitude grows fastest, coarse ones beyond.
+DEFAULT_STRAINS = np.unique(np.round(np.concatenate([
+    np.arange(0.0, 0.018, 0.002), np.arange(0.018, 0.035, 0.0005), np.arange(0.035, 0.25 + 1e-9, 0.005)]), 6))
 
 
 # ---------------------------------------------------------------------------------- input
@@ -112,10 +119,21 @@ def _mesh_options(options):
         raise ValueError(f"unknown mesh option(s) {sorted(unknown)}; allowed: {sorted(DEFAULT_MESH)}")
     out = {**DEFAULT_MESH, **options}
     n = out["cells_per_wavelength"]
-    if int(n) != n or n < 4 or n % 2:
-        raise ValueError(f"cells_per_wavelength must be an even integer >= 4, got {n!r}")
-    out["cells_per_wavelength"] = int(n)
+    if n is not None:
+        if int(n) != n or n < 4 or n % 2:
+            raise ValueError(f"cells_per_wavelength must be an even integer >= 4, got {n!r}")
+        out["cells_per_wavelength"] = int(n)
+    _positive("max_aspect", out["max_aspect"])
     return out
+
+
+def _cells_per_wavelength(mesh, wavelength, h):
+    """x intervals per wavelength: as given, or the smallest even number >= 32 with top elements
+    at most max_aspect film rows long."""
+    if mesh["cells_per_wavelength"] is not None:
+        return mesh["cells_per_wavelength"]
+    row = h / mesh["film_layers"]
+    return max(32, 2 * math.ceil(wavelength / (2 * mesh["max_aspect"] * row) - 1e-9))
 
 
 # ---------------------------------------------------------------------------------- flat state
@@ -263,7 +281,9 @@ class FlatCellStability:
         opts = _mesh_options(mesh_options)
         self.h, self.H = v["h"], v["H"]
         self.Gs, self.Gf = v["Gs"], v["Gf"]
-        n_x = opts.pop("cells_per_wavelength") // 2
+        n_x = _cells_per_wavelength(opts, self.Lc, v["h"]) // 2
+        self.cells_per_wavelength = 2 * n_x
+        del opts["cells_per_wavelength"], opts["max_aspect"]
         self.solid = bilayer_solid(v["Gs"], v["lam_s"], v["Gf"], v["lam_f"], v["h"], self.Lc / 2,
                                    v["H"], n_x, **opts)
         self.T, self.n_red_u = self._antiperiodic_map()
@@ -419,6 +439,10 @@ def neutral_stability_curve(Gs, lam_s, Gf, lam_f, h, H, wavelengths, *, waveleng
         raise ValueError("wavelengths must be at least 3 positive, increasing cell lengths")
     evaluations = 0
     cells = {}
+    mesh = _mesh_options(mesh_options)
+    # one topology for the whole curve (smooth in Lc): intervals fixed by the middle wavelength
+    mesh["cells_per_wavelength"] = _cells_per_wavelength(mesh, float(np.median(Lcs)), float(h))
+    mesh_options = mesh
 
     def eps_c(Lc, guess=None):
         nonlocal evaluations
@@ -455,6 +479,7 @@ def neutral_stability_curve(Gs, lam_s, Gf, lam_f, h, H, wavelengths, *, waveleng
         "curve": {"wavelength_reference": Lcs.tolist(), "critical_strain": [float(e) for e in curve]},
         "mode": mode,
         "dofs": cell.dofs,
+        "cells_per_wavelength": mesh["cells_per_wavelength"],
         "evaluations": evaluations,
         "wall_time_s": time.perf_counter() - tic,
     }
@@ -522,8 +547,9 @@ def _wave_content(solid, u, top, n):
 def _imperfection(Gs, lam_s, Gf, lam_f, h, L, H, n_waves, mesh, seed_mode, seed_amplitude,
                   subharmonic_fraction, subharmonic_phase):
     """Flat L-cell solid, its n-wave critical strain and the geometric imperfection (n_nodes, 2)."""
+    mesh = {**mesh, "cells_per_wavelength": _cells_per_wavelength(mesh, L / n_waves, h)}
     n_x = mesh["cells_per_wavelength"] * n_waves
-    opts = {k: v for k, v in mesh.items() if k != "cells_per_wavelength"}
+    opts = {k: v for k, v in mesh.items() if k not in ("cells_per_wavelength", "max_aspect")}
     solid = bilayer_solid(Gs, lam_s, Gf, lam_f, h, L, H, n_x, **opts)
     top = solid.boundary_nodes("top")
     info = {}
@@ -571,7 +597,8 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                      options: NewtonOptions | None = None, contact_tolerance=1e-3, **mesh_options):
     """Post-buckling path of the bilayer cell [0, L] x [0, H] compressed to each of ``strains``.
 
-    strains          increasing output strains (default 0 .. 0.25: 0.002 steps to 0.05, then 0.005)
+    strains          increasing output strains (default DEFAULT_STRAINS: 0 .. 0.25, steps of 0.002,
+                     0.0005 from 0.018 to 0.035 (the onset), then 0.005)
     n_waves          wrinkles in the cell (its mode is the imperfection's main part)
     seed_mode        None (the flat L-cell's n-wave critical mode) or a displacement vector
                      (n_u, node-major) on the L-cell mesh
@@ -606,8 +633,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
     if not (0.0 <= float(subharmonic_fraction) < 1.0):
         raise ValueError(f"subharmonic_fraction must be in [0, 1), got {subharmonic_fraction!r}")
     if strains is None:
-        strains = np.round(np.concatenate([np.arange(0.0, 0.05, 0.002),
-                                           np.arange(0.05, 0.25 + 1e-9, 0.005)]), 6)
+        strains = DEFAULT_STRAINS
     strains = np.asarray(strains, dtype=float).ravel()
     if strains.size == 0 or np.any(strains < 0) or np.any(strains >= 1) or np.any(np.diff(strains) <= 0):
         raise ValueError("strains must be increasing, in [0, 1)")
