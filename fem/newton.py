@@ -41,10 +41,11 @@ of the loads) and the previous free unknowns; a step that fails is cut (``dt *= 
 one lets ``dt`` grow. After too many cuts :class:`SolverFailed` is raised with the last
 converged state: a half-converged state is never returned.
 
-Linear solver: SuperLU (``scipy.sparse.linalg.splu``) with the ``MMD_AT_PLUS_A`` ordering
-(minimum degree on the symmetric structure ``A^T + A``; our matrices are structurally symmetric,
-and it gives far less fill than the default COLAMD on these 2D meshes — see
-``reports/fem-timing.md``). UMFPACK is not used because scikit-umfpack is not a dependency.
+Linear solver: SuperLU (``scipy.sparse.linalg.splu``) in symmetric mode (diagonal pivots,
+so the factorisation doubles as an inertia count) on a geometric nested-dissection ordering
+(:mod:`fem.ordering`). Partial pivoting with COLAMD, SuperLU's default, fills several times
+more on these saddle-point matrices; see ``reports/fem-timing.md``. UMFPACK is not used:
+scikit-umfpack is not a dependency of the project.
 """
 from __future__ import annotations
 
@@ -57,6 +58,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import eigsh, splu
 
 from .constraints import Constraints
+from .ordering import nested_dissection
 from .solid import Solid
 
 __all__ = ["State", "EnergyTerm", "LinearLoad", "NewtonOptions", "NewtonSolver", "SolverFailed",
@@ -128,7 +130,7 @@ class NewtonOptions:
     on_unstable: str = "accept"    # at an unstable equilibrium: "accept" (record it) or "perturb"
     perturbation: float = 1e-2     # "perturb": amplitude along the lowest mode / smallest element size
     max_branch_switches: int = 3
-    ordering: str = "MMD_AT_PLUS_A"
+    ordering: str = "nested_dissection"   # or a SuperLU permc_spec, e.g. "MMD_AT_PLUS_A"
 
 
 @dataclass
@@ -192,6 +194,18 @@ class _StepFailed(Exception):
     pass
 
 
+class _Permuted:
+    """A factorisation of P A P^T that solves with A."""
+
+    def __init__(self, lu, perm):
+        self.lu, self.perm = lu, perm
+        self.inverse = np.empty_like(perm)
+        self.inverse[perm] = np.arange(len(perm))
+
+    def solve(self, b):
+        return self.lu.solve(b[self.perm])[self.inverse]
+
+
 class NewtonSolver:
     """Follows the equilibrium path of ``solid`` under ``constraints`` and extra ``terms``
     as the load parameter goes from the state's ``t`` to ``t_end``.
@@ -223,6 +237,7 @@ class NewtonSolver:
         self.atol = (self.options.atol if self.options.atol is not None
                      else 1e-12 * float(solid.G.max()) * size + 1e-15 * float(solid.lam.max()) * size)
         self._S = None
+        self._perm = None
         self._h_min = None
         self._lu_converged, self._lu_state = None, None
         self.timings = {"assembly": 0.0, "factorization": 0.0, "solve": 0.0, "line_search": 0.0}
@@ -303,21 +318,40 @@ class NewtonSolver:
 
     # ------------------------------------------------------------------ linear algebra
     def _factorize(self, A):
-        """Sparse LU of the symmetric matrix A with symmetric (diagonal) pivoting, so that
-        it is an LDL^T in disguise and its inertia is free: returns (lu, n) with n the number
-        of negative eigenvalues of the energy Hessian (tangent count minus n_p, Haynsworth);
-        if SuperLU had to pivot off the diagonal, n is None and a partial-pivoting LU is used."""
+        """Sparse LU of the symmetric matrix A with symmetric (diagonal) pivoting, so that it
+        is an LDL^T in disguise and its inertia is free: returns (lu, n) with n the number of
+        negative eigenvalues of the energy Hessian (tangent count minus n_p, Haynsworth);
+        if SuperLU had to pivot off the diagonal, n is None and a partial-pivoting LU is used.
+        ``lu.solve`` works in the original numbering (the fill-reducing permutation is applied
+        inside)."""
         tic = time.perf_counter()
+        perm = self._ordering(A)
+        if perm is not None:
+            A = A.tocsr()[perm][:, perm]
+            spec = "NATURAL"
+        else:
+            spec = self.options.ordering
         A = A.tocsc()
-        lu = splu(A, permc_spec=self.options.ordering, diag_pivot_thresh=0.0,
-                  options=dict(SymmetricMode=True))
+        lu = splu(A, permc_spec=spec, diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
         if np.array_equal(lu.perm_r, lu.perm_c):
             n_negative = int(np.count_nonzero(lu.U.diagonal() < 0)) - self.solid.n_p
         else:
-            lu, n_negative = splu(A, permc_spec=self.options.ordering), None
+            lu, n_negative = splu(A, permc_spec=spec), None
         self.timings["factorization"] += time.perf_counter() - tic
         self.counts["factorization"] += 1
-        return lu, n_negative
+        return (_Permuted(lu, perm) if perm is not None else lu), n_negative
+
+    def _ordering(self, A):
+        """Nested-dissection permutation of the reduced unknowns (cached: the pattern is fixed),
+        or None to let SuperLU order (``NewtonOptions.ordering`` other than
+        "nested_dissection")."""
+        if self.options.ordering != "nested_dissection":
+            return None
+        if self._perm is None or len(self._perm) != A.shape[0]:
+            xy_u = self.solid.node_positions[self.constraints.free_dofs // 2]
+            xy_p = self.solid.mesh.p[:, self.solid.p_vertex].T
+            self._perm = nested_dissection(A, np.vstack([xy_u, xy_p]))
+        return self._perm
 
     def _solve(self, lu, b):
         tic = time.perf_counter()
@@ -333,13 +367,10 @@ class NewtonSolver:
 
     def _negative_count(self, A):
         """Number of negative eigenvalues of the symmetric matrix A (Sylvester's law of inertia
-        on an LDL^T-like factorisation: SuperLU with symmetric, diagonal pivoting); None if
-        SuperLU had to pivot off the diagonal."""
-        lu = splu(A.tocsc(), permc_spec=self.options.ordering, diag_pivot_thresh=0.0,
-                  options=dict(SymmetricMode=True))
-        if not np.array_equal(lu.perm_r, lu.perm_c):
-            return None
-        return int(np.count_nonzero(lu.U.diagonal() < 0))
+        on the symmetric-pivoting factorisation of :meth:`_factorize`); None if SuperLU had to
+        pivot off the diagonal."""
+        _, n_negative = self._factorize(A)
+        return None if n_negative is None else n_negative + self.solid.n_p
 
     def unstable_directions(self, state, K=None):
         """Number of negative eigenvalues of the energy Hessian (the Schur complement in the
