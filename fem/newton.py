@@ -26,7 +26,8 @@ One Newton iteration at fixed ``t``:
    energy differences drown in round-off; there the residual norm must decrease instead.
 
 At convergence the inertia of the last factorisation tells whether the equilibrium is stable
-(:attr:`StepRecord.unstable_directions`). A symmetric start can converge to an unstable
+(recorded in :attr:`StepRecord.unstable_directions` unless ``record_stability=False``; on
+demand :meth:`NewtonSolver.unstable_directions`). A symmetric start can converge to an unstable
 (saddle) equilibrium, e.g. a compressed flat film past the wrinkling onset; with
 ``NewtonOptions(on_unstable="perturb")`` the solver then pushes the state along the lowest
 eigenmode (:meth:`NewtonSolver.lowest_modes`) and descends again, onto the stable branch.
@@ -127,6 +128,7 @@ class NewtonOptions:
     easy_iterations: int = 5       # grow dt after a step that took at most this many
     max_cuts: int = 20             # consecutive cuts allowed before giving up
     predictor: str = "tangent"     # "tangent" or "none"
+    record_stability: bool = True  # count negative Hessian eigenvalues at each converged step
     on_unstable: str = "accept"    # at an unstable equilibrium: "accept" (record it) or "perturb"
     perturbation: float = 1e-2     # "perturb": amplitude along the lowest mode / smallest element size
     max_branch_switches: int = 3
@@ -238,6 +240,7 @@ class NewtonSolver:
                      else 1e-12 * float(solid.G.max()) * size + 1e-15 * float(solid.lam.max()) * size)
         self._S = None
         self._perm = None
+        self._perm_pattern = None
         self._h_min = None
         self._lu_converged, self._lu_state = None, None
         self.timings = {"assembly": 0.0, "factorization": 0.0, "solve": 0.0, "line_search": 0.0}
@@ -319,27 +322,49 @@ class NewtonSolver:
     # ------------------------------------------------------------------ linear algebra
     def _factorize(self, A):
         """Sparse LU of the symmetric matrix A with symmetric (diagonal) pivoting, so that it
-        is an LDL^T in disguise and its inertia is free: returns (lu, n) with n the number of
-        negative eigenvalues of the energy Hessian (tangent count minus n_p, Haynsworth);
-        if SuperLU had to pivot off the diagonal, n is None and a partial-pivoting LU is used.
-        ``lu.solve`` works in the original numbering (the fill-reducing permutation is applied
-        inside)."""
+        is an LDL^T in disguise and its inertia is available: returns (lu, inertia) where
+        ``inertia()`` (computed on demand: it copies U) is the number of negative eigenvalues
+        of the energy Hessian (tangent count minus n_p, Haynsworth), or None if SuperLU had to
+        pivot off the diagonal (then a partial-pivoting LU is used). ``lu.solve`` works in the
+        original numbering (the fill-reducing permutation is applied inside)."""
         tic = time.perf_counter()
         perm = self._ordering(A)
         if perm is not None:
-            A = A.tocsr()[perm][:, perm]
+            A = self._permuted(A, perm)
             spec = "NATURAL"
         else:
+            A = A.tocsc()
             spec = self.options.ordering
-        A = A.tocsc()
         lu = splu(A, permc_spec=spec, diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
         if np.array_equal(lu.perm_r, lu.perm_c):
-            n_negative = int(np.count_nonzero(lu.U.diagonal() < 0)) - self.solid.n_p
+            n_p = self.solid.n_p
+            cache = []
+
+            def inertia():
+                if not cache:
+                    cache.append(int(np.count_nonzero(lu.U.diagonal() < 0)) - n_p)
+                return cache[0]
         else:
-            lu, n_negative = splu(A, permc_spec=spec), None
+            lu = splu(A, permc_spec=spec)
+            inertia = lambda: None
         self.timings["factorization"] += time.perf_counter() - tic
         self.counts["factorization"] += 1
-        return (_Permuted(lu, perm) if perm is not None else lu), n_negative
+        return (_Permuted(lu, perm) if perm is not None else lu), inertia
+
+    def _permuted(self, A, perm):
+        """P A P^T as CSC; for a matrix with the cached pattern only its data is gathered."""
+        A = A.tocsr()
+        key = self._perm_pattern
+        if key is not None and key[0].shape == A.indptr.shape and np.array_equal(key[0], A.indptr) \
+                and np.array_equal(key[1], A.indices):
+            _, _, gather, template = key
+            return sp.csc_matrix((A.data[gather], template.indices, template.indptr), shape=A.shape)
+        marker = sp.csr_matrix((np.arange(1, A.nnz + 1, dtype=float), A.indices, A.indptr), shape=A.shape)
+        template = marker[perm][:, perm].tocsc()
+        template.sort_indices()
+        gather = template.data.astype(np.int64) - 1
+        self._perm_pattern = (A.indptr.copy(), A.indices.copy(), gather, template)
+        return sp.csc_matrix((A.data[gather], template.indices, template.indptr), shape=A.shape)
 
     def _ordering(self, A):
         """Nested-dissection permutation of the reduced unknowns (cached: the pattern is fixed),
@@ -369,7 +394,7 @@ class NewtonSolver:
         """Number of negative eigenvalues of the symmetric matrix A (Sylvester's law of inertia
         on the symmetric-pivoting factorisation of :meth:`_factorize`); None if SuperLU had to
         pivot off the diagonal."""
-        _, n_negative = self._factorize(A)
+        n_negative = self._factorize(A)[1]()
         return None if n_negative is None else n_negative + self.solid.n_p
 
     def unstable_directions(self, state, K=None):
@@ -436,7 +461,7 @@ class NewtonSolver:
         mixed = self.solid.mixed
         z = self.constraints.restrict(state.u)
         p_hat = state.p.copy() if p_hat is None else p_hat
-        lu, mu, n_neg_last = None, 0.0, None
+        lu, mu, inertia_last = None, 0.0, None
         mu_last = 0.0
         for it in range(o.max_iterations + 1):
             if mixed:
@@ -450,7 +475,10 @@ class NewtonSolver:
                 raise _StepFailed("non-finite residual")
             if rnorm <= o.rtol * scale + self.atol:
                 rec.min_J = self.solid.min_jacobian(state.u)
-                rec.unstable_directions = n_neg_last if (it > 0 and mu == 0.0) else None
+                # stability from the last factorisation (at the previous iterate), when asked for
+                if (o.record_stability or o.on_unstable == "perturb") and it > 0 and mu == 0.0 \
+                        and inertia_last is not None:
+                    rec.unstable_directions = inertia_last()
                 # the last factorisation was at the previous iterate, close to this state:
                 # the tangent predictor of the next step reuses it (None: factorise afresh)
                 self._lu_converged = lu if it > 0 else None
@@ -482,10 +510,11 @@ class NewtonSolver:
                             D = sp.diags(dg)
                         A = (K + mu * D).tocsr()
                     try:
-                        lu, n_negative = self._factorize(A)
+                        lu, inertia = self._factorize(A)
                     except RuntimeError:          # exactly singular
                         continue
-                    n_neg_last = n_negative
+                    inertia_last = inertia
+                    n_negative = inertia() if mu > 0 else None
                     if mu > 0 and n_negative is not None and n_negative > 0:
                         continue                  # a shifted model must be convex: shift more
                     d = self._solve(lu, -R_model)
@@ -494,7 +523,7 @@ class NewtonSolver:
                         continue
                     dz_c, dp_c = self._second_order_correction(lu, z, p_model, d, t)
                     accepted = self._line_search(z, d[:self.n_free_u], dz_c, t, E, slope, rnorm, noise,
-                                                 convex=(n_negative == 0), p_model=p_model,
+                                                 convex=inertia, p_model=p_model,
                                                  dp=d[self.n_free_u:], dp_c=dp_c, rmodel=rmodel)
                     if accepted is not None:
                         break
@@ -530,7 +559,7 @@ class NewtonSolver:
             return None, None
         return corr[:self.n_free_u], corr[self.n_free_u:]
 
-    def _line_search(self, z, dz, dz_c, t, E0, slope, rnorm0, noise, convex=False,
+    def _line_search(self, z, dz, dz_c, t, E0, slope, rnorm0, noise, convex=None,
                      p_model=None, dp=None, dp_c=None, rmodel=None):
         """Backtracking along z + a dz + a^2 dz_c. Accepted: the Armijo condition on E; in the
         round-off regime a decrease of |grad E|; and for the full step of a convex model also a
@@ -555,8 +584,8 @@ class NewtonSolver:
                 if dz_c is not None:
                     z_trial = z_trial + alpha**2 * dz_c
                 state, E = self._trial(z_trial, t)
-                if state is not None and alpha == 1.0 and convex and not roundoff and \
-                        E > E0 + o.armijo * slope:
+                if state is not None and alpha == 1.0 and not roundoff and \
+                        E > E0 + o.armijo * slope and convex is not None and convex() == 0:
                     ph = p_hat_at(alpha, state)
                     _, R, _, _ = self._evaluate(State(t, state.u, ph), order=1)
                     r_ref = rmodel if rmodel is not None else rnorm0

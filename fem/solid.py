@@ -45,7 +45,7 @@ from .mesh import MATERIAL_NAMES, BodyMesh
 __all__ = ["Solid", "FORMULATIONS"]
 
 FORMULATIONS = ("mixed", "displacement")
-_CHUNK = 32768
+_CHUNK = 4096
 
 
 @dataclass
@@ -148,7 +148,8 @@ class Solid:
     def deformation_gradient(self, u, elements=slice(None)):
         """F = I + grad u at every quadrature point, shape (E, Q, 2, 2)."""
         ue = u[self.u_dofs[elements]].reshape(-1, self.n_loc, 2)
-        F = np.einsum("eai,eqaj->eqij", ue, self.dphi[elements])
+        # (grad u)_ij = sum_a u_ai dphi_a,j, as a batched (2 x nloc) @ (nloc x 2) product
+        F = np.matmul(ue.transpose(0, 2, 1)[:, None], self.dphi[elements])
         F[..., 0, 0] += 1.0
         F[..., 1, 1] += 1.0
         return F
@@ -257,21 +258,27 @@ class Solid:
         B = B.reshape(n_e, n_q, 4, 2 * n_loc)
         Bw = B * w[:, :, None, None]
         energy = np.sum(w * d.psi)
-        r_u = np.einsum("eqcx,eqc->ex", Bw, d.P)
+        n_u = 2 * n_loc
+        r_u = np.matmul(d.P[:, :, None, :], Bw).sum(axis=1)[:, 0, :]          # (e, 2 nloc)
         if self.mixed:
-            Nw = self.N_p[e] * w[:, :, None]
-            r = np.hstack([r_u, np.einsum("eqc,eq->ec", Nw, d.dq[0])])
+            N = self.N_p[e]
+            Nw = N * w[:, :, None]
+            r = np.hstack([r_u, (Nw * d.dq[0][:, :, None]).sum(axis=1)])
         else:
             r = r_u
         if order < 2:
             return energy, r, None
         AB = d.A @ B                                               # (e, q, 4, 2 nloc)
-        K_uu = np.matmul(Bw.reshape(n_e, n_q * 4, -1).transpose(0, 2, 1), AB.reshape(n_e, n_q * 4, -1))
+        BwT = Bw.reshape(n_e, n_q * 4, n_u).transpose(0, 2, 1)
         if not self.mixed:
-            return energy, r, K_uu
-        K_up = np.einsum("eqcx,eqc,eqd->exd", Bw, d.dFdq[0], self.N_p[e])
-        K_pp = np.einsum("eqc,eq,eqd->ecd", Nw, d.dqdq[0, 0], self.N_p[e])
-        K = np.block([[K_uu, K_up], [K_up.transpose(0, 2, 1), K_pp]])
+            return energy, r, np.matmul(BwT, AB.reshape(n_e, n_q * 4, n_u))
+        K = np.empty((n_e, n_u + 3, n_u + 3))
+        K[:, :n_u, :n_u] = np.matmul(BwT, AB.reshape(n_e, n_q * 4, n_u))
+        BdF = np.matmul(d.dFdq[0][:, :, None, :], Bw)[:, :, 0, :]              # (e, q, 2 nloc)
+        K_up = np.matmul(BdF.transpose(0, 2, 1), N)                            # (e, 2 nloc, 3)
+        K[:, :n_u, n_u:] = K_up
+        K[:, n_u:, :n_u] = K_up.transpose(0, 2, 1)
+        K[:, n_u:, n_u:] = np.matmul((Nw * d.dqdq[0, 0][:, :, None]).transpose(0, 2, 1), N)
         return energy, r, K
 
     # ---------------------------------------------------------------- global assembly
