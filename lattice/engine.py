@@ -64,10 +64,12 @@ class LatticeSession:
 
     box: ((xlo, xhi), (ylo, yhi)) overriding lattice.box (e.g. room above for an indenter);
     y is shrink-wrapped unless given, x is periodic when the lattice is.
+    max_step: the largest atom move of a line-search trial (LAMMPS's `min_modify dmax`).
     """
 
     def __init__(self, lattice: Lattice, box=None, workdir=None, min_style="cg",
-                 force_tolerance=DEFAULT_FORCE_TOLERANCE, extra_setup=(), cmdargs=None):
+                 force_tolerance=DEFAULT_FORCE_TOLERANCE, extra_setup=(), cmdargs=None,
+                 max_step=0.1):
         self.lattice = lattice
         self._tmp = None
         if workdir is None:
@@ -107,6 +109,10 @@ class LatticeSession:
         # stops on the two-norm, which bounds the largest component from above
         if min_style != "hftn":
             self.commands("min_modify norm max")
+        # largest atom move of a line-search trial (LAMMPS's dmax, default 0.1). A stiff film
+        # needs it smaller: on a Gf/Gs = 100 bilayer column compressed 2 %, CG with 0.1 stalled
+        # at max force 0.34 after 1e5 iterations; with 0.01 it converged in 2294 iterations.
+        self.commands(f"min_modify dmax {max_step:.6g}")
         for name, indices in lattice.groups.items():
             self.define_group(name, np.asarray(indices) + 1)
 
@@ -142,11 +148,18 @@ class LatticeSession:
         return np.ctypeslib.as_array(self.lmp.gather_atoms("f", 1, 3)).reshape(n, 3)[:, :2].copy()
 
     def set_positions(self, positions):
+        """Move every atom to `positions` (n, 2), ordered by id. In a periodic x the positions are
+        wrapped into the box here and the image flags cleared (LAMMPS itself only wraps atoms
+        that are less than one period outside)."""
         n = self.lmp.get_natoms()
         x = np.zeros((n, 3))
         x[:, :2] = positions
+        if self.lattice.periodic_x:
+            (xlo, xhi), _ = self.box()
+            x[:, 0] = xlo + np.mod(x[:, 0] - xlo, xhi - xlo)
         self.lmp.scatter_atoms("x", 1, 3, np.ctypeslib.as_ctypes(x.ravel()))
-        # scattered positions may lie outside the periodic box: remap and rebuild ghosts
+        image = np.full(n, 512 | (512 << 10) | (512 << 20), dtype=np.int32)  # all flags zero
+        self.lmp.scatter_atoms("image", 0, 1, np.ctypeslib.as_ctypes(image))
         self.commands("run 0 post no")
 
     def box(self):

@@ -46,8 +46,9 @@ def relax_bump(n, min_style, ftol, max_iterations=200000):
 
 def main():
     rows = []
-    # steepest descent is left out at 1e5 atoms: at 1e4 it already stops at the iteration cap
-    for n, styles in ((100, ("cg", "fire", "hftn", "sd")), (316, ("cg", "fire", "hftn"))):
+    # at 1e5 atoms only cg and hftn: at 1e4 FIRE already needs 20x the force evaluations of CG
+    # and steepest descent stops at the iteration cap
+    for n, styles in ((100, ("cg", "fire", "hftn", "sd")), (316, ("cg", "hftn"))):
         for style in styles:
             row = relax_bump(n, style, 1e-6, max_iterations=50000)
             print(row, flush=True)

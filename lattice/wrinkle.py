@@ -1,0 +1,184 @@
+"""Compression of a periodic film-substrate bilayer in LAMMPS: onset and growth of wrinkles.
+
+Protocol (instead of the published hot-MD + FIRE + long MD at every 0.001 of strain):
+  * the periodic box is shrunk in x with an affine remap, then CG minimises the energy to a
+    tolerance on the largest force component; bottom row held in y; no pair style, no indenter;
+  * the instability is seeded deliberately: the lattice's own critical mode (lowest eigenvector
+    of its Hessian at onset) with a small amplitude, plus a much smaller period-2L/n component so
+    that period doubling is not suppressed by symmetry;
+  * onset is found sharply where the lowest eigenvalue of the Hessian of the flat, homogeneously
+    compressed cell crosses zero (root of a smooth function of strain).
+
+Only configurations and counts come out of here; amplitudes, spectra and the onset fit are defined
+once in the comparison layer.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.optimize import brentq
+
+from .builders import Material, bilayer
+from .engine import DEFAULT_FORCE_TOLERANCE, LatticeSession
+from .hessian import stiffness_matrix
+
+
+class BilayerCompression:
+    """A periodic bilayer L elements wide, H rows deep of which h are film, in one LAMMPS session."""
+
+    def __init__(self, Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=DEFAULT_FORCE_TOLERANCE):
+        for name, v in (("h", h), ("L", L), ("H", H)):
+            if v != int(v) or v < 1:
+                raise ValueError(f"{name} must be a whole number of lattice spacings >= 1, got {v}")
+        if h >= H:
+            raise ValueError(f"film thickness h = {h} must be smaller than the body height H = {H}")
+        self.L, self.H, self.h = int(L), int(H), int(h)
+        self.lattice = bilayer(self.L, self.H - self.h, self.h, Material(Gs, lam_s),
+                               Material(Gf, lam_f), periodic_x=True)
+        self._materials = (Gs, lam_s, Gf, lam_f)
+        self._column = None
+        self.session = LatticeSession(self.lattice, force_tolerance=force_tolerance,
+                                      max_step=0.01)
+        self.session.hold("bottom", x=False, y=True)
+        self.strain = 0.0
+        self.force_evaluations = 0
+        top = self.lattice.groups["top"]
+        self.top = top[np.argsort(self.lattice.positions[top, 0])]
+
+    @property
+    def atoms(self):
+        return self.lattice.n_atoms
+
+    def box_length(self, strain=None):
+        return self.L * (1.0 - (self.strain if strain is None else strain))
+
+    def compress_to(self, strain):
+        """Shrink the periodic box to L (1 - strain) and minimise.
+
+        Start guess: x scaled with the box, y scaled by the inverse ratio about the bottom (both
+        layers are nearly incompressible). Without the y part the stiff film starts with a
+        volumetric error of lam_f * ln J and CG, slowed by the film/substrate stiffness contrast,
+        may not recover within its iteration budget.
+        """
+        if not 0 <= strain < 1:
+            raise ValueError(f"compressive strain must be in [0, 1), got {strain}")
+        ratio = (1.0 - strain) / (1.0 - self.strain)
+        x = self.positions()
+        self.session.commands(f"change_box all x final 0.0 {self.box_length(strain):.15g} units box")
+        self.strain = strain
+        self.session.set_positions(x * [ratio, 1.0 / ratio])
+        stats = self.session.minimize()
+        self.force_evaluations += stats.force_evaluations
+        return stats
+
+    def reset(self):
+        """Back to the reference box and positions."""
+        self.session.commands(f"change_box all x final 0.0 {self.L} units box")
+        self.strain = 0.0
+        self.session.set_positions(self.lattice.positions)
+
+    def positions(self):
+        return self.session.positions()
+
+    def displace(self, u):
+        """Add a displacement field u (n, 2) to the current positions."""
+        self.session.set_positions(self.positions() + u)
+
+    def surface(self):
+        """Top row (reference x, current x, current y), ordered along x."""
+        x = self.positions()
+        return self.lattice.positions[self.top, 0], x[self.top, 0], x[self.top, 1]
+
+    # -- stability of the flat state -------------------------------------------------------
+    def flat_state(self, strain):
+        """Positions of the flat cell homogeneously compressed to `strain`, in equilibrium.
+
+        The flat state is invariant under x-translation by one spacing, so it is solved by LAMMPS
+        on a periodic column 10 elements wide (the same rows) and replicated: exact for the
+        lattice, and a few hundred force evaluations of a tiny system instead of thousands of
+        the whole cell.
+        """
+        if self._column is None:
+            self._column = BilayerCompression(*self._materials, self.h, 10, self.H,
+                                              force_tolerance=1e-10)
+        self._column.reset()
+        self._column.compress_to(strain)
+        rows = self._column.positions()[:: self._column.L, 1]  # first atom of every row
+        ref = self.lattice.positions
+        return np.column_stack([ref[:, 0] * (1.0 - strain), rows[np.round(ref[:, 1]).astype(int)]])
+
+    def _free_dofs(self):
+        n = self.atoms
+        fixed = np.zeros(2 * n, dtype=bool)
+        fixed[2 * self.lattice.groups["bottom"] + 1] = True  # held in y
+        fixed[0] = True  # x translation of the periodic cell
+        return np.flatnonzero(~fixed)
+
+    def lowest_modes(self, x, strain, k=2):
+        """Lowest k eigenpairs of the lattice Hessian at positions x in the cell compressed to
+        `strain`. (Holding one atom in x leaves a soft, never-negative near-translation mode.)"""
+        free = self._free_dofs()
+        K = stiffness_matrix(self.lattice, x, self.box_length(strain))
+        K = K[free][:, free].tocsc()
+        # shift-invert about zero: the eigenvalues nearest zero, negative ones included (K is
+        # singular only exactly at a crossing). SuperLU with the minimum-degree ordering on
+        # A^T + A: COLAMD, the default inside eigsh, fills these lattices twice as much.
+        lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A")
+        inverse = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+        vals, vecs = spla.eigsh(K, k=k, sigma=0.0, which="LM", OPinv=inverse)
+        order = np.argsort(vals)
+        modes = np.zeros((k, 2 * self.atoms))
+        modes[:, free] = vecs[:, order].T
+        return vals[order], modes.reshape(k, self.atoms, 2)
+
+    def flat_state_lowest_eigenvalue(self, strain):
+        vals, modes = self.lowest_modes(self.flat_state(strain), strain)
+        return vals[0], modes[0]
+
+    def critical_strain(self, strain_bracket=(1e-4, 0.3), xtol=1e-7):
+        """Strain where the flat state's lowest Hessian eigenvalue crosses zero, and the
+        critical mode (the eigenvector whose eigenvalue vanishes there).
+
+        The bracket is narrowed on a geometric grid before Brent's method polishes the root.
+        """
+        lo, hi = strain_bracket
+        grid = np.geomspace(lo, hi, 16)
+        previous = lo
+        for e in grid:
+            value = self.flat_state_lowest_eigenvalue(e)[0]
+            if value <= 0:
+                break
+            previous = e
+        else:
+            raise RuntimeError(f"no loss of stability of the flat state below strain {hi}")
+        if previous == e:
+            raise RuntimeError(f"the flat state is already unstable at strain {lo}")
+        root = brentq(lambda s: self.flat_state_lowest_eigenvalue(s)[0], previous, e, xtol=xtol)
+        vals, modes = self.lowest_modes(self.flat_state(root), root)
+        return root, modes[int(np.argmin(np.abs(vals)))]
+
+    def close(self):
+        self.session.close()
+        if self._column is not None:
+            self._column.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def seed_imperfection(lattice_positions, mode, amplitude, L, n_waves, subharmonic_fraction):
+    """Imperfection: `mode` scaled so its largest y displacement is `amplitude`, plus a vertical
+    cos(pi n x / L) field (period 2L/n) of relative size `subharmonic_fraction`, decaying with depth.
+    """
+    u = mode / np.abs(mode[:, 1]).max() * amplitude
+    if n_waves >= 2 and subharmonic_fraction > 0:
+        x, y = lattice_positions[:, 0], lattice_positions[:, 1]
+        depth = y.max() - y
+        k = np.pi * n_waves / L
+        u = u.copy()
+        u[:, 1] += subharmonic_fraction * amplitude * np.cos(k * x) * np.exp(-k * depth)
+    return u
