@@ -33,9 +33,9 @@ Depth steps (`DepthSteps`): a step is rejected and cut (down to ``min``) while t
 by more than ``max_force_change`` or leaves its linear extrapolation along the branch by more
 than ``max_force_deviation``; it grows after easy steps. A step of the smallest size that still
 fails is a discontinuity the minimiser resolved by descending to another branch: it is marked
-as a jump. On approach the first jump is the pull-in (a sudden attraction), on retraction the
-pull-off is the jump that loses the tensile force; the others are the lattice's contact edge
-snapping by one site ("trapping", strong for small R).
+as a jump. On approach the pull-in is the jump that gains the most attraction, on retraction
+the pull-off is the jump that loses the most tension; the others are the lattice's contact edge
+snapping by one site ("trapping"), or steep stretches just before an instability.
 
 The lattice knows nothing about the contact half-width: `indent` returns the surface row at
 every step, and evaluates the caller's ``contact_half_width`` with the caller's ``gap_function``
@@ -78,6 +78,11 @@ class DepthSteps:
     rule of `fem.indent.DepthSteps`. ``adaptive=False``: fixed steps of ``initial`` (the paper's
     protocol is ``initial=0.05, adaptive=False``); jumps are then marked where the force changes
     by more than ``max_force_change`` in one step.
+
+    ``fine_max``: on retraction, where the force is more tensile than ``fine_fraction`` times
+    the most tensile force met so far, steps are at most ``fine_max``: the pull-off force is the
+    most tensile point of a curve that the lattice makes saw-toothed (the contact edge snaps
+    from site to site), so it needs a few samples per tooth there and nowhere else.
     """
 
     initial: float = 0.25
@@ -88,6 +93,8 @@ class DepthSteps:
     grow: float = 1.5
     adaptive: bool = True
     max_steps: int = 2000
+    fine_max: float | None = None
+    fine_fraction: float = 0.7
 
 
 class IndentationFailed(RuntimeError):
@@ -329,9 +336,10 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
            gap_function: Callable | None = None, equilibrium_gap: float | None = None,
            progress: Callable[[dict], None] | None = None, dump_path=None,
            keep_surfaces=True, workdir=None) -> dict:
-    """Indent to ``max_depth`` (or until P reaches ``max_force``), then retract until the
+    """Indent to ``max_depth`` (or until P comes back up to ``max_force``), then retract until the
     indenter has pulled off (a jump on retraction after which |P| is below 5 % of the most
-    tensile force; at the latest back at the start, depth 0), or to ``retract_to`` if given.
+    tensile force, or nothing left within the cutoff), or to depth ``retract_to`` if given; on a
+    stiff (small) domain the surface may follow the indenter above its starting height.
 
     ``contact_half_width(x, gap, equilibrium_gap, x_axis)``, ``gap_function(points, center, R)
     -> (gap, ...)`` and ``equilibrium_gap``: the shared contact definition, evaluated at every
@@ -360,7 +368,6 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
         _positive("max_force_deviation", steps.max_force_deviation)
     if retract_to is not None and not (math.isfinite(retract_to) and retract_to < max_depth):
         raise ValueError(f"retract_to must be a finite depth below max_depth, got {retract_to!r}")
-    stop_depth = 0.0 if retract_to is None else float(retract_to)
     if dump_path is not None:
         dump_path = os.fspath(dump_path)
         if os.path.exists(dump_path):
@@ -444,19 +451,29 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
             while True:
                 depth, force = curve["depth"][-1], curve["force"][-1]
                 if phase == "approach":
-                    if depth >= max_depth - 1e-9 or (max_force is not None and force >= max_force):
+                    # max_force is reached from below (the force starts at 0 and turns tensile)
+                    if depth >= max_depth - 1e-9 or (max_force is not None and force >= max_force
+                                                     and min(curve["force"]) < max_force):
                         break
                     target = max_depth
                 else:
-                    if depth <= stop_depth + 1e-9:
-                        break
-                    if retract_to is None and _detached(curve):
-                        break
-                    target = stop_depth
+                    if retract_to is not None:
+                        if depth <= retract_to + 1e-9:
+                            break
+                        target = float(retract_to)
+                    else:
+                        # detached, or nothing left within the cutoff (the force is then exactly 0)
+                        if _detached(curve) or (force == 0.0 and depth < max_depth):
+                            break
+                        target = -math.inf
                 if len(curve["depth"]) > steps.max_steps:
                     raise IndentationFailed(f"more than {steps.max_steps} depth steps",
                                             result(False, "max_steps"))
                 h_try = min(h, abs(target - depth))
+                most_tensile = min(curve["force"])
+                if (steps.fine_max is not None and phase == "retraction" and most_tensile < 0
+                        and force < steps.fine_fraction * most_tensile):
+                    h_try = min(h_try, steps.fine_max)
                 d_new = depth + direction * h_try
                 x_old = history[-1]
                 x_new = x_old.copy()
@@ -525,14 +542,14 @@ def _detached(curve):
 
 
 def _label_jumps(jumps, curve):
-    """Pull-in: the first jump on approach, if it is a sudden attraction. Pull-off: the jump on
+    """Pull-in: the jump on approach that gains the most attraction. Pull-off: the jump on
     retraction that loses the most tension. Other jumps are the contact edge snapping by a
-    lattice site ("trapping")."""
+    lattice site ("trapping") or steep stretches the smallest step did not resolve."""
     for j in jumps:
         j["kind"] = "trapping"
-    approach = [j for j in jumps if j["phase"] == "approach"]
-    if approach and approach[0]["force_after"] < approach[0]["force_before"]:
-        approach[0]["kind"] = "pull-in"
+    gains = [j for j in jumps if j["phase"] == "approach" and j["force_after"] < j["force_before"]]
+    if gains:
+        min(gains, key=lambda j: j["force_after"] - j["force_before"])["kind"] = "pull-in"
     losses = [j for j in jumps if j["phase"] == "retraction" and j["force_before"] < 0
               and j["force_after"] > j["force_before"]]
     if losses:
