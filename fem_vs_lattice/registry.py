@@ -1,8 +1,9 @@
 """All scenes by name."""
 from .scene_uniaxial import UNIAXIAL
+from .scene_wrinkle import WRINKLE
 from .scenes import SceneError
 
-SCENES = {s.name: s for s in (UNIAXIAL,)}
+SCENES = {s.name: s for s in (UNIAXIAL, WRINKLE)}
 
 
 def get_scene(name):

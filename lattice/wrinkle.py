@@ -21,7 +21,7 @@ from scipy.optimize import brentq
 
 from .builders import Material, bilayer
 from .engine import DEFAULT_FORCE_TOLERANCE, LatticeSession
-from .hessian import stiffness_matrix
+from .hessian import energy_and_forces, stiffness_matrix
 
 
 class BilayerCompression:
@@ -36,8 +36,7 @@ class BilayerCompression:
         self.L, self.H, self.h = int(L), int(H), int(h)
         self.lattice = bilayer(self.L, self.H - self.h, self.h, Material(Gs, lam_s),
                                Material(Gf, lam_f), periodic_x=True)
-        self._materials = (Gs, lam_s, Gf, lam_f)
-        self._column = None
+        self.onset_force_evaluations = 0  # Newton iterations on the flat column (numpy)
         self.session = LatticeSession(self.lattice, force_tolerance=force_tolerance,
                                       max_step=0.01)
         self.session.hold("bottom", x=False, y=True)
@@ -94,17 +93,45 @@ class BilayerCompression:
     def flat_state(self, strain):
         """Positions of the flat cell homogeneously compressed to `strain`, in equilibrium.
 
-        The flat state is invariant under x-translation by one spacing, so it is solved by LAMMPS
-        on a periodic column 10 elements wide (the same rows) and replicated: exact for the
-        lattice, and a few hundred force evaluations of a tiny system instead of thousands of
-        the whole cell.
+        The flat state is invariant under x-translation by one spacing: it is solved on a periodic
+        column 10 elements wide (the same rows) and replicated. On that column Newton's method on
+        the lattice energy (hessian.py, checked against LAMMPS by the tests) converges in a few
+        iterations, where LAMMPS's CG, slowed by the film/substrate stiffness contrast, stalls
+        (seen at strain 1e-4: max force 0.018 after 1e5 iterations).
         """
-        if self._column is None:
-            self._column = BilayerCompression(*self._materials, self.h, 10, self.H,
-                                              force_tolerance=1e-10)
-        self._column.reset()
-        self._column.compress_to(strain)
-        rows = self._column.positions()[:: self._column.L, 1]  # first atom of every row
+        column = bilayer(10, self.H - self.h, self.h, *self.lattice.materials, periodic_x=True)
+        ref = column.positions
+        x = ref * [1.0 - strain, 1.0 / (1.0 - strain)]
+        fixed = np.zeros(2 * column.n_atoms, dtype=bool)
+        fixed[2 * column.groups["bottom"] + 1] = True
+        fixed[0] = True
+        free = np.flatnonzero(~fixed)
+        length = 10 * (1.0 - strain)
+        for iteration in range(50):
+            energy, f = energy_and_forces(column, x, length)
+            residual = f.ravel()[free]
+            if np.abs(residual).max() < 1e-9:  # round-off of the spring forces is ~1e-11
+                break
+            K = stiffness_matrix(column, x, length)[free][:, free]
+            step = np.zeros(x.size)
+            step[free] = spla.spsolve(K.tocsc(), residual)
+            alpha = 1.0
+            while True:  # backtrack on energy; trial states with inverted elements are refused
+                trial = x + alpha * step.reshape(x.shape)
+                try:
+                    if energy_and_forces(column, trial, length)[0] <= energy + 1e-12 * abs(energy):
+                        break
+                except ValueError:
+                    pass
+                alpha *= 0.5
+                if alpha < 1e-8:
+                    raise RuntimeError(f"Newton on the flat column at strain {strain} found no descent")
+            x = trial
+            self.onset_force_evaluations += 1
+        else:
+            raise RuntimeError(f"Newton on the flat column at strain {strain} did not converge: "
+                               f"max residual {np.abs(residual).max():.3e}")
+        rows = x[::10, 1]  # first atom of every row
         ref = self.lattice.positions
         return np.column_stack([ref[:, 0] * (1.0 - strain), rows[np.round(ref[:, 1]).astype(int)]])
 
@@ -132,36 +159,47 @@ class BilayerCompression:
         modes[:, free] = vecs[:, order].T
         return vals[order], modes.reshape(k, self.atoms, 2)
 
-    def flat_state_lowest_eigenvalue(self, strain):
-        vals, modes = self.lowest_modes(self.flat_state(strain), strain)
-        return vals[0], modes[0]
+    def negative_eigenvalue_count(self, strain):
+        """Number of negative eigenvalues of the flat state's Hessian (Sylvester's inertia).
 
-    def critical_strain(self, strain_bracket=(1e-4, 0.3), xtol=1e-7):
-        """Strain where the flat state's lowest Hessian eigenvalue crosses zero, and the
-        critical mode (the eigenvector whose eigenvalue vanishes there).
+        SuperLU in symmetric mode with diagonal pivots only factors K = L D L^T-like; the signs
+        of U's diagonal are then the signs of D. Shift-invert eigenvalues alone cannot tell:
+        they are the ones nearest zero, not the lowest.
+        """
+        free = self._free_dofs()
+        K = stiffness_matrix(self.lattice, self.flat_state(strain), self.box_length(strain))
+        lu = spla.splu(K[free][:, free].tocsc(), permc_spec="MMD_AT_PLUS_A",
+                       diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+        if not np.array_equal(lu.perm_r, lu.perm_c):
+            raise RuntimeError("the symmetric factorisation pivoted off the diagonal: no inertia")
+        return int(np.count_nonzero(lu.U.diagonal() < 0))
 
-        The bracket is narrowed on a geometric grid before Brent's method polishes the root.
+    def critical_strain(self, strain_bracket=(1e-4, 0.3), xtol=1e-6):
+        """Strain where the flat state first loses positive definiteness (bisection on the
+        inertia), and the critical mode: the eigenvector whose eigenvalue vanishes there.
+
+        A geometric grid finds the first unstable strain, bisection narrows it to xtol.
         """
         lo, hi = strain_bracket
-        grid = np.geomspace(lo, hi, 16)
-        previous = lo
-        for e in grid:
-            value = self.flat_state_lowest_eigenvalue(e)[0]
-            if value <= 0:
+        if self.negative_eigenvalue_count(lo):
+            raise RuntimeError(f"the flat state is already unstable at strain {lo}")
+        for e in np.geomspace(lo, hi, 16)[1:]:
+            if self.negative_eigenvalue_count(e):
+                hi = e
                 break
-            previous = e
+            lo = e
         else:
             raise RuntimeError(f"no loss of stability of the flat state below strain {hi}")
-        if previous == e:
-            raise RuntimeError(f"the flat state is already unstable at strain {lo}")
-        root = brentq(lambda s: self.flat_state_lowest_eigenvalue(s)[0], previous, e, xtol=xtol)
+        while hi - lo > xtol:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if self.negative_eigenvalue_count(mid) else (mid, hi)
+        root = 0.5 * (lo + hi)
         vals, modes = self.lowest_modes(self.flat_state(root), root)
         return root, modes[int(np.argmin(np.abs(vals)))]
 
     def close(self):
         self.session.close()
-        if self._column is not None:
-            self._column.close()
+
 
     def __enter__(self):
         return self

@@ -1,0 +1,104 @@
+"""Scene `wrinkle`: wrinkling onset and evolution of a compressed film-substrate bilayer (paper
+Sec. 3, Fig. 2), both solvers.
+
+Onset: where the flat compressed state loses stability (the Hessian's lowest eigenvalue crosses
+zero), each solver on its own discretisation. Evolution: continuation in strain from a small
+imperfection in the critical mode; amplitude, wave count, period doubling and the onset read from
+the amplitude growth are measured here, by `surface.py`, identically for both.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .scenes import Parameter, Scene
+from .surface import (PERIOD_DOUBLING_RATIO, dominant_wave_count, onset_from_amplitude,
+                      period_doubling_ratio, surface_amplitude)
+
+
+def path_strains(critical_strain, strain_max, strain_step, fine_step=0.001):
+    """Strain increments: fine around onset (so the amplitude fit has points), coarse after."""
+    start = max(0.5 * critical_strain, critical_strain - 5 * fine_step)
+    fine = np.arange(start, critical_strain + 12 * fine_step, fine_step)
+    coarse = np.arange(fine[-1] + strain_step, strain_max + 1e-12, strain_step)
+    return [float(e) for e in np.concatenate([[0.5 * start], fine, coarse]) if e <= strain_max]
+
+
+def _evolution(strains, profiles, L, seed_amplitude, n_waves):
+    """Amplitude curve, onset from amplitude, period doubling from surface profiles."""
+    amplitude = [surface_amplitude(y) for _, y in profiles]
+    ratios = [period_doubling_ratio(x, y, L, n_waves) for x, y in profiles]
+    # only a grown pattern can double its period: before onset the seed's own components rule
+    doubled = [e for e, r, a in zip(strains, ratios, amplitude)
+               if r >= PERIOD_DOUBLING_RATIO and a > 10.0 * seed_amplitude]
+    onset, used = onset_from_amplitude(strains, amplitude, seed_amplitude)
+    return {
+        "amplitude_curve": {"strain": list(strains), "amplitude": amplitude,
+                            "period_doubling_ratio": ratios},
+        "critical_strain_from_amplitude": onset,
+        "amplitude_fit_points": used,
+        "period_doubling_strain": doubled[0] if doubled else None,
+        "wave_count_at_end": dominant_wave_count(*profiles[-1], L),
+    }
+
+
+def _run_lattice(p):
+    from lattice.wrinkle import BilayerCompression, seed_imperfection
+
+    L, H = p["L"], p["lattice_H"]
+    with BilayerCompression(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], L, H,
+                            force_tolerance=p["ftol"]) as cell:
+        e_c, mode = cell.critical_strain()
+        top_x = cell.lattice.positions[cell.top, 0]
+        n_waves = dominant_wave_count(top_x, mode[cell.top, 1], L)
+        cell.reset()
+        seed = p["seed_amplitude"]
+        cell.displace(seed_imperfection(cell.lattice.positions, mode, seed, L, n_waves, 0.01))
+        strains = path_strains(e_c, p["strain_max"], p["strain_step"])
+        profiles = []
+        for e in strains:
+            cell.compress_to(e)
+            x_ref, _, y = cell.surface()
+            profiles.append((x_ref, y))
+            print(f"wrinkle/lattice: strain {e:.4f} amplitude {surface_amplitude(y):.4f} "
+                  f"force evaluations {cell.force_evaluations}", flush=True)
+        path_evaluations = cell.force_evaluations
+        onset_evaluations = cell.onset_force_evaluations
+        atoms = cell.atoms
+    result = {
+        "critical_strain": e_c,
+        "n_waves": n_waves,
+        "wavelength_reference": L / n_waves,
+        "wavelength": L * (1 - e_c) / n_waves,
+        **_evolution(strains, profiles, L, seed, n_waves),
+    }
+    size = {"atoms": atoms, "lattice_H": H, "force_evaluations_onset": onset_evaluations,
+            "force_evaluations_path": path_evaluations,
+            "force_evaluations_published_protocol_estimate": int(round(p["strain_max"] / 0.001)) * 30000}
+    return result, size
+
+
+WRINKLE = Scene(
+    name="wrinkle",
+    doc="Periodic bilayer compressed in x: wrinkling onset, wavelength, amplitude growth, period doubling.",
+    parameters=(
+        Parameter("Gs", 2.0, "e/r0^2", "substrate shear modulus", minimum=0),
+        Parameter("lam_s", 40.0, "e/r0^2", "substrate Lame lambda", minimum=0),
+        Parameter("Gf", 200.0, "e/r0^2", "film shear modulus", minimum=0),
+        Parameter("lam_f", 4000.0, "e/r0^2", "film Lame lambda", minimum=0),
+        Parameter("h", 2, "r0", "film thickness (element rows)", kind=int, minimum=0),
+        Parameter("L", 337, "r0", "periodic cell length", kind=int, minimum=0),
+        Parameter("H", 300, "r0", "body height (FEM)", kind=int, minimum=0, solvers=("fem",)),
+        Parameter("lattice_H", 60, "r0", "body height of the lattice (reduced depth; the FEM "
+                  "shows the onset does not depend on it)", kind=int, minimum=0,
+                  solvers=("lattice",)),
+        Parameter("strain_max", 0.25, "", "largest compressive strain", minimum=0),
+        Parameter("strain_step", 0.005, "", "strain increment away from onset", minimum=0),
+        Parameter("seed_amplitude", 0.01, "r0", "imperfection amplitude in the critical mode",
+                  minimum=0),
+        Parameter("ftol", 1e-6, "e/r0", "minimiser tolerance on the largest force component",
+                  minimum=0, solvers=("lattice",)),
+    ),
+    result_keys=("critical_strain", "wavelength", "wavelength_reference", "n_waves",
+                 "amplitude_curve", "period_doubling_strain"),
+    runners={"lattice": _run_lattice},
+)
