@@ -59,7 +59,17 @@ def _id_ranges(ids):
     return [f"{a}" if a == b else f"{a}:{b}" for a, b in zip(starts, ends)]
 
 
-class LatticeSession:
+class Closing:
+    """`with` support for objects that own a LAMMPS instance and release it in close()."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class LatticeSession(Closing):
     """One LAMMPS instance with one lattice (and optionally extra atoms, e.g. an indenter).
 
     box: ((xlo, xhi), (ylo, yhi)) overriding lattice.box (e.g. room above for an indenter);
@@ -245,9 +255,3 @@ class LatticeSession:
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()

@@ -52,7 +52,7 @@ from typing import Callable
 import numpy as np
 
 from .builders import Lattice, Material, block, indenter_arc
-from .engine import LatticeSession, MinimizationFailed
+from .engine import Closing, LatticeSession, MinimizationFailed
 
 __all__ = ["DepthSteps", "IndentationFailed", "IndentationLattice", "indentation_lattice",
            "interacting_reach", "IndentationSession", "indent"]
@@ -168,7 +168,7 @@ def indentation_lattice(G, lam, R, L, H, *, initial_gap=6.0, reach, interacting_
     return IndentationLattice(lattice, n0, indenter, surface, x_axis, arc_top, box)
 
 
-class IndentationSession:
+class IndentationSession(Closing):
     """One LAMMPS session with the block and the rigid indenter, moved by depth."""
 
     def __init__(self, G, lam, R, eps, sigma, rc, L, H, *, initial_gap=6.0, max_depth=12.0,
@@ -321,12 +321,6 @@ class IndentationSession:
 
     def close(self):
         self.session.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *,

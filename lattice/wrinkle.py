@@ -20,11 +20,11 @@ import scipy.sparse.linalg as spla
 from scipy.optimize import brentq
 
 from .builders import Material, bilayer
-from .engine import DEFAULT_FORCE_TOLERANCE, LatticeSession
+from .engine import DEFAULT_FORCE_TOLERANCE, Closing, LatticeSession
 from .hessian import energy_and_forces, stiffness_matrix
 
 
-class BilayerCompression:
+class BilayerCompression(Closing):
     """A periodic bilayer L elements wide, H rows deep of which h are film, in one LAMMPS session."""
 
     def __init__(self, Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=DEFAULT_FORCE_TOLERANCE):
@@ -199,13 +199,6 @@ class BilayerCompression:
 
     def close(self):
         self.session.close()
-
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 def seed_imperfection(lattice_positions, mode, amplitude, L, n_waves, subharmonic_fraction):
