@@ -52,10 +52,16 @@ def _run_lattice(p):
         n_waves = dominant_wave_count(top_x, mode[cell.top, 1], L)
         cell.reset()
         seed = p["seed_amplitude"]
-        cell.displace(seed_imperfection(cell.lattice.positions, mode, seed, L, n_waves, 0.01))
+        perturbation = seed_imperfection(cell.lattice.positions, mode, seed, L, n_waves, 0.01)
         strains = path_strains(e_c, p["strain_max"], p["strain_step"])
         profiles = []
         for e in strains:
+            # a displacement seed relaxes away while the flat state is stable: add it once the
+            # flat state has become a saddle, so the minimiser leaves it for the wrinkled branch
+            if e >= e_c and perturbation is not None:
+                cell.compress_to(e)
+                cell.displace(perturbation)
+                perturbation = None
             cell.compress_to(e)
             x_ref, _, y = cell.surface()
             profiles.append((x_ref, y))
