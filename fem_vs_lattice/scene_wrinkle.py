@@ -83,6 +83,37 @@ def _run_lattice(p):
     return result, size
 
 
+def _run_fem(p):
+    from fem.wrinkle import compress_bilayer, neutral_stability_curve
+
+    from .references import wrinkle_wavelength
+
+    bilayer = (p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"])
+    # the scan range only: Eq. 3's wavelength brackets the minimum, it does not set it
+    guess = wrinkle_wavelength(p["h"], p["Gs"], p["Gf"])
+    onset = neutral_stability_curve(*bilayer, p["H"], np.linspace(0.6, 1.6, 9) * guess)
+    L = p["L"]
+    n_waves = max(1, int(round(L / onset["wavelength_reference"])))
+    strains = path_strains(onset["critical_strain"], p["strain_max"], p["strain_step"])
+    path = compress_bilayer(*bilayer, L, p["H"], strains, n_waves=n_waves,
+                            seed_amplitude=p["seed_amplitude"],
+                            progress=lambda e, rec: print(f"wrinkle/fem: strain {e:.4f}", flush=True))
+    profiles = [(np.asarray(path["x_reference"]), np.asarray(y)) for y in path["surface_y"]]
+    result = {
+        "critical_strain": onset["critical_strain"],
+        "wavelength_reference": onset["wavelength_reference"],
+        "wavelength": onset["wavelength"],
+        "n_waves": n_waves,
+        "neutral_stability_curve": onset["curve"],
+        "critical_strain_n_waves_cell": path["critical_strain_n_waves"],
+        **_evolution(path["strain"], profiles, L, p["seed_amplitude"], n_waves),
+    }
+    size = {"dofs_onset_cell": onset["dofs"], "dofs": path["dofs"],
+            "newton_iterations": int(np.sum(path["newton_iterations"])),
+            "onset_wall_time_s": onset["wall_time_s"]}
+    return result, size
+
+
 WRINKLE = Scene(
     name="wrinkle",
     doc="Periodic bilayer compressed in x: wrinkling onset, wavelength, amplitude growth, period doubling.",
@@ -106,5 +137,5 @@ WRINKLE = Scene(
     ),
     result_keys=("critical_strain", "wavelength", "wavelength_reference", "n_waves",
                  "amplitude_curve", "period_doubling_strain"),
-    runners={"lattice": _run_lattice},
+    runners={"lattice": _run_lattice, "fem": _run_fem},
 )
