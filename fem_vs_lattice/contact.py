@@ -1,23 +1,38 @@
 """The contact half-width, defined once for both solvers.
 
 A surface point is in contact where its gap to the indenter (distance to the indenter's particle
-line, `adhesion.gap_to_cylinder`) is below the adhesion law's equilibrium gap, i.e. where the
-local normal traction is repulsive. The half-width is the largest |x - x_axis| of the contact
-region, interpolated linearly to the crossing g = g_eq between the last point in contact and
-the first point out of it (on each side), and averaged over the two sides when both exist.
+line, `adhesion.gap_to_cylinder`) is below the contact edge gap: the gap at which the adhesion
+law's traction is most tensile (the inflection point of phi). Beyond it the surfaces are
+separating. The equilibrium gap (zero traction) is not used: at pull-off every surface point
+under the indenter is in tension, beyond the equilibrium gap, so that definition gives a = 0
+exactly where the paper reports a_cr (seen on the lattice at R = 200: a = 0 with the equilibrium
+gap, a = 18.3 with the edge gap, Eq. 6 gives 17.5).
+
+The half-width is the largest |x - x_axis| of the contact region, interpolated linearly to the
+crossing g = edge gap between the last point in contact and the first point out of it (on each
+side), and averaged over the two sides when both exist.
 """
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 
-def contact_half_width(x, gap, equilibrium_gap, x_axis=0.0) -> float:
+def contact_edge_gap(law) -> float:
+    """Gap of the most tensile traction of an adhesion law (minimum of traction(g) = -phi')."""
+    res = minimize_scalar(lambda g: float(law.traction(g)),
+                          bounds=(law.equilibrium_gap, law.rc), method="bounded",
+                          options={"xatol": 1e-10})
+    return float(res.x)
+
+
+def contact_half_width(x, gap, edge_gap, x_axis=0.0) -> float:
     """x: current surface x (any order); gap: gap at those points. 0 when nothing touches."""
     x = np.asarray(x, dtype=float) - x_axis
     gap = np.asarray(gap, dtype=float)
     order = np.argsort(x)
     x, gap = x[order], gap[order]
-    inside = gap < equilibrium_gap
+    inside = gap < edge_gap
     if not inside.any():
         return 0.0
     widths = []
@@ -27,7 +42,7 @@ def contact_half_width(x, gap, equilibrium_gap, x_axis=0.0) -> float:
         if 0 <= nxt < len(x):
             # linear interpolation of the gap between the last inside and first outside point
             g0, g1 = gap[edge], gap[nxt]
-            s = (equilibrium_gap - g0) / (g1 - g0)
+            s = (edge_gap - g0) / (g1 - g0)
             widths.append(abs(x[edge] + s * (x[nxt] - x[edge])))
         else:
             widths.append(abs(x[edge]))
