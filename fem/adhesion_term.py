@@ -86,6 +86,11 @@ class CylinderAdhesion(EnergyTerm):
                     gap beyond which phi = 0 (default ``law.rc`` if it has one, else inf): quadrature
                     points farther away contribute nothing and are skipped in the Hessian
     gap_function    (points, center, R, hessian=True) -> (g, n, d2g); default :func:`circle_gap`
+
+    ``tangent``: ``"exact"`` (Eq. Eb, the default) or ``"convex"`` (its positive semi-definite
+    part: ``max(phi'', 0) n n^T + max(phi', 0) d2g``). The convex one makes every Newton step a
+    descent step without shifts; a driver switches to it to get through a snap (the contact
+    zipping shut or open), where the exact tangent is indefinite over the whole cohesive zone.
     """
 
     def __init__(self, solid: Solid, law, radius, center: Callable[[float], np.ndarray], *,
@@ -95,6 +100,8 @@ class CylinderAdhesion(EnergyTerm):
         if int(n_quadrature) != n_quadrature or n_quadrature < 1:
             raise ValueError(f"n_quadrature must be an integer >= 1, got {n_quadrature!r}")
         self.solid, self.law, self.radius, self.center = solid, law, float(radius), center
+        self.tangent = "exact"
+        self.negative_curvature_kept = 0.0
         self._evaluate_law = _law_evaluator(law)
         self.gap_function = circle_gap if gap_function is None else gap_function
         rc = getattr(law, "rc", None) if interaction_range is None else interaction_range
@@ -159,6 +166,12 @@ class CylinderAdhesion(EnergyTerm):
         w = self.weights
         # point force (per unit reference length) and tangent, Eq. (Eb)
         f_q = (w * dphi)[..., None] * n                                           # (F, Q, 2)
+        if self.tangent == "convex":
+            # keep only the positive semi-definite parts (d2g is PSD): a descent direction for
+            # sure, at the price of linear convergence where phi'' < 0 (the attractive tail)
+            b = self.negative_curvature_kept
+            d2phi = np.maximum(d2phi, 0.0) + b * np.minimum(d2phi, 0.0)
+            dphi = np.maximum(dphi, 0.0) + b * np.minimum(dphi, 0.0)
         K_q = (w * d2phi)[..., None, None] * n[..., :, None] * n[..., None, :] \
             + (w * dphi)[..., None, None] * d2g                                   # (F, Q, 2, 2)
         f_e = np.einsum("qa,fqk->fak", self.N, f_q).reshape(len(w), -1)

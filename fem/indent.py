@@ -44,10 +44,11 @@ from .constraints import Constraints
 from .export import write_vtu
 from .material import NeoHookean
 from .mesh import graded_rectangle
-from .newton import NewtonOptions, NewtonSolver, SolverFailed
+from .newton import NewtonOptions, NewtonSolver, SolverFailed, StepRecord
 from .solid import Solid
 
-__all__ = ["IndentationMesh", "DepthSteps", "IndentationFailed", "indentation_problem", "indent"]
+__all__ = ["IndentationMesh", "DepthSteps", "SnapThrough", "IndentationFailed", "indentation_problem",
+           "indent", "default_newton_options"]
 
 
 @dataclass
@@ -76,23 +77,41 @@ class DepthSteps:
 
     A step is rejected (and cut, down to ``min``) when the indenter force changes by more than
     ``max_force_change`` or the adhesion energy by more than ``max_energy_change``; after a
-    step with less than half of either it grows by ``grow`` (up to ``max``). Defaults:
-    ``max_force_change = 0.05 F0`` with the force scale ``F0 = (G gamma^2 R)^(1/3)`` of an
+    accepted step the next one aims at 70 % of the tolerances (the change is about linear in
+the step), within [1/2, ``grow``] times the last step and [``min``, ``max``]. Defaults:
+    ``max_force_change = 0.1 F0`` with the force scale ``F0 = (G gamma^2 R)^(1/3)`` of an
     adhesive cylinder, ``max_energy_change = 2 gamma`` (about one length unit of adhered
     surface per contact edge). ``jump_force`` (default ``max_force_change``): force change at a
     step of size ``min`` above which the step is marked as a jump. ``adaptive=False``: fixed
     steps of ``initial`` (nothing is rejected; jumps are still marked).
+    The minimum gap over the surface may change by at most ``max_gap_change`` per step: it
+    keeps the steps small while the surface bulges towards the indenter before pull-in.
     """
 
     initial: float = 0.25
-    min: float = 0.005
+    min: float = 0.02
     max: float = 1.0
     max_force_change: float | None = None
     max_energy_change: float | None = None
+    max_gap_change: float = 0.25
     jump_force: float | None = None
-    grow: float = 1.5
+    grow: float = 2.0
     adaptive: bool = True
     max_steps: int = 5000
+
+
+@dataclass
+class SnapThrough:
+    """How a snap (the regular Newton step failed at the smallest depth step: the branch has
+    ended) is carried to the new branch: energy descent from the old configuration with the
+    indenter at the new depth, first with the adhesion tangent convexified (keeping the fraction
+    ``negative_curvature_kept`` of its negative parts), so that every iteration is a descent step
+    while the contact zips shut or open, until ``|R| <= rtol`` x (force scale), then the exact
+    tangent to full convergence (quadratic, and it gives the stability of the landing state)."""
+
+    rtol: float = 2e-3
+    max_iterations: int = 400
+    negative_curvature_kept: float = 0.5
 
 
 class IndentationFailed(RuntimeError):
@@ -116,6 +135,13 @@ class IndentationProblem:
     contact_zone: float
     initial_gap: float
     R: float
+
+
+def default_newton_options():
+    """Newton settings of a regular depth step: tight equilibrium (|R| <= 1e-9 of the force
+    scale), few iterations (a regular step needs 3-6; more means the branch has ended), no cuts
+    inside the solver (the depth stepping of :func:`indent` cuts instead)."""
+    return NewtonOptions(rtol=1e-9, max_iterations=15, max_cuts=0, dt_initial=np.inf, dt_max=np.inf)
 
 
 def indentation_problem(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, symmetric=True,
@@ -150,7 +176,7 @@ def indentation_problem(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, s
 
     adhesion = CylinderAdhesion(solid, law, R, center, n_quadrature=mesh.n_quadrature,
                                 gap_function=gap_function)
-    options = newton_options or NewtonOptions(max_iterations=60, dt_max=np.inf, dt_initial=np.inf)
+    options = newton_options or default_newton_options()
     solver = NewtonSolver(solid, c, terms=[adhesion], options=options)
     return IndentationProblem(solid, c, adhesion, solver, x_axis, 2.0 if symmetric else 1.0, zone,
                               float(initial_gap), float(R))
@@ -161,8 +187,10 @@ class _Step:
     depth: float
     force: float
     adhesion_energy: float
+    min_gap: float
     phase: str
     jump: bool
+    snap: bool
     newton_iterations: int
     min_J: float
     unstable_directions: int | None
@@ -170,38 +198,74 @@ class _Step:
     surface: dict = field(repr=False)
 
 
+class _Advance:
+    """Equilibrium at a new depth from a converged state: a regular Newton step (tangent
+    predictor), or, if allowed, a snap to another branch (:class:`SnapThrough`)."""
+
+    def __init__(self, solver: NewtonSolver, term: CylinderAdhesion, snap: SnapThrough):
+        self.solver, self.term, self.snap = solver, term, snap
+
+    def regular(self, state, depth):
+        sol = self.solver.solve(t_end=depth, state=state, dt=abs(depth - state.t))
+        recs = sol.accepted_steps
+        return (sol.state, sum(r.iterations for r in recs), min(r.min_J for r in recs),
+                recs[-1].unstable_directions)
+
+    def snap_through(self, state, depth):
+        o, term = self.solver.options, self.term
+        saved = (o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept)
+        rec1, rec2 = StepRecord(state.t, depth, False), StepRecord(depth, depth, False)
+        try:
+            o.rtol, o.max_iterations = self.snap.rtol, self.snap.max_iterations
+            term.tangent, term.negative_curvature_kept = "convex", self.snap.negative_curvature_kept
+            near = self.solver.equilibrate(state, depth, record=rec1)
+            o.rtol, o.max_iterations, term.tangent = saved[0], max(saved[1], 40), "exact"
+            new = self.solver.equilibrate(near, depth, record=rec2)
+        finally:
+            o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept = saved
+        return new, rec1.iterations + rec2.iterations, rec2.min_J, rec2.unstable_directions
+
+
 def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0, max_force=None,
            retract_to=None, symmetric=True, mesh: IndentationMesh | None = None,
-           steps: DepthSteps | None = None, formulation="mixed",
+           steps: DepthSteps | None = None, snap: SnapThrough | None = None, formulation="mixed",
            newton_options: NewtonOptions | None = None, contact_half_width: Callable | None = None,
            gap_function=None, progress: Callable[[dict], None] | None = None, vtu_dir=None,
            keep_surfaces=True):
     """Indent to ``max_depth`` (or until the force reaches ``max_force``), then retract until the
-    indenter has pulled off (a jump on retraction after which the force is below 5 % of the most
-    tensile one), or down to depth ``retract_to`` if given.
+    indenter has pulled off (a jump on retraction after which |P| is below 5 % of the most
+    tensile force), or down to depth ``retract_to`` if given.
 
-    ``law``: adhesion law object (``evaluate(g)`` or ``energy/traction/stiffness``, ``gamma``,
-    ``equilibrium_gap``, ``rc``). ``contact_half_width(x, gap, equilibrium_gap, x_axis)``: the
-    contact definition to report with (optional). ``vtu_dir``: VTU snapshots at the start, before
-    and after every jump, at the deepest point and at pull-off.
+    ``law``: adhesion law object (``evaluate(g)`` or ``energy/traction/stiffness``; ``gamma``,
+    ``equilibrium_gap`` and ``rc`` are used when present). ``contact_half_width(x, gap,
+    equilibrium_gap, x_axis)``: the contact definition to report with (optional).
+    ``gap_function``: see :class:`fem.adhesion_term.CylinderAdhesion`. ``progress(dict)`` is
+    called after every accepted step. ``vtu_dir``: VTU snapshots at the start, before and after
+    every jump, at the deepest point and at the pull-off force.
 
-    Returns a dict: ``curve`` (lists ``depth``, ``force``, ``adhesion_energy``, ``contact_radius``,
-    ``phase``, ``jump``, ``newton_iterations``, ``min_J``), ``surfaces`` (per step: surface node
-    ``X``, current ``x``, ``y`` and ``gap``), ``jumps`` (phase, depth, force before/after),
-    ``pull_off_force`` (magnitude of the most tensile force on retraction),
-    ``pull_off_depth``, ``pull_off_contact_radius``, ``pull_in_depth``, ``pull_in_force`` (force
-    just before the approach jump), ``approach_min_force``, ``max_force``, ``x_axis``,
-    ``mesh`` info, ``wall_time_s``, ``timings``, ``rejected_steps``, ``parameters``.
-    Raises :class:`IndentationFailed` (with the partial result) if a depth cannot be reached even
-    at the smallest step.
+    Returns a dict: ``curve`` (lists per accepted step: ``depth``, ``force``,
+    ``adhesion_energy``, ``min_gap``, ``contact_radius`` (None without a definition), ``phase``
+    ('approach'/'retraction'), ``jump``, ``snap``, ``newton_iterations``, ``min_J``,
+    ``unstable_directions``), ``surfaces`` (per step: surface node reference ``X``, current
+    ``x``, ``y`` and ``gap``, sorted along X), ``jumps`` (phase, depth before/after, force and
+    adhesion energy before/after), ``pull_off_force`` (magnitude of the most tensile force on
+    retraction), ``pull_off_depth``, ``pull_off_contact_radius``, ``pull_in_depth`` and
+    ``pull_in_force`` (last state before the approach jump), ``approach_min_force``,
+    ``max_force``, ``max_contact_radius``, ``refined_zone_exceeded``, ``x_axis``, ``min_J``,
+    ``unstable_steps``, ``mesh`` (n_elements, n_unknowns, contact_zone, min_surface_facet),
+    ``accepted_steps``, ``rejected_steps``, ``newton_iterations_total``, ``timings``,
+    ``snapshots``, ``wall_time_s``, ``complete``, ``message``, ``parameters``.
+    Raises :class:`IndentationFailed` (with the partial result) if a depth cannot be reached.
     """
     tic = time.perf_counter()
     steps = steps or DepthSteps()
+    snap = snap or SnapThrough()
     gamma = float(getattr(law, "gamma", np.nan))
-    force_scale = (G * gamma**2 * R) ** (1.0 / 3.0) if np.isfinite(gamma) and gamma > 0 else 1.0
-    dP_max = steps.max_force_change if steps.max_force_change is not None else 0.05 * force_scale
+    has_gamma = np.isfinite(gamma) and gamma > 0
+    force_scale = (G * gamma**2 * R) ** (1.0 / 3.0) if has_gamma else 1.0
+    dP_max = steps.max_force_change if steps.max_force_change is not None else 0.1 * force_scale
     dE_max = (steps.max_energy_change if steps.max_energy_change is not None
-              else (2.0 * gamma if np.isfinite(gamma) and gamma > 0 else np.inf))
+              else (2.0 * gamma if has_gamma else np.inf))
     jump_force = steps.jump_force if steps.jump_force is not None else dP_max
     if not (0 < steps.min <= steps.initial <= steps.max):
         raise ValueError(f"need 0 < min <= initial <= max for the depth steps, got {steps!r}")
@@ -212,6 +276,7 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
                                   mesh=mesh, formulation=formulation, newton_options=newton_options,
                                   gap_function=gap_function)
     solid, solver, term, k = problem.solid, problem.solver, problem.adhesion, problem.symmetry_factor
+    advance = _Advance(solver, term, snap)
     g_eq = getattr(law, "equilibrium_gap", None)
     vtu_dir = Path(vtu_dir) if vtu_dir is not None else None
     if vtu_dir is not None:
@@ -224,33 +289,31 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
             write_vtu(path, solid, state.u, state.p)
             snapshots.append(str(path))
 
-    def measure(state, phase, jump, rec_iterations, min_J, unstable):
+    def measure(state, phase, iterations, min_J, unstable, snapped):
         surf = term.surface(state.u, state.t)
         a = None
         if contact_half_width is not None and g_eq is not None:
             a = float(contact_half_width(surf["x"][:, 0], surf["gap"], g_eq, problem.x_axis))
         return _Step(depth=float(state.t), force=k * float(term.indenter_force(state.u, state.t)[1]),
-                     adhesion_energy=k * term.energy(state.u, state.t), phase=phase, jump=bool(jump),
-                     newton_iterations=int(rec_iterations), min_J=float(min_J),
-                     unstable_directions=unstable, contact_radius=a,
+                     adhesion_energy=k * term.energy(state.u, state.t), min_gap=float(surf["gap"].min()),
+                     phase=phase, jump=False, snap=snapped, newton_iterations=int(iterations),
+                     min_J=float(min_J), unstable_directions=unstable, contact_radius=a,
                      surface={"X": surf["X"], "x": surf["x"][:, 0], "y": surf["x"][:, 1], "gap": surf["gap"]})
 
+    parameters = dict(G=G, lam=lam, R=R, L=L, H=H, initial_gap=initial_gap, max_depth=max_depth,
+                      max_force=max_force, retract_to=retract_to, symmetric=symmetric,
+                      formulation=formulation, mesh=asdict(mesh or IndentationMesh()),
+                      steps=asdict(steps), snap=asdict(snap), max_force_change=dP_max,
+                      max_energy_change=dE_max, jump_force=jump_force, gamma=gamma)
     state = solver.equilibrate(solver.initial_state(0.0))
-    history = [measure(state, "approach", False, 0, solid.min_jacobian(state.u), None)]
+    history = [measure(state, "approach", 0, solid.min_jacobian(state.u), None, False)]
     snapshot("start", state)
-    rejected = 0
-    jumps = []
-    best_pull_off = None          # (force, state) most tensile on retraction
+    jumps, rejected = [], [0]
+    best_pull_off = None          # (force, state): most tensile on retraction
 
     def result(complete, message=""):
-        return _result(history, jumps, problem, solver, tic, rejected, snapshots, complete, message,
-                       keep_surfaces, dict(G=G, lam=lam, R=R, L=L, H=H, initial_gap=initial_gap,
-                                           max_depth=max_depth, max_force=max_force,
-                                           retract_to=retract_to, symmetric=symmetric,
-                                           formulation=formulation, mesh=asdict(mesh or IndentationMesh()),
-                                           steps=asdict(steps), max_force_change=dP_max,
-                                           max_energy_change=dE_max, jump_force=jump_force,
-                                           gamma=gamma))
+        return _result(history, jumps, problem, solver, tic, rejected[0], snapshots, complete,
+                       message, keep_surfaces, parameters)
 
     h = steps.initial
     for phase, direction in (("approach", 1.0), ("retraction", -1.0)):
@@ -270,34 +333,39 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
                 raise IndentationFailed(f"more than {steps.max_steps} depth steps", result(False, "max_steps"))
             h_try = min(h, abs(target - last.depth))
             d1 = last.depth + direction * h_try
+            at_min = h_try <= steps.min * (1 + 1e-9) or not steps.adaptive
+            snapped = False
             try:
-                sol = solver.solve(t_end=d1, state=state, dt=h_try)
+                new_state, iters, min_J, unstable = advance.regular(state, d1)
             except SolverFailed as exc:
-                if steps.adaptive and h_try > steps.min * (1 + 1e-9):
-                    rejected += 1
+                if not at_min:
+                    rejected[0] += 1
                     h = max(0.5 * h_try, steps.min)
                     continue
-                raise IndentationFailed(f"{phase}: no equilibrium at depth {d1:.6g} even with the "
-                                        f"smallest step ({h_try:.3g}): {exc}", result(False, str(exc))) from None
-            new_state = sol.state
-            accepted_recs = sol.accepted_steps
-            iters = sum(r.iterations for r in accepted_recs)
-            min_J = min(r.min_J for r in accepted_recs)
-            unstable = accepted_recs[-1].unstable_directions
-            step = measure(new_state, phase, False, iters, min_J, unstable)
+                # the branch has ended between last.depth and d1: snap to another one
+                try:
+                    new_state, iters, min_J, unstable = advance.snap_through(state, d1)
+                    snapped = True
+                except SolverFailed as exc2:
+                    raise IndentationFailed(
+                        f"{phase}: no equilibrium at depth {d1:.6g} from depth {last.depth:.6g}: the "
+                        f"regular step failed ({exc}) and so did the snap to another branch ({exc2})",
+                        result(False, str(exc2))) from None
+            step = measure(new_state, phase, iters, min_J, unstable, snapped)
             change = max(abs(step.force - last.force) / dP_max,
-                         abs(step.adhesion_energy - last.adhesion_energy) / dE_max)
-            at_min = h_try <= steps.min * (1 + 1e-9)
+                         abs(step.adhesion_energy - last.adhesion_energy) / dE_max,
+                         abs(step.min_gap - last.min_gap) / steps.max_gap_change)
             if steps.adaptive and change > 1.0 and not at_min:
-                rejected += 1
+                rejected[0] += 1
                 h = max(h_try * max(0.125, min(0.5, 0.7 / change)), steps.min)
                 continue
-            step.jump = abs(step.force - last.force) > jump_force and (at_min or not steps.adaptive)
+            step.jump = abs(step.force - last.force) > jump_force and (at_min or snapped)
             if step.jump:
                 jumps.append(dict(phase=phase, depth=step.depth, depth_before=last.depth,
                                   force_before=last.force, force_after=step.force,
                                   adhesion_energy_before=last.adhesion_energy,
-                                  adhesion_energy_after=step.adhesion_energy))
+                                  adhesion_energy_after=step.adhesion_energy,
+                                  newton_iterations=step.newton_iterations, snap=snapped))
                 snapshot(f"{phase}-before-jump", state)
                 snapshot(f"{phase}-after-jump", new_state)
             history.append(step)
@@ -306,12 +374,13 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
                 best_pull_off = (step.force, state)
             if progress is not None:
                 progress(dict(phase=phase, depth=step.depth, force=step.force,
-                              contact_radius=step.contact_radius, jump=step.jump, step=h_try,
-                              newton_iterations=iters, wall_time_s=time.perf_counter() - tic))
-            if change < 0.5 or not steps.adaptive:
-                h = min(h_try * (steps.grow if steps.adaptive else 1.0), steps.max)
-            else:
-                h = h_try
+                              contact_radius=step.contact_radius, min_gap=step.min_gap, jump=step.jump,
+                              snap=snapped, step=h_try, newton_iterations=iters,
+                              wall_time_s=time.perf_counter() - tic))
+            if steps.adaptive:
+                # the change grows about linearly with the step: aim at 70 % of the tolerance
+                h = float(np.clip(h_try * 0.7 / max(change, 1e-6), 0.5 * h_try, steps.grow * h_try))
+                h = min(max(h, steps.min), steps.max)
         if phase == "approach":
             snapshot("deepest", state)
             h = steps.initial
@@ -332,14 +401,14 @@ def _detached(history):
 def _result(history, jumps, problem, solver, tic, rejected, snapshots, complete, message,
             keep_surfaces, parameters):
     curve = {name: [getattr(s, name) for s in history]
-             for name in ("depth", "force", "adhesion_energy", "contact_radius", "phase", "jump",
-                          "newton_iterations", "min_J", "unstable_directions")}
+             for name in ("depth", "force", "adhesion_energy", "min_gap", "contact_radius", "phase",
+                          "jump", "snap", "newton_iterations", "min_J", "unstable_directions")}
     out = {"curve": curve, "jumps": jumps, "complete": complete, "message": message}
     retraction = [s for s in history if s.phase == "retraction"]
     approach = [s for s in history if s.phase == "approach"]
     if retraction:
         po = min(retraction, key=lambda s: s.force)
-        out.update(pull_off_force=-po.force if po.force < 0 else 0.0, pull_off_depth=po.depth,
+        out.update(pull_off_force=max(-po.force, 0.0), pull_off_depth=po.depth,
                    pull_off_contact_radius=po.contact_radius)
     else:
         out.update(pull_off_force=None, pull_off_depth=None, pull_off_contact_radius=None)
@@ -348,17 +417,15 @@ def _result(history, jumps, problem, solver, tic, rejected, snapshots, complete,
     out["pull_in_force"] = approach_jumps[0]["force_before"] if approach_jumps else None
     out["approach_min_force"] = min(s.force for s in approach)
     out["max_force"] = max(s.force for s in history)
-    out["max_contact_radius"] = (max(s.contact_radius for s in history)
-                                 if history[0].contact_radius is not None else None)
-    out["refined_zone_exceeded"] = (out["max_contact_radius"] is not None
-                                    and out["max_contact_radius"] > problem.contact_zone / 1.5)
+    radii = [s.contact_radius for s in history if s.contact_radius is not None]
+    out["max_contact_radius"] = max(radii) if radii else None
+    out["refined_zone_exceeded"] = bool(radii) and max(radii) > problem.contact_zone / 1.5
     if keep_surfaces:
         out["surfaces"] = [s.surface for s in history]
     out["x_axis"] = problem.x_axis
     out["min_J"] = min(s.min_J for s in history)
     out["unstable_steps"] = sum(1 for s in history if s.unstable_directions)
-    solid = problem.solid
-    out["mesh"] = dict(n_elements=solid.body.n_elements, n_unknowns=solver.n_unknowns,
+    out["mesh"] = dict(n_elements=problem.solid.body.n_elements, n_unknowns=solver.n_unknowns,
                        contact_zone=problem.contact_zone,
                        min_surface_facet=float(problem.adhesion.weights.sum(axis=1).min()))
     out["rejected_steps"] = rejected
