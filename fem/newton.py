@@ -13,15 +13,20 @@ map of :class:`fem.constraints.Constraints`.
 
 One Newton iteration at fixed ``t``:
 
-1. gradient ``R`` and tangent ``K`` (the symmetric u-p saddle-point matrix in the mixed case,
-   whose u-Schur complement is the Hessian of ``E``);
+1. gradient ``R = dE/dz`` and a tangent ``K``: the symmetric u-p saddle-point matrix in the
+   mixed case, linearised at (u, p_hat) with p_hat the pressure carried along by the Newton
+   updates (SQP style, see :meth:`NewtonSolver._newton`; at p_hat = p*(u) its u-Schur
+   complement is the Hessian of ``E``, the fallback model);
 2. direction ``d`` from ``(K + mu D) d = -R`` with ``D = |diag K_uu|`` and ``mu = 0`` first;
    if ``d`` is not a descent direction (``R . d >= 0``: indefinite tangent, e.g. past a limit
    point) or the line search fails, ``mu`` grows by ``shift_factor`` until the shifted model is
    convex (its inertia, read off the symmetric factorisation, has no negative direction) and
    the line search succeeds (modified Newton / Levenberg-Marquardt, tending to scaled steepest
    descent). That is what lets a step land on a new branch after a snap-through;
-3. backtracking line search with the Armijo condition ``E(z + a d) <= E(z) + c a R.d``; a trial
+3. backtracking line search with the Armijo condition ``E(z + a d) <= E(z) + c a R.d`` (along
+   the arc ``z + a d + a^2 d_c`` with the second-order correction d_c of the pressure
+   equation, and a full step of a convex model also accepted when it cuts the model's residual
+   by 10 %: the Maratos effect of the stiff incompressibility valley); a trial
    with ``J <= 0`` at any quadrature point has ``E = +inf`` and is cut. Near convergence
    energy differences drown in round-off; there the residual norm must decrease instead.
 

@@ -164,8 +164,8 @@ def markdown(result):
     lines = [
         "# FEM locking benchmark",
         "",
-        f"Command: `{result['command']}` (wall time {result['wall_time_s']:.0f} s on this 2-core machine, "
-        "shared with other jobs while it ran; about 3-4 min on an idle one).",
+        f"Command: `{result['command']}` (wall time {result['wall_time_s']:.0f} s on this 2-core machine "
+        "while other jobs shared it; its CPU time was about 8 min).",
         "",
         "Unit square, G = 1, rollers on the sides and bottom, dead top traction "
         "t_y = -0.3 G cos(pi x). Reference: mixed P2/P1 on a 128 x 128 mesh at each lam/G. "
