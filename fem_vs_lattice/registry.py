@@ -1,9 +1,10 @@
 """All scenes by name."""
+from .scene_jkr import JKR
 from .scene_uniaxial import UNIAXIAL
 from .scene_wrinkle import WRINKLE
 from .scenes import SceneError
 
-SCENES = {s.name: s for s in (UNIAXIAL, WRINKLE)}
+SCENES = {s.name: s for s in (UNIAXIAL, WRINKLE, JKR)}
 
 
 def get_scene(name):

@@ -1,0 +1,111 @@
+"""Scene `jkr`: cylindrical (2D) JKR adhesion of a rigid cylinder of particles on a neo-Hookean
+substrate (paper Sec. 4, Fig. 3), both solvers.
+
+The lattice feels the Lennard-Jones particles themselves; the FEM feels the distributed traction
+derived from the lattice's own structure (`adhesion.lattice_adhesion_law`), whose depth is the
+predicted adhesion energy gamma. Contact half-width, pull-off and the Eq. 4 fit are measured here,
+identically for both solvers.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .adhesion import gap_to_cylinder, lattice_adhesion_law
+from .contact import contact_edge_gap, contact_half_width
+from .references import fit_jkr_gamma, jkr_pull_off_contact_radius, jkr_pull_off_force
+from .scenes import Parameter, Scene
+
+
+def pull_off_index(force, phase) -> int:
+    """Pull-off: the most tensile (most negative P) state on the retraction branch."""
+    force = np.asarray(force, dtype=float)
+    retraction = np.flatnonzero(np.asarray(phase) == "retraction")
+    if len(retraction) == 0:
+        raise ValueError("no retraction steps: pull-off is undefined")
+    return int(retraction[np.argmin(force[retraction])])
+
+
+def _summarise(p, depth, force, phase, radii, jumps):
+    law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
+    i = pull_off_index(force, phase)
+    a, P = np.asarray(radii), np.asarray(force)
+    touching = a > 0
+    gamma_fit = fit_jkr_gamma(a[touching], P[touching], p["G"], p["R"]) if touching.sum() >= 3 else None
+    return {
+        "pull_off_force": float(-P[i]),
+        "pull_off_depth": float(depth[i]),
+        "pull_off_contact_radius": float(a[i]),
+        "gamma_predicted": law.gamma,
+        "gamma_fit": gamma_fit,
+        "eq5_pull_off_force": jkr_pull_off_force(p["G"], p["R"], law.gamma),
+        "eq6_pull_off_contact_radius": jkr_pull_off_contact_radius(p["G"], p["R"], law.gamma),
+        "contact_edge_gap": contact_edge_gap(law),
+        "jumps": jumps,
+        "curve": {"depth": [float(d) for d in depth], "force": [float(f) for f in P],
+                  "contact_radius": [float(r) for r in a], "phase": list(phase)},
+    }
+
+
+def _run_lattice(p):
+    from lattice.indent import indent
+
+    law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
+    edge = contact_edge_gap(law)
+    out = indent(p["G"], p["lam"], p["R"], p["eps"], p["sigma"], p["rc"], p["L"], p["H"],
+                 initial_gap=p["initial_gap"], max_depth=p["max_depth"],
+                 force_tolerance=p["ftol"],
+                 progress=lambda s: print(f"jkr/lattice: depth {s.get('depth', 0):.3f} "
+                                          f"force {s.get('force', 0):.3f}", flush=True))
+    c = out["curve"]
+    radii = []
+    for surf, center in zip(out["surfaces"], c["indenter_center"]):
+        pts = np.column_stack([surf["x"], surf["y"]])
+        gap = gap_to_cylinder(pts, center, p["R"])[0]
+        radii.append(contact_half_width(pts[:, 0], gap, edge, x_axis=out["x_axis"]))
+    result = _summarise(p, c["depth"], c["force"], c["phase"], radii, out["jumps"])
+    size = {"atoms": out["atoms"], "force_evaluations": out["force_evaluations_total"],
+            "accepted_steps": out["accepted_steps"]}
+    return result, size
+
+
+def _run_fem(p):
+    from fem.indent import indent
+
+    law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
+    edge = contact_edge_gap(law)
+    out = indent(p["G"], p["lam"], p["R"], law, p["L"], p["H"], initial_gap=p["initial_gap"],
+                 max_depth=p["max_depth"],
+                 progress=lambda s: print(f"jkr/fem: depth {s.get('depth', 0):.3f} "
+                                          f"force {s.get('force', 0):.3f}", flush=True))
+    c = out["curve"]
+    radii = [contact_half_width(np.asarray(s["x"]), np.asarray(s["gap"]), edge,
+                                x_axis=out["x_axis"]) for s in out["surfaces"]]
+    result = _summarise(p, c["depth"], c["force"], c["phase"], radii, out["jumps"])
+    size = {"dofs": out["mesh"]["n_unknowns"], "newton_iterations": out["newton_iterations_total"],
+            "accepted_steps": out["accepted_steps"]}
+    return result, size
+
+
+JKR = Scene(
+    name="jkr",
+    doc="Rigid cylinder of L-J particles indenting and retracting from a substrate (no film).",
+    parameters=(
+        Parameter("G", 2.0, "e/r0^2", "substrate shear modulus", minimum=0),
+        Parameter("lam", 40.0, "e/r0^2", "substrate Lame lambda", minimum=0),
+        Parameter("R", 200.0, "r0", "indenter radius", minimum=0),
+        Parameter("eps", 0.5, "e", "L-J well depth", minimum=0),
+        Parameter("sigma", 1.5, "r0", "L-J length", minimum=0),
+        Parameter("rc", 6.0, "r0", "L-J cutoff", minimum=0),
+        Parameter("L", 1000, "r0", "substrate width (the lattice needs a reduced one, e.g. 200)",
+                  kind=int, minimum=0),
+        Parameter("H", 800, "r0", "substrate depth (the lattice needs a reduced one, e.g. 100)",
+                  kind=int, minimum=0),
+        Parameter("initial_gap", 6.0, "r0", "start gap between indenter and surface", minimum=0),
+        Parameter("max_depth", 9.0, "r0", "deepest indenter travel from the start", minimum=0),
+        Parameter("ftol", 1e-5, "e/r0", "minimiser tolerance on the largest force component",
+                  minimum=0, solvers=("lattice",)),
+    ),
+    result_keys=("pull_off_force", "pull_off_contact_radius", "gamma_predicted", "gamma_fit",
+                 "curve"),
+    runners={"lattice": _run_lattice, "fem": _run_fem},
+)
