@@ -203,7 +203,7 @@ def markdown(result):
           "* Solver: SuperLU (scipy's `splu`), the only sparse direct solver scipy ships (scikit-umfpack, pypardiso, "
           "MUMPS wrappers are not dependencies). It is run in symmetric mode (diagonal pivots), which keeps the "
           "fill-reducing ordering intact and makes the factorisation an LDL^T in disguise, so the number of negative "
-          "pivots gives the Hessian's inertia (stability) for free. SuperLU's default (COLAMD with partial pivoting) "
+          "pivots gives the Hessian's inertia (stability) without another factorisation. SuperLU's default (COLAMD with partial pivoting) "
           f"needs {small['superlu_colamd_partial_pivoting_s'] / small['factorization_s']:.0f}x the time and "
           f"{small['superlu_colamd_nnz'] / small['nnz_factors']:.1f}x the fill at {small['unknowns']} unknowns; "
           "geometric nested dissection beats SuperLU's minimum degree on A^T + A in time (better supernodes) "
