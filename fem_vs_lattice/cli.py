@@ -1,4 +1,4 @@
-"""Command line: `fem-vs-lattice scenes | run SCENE --solver ... | report`."""
+"""Command line: `fem-vs-lattice scenes | run SCENE --solver ... | report [--quick]`."""
 from __future__ import annotations
 
 import argparse
@@ -28,6 +28,13 @@ def _cmd_run(args):
     return 0
 
 
+def _cmd_report(args):
+    from .report import build_report
+
+    print(f"report written to {build_report(quick=args.quick)}")
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="fem-vs-lattice", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -38,12 +45,15 @@ def build_parser():
     run.add_argument("--set", action="append", metavar="KEY=VALUE", default=[],
                      help="override a parameter (repeatable)")
     run.add_argument("--json", metavar="PATH", help="also write the run record here")
+    report = sub.add_parser("report", help="regenerate the comparison report (reports/REPORT.md)")
+    report.add_argument("--quick", action="store_true",
+                        help="small scenes run on the spot, into reports/quick/ (a few minutes)")
     return parser
 
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
-    handlers = {"scenes": _cmd_scenes, "run": _cmd_run}
+    handlers = {"scenes": _cmd_scenes, "run": _cmd_run, "report": _cmd_report}
     try:
         return handlers[args.command](args)
     except NotImplementedForSolver as exc:

@@ -70,6 +70,10 @@ class Scene:
         raise SceneError(f"scene {self.name} has no parameter {name!r}; allowed: "
                          + ", ".join(p.name for p in self.parameters))
 
+    def overrides_for(self, solver, overrides) -> dict:
+        """The subset of `overrides` that `solver` reads (for settings shared by a comparison)."""
+        return {k: v for k, v in overrides.items() if solver in self.parameter(k).solvers}
+
     def resolve(self, solver, overrides=None) -> dict:
         """Defaults updated by `overrides` (name -> text or value), only the solver's own."""
         check_solver(solver)
