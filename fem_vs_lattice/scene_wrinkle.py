@@ -46,7 +46,7 @@ def _run_lattice(p):
 
     L, H = p["L"], p["lattice_H"]
     with BilayerCompression(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], L, H,
-                            force_tolerance=p["ftol"]) as cell:
+                            force_tolerance=p["ftol"], min_style=p["min_style"]) as cell:
         e_c, mode = cell.critical_strain()
         top_x = cell.lattice.positions[cell.top, 0]
         n_waves = dominant_wave_count(top_x, mode[cell.top, 1], L)
@@ -134,6 +134,8 @@ WRINKLE = Scene(
                   minimum=0),
         Parameter("ftol", 1e-6, "e/r0", "minimiser tolerance on the largest force component",
                   minimum=0, solvers=("lattice",)),
+        Parameter("min_style", "cg", "", "LAMMPS minimiser", kind=str,
+                  choices=("cg", "hftn", "fire"), solvers=("lattice",)),
     ),
     result_keys=("critical_strain", "wavelength", "wavelength_reference", "n_waves",
                  "amplitude_curve", "period_doubling_strain"),

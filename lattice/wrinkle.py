@@ -27,7 +27,8 @@ from .hessian import energy_and_forces, stiffness_matrix
 class BilayerCompression(Closing):
     """A periodic bilayer L elements wide, H rows deep of which h are film, in one LAMMPS session."""
 
-    def __init__(self, Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=DEFAULT_FORCE_TOLERANCE):
+    def __init__(self, Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=DEFAULT_FORCE_TOLERANCE,
+                 min_style="cg"):
         for name, v in (("h", h), ("L", L), ("H", H)):
             if v != int(v) or v < 1:
                 raise ValueError(f"{name} must be a whole number of lattice spacings >= 1, got {v}")
@@ -38,7 +39,7 @@ class BilayerCompression(Closing):
                                Material(Gf, lam_f), periodic_x=True)
         self.onset_force_evaluations = 0  # Newton iterations on the flat column (numpy)
         self.session = LatticeSession(self.lattice, force_tolerance=force_tolerance,
-                                      max_step=0.01)
+                                      max_step=0.01, min_style=min_style)
         self.session.hold("bottom", x=False, y=True)
         self.strain = 0.0
         self.force_evaluations = 0
