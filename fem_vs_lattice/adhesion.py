@@ -93,6 +93,8 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+
+from fem.adhesion_term import circle_gap
 from scipy.optimize import minimize_scalar
 
 __all__ = [
@@ -404,17 +406,10 @@ def gap_to_cylinder(points, center, R, hessian=False):
     Returns ``(g, n)`` with ``n = dg/dx = (x - c)/|x - c|`` (unit normal from the centre to the
     point; at the centre itself n = (0, -1), "below"); with ``hessian=True`` also
     ``d2g/dx2 = (I - n n^T) / |x - c|`` (shape (..., 2, 2)). ``points`` has shape (..., 2).
+    The geometry itself is `fem.adhesion_term.circle_gap`: the FEM's traction needs it and `fem`
+    may not import this package, so the comparison layer uses the FEM's one copy.
     """
-    x = np.asarray(points, dtype=float) - np.asarray(center, dtype=float)
-    rho = np.hypot(x[..., 0], x[..., 1])
-    safe = rho > 0.0
-    rho_s = np.where(safe, rho, 1.0)
-    n = np.where(safe[..., None], x / rho_s[..., None], np.array([0.0, -1.0]))
-    g = rho - R
-    if not hessian:
-        return g, n
-    H = (np.eye(2) - n[..., :, None] * n[..., None, :]) / rho_s[..., None, None]
-    return g, n, np.where(safe[..., None, None], H, 0.0)
+    return circle_gap(points, center, R, hessian=hessian)
 
 
 def cylinder_interaction(law, points, center, R):
