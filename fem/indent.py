@@ -93,7 +93,7 @@ the step), within [1/2, ``grow``] times the last step and [``min``, ``max``]. De
     max: float = 1.0
     max_force_change: float | None = None
     max_energy_change: float | None = None
-    max_gap_change: float = 0.25
+    max_gap_change: float = 0.4
     jump_force: float | None = None
     grow: float = 2.0
     adaptive: bool = True
@@ -139,9 +139,9 @@ class IndentationProblem:
 
 def default_newton_options():
     """Newton settings of a regular depth step: tight equilibrium (|R| <= 1e-9 of the force
-    scale), few iterations (a regular step needs 3-6; more means the branch has ended), no cuts
+    scale), few iterations (a regular step needs 2-10; more means the branch has ended), no cuts
     inside the solver (the depth stepping of :func:`indent` cuts instead)."""
-    return NewtonOptions(rtol=1e-9, max_iterations=15, max_cuts=0, dt_initial=np.inf, dt_max=np.inf)
+    return NewtonOptions(rtol=1e-9, max_iterations=12, max_cuts=0, dt_initial=np.inf, dt_max=np.inf)
 
 
 def indentation_problem(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, symmetric=True,
@@ -230,15 +230,15 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
            retract_to=None, symmetric=True, mesh: IndentationMesh | None = None,
            steps: DepthSteps | None = None, snap: SnapThrough | None = None, formulation="mixed",
            newton_options: NewtonOptions | None = None, contact_half_width: Callable | None = None,
-           gap_function=None, progress: Callable[[dict], None] | None = None, vtu_dir=None,
+           contact_edge_gap=None, gap_function=None, progress: Callable[[dict], None] | None = None, vtu_dir=None,
            keep_surfaces=True):
     """Indent to ``max_depth`` (or until the force reaches ``max_force``), then retract until the
     indenter has pulled off (a jump on retraction after which |P| is below 5 % of the most
     tensile force), or down to depth ``retract_to`` if given.
 
-    ``law``: adhesion law object (``evaluate(g)`` or ``energy/traction/stiffness``; ``gamma``,
-    ``equilibrium_gap`` and ``rc`` are used when present). ``contact_half_width(x, gap,
-    equilibrium_gap, x_axis)``: the contact definition to report with (optional).
+    ``law``: adhesion law object (``evaluate(g)`` or ``energy/traction/stiffness``; ``gamma``
+    and ``rc`` are used when present). ``contact_half_width(x, gap, contact_edge_gap, x_axis)``:
+    the contact definition to report with (optional; ``contact_edge_gap`` is its threshold gap).
     ``gap_function``: see :class:`fem.adhesion_term.CylinderAdhesion`. ``progress(dict)`` is
     called after every accepted step. ``vtu_dir``: VTU snapshots at the start, before and after
     every jump, at the deepest point and at the pull-off force.
@@ -277,7 +277,8 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
                                   gap_function=gap_function)
     solid, solver, term, k = problem.solid, problem.solver, problem.adhesion, problem.symmetry_factor
     advance = _Advance(solver, term, snap)
-    g_eq = getattr(law, "equilibrium_gap", None)
+    if contact_half_width is not None and contact_edge_gap is None:
+        raise ValueError("contact_half_width needs its threshold: pass contact_edge_gap")
     vtu_dir = Path(vtu_dir) if vtu_dir is not None else None
     if vtu_dir is not None:
         vtu_dir.mkdir(parents=True, exist_ok=True)
@@ -292,8 +293,8 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
     def measure(state, phase, iterations, min_J, unstable, snapped):
         surf = term.surface(state.u, state.t)
         a = None
-        if contact_half_width is not None and g_eq is not None:
-            a = float(contact_half_width(surf["x"][:, 0], surf["gap"], g_eq, problem.x_axis))
+        if contact_half_width is not None:
+            a = float(contact_half_width(surf["x"][:, 0], surf["gap"], contact_edge_gap, problem.x_axis))
         return _Step(depth=float(state.t), force=k * float(term.indenter_force(state.u, state.t)[1]),
                      adhesion_energy=k * term.energy(state.u, state.t), min_gap=float(surf["gap"].min()),
                      phase=phase, jump=False, snap=snapped, newton_iterations=int(iterations),

@@ -488,19 +488,23 @@ def neutral_stability_curve(Gs, lam_s, Gf, lam_f, h, H, wavelengths, *, waveleng
 # ---------------------------------------------------------------------------------- post-buckling
 class PathStopped(RuntimeError):
     """The compression path was stopped. ``last_good_strain`` is the last strain with a valid
-    equilibrium; ``result`` holds the path up to there (same keys as compress_bilayer's)."""
+    equilibrium, ``last_good_surface`` its top surface (current x, y of the nodes of
+    ``result["x_reference"]``) and ``last_good_state`` the :class:`fem.newton.State`; ``result``
+    holds the path at the output strains up to there (same keys as compress_bilayer's)."""
 
-    def __init__(self, message, last_good_strain, result):
+    def __init__(self, message, last_good_strain, result, last_good_state=None, last_good_surface=None):
         super().__init__(message)
         self.last_good_strain, self.result = last_good_strain, result
+        self.last_good_state, self.last_good_surface = last_good_state, last_good_surface
 
 
 class SurfaceSelfContact(PathStopped):
     """The top surface touched itself: an equilibrium at ``contact_strain`` has an overlapping
     surface (no self-contact in the model), while the one at ``last_good_strain`` has none."""
 
-    def __init__(self, message, last_good_strain, contact_strain, result):
-        super().__init__(message, last_good_strain, result)
+    def __init__(self, message, last_good_strain, contact_strain, result, last_good_state=None,
+                 last_good_surface=None):
+        super().__init__(message, last_good_strain, result, last_good_state, last_good_surface)
         self.contact_strain = contact_strain
 
 
@@ -609,6 +613,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
     vtu_dir, vtu_strains
                      VTU snapshots (fem.export) at the output strains nearest to these
     progress         called as progress(strain, record) after each output strain
+    options          NewtonOptions (default: on_unstable="perturb", max_iterations=100)
     contact_tolerance
                      strain bracket to which the first self-contact is located (bisection)
 
@@ -643,7 +648,9 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                                       float(subharmonic_fraction), float(subharmonic_phase))
     solid = _perturbed_solid(flat, delta)
     constraints = _periodic_constraints(solid)
-    opts = options or NewtonOptions(on_unstable="perturb")
+    # a snap (e.g. to the period-doubled branch) is one long descent: give Newton room for it
+    # rather than cutting the step, which does not shorten the jump
+    opts = options or NewtonOptions(on_unstable="perturb", max_iterations=100)
     solver = NewtonSolver(solid, constraints, options=opts)
 
     top = solid.boundary_nodes("top")
@@ -726,11 +733,13 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                 raise SurfaceSelfContact(
                     f"the top surface touches itself between strain {lo:.4f} (last good) and "
                     f"{hi:.4f} (overlapping); the model has no self-contact, so the path stops",
-                    lo, hi, result) from None
+                    lo, hi, result, good, surface(good)) from None
             except SolverFailed as exc:
                 finish()
+                good = exc.last_state
                 raise PathStopped(f"Newton could not follow the path beyond strain "
-                                  f"{exc.t_reached:.4f}: {exc}", float(exc.t_reached), result) from None
+                                  f"{exc.t_reached:.4f}: {exc}", float(exc.t_reached), result,
+                                  good, surface(good)) from None
             state = sol.state
         elif k == 0 and overlaps(state):
             raise SurfaceSelfContact("the imperfect reference surface overlaps itself", 0.0, 0.0, result)

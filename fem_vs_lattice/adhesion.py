@@ -93,9 +93,9 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from fem.adhesion_term import circle_gap
-from scipy.optimize import minimize_scalar
 
 __all__ = [
     "lj_cut_energy",
