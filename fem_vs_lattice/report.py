@@ -34,7 +34,8 @@ QUICK = {
 #: committed full runs and the commands that made them
 FULL = {
     "wrinkle-fem": "fem-vs-lattice run wrinkle --solver fem --json reports/data/wrinkle-fem.json",
-    "wrinkle-lattice": "fem-vs-lattice run wrinkle --solver lattice --json reports/data/wrinkle-lattice.json",
+    "wrinkle-lattice": "fem-vs-lattice run wrinkle --solver lattice --set lattice_H=30 --set strain_max=0.1 "
+                       "--set strain_step=0.01 --json reports/data/wrinkle-lattice.json",
     "jkr-fem": "fem-vs-lattice run jkr --solver fem --json reports/data/jkr-fem.json",
     "jkr-fem-same-domain": "fem-vs-lattice run jkr --solver fem --set L=200 --set H=100 "
                            "--json reports/data/jkr-fem-same-domain.json",
