@@ -23,7 +23,7 @@ from .references import (jkr_force, uniaxial_plane_strain, wrinkle_onset_strain,
                          wrinkle_wavelength)
 from .results import read_json  # noqa: E402
 
-REPORTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reports")
+REPORTS = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reports"))
 PAPER = {"wrinkle_strain": 0.024, "wrinkle_wavelength": 41.11, "gamma_fit": 1.76}
 
 #: small scenes of the quick report (a few minutes on two cores)
