@@ -101,7 +101,7 @@ def _wrinkle_section(records, where, commands):
     rows.append(("paper (lattice)", 300, PAPER["wrinkle_strain"], _rel(PAPER["wrinkle_strain"], eq_e),
                  "", PAPER["wrinkle_wavelength"], _rel(PAPER["wrinkle_wavelength"], eq_l), 8, 0.2, ""))
     fig, ax = plt.subplots(figsize=(6, 4))
-    for name, rec in (("lattice", lat), ("FEM", fem)):
+    for name, rec in (("FEM", fem), ("lattice", lat)):  # lattice on top: the curves overlap
         if rec:
             c = rec["result"]["amplitude_curve"]
             ax.plot(c["strain"], c["amplitude"], "o-" if name == "lattice" else "s-", ms=3, label=name)
