@@ -58,6 +58,12 @@ def _table(header, rows):
     return "\n".join(lines) + "\n"
 
 
+def _save(fig, where, name):
+    fig.tight_layout()
+    fig.savefig(os.path.join(where, name), dpi=120)
+    plt.close(fig)
+
+
 def _versions():
     rows = [(name, metadata.version(dist)) for name, dist in
             (("LAMMPS (wheel)", "lammps"), ("scikit-fem", "scikit-fem"), ("numpy", "numpy"),
@@ -109,9 +115,7 @@ def _wrinkle_section(records, where, commands):
     ax.set_xlabel("compressive strain")
     ax.set_ylabel("wrinkle amplitude (r0)")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(os.path.join(where, "wrinkle-amplitude.png"), dpi=120)
-    plt.close(fig)
+    _save(fig, where, "wrinkle-amplitude.png")
     return ("## Wrinkling onset and growth\n\n"
             "Onset: loss of positive definiteness of the flat compressed state (lattice: inertia of "
             "its own Hessian on the periodic cell; FEM: minimum of the neutral-stability curve). "
@@ -150,9 +154,7 @@ def _jkr_section(records, where, commands):
     ax2.set_ylabel("P")
     for ax in (ax1, ax2):
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(os.path.join(where, "jkr-curves.png"), dpi=120)
-    plt.close(fig)
+    _save(fig, where, "jkr-curves.png")
     return ("## Cylindrical JKR adhesion\n\n"
             "Contact half-width: gap below the gap of most tensile traction "
             "(`fem_vs_lattice/contact.py`). Pull-off: most tensile force on retraction. "

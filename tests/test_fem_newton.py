@@ -135,15 +135,20 @@ def test_unsolvable_problem_raises_solver_failed_with_the_last_converged_state()
     assert all(np.all(np.isfinite(s.residuals)) for s in info.value.history)
 
 
-def test_lowest_modes_are_the_eigenvalues_of_the_schur_complement():
-    solver = uniaxial_solver(40.0, 0.5)
-    solid = solver.solid
+def _homogeneous_half_stretch(solid):
+    """The exact homogeneous state at stretch 0.5 (an equilibrium, unstable on this mesh)."""
     ref = uniaxial_plane_strain(2.0, 40.0, 0.5)
     X = solid.node_positions
     u = np.zeros(solid.n_u)
     u[0::2] = -0.5 * X[:, 0]
     u[1::2] = (ref["lateral_stretch"] - 1.0) * X[:, 1]
-    state = State(1.0, u, solid.pressure_for(u))
+    return State(1.0, u, solid.pressure_for(u))
+
+
+def test_lowest_modes_are_the_eigenvalues_of_the_schur_complement():
+    solver = uniaxial_solver(40.0, 0.5)
+    solid = solver.solid
+    state = _homogeneous_half_stretch(solid)
     omega, modes = solver.lowest_modes(state, k=3)
     K = solver.tangent(state).toarray()
     n = solver.n_free_u
@@ -158,15 +163,10 @@ def test_energy_descent_leaves_an_unstable_equilibrium_for_a_stable_branch():
     # must find a lower-energy, stable equilibrium
     solver = uniaxial_solver(40.0, 0.5, NewtonOptions(max_iterations=200))
     solid = solver.solid
-    ref = uniaxial_plane_strain(2.0, 40.0, 0.5)
-    X = solid.node_positions
-    u = np.zeros(solid.n_u)
-    u[0::2] = -0.5 * X[:, 0]
-    u[1::2] = (ref["lateral_stretch"] - 1.0) * X[:, 1]
-    homogeneous = State(1.0, u, solid.pressure_for(u))
+    homogeneous = _homogeneous_half_stretch(solid)
     omega, modes = solver.lowest_modes(homogeneous, k=1)
     assert omega[0] < 0
-    start = State(1.0, u + 1e-3 * modes[:, 0] / np.abs(modes[:, 0]).max(), homogeneous.p)
+    start = State(1.0, homogeneous.u + 1e-3 * modes[:, 0] / np.abs(modes[:, 0]).max(), homogeneous.p)
     buckled = solver.equilibrate(start)
     assert solver.total_energy(buckled) < solver.total_energy(homogeneous) - 1e-4
     assert solver.lowest_modes(buckled, k=1)[0][0] > 0
