@@ -612,8 +612,11 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                      with Fourier amplitude f/2 of the main one at wave count n/2
     vtu_dir, vtu_strains
                      VTU snapshots (fem.export) at the output strains nearest to these
-    progress         called as progress(strain, record) after each output strain
-    options          NewtonOptions (default: on_unstable="perturb", max_iterations=100)
+    progress         called as progress(strain, record) after each output strain, record: that
+                     strain's surface_x, surface_y, newton_iterations, load_steps,
+                     unstable_directions, min_J
+    options          NewtonOptions (default: on_unstable="perturb", max_iterations=100,
+                     dt_min=1e-4: a strain step is not cut below 1e-4)
     contact_tolerance
                      strain bracket to which the first self-contact is located (bisection)
 
@@ -650,7 +653,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
     constraints = _periodic_constraints(solid)
     # a snap (e.g. to the period-doubled branch) is one long descent: give Newton room for it
     # rather than cutting the step, which does not shorten the jump
-    opts = options or NewtonOptions(on_unstable="perturb", max_iterations=100)
+    opts = options or NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-4)
     solver = NewtonSolver(solid, constraints, options=opts)
 
     top = solid.boundary_nodes("top")
@@ -750,5 +753,6 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
             result["vtu_files"].append(str(path))
         if progress is not None:
             progress(float(eps), {key: result[key][-1] for key in
-                                  ("newton_iterations", "load_steps", "unstable_directions", "min_J")})
+                                  ("surface_x", "surface_y", "newton_iterations", "load_steps",
+                                   "unstable_directions", "min_J")})
     return finish()

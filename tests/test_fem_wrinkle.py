@@ -127,11 +127,13 @@ def test_onset_does_not_depend_on_the_depth_beyond_a_wavelength(paper_onset):
 
 
 def test_onset_tracks_eq3_at_ratio_1000():
-    # measured: 0.005233 vs 0.005200 (+0.6 %), deformed period 86.49 vs 87.13 (-0.7 %)
+    # measured: 0.005208 vs 0.005200 (+0.16 %), deformed period 87.30 vs 87.13 (+0.19 %); the
+    # mesh has 66 x intervals per wavelength here (automatic: top elements <= 1.4 film rows long)
     params = bilayer(1000)
     r = onset(params, points=6)
-    assert r["critical_strain"] == pytest.approx(wrinkle_onset_strain(params["Gs"], params["Gf"]), rel=0.01)
-    assert r["wavelength"] == pytest.approx(wrinkle_wavelength(params["h"], params["Gs"], params["Gf"]), rel=0.015)
+    assert r["cells_per_wavelength"] >= 64
+    assert r["critical_strain"] == pytest.approx(wrinkle_onset_strain(params["Gs"], params["Gf"]), rel=0.005)
+    assert r["wavelength"] == pytest.approx(wrinkle_wavelength(params["h"], params["Gs"], params["Gf"]), rel=0.005)
 
 
 @pytest.mark.slow
@@ -208,7 +210,7 @@ def test_compression_wrinkles_the_surface_with_the_seeded_wave_count_past_onset(
     # two wrinkles on a cell of two onset wavelengths, coarse mesh: flat (only the imperfection)
     # below onset, wrinkled with two waves above, no NaN, every state admissible
     L = 2 * 42.06
-    r = compress_bilayer(**PAPER, L=L, n_waves=2, strains=[0.0, 0.01, 0.02, 0.026, 0.03, 0.035],
+    r = compress_bilayer(**PAPER, L=L, n_waves=2, strains=[0.0, 0.01, 0.02, 0.022, 0.024, 0.025, 0.026, 0.028, 0.03, 0.035],
                          seed_amplitude=1e-3, cells_per_wavelength=16)
     A = [surface_amplitude(y) for y in r["surface_y"]]
     assert A[0] == pytest.approx(1e-3, rel=0.1)
