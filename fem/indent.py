@@ -44,7 +44,7 @@ from .constraints import Constraints
 from .export import write_vtu
 from .material import NeoHookean
 from .mesh import graded_rectangle
-from .newton import NewtonOptions, NewtonSolver, SolverFailed, StepRecord
+from .newton import NewtonOptions, NewtonSolver, SolverFailed, State, StepRecord
 from .solid import Solid
 
 __all__ = ["IndentationMesh", "DepthSteps", "SnapThrough", "IndentationFailed", "indentation_problem",
@@ -55,14 +55,17 @@ __all__ = ["IndentationMesh", "DepthSteps", "SnapThrough", "IndentationFailed", 
 class IndentationMesh:
     """Graded mesh: ``contact_size`` (x spacing and first row height) for |x - x_axis| below
     ``contact_zone`` (default :meth:`default_contact_zone`), growing by ``growth`` to
-    ``surface_size`` along the surface and to ``bulk_size`` (default H/8) with depth."""
+    ``surface_size`` along the surface and to ``bulk_size`` (default H/8) with depth.
 
-    contact_size: float = 0.5
+    The defaults are the coarsest measured to change the pull-off force of the paper's R = 200
+    case by less than 0.2 % (against contact_size 0.5 / growth 1.25: twice the unknowns)."""
+
+    contact_size: float = 1.0
     contact_zone: float | None = None
-    surface_size: float = 10.0
+    surface_size: float = 20.0
     bulk_size: float | None = None
-    growth: float = 1.25
-    n_quadrature: int = 6           # Gauss points per surface facet for the adhesion integral
+    growth: float = 1.4
+    n_quadrature: int = 8           # Gauss points per surface facet for the adhesion integral
 
     @staticmethod
     def default_contact_zone(R):
@@ -79,9 +82,9 @@ class DepthSteps:
     ``max_force_change`` or the adhesion energy by more than ``max_energy_change``; after a
     accepted step the next one aims at 70 % of the tolerances (the change is about linear in
 the step), within [1/2, ``grow``] times the last step and [``min``, ``max``]. Defaults:
-    ``max_force_change = 0.1 F0`` with the force scale ``F0 = (G gamma^2 R)^(1/3)`` of an
-    adhesive cylinder, ``max_energy_change = 2 gamma`` (about one length unit of adhered
-    surface per contact edge). ``jump_force`` (default ``max_force_change``): force change at a
+    ``max_force_change = 0.2 F0`` with the force scale ``F0 = (G gamma^2 R)^(1/3)`` of an
+    adhesive cylinder (7 % of the JKR pull-off force), ``max_energy_change = 4 gamma`` (about
+    two length units of adhered surface per contact edge). ``jump_force`` (default ``max_force_change``): force change at a
     step of size ``min`` above which the step is marked as a jump. ``adaptive=False``: fixed
     steps of ``initial`` (nothing is rejected; jumps are still marked).
     The minimum gap over the surface may change by at most ``max_gap_change`` per step: it
@@ -205,7 +208,22 @@ class _Advance:
     def __init__(self, solver: NewtonSolver, term: CylinderAdhesion, snap: SnapThrough):
         self.solver, self.term, self.snap = solver, term, snap
 
-    def regular(self, state, depth):
+    def regular(self, state, depth, previous=None, fallback=True):
+        """Newton at ``depth``. With ``previous`` (the state before ``state`` on the same branch)
+        the start is the secant extrapolation along the branch: it carries the contact zone
+        along with the indenter, so the contact points do not start deep inside the repulsive
+        wall (as they do from the old configuration, or from the tangent predictor, which the
+        solver falls back to); that halves the iterations per unit depth."""
+        if previous is not None and previous.t != state.t:
+            r = (depth - state.t) / (state.t - previous.t)
+            start = State(depth, state.u + r * (state.u - previous.u), state.p + r * (state.p - previous.p))
+            rec = StepRecord(state.t, depth, False)
+            try:
+                new = self.solver.equilibrate(start, record=rec)
+                return new, rec.iterations, rec.min_J, rec.unstable_directions
+            except SolverFailed:
+                if not fallback:
+                    raise
         sol = self.solver.solve(t_end=depth, state=state, dt=abs(depth - state.t))
         recs = sol.accepted_steps
         return (sol.state, sum(r.iterations for r in recs), min(r.min_J for r in recs),
@@ -263,9 +281,9 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
     gamma = float(getattr(law, "gamma", np.nan))
     has_gamma = np.isfinite(gamma) and gamma > 0
     force_scale = (G * gamma**2 * R) ** (1.0 / 3.0) if has_gamma else 1.0
-    dP_max = steps.max_force_change if steps.max_force_change is not None else 0.1 * force_scale
+    dP_max = steps.max_force_change if steps.max_force_change is not None else 0.2 * force_scale
     dE_max = (steps.max_energy_change if steps.max_energy_change is not None
-              else (2.0 * gamma if has_gamma else np.inf))
+              else (4.0 * gamma if has_gamma else np.inf))
     jump_force = steps.jump_force if steps.jump_force is not None else dP_max
     if not (0 < steps.min <= steps.initial <= steps.max):
         raise ValueError(f"need 0 < min <= initial <= max for the depth steps, got {steps!r}")
@@ -317,6 +335,8 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
                        message, keep_surfaces, parameters)
 
     h = steps.initial
+    previous = None               # the state before `state` on the same branch (secant predictor)
+    refined = False               # the pull-off force minimum has been refined
     for phase, direction in (("approach", 1.0), ("retraction", -1.0)):
         while True:
             last = history[-1]
@@ -337,7 +357,8 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
             at_min = h_try <= steps.min * (1 + 1e-9) or not steps.adaptive
             snapped = False
             try:
-                new_state, iters, min_J, unstable = advance.regular(state, d1)
+                # at the smallest step a failure means the branch has ended: one attempt only
+                new_state, iters, min_J, unstable = advance.regular(state, d1, previous, fallback=not at_min)
             except SolverFailed as exc:
                 if not at_min:
                     rejected[0] += 1
@@ -370,7 +391,18 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
                 snapshot(f"{phase}-before-jump", state)
                 snapshot(f"{phase}-after-jump", new_state)
             history.append(step)
-            state = new_state
+            if (phase == "retraction" and not refined and not step.jump and previous is not None
+                    and len(history) >= 3 and history[-3].phase == "retraction"
+                    and history[-2].force < min(history[-3].force, step.force)):
+                # the force minimum (pull-off force) is bracketed: one more state at the vertex
+                # of the parabola through the three last points, inserted where it belongs
+                refined = True
+                extra = _refine_minimum(advance, history[-3:], (previous, state, new_state), measure)
+                if extra is not None:
+                    history.insert(len(history) - (1 if extra[0].depth < history[-2].depth else 2), extra[0])
+                    if best_pull_off is None or extra[0].force < best_pull_off[0]:
+                        best_pull_off = (extra[0].force, extra[1])
+            previous, state = (None if step.jump else state), new_state
             if phase == "retraction" and (best_pull_off is None or step.force < best_pull_off[0]):
                 best_pull_off = (step.force, state)
             if progress is not None:
@@ -388,6 +420,25 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
     if best_pull_off is not None:
         snapshot("pull-off", best_pull_off[1])
     return result(True)
+
+
+def _refine_minimum(advance, steps3, states3, measure):
+    """(step, state) at the vertex of the parabola P(d) through three steps whose middle one
+    has the lowest force, solved from the nearest of them; None if that fails."""
+    d = np.array([s.depth for s in steps3])
+    P = np.array([s.force for s in steps3])
+    c2, c1, _ = np.polyfit(d, P, 2)
+    if c2 <= 0:
+        return None
+    vertex = -c1 / (2 * c2)
+    if not (min(d) < vertex < max(d)) or np.min(np.abs(d - vertex)) < 1e-3 * np.ptp(d):
+        return None
+    near = int(np.argmin(np.abs(d - vertex)))
+    try:
+        state, iters, min_J, unstable = advance.regular(states3[near], vertex)
+    except SolverFailed:
+        return None
+    return measure(state, "retraction", iters, min_J, unstable, False), state
 
 
 def _detached(history):
