@@ -31,9 +31,9 @@ period shift,
 holds n = 1, 3, 5, ... and neither the homogeneous modes (n = 0) nor the half-wavelength ones
 (n = 2); it is represented exactly on the half cell ``[0, Lc/2]`` with antiperiodic ties (A),
 which also removes the rigid x translation. The critical strain of ``Lc`` is the root, in strain,
-of the lowest eigenvalue ``omega(eps)`` of that restricted Hessian (shift-invert Lanczos about a
-shift placed below the spectrum by inertia counts of an LDL^T-like factorisation, as in
-:meth:`fem.newton.NewtonSolver.lowest_modes`). Over a range of ``Lc`` this is the
+of the lowest eigenvalue ``omega(eps)`` of that restricted Hessian (shift-invert subspace
+iteration about a shift placed below the spectrum by inertia counts of an LDL^T-like
+factorisation, as in :meth:`fem.newton.NewtonSolver.lowest_modes`). Over a range of ``Lc`` this is the
 neutral-stability curve eps_c(Lc); its minimum is the onset (:func:`neutral_stability_curve`).
 The cell meshes of all ``Lc`` share one topology and are stretched in x only, so eps_c(Lc) is a
 smooth function of ``Lc`` (a mesh that changes with ``Lc`` would put discretisation noise into the
@@ -47,8 +47,11 @@ modulated by ``cos(2 pi (n/2) x / L + phase)``, which has period ``2 L / n``) so
 period-doubling bifurcation is not suppressed by symmetry. At each strain an energy-descent Newton
 equilibrium with ``on_unstable="perturb"`` (an unstable equilibrium, detected by inertia, is pushed
 onto the stable branch). The path stops with :class:`SurfaceSelfContact` when the top surface
-overlaps itself (a polyline self-intersection, periodic images included): the FEM body has no
-self-contact, so past that point its equilibria are unphysical.
+overlaps itself (a polyline self-intersection, periodic images included; the strain of first
+contact is then bracketed by bisection): the FEM body has no self-contact, so past that point its
+equilibria are unphysical. If Newton cannot follow the path (e.g. a fold snapping shut) it stops
+with :class:`PathStopped`. Both carry the last good strain and state; no overlapping, inverted
+(J <= 0: the solver's guard) or non-finite state is ever recorded.
 
 Only raw surface data leave this module; amplitudes, spectra, onset fits and period doubling are
 defined once in the comparison layer (``fem_vs_lattice.surface``).
@@ -59,7 +62,7 @@ import dataclasses
 import math
 import time
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -76,6 +79,7 @@ from .solid import Solid
 __all__ = ["flat_lateral_stretch", "flat_displacement", "bilayer_cell_mesh", "bilayer_solid",
            "FlatCellStability", "cell_critical_strain", "neutral_stability_curve",
            "compress_bilayer", "PathStopped", "SurfaceSelfContact", "surface_self_intersects",
+           "surface_self_gap",
            "DEFAULT_MESH", "DEFAULT_STRAINS"]
 
 #: Default mesh of a wrinkle cell: x intervals per wavelength at the top (None: the smallest
@@ -537,6 +541,22 @@ def surface_self_intersects(x, y, period):
     return False
 
 
+def surface_self_gap(x, y, x_reference, period_reference, period, separation):
+    """Smallest distance between two points of the periodic surface (x, y) (its periodic images
+    included) whose reference positions are more than ``separation`` apart along the surface:
+    it goes to zero as a fold closes, before the surface overlaps itself."""
+    x, y, s = (np.asarray(a, float) for a in (x, y, x_reference))
+    best = np.inf
+    for shift in (0.0, period, -period):
+        d = np.hypot(x[:, None] - (x[None, :] + shift), y[:, None] - y[None, :])
+        ds = np.abs(s[:, None] - s[None, :])
+        ds = np.minimum(ds, period_reference - ds)            # along the periodic surface
+        far = ds > separation
+        if np.any(far):
+            best = min(best, float(d[far].min()))
+    return best
+
+
 def _wave_content(solid, u, top, n):
     """Fraction of the top u_y's Fourier power (over the cell, n >= 1) in wave count n."""
     x = solid.node_positions[top, 0]
@@ -614,7 +634,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                      VTU snapshots (fem.export) at the output strains nearest to these
     progress         called as progress(strain, record) after each output strain, record: that
                      strain's surface_x, surface_y, newton_iterations, load_steps,
-                     unstable_directions, min_J
+                     unstable_directions, min_J, surface_gap
     options          NewtonOptions (default: on_unstable="perturb", max_iterations=100,
                      dt_min=1e-4: a strain step is not cut below 1e-4)
     contact_tolerance
@@ -625,7 +645,9 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
     current positions of those nodes at each strain), ``newton_iterations`` (total per output
     strain), ``load_steps`` (accepted steps per output strain), ``unstable_directions`` and
     ``min_J`` (per output strain), ``branch_switches`` (total), ``dofs``, ``n_waves``, ``L``,
-    ``seed_amplitude``, ``subharmonic_fraction``, ``critical_strain_n_waves`` (flat n-wave cell),
+    ``surface_gap`` (per output strain, :func:`surface_self_gap` with a quarter wavelength's
+    separation: the neck of a closing fold), ``seed_amplitude``, ``subharmonic_fraction``,
+    ``critical_strain_n_waves`` (flat n-wave cell),
     ``vtu_files``, ``wall_time_s``.
 
     Raises :class:`SurfaceSelfContact` when the surface overlaps itself and :class:`PathStopped`
@@ -672,8 +694,13 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
         x, y = surface(state)
         return surface_self_intersects(x, y, L * (1.0 - state.t))
 
+    def self_gap(state):
+        x, y = surface(state)
+        return surface_self_gap(x, y, x_ref_flat, L, L * (1.0 - state.t), L / n_waves / 4)
+
     result = {"strain": [], "x_reference": x_ref_flat, "surface_x": [], "surface_y": [],
               "newton_iterations": [], "load_steps": [], "unstable_directions": [], "min_J": [],
+              "surface_gap": [],
               "branch_switches": 0, "dofs": solver.n_unknowns, "n_waves": n_waves, "L": L,
               "seed_amplitude": seed_amplitude, "subharmonic_fraction": float(subharmonic_fraction),
               "critical_strain_n_waves": info.get("critical_strain_n_waves"),
@@ -705,6 +732,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
         ud = [s.unstable_directions for s in acc if s.unstable_directions is not None]
         result["unstable_directions"].append(ud[-1] if ud else None)
         result["min_J"].append(float(solid.min_jacobian(state.u)))
+        result["surface_gap"].append(self_gap(state))
         result["branch_switches"] += int(sum(s.branch_switches for s in acc))
 
     def finish():
@@ -740,8 +768,11 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
             except SolverFailed as exc:
                 finish()
                 good = exc.last_state
+                gap = self_gap(good)
                 raise PathStopped(f"Newton could not follow the path beyond strain "
-                                  f"{exc.t_reached:.4f}: {exc}", float(exc.t_reached), result,
+                                  f"{exc.t_reached:.4f} (there the smallest gap between parts of "
+                                  f"the surface more than a quarter wavelength apart is {gap:.3g}, "
+                                  f"film thickness {v['h']:g}): {exc}", float(exc.t_reached), result,
                                   good, surface(good)) from None
             state = sol.state
         elif k == 0 and overlaps(state):
@@ -754,5 +785,5 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
         if progress is not None:
             progress(float(eps), {key: result[key][-1] for key in
                                   ("surface_x", "surface_y", "newton_iterations", "load_steps",
-                                   "unstable_directions", "min_J")})
+                                   "unstable_directions", "min_J", "surface_gap")})
     return finish()

@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 
 from fem import NeoHookean, NewtonSolver, State
-from fem.wrinkle import (FlatCellStability, SurfaceSelfContact, PathStopped, bilayer_solid,
-                         cell_critical_strain, compress_bilayer, flat_displacement,
-                         flat_lateral_stretch, neutral_stability_curve, surface_self_intersects,
-                         _periodic_constraints)
+from fem.wrinkle import (DEFAULT_STRAINS, FlatCellStability, PathStopped, SurfaceSelfContact,
+                         bilayer_solid, cell_critical_strain, compress_bilayer, flat_displacement,
+                         flat_lateral_stretch, neutral_stability_curve, surface_self_gap,
+                         surface_self_intersects, _periodic_constraints)
 from fem_vs_lattice.references import (uniaxial_plane_strain, wrinkle_onset_strain,
                                        wrinkle_wavelength)
 from fem_vs_lattice.surface import (dominant_wave_count, onset_from_amplitude,
@@ -205,6 +205,18 @@ def test_surface_self_intersection_is_detected_and_a_smooth_wave_passes():
     assert surface_self_intersects(xi, yi, 10.0)
 
 
+def test_surface_gap_is_the_neck_of_a_closing_fold():
+    # flat surface: the nearest points more than `separation` apart (along it) are that far apart
+    x = np.linspace(0.0, 10.0, 101)[:-1]
+    assert surface_self_gap(x, 0 * x, x, 10.0, 10.0, 2.05) == pytest.approx(2.1, abs=1e-9)
+    # a slot 5 deep and 1 wide: the gap is the slot width
+    pts = np.array([(0, 0), (4.5, 0), (4.5, -5), (5.5, -5), (5.5, 0), (10, 0)], float)
+    seg = [np.linspace(a, b, 41)[:-1] for a, b in zip(pts[:-1], pts[1:])]
+    xy = np.vstack(seg)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    assert surface_self_gap(xy[:, 0], xy[:, 1], s, s[-1] + 0.1125, 10.0, 2.0) == pytest.approx(1.0, abs=1e-9)
+
+
 # ------------------------------------------------------------------------------------ post-buckling
 def test_compression_wrinkles_the_surface_with_the_seeded_wave_count_past_onset():
     # two wrinkles on a cell of two onset wavelengths, coarse mesh: flat (only the imperfection)
@@ -225,12 +237,28 @@ def test_compression_wrinkles_the_surface_with_the_seeded_wave_count_past_onset(
 
 
 @pytest.mark.slow
-def test_paper_path_onset_and_period_doubling(tmp_path):
-    r = compress_bilayer(**PAPER, L=337.0, vtu_dir=tmp_path, vtu_strains=(0.1, 0.25))
+def test_paper_path_wrinkles_doubles_its_period_then_folds_into_self_contact(tmp_path):
+    # the paper's cell (L = 337, 8 wrinkles) compressed towards 30 %: onset, period doubling near
+    # 0.2 and, past 25 %, the doubled valleys fold until the surface touches itself; the path stops
+    # there with the last good strain, never recording an overlapping surface or a NaN
+    strains = np.unique(np.concatenate([DEFAULT_STRAINS, np.round(np.arange(0.25, 0.30 + 1e-9, 0.005), 6)]))
+    with pytest.raises(PathStopped) as info:
+        compress_bilayer(**PAPER, L=337.0, strains=strains, vtu_dir=tmp_path, vtu_strains=(0.1, 0.25))
+    stop = info.value
+    assert isinstance(stop, SurfaceSelfContact)
+    assert 0.25 < stop.last_good_strain < stop.contact_strain < 0.30
+    assert not surface_self_intersects(*stop.last_good_surface, 337.0 * (1 - stop.last_good_strain))
+    r = stop.result
+    assert r["strain"][-1] <= stop.last_good_strain and 0.25 in r["strain"]
+    assert all(np.all(np.isfinite(y)) for y in r["surface_y"]) and min(r["min_J"]) > 0
+    assert not any(surface_self_intersects(x, y, 337.0 * (1 - e))
+                   for e, x, y in zip(r["strain"], r["surface_x"], r["surface_y"]))
     A = [surface_amplitude(y) for y in r["surface_y"]]
     e_c, _ = onset_from_amplitude(r["strain"], A, r["seed_amplitude"])
     assert e_c == pytest.approx(r["critical_strain_n_waves"], rel=0.06)
     ratio = [period_doubling_ratio(r["x_reference"], y, r["L"], 8) for y in r["surface_y"]]
     doubled = [e for e, q in zip(r["strain"], ratio) if q >= 0.1]
-    assert doubled and 0.15 <= doubled[0] <= 0.25
+    assert doubled and 0.15 <= doubled[0] <= 0.22
+    assert all(dominant_wave_count(r["x_reference"], y, r["L"]) == 8
+               for e, y in zip(r["strain"], r["surface_y"]) if 0.03 <= e <= 0.18)
     assert len(r["vtu_files"]) == 2
