@@ -102,6 +102,7 @@ class CylinderAdhesion(EnergyTerm):
         self.solid, self.law, self.radius, self.center = solid, law, float(radius), center
         self.tangent = "exact"
         self.negative_curvature_kept = 0.0
+        self.last_u = None
         self._evaluate_law = _law_evaluator(law)
         self.gap_function = circle_gap if gap_function is None else gap_function
         rc = getattr(law, "rc", None) if interaction_range is None else interaction_range
@@ -162,6 +163,7 @@ class CylinderAdhesion(EnergyTerm):
         return E if np.isfinite(E) else np.inf
 
     def derivatives(self, u, t):
+        self.last_u = u          # the solver asks for derivatives at each iterate it accepts
         g, n, d2g, phi, dphi, d2phi = self._local(u, t, 2)
         w = self.weights
         # point force (per unit reference length) and tangent, Eq. (Eb)

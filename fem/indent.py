@@ -79,16 +79,18 @@ class DepthSteps:
     """Adaptive depth increments (length units).
 
     A step is rejected (and cut, down to ``min``) when the indenter force changes by more than
-    ``max_force_change`` or the adhesion energy by more than ``max_energy_change``; after a
-    accepted step the next one aims at 70 % of the tolerances (the change is about linear in
-the step), within [1/2, ``grow``] times the last step and [``min``, ``max``]. Defaults:
+    ``max_force_change``, the adhesion energy by more than ``max_energy_change`` or the minimum
+    gap over the surface by more than ``max_gap_change`` (this one keeps the steps small while
+    the surface bulges towards the indenter before pull-in). After an accepted step the next one
+    aims at 70 % of the tolerances (the changes are about linear in the step), within
+    [1/2, ``grow``] times the last step and [``min``, ``max``]. Defaults:
     ``max_force_change = 0.2 F0`` with the force scale ``F0 = (G gamma^2 R)^(1/3)`` of an
     adhesive cylinder (7 % of the JKR pull-off force), ``max_energy_change = 4 gamma`` (about
-    two length units of adhered surface per contact edge). ``jump_force`` (default ``max_force_change``): force change at a
-    step of size ``min`` above which the step is marked as a jump. ``adaptive=False``: fixed
-    steps of ``initial`` (nothing is rejected; jumps are still marked).
-    The minimum gap over the surface may change by at most ``max_gap_change`` per step: it
-    keeps the steps small while the surface bulges towards the indenter before pull-in.
+    two length units of adhered surface per contact edge).
+
+    ``jump_force`` (default ``max_force_change``): a step of size ``min`` (or a snap) whose force
+    departs from the branch's linear trend by more than this is marked as a jump.
+    ``adaptive=False``: fixed steps of ``initial``, nothing rejected, jumps still marked.
     """
 
     initial: float = 0.25
@@ -110,11 +112,14 @@ class SnapThrough:
     indenter at the new depth, first with the adhesion tangent convexified (keeping the fraction
     ``negative_curvature_kept`` of its negative parts), so that every iteration is a descent step
     while the contact zips shut or open, until ``|R| <= rtol`` x (force scale), then the exact
-    tangent to full convergence (quadratic, and it gives the stability of the landing state)."""
+    tangent to full convergence (quadratic, and it gives the stability of the landing state).
+    If either does not converge, another round starts from its last iterate (up to ``rounds``,
+    the convex tolerance tightened by 10 each round)."""
 
     rtol: float = 2e-3
-    max_iterations: int = 400
+    max_iterations: int = 300       # per round
     negative_curvature_kept: float = 0.5
+    rounds: int = 4
 
 
 class IndentationFailed(RuntimeError):
@@ -230,18 +235,44 @@ class _Advance:
                 recs[-1].unstable_directions)
 
     def snap_through(self, state, depth):
-        o, term = self.solver.options, self.term
+        """Energy descent from ``state``'s configuration with the indenter at ``depth``: rounds of
+        convexified-tangent descent (loose tolerance, tightened by 10 each round) and exact
+        Newton polish, each round restarting from the last iterate of the one before."""
+        o, term, snap = self.solver.options, self.term, self.snap
         saved = (o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept)
-        rec1, rec2 = StepRecord(state.t, depth, False), StepRecord(depth, depth, False)
+        current, iterations, error = state, 0, None
         try:
-            o.rtol, o.max_iterations = self.snap.rtol, self.snap.max_iterations
-            term.tangent, term.negative_curvature_kept = "convex", self.snap.negative_curvature_kept
-            near = self.solver.equilibrate(state, depth, record=rec1)
-            o.rtol, o.max_iterations, term.tangent = saved[0], max(saved[1], 40), "exact"
-            new = self.solver.equilibrate(near, depth, record=rec2)
+            for round_ in range(snap.rounds):
+                o.rtol, o.max_iterations = snap.rtol * 0.1**round_, snap.max_iterations
+                term.tangent, term.negative_curvature_kept = "convex", snap.negative_curvature_kept
+                rec = StepRecord(state.t, depth, False)
+                try:
+                    current = self.solver.equilibrate(current, depth, record=rec)
+                except SolverFailed as exc:
+                    current, error = self._last_iterate(depth, current), exc
+                iterations += rec.iterations
+                o.rtol, o.max_iterations, term.tangent = saved[0], max(saved[1], 40), "exact"
+                rec = StepRecord(depth, depth, False)
+                try:
+                    new = self.solver.equilibrate(current, depth, record=rec)
+                    return new, iterations + rec.iterations, rec.min_J, rec.unstable_directions
+                except SolverFailed as exc:
+                    current, error = self._last_iterate(depth, current), exc
+                    iterations += rec.iterations
         finally:
             o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept = saved
-        return new, rec1.iterations + rec2.iterations, rec2.min_J, rec2.unstable_directions
+        raise SolverFailed(f"snap not converged in {snap.rounds} rounds ({iterations} iterations): {error}",
+                           state, state.t, [])
+
+    def _last_iterate(self, depth, fallback):
+        """The last iterate of a Newton run that did not converge (the adhesion term saw it)."""
+        u = self.term.last_u
+        if u is None:
+            return fallback
+        try:
+            return self.solver.state_from(self.solver.constraints.restrict(u), depth)
+        except Exception:
+            return fallback
 
 
 def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0, max_force=None,
@@ -381,7 +412,12 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
                 rejected[0] += 1
                 h = max(h_try * max(0.125, min(0.5, 0.7 / change)), steps.min)
                 continue
-            step.jump = abs(step.force - last.force) > jump_force and (at_min or snapped)
+            # a jump: the force leaves the branch's trend (linear extrapolation from the last two
+            # steps on it; the plain change after a jump) at the smallest step, or a snap
+            trend = last.force
+            if previous is not None and len(history) >= 2 and history[-2].depth != last.depth:
+                trend += (last.force - history[-2].force) * (step.depth - last.depth) / (last.depth - history[-2].depth)
+            step.jump = abs(step.force - trend) > jump_force and (at_min or snapped)
             if step.jump:
                 jumps.append(dict(phase=phase, depth=step.depth, depth_before=last.depth,
                                   force_before=last.force, force_after=step.force,
