@@ -635,8 +635,9 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
     progress         called as progress(strain, record) after each output strain, record: that
                      strain's surface_x, surface_y, newton_iterations, load_steps,
                      unstable_directions, min_J, surface_gap
-    options          NewtonOptions (default: on_unstable="perturb", max_iterations=100,
-                     dt_min=1e-4: a strain step is not cut below 1e-4)
+    options          NewtonOptions (default: on_unstable="perturb", max_iterations=250,
+                     dt_min=1e-5: near a snap, e.g. a fold closing, Newton converges slowly
+                     before it converges fast, and a cut step does not shorten the jump)
     contact_tolerance
                      strain bracket to which the first self-contact is located (bisection)
 
@@ -648,7 +649,9 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
     ``surface_gap`` (per output strain, :func:`surface_self_gap` with a quarter wavelength's
     separation: the neck of a closing fold), ``seed_amplitude``, ``subharmonic_fraction``,
     ``critical_strain_n_waves`` (flat n-wave cell),
-    ``vtu_files``, ``wall_time_s``.
+    ``vtu_files``, ``wall_time_s``; ``solver`` (the :class:`~fem.newton.NewtonSolver` on the
+    imperfect body, load parameter = strain) and ``final_state`` (its last equilibrium), to go
+    on from there (e.g. indenting the wrinkled surface).
 
     Raises :class:`SurfaceSelfContact` when the surface overlaps itself and :class:`PathStopped`
     when Newton cannot follow the path; both carry ``last_good_strain`` and the partial result.
@@ -673,9 +676,9 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                                       float(subharmonic_fraction), float(subharmonic_phase))
     solid = _perturbed_solid(flat, delta)
     constraints = _periodic_constraints(solid)
-    # a snap (e.g. to the period-doubled branch) is one long descent: give Newton room for it
-    # rather than cutting the step, which does not shorten the jump
-    opts = options or NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-4)
+    # a snap (to the period-doubled branch, a fold closing) is one long descent: give Newton
+    # room for it rather than cutting the step, which does not shorten the jump
+    opts = options or NewtonOptions(on_unstable="perturb", max_iterations=250, dt_min=1e-5)
     solver = NewtonSolver(solid, constraints, options=opts)
 
     top = solid.boundary_nodes("top")
@@ -705,7 +708,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
               "seed_amplitude": seed_amplitude, "subharmonic_fraction": float(subharmonic_fraction),
               "critical_strain_n_waves": info.get("critical_strain_n_waves"),
               "seed_mode_eigenvalue": info.get("seed_mode_eigenvalue"),
-              "vtu_files": [], "wall_time_s": None}
+              "vtu_files": [], "wall_time_s": None, "solver": solver, "final_state": None}
     vtu_at = set()
     if vtu_dir is not None and len(vtu_strains):
         Path(vtu_dir).mkdir(parents=True, exist_ok=True)
@@ -737,6 +740,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
 
     def finish():
         result["wall_time_s"] = time.perf_counter() - tic
+        result["final_state"] = last_good["state"]
         return result
 
     state = solver.equilibrate(solver.initial_state(0.0))
@@ -760,6 +764,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                         hi = mid
                     else:
                         lo, good = mid, s_mid
+                last_good["state"] = good
                 finish()
                 raise SurfaceSelfContact(
                     f"the top surface touches itself between strain {lo:.4f} (last good) and "
