@@ -635,9 +635,10 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
     progress         called as progress(strain, record) after each output strain, record: that
                      strain's surface_x, surface_y, newton_iterations, load_steps,
                      unstable_directions, min_J, surface_gap
-    options          NewtonOptions (default: on_unstable="perturb", max_iterations=250,
-                     dt_min=1e-5: near a snap, e.g. a fold closing, Newton converges slowly
-                     before it converges fast, and a cut step does not shorten the jump)
+    options          NewtonOptions (default: on_unstable="perturb", max_iterations=100,
+                     dt_min=1e-6). A segment between output strains that fails is tried once
+                     more from its last equilibrium with 4x the iterations and dt_min / 10 (a fold
+                     closing converges slowly; a snap can need a very short first step)
     contact_tolerance
                      strain bracket to which the first self-contact is located (bisection)
 
@@ -645,11 +646,11 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
     flat reference, without the imperfection), ``surface_x``, ``surface_y`` (lists of arrays:
     current positions of those nodes at each strain), ``newton_iterations`` (total per output
     strain), ``load_steps`` (accepted steps per output strain), ``unstable_directions`` and
-    ``min_J`` (per output strain), ``branch_switches`` (total), ``dofs``, ``n_waves``, ``L``,
-    ``surface_gap`` (per output strain, :func:`surface_self_gap` with a quarter wavelength's
-    separation: the neck of a closing fold), ``seed_amplitude``, ``subharmonic_fraction``,
-    ``critical_strain_n_waves`` (flat n-wave cell),
-    ``vtu_files``, ``wall_time_s``; ``solver`` (the :class:`~fem.newton.NewtonSolver` on the
+    ``min_J`` (per output strain), ``surface_gap`` (per output strain, :func:`surface_self_gap`
+    with a quarter wavelength's separation: the neck of a closing fold), ``branch_switches`` and
+    ``rescues`` (totals), ``dofs``, ``n_waves``, ``L``, ``seed_amplitude``,
+    ``subharmonic_fraction``, ``critical_strain_n_waves`` (flat n-wave cell), ``vtu_files``,
+    ``wall_time_s``; ``solver`` (the :class:`~fem.newton.NewtonSolver` on the
     imperfect body, load parameter = strain) and ``final_state`` (its last equilibrium), to go
     on from there (e.g. indenting the wrinkled surface).
 
@@ -677,8 +678,8 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
     solid = _perturbed_solid(flat, delta)
     constraints = _periodic_constraints(solid)
     # a snap (to the period-doubled branch, a fold closing) is one long descent: give Newton
-    # room for it rather than cutting the step, which does not shorten the jump
-    opts = options or NewtonOptions(on_unstable="perturb", max_iterations=250, dt_min=1e-5)
+    # room for it before cutting the step
+    opts = options or NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6)
     solver = NewtonSolver(solid, constraints, options=opts)
 
     top = solid.boundary_nodes("top")
@@ -704,7 +705,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
     result = {"strain": [], "x_reference": x_ref_flat, "surface_x": [], "surface_y": [],
               "newton_iterations": [], "load_steps": [], "unstable_directions": [], "min_J": [],
               "surface_gap": [],
-              "branch_switches": 0, "dofs": solver.n_unknowns, "n_waves": n_waves, "L": L,
+              "branch_switches": 0, "rescues": 0, "dofs": solver.n_unknowns, "n_waves": n_waves, "L": L,
               "seed_amplitude": seed_amplitude, "subharmonic_fraction": float(subharmonic_fraction),
               "critical_strain_n_waves": info.get("critical_strain_n_waves"),
               "seed_mode_eigenvalue": info.get("seed_mode_eigenvalue"),
@@ -724,9 +725,29 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
             raise _Overlap(state.t)
         last_good["state"] = state
 
-    def record(state, sol):
+    rescue = dataclasses.replace(opts, max_iterations=4 * opts.max_iterations, dt_min=0.1 * opts.dt_min)
+
+    def advance(state, eps, dt):
+        """Steps to eps; if they fail, once more from the last converged state with four times
+        the Newton iterations and tiny steps (a fold closing converges slowly, and a snap to a
+        new branch can need a very short step to start). Returns the accepted StepRecords."""
+        try:
+            sol = solver.solve(t_end=eps, state=state, dt=dt, callback=check)
+            return sol.accepted_steps
+        except SolverFailed as exc:
+            done = [r for r in exc.history if r.accepted]
+            solver.options = rescue
+            try:
+                start = exc.last_state
+                sol = solver.solve(t_end=eps, state=start, dt=min(eps - start.t, 1e-4), callback=check)
+                result["rescues"] += 1
+                return done + sol.accepted_steps
+            finally:
+                solver.options = opts
+
+    def record(state, acc):
         x, y = surface(state)
-        acc = sol.accepted_steps if sol is not None else []
+        acc = acc or []
         result["strain"].append(float(state.t))
         result["surface_x"].append(x)
         result["surface_y"].append(y)
@@ -746,11 +767,11 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
     state = solver.equilibrate(solver.initial_state(0.0))
     last_good["state"] = state
     for k, eps in enumerate(strains):
-        sol = None
+        steps = None
         if eps > state.t:
             dt = eps - (strains[k - 1] if k > 0 else 0.0)
             try:
-                sol = solver.solve(t_end=float(eps), state=state, dt=dt, callback=check)
+                steps = advance(state, float(eps), dt)
             except _Overlap as exc:
                 good = last_good["state"]
                 lo, hi = good.t, float(exc.args[0])
@@ -779,10 +800,10 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                                   f"the surface more than a quarter wavelength apart is {gap:.3g}, "
                                   f"film thickness {v['h']:g}): {exc}", float(exc.t_reached), result,
                                   good, surface(good)) from None
-            state = sol.state
+            state = last_good["state"]
         elif k == 0 and overlaps(state):
             raise SurfaceSelfContact("the imperfect reference surface overlaps itself", 0.0, 0.0, result)
-        record(state, sol)
+        record(state, steps)
         if k in vtu_at:
             path = Path(vtu_dir) / f"wrinkle_strain_{eps:.4f}.vtu"
             write_vtu(path, solid, state.u, state.p)
