@@ -11,7 +11,7 @@ import os
 import platform
 from importlib import metadata
 
-from . import report_jkr, report_wrinkle
+from . import report_jkr, report_summary, report_wrinkle
 from .cache import cached_run
 from .references import uniaxial_plane_strain
 from .report_tools import REPORTS, table
@@ -51,6 +51,7 @@ def build_report(quick=False) -> str:
     os.makedirs(where, exist_ok=True)
     title = "Quick comparison report (small scenes)" if quick else "fem_vs_lattice comparison report"
     text = (f"# {title}\n\nRegenerate: `fem-vs-lattice report{' --quick' if quick else ''}`.\n\n"
+            + report_summary.section(quick, where) + "\n"
             + _versions() + "\n" + _uniaxial_section() + "\n"
             + "".join(mod.section(quick, where) + "\n" for mod in SECTIONS)
             + "## Solver benchmarks\n\n- FEM locking and convergence: `../fem-locking.md`\n"

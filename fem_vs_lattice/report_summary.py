@@ -1,0 +1,150 @@
+"""Report section: the agreement summary, every headline number from the lattice, the FEM, the
+formulas and the paper in one table.
+
+It reads whatever run records are committed in reports/data/ (a record is a `run --json`
+output; a cross-check file holds {"fem": ..., "lattice": ...}; a sweep file {"points": [...]}),
+so a new committed run appears here without editing this module. In --quick mode it reads the
+quick report's runs from the cache instead (the same scenes the other sections run).
+"""
+from __future__ import annotations
+
+import glob
+import os
+
+from .references import (jkr_pull_off_contact_radius, jkr_pull_off_force, wrinkle_onset_strain,
+                         wrinkle_wavelength)
+from .report_tools import PAPER, REPORTS, fmt, rel, table
+from .results import read_json
+
+#: the paper's reading of its design curves (Sec. 5.2-5.3): qualitative, no numbers given
+PAPER_PULLOFF = {
+    ("strain", 0.05): "> 1 (enhanced)",
+    ("strain", 0.1): "< 1 (weakened)",
+    ("strain", 0.15): "< 1, plateau",
+    ("strain", 0.2): "< 1, plateau",
+    ("eps", 0.25): "< 1 (weakened)",
+    ("eps", 0.5): "about 1 (crossover)",
+    ("eps", 1.0): "> 1 (enhanced)",
+}
+
+
+def committed_records(data_dir=None):
+    """Every run record in the data folder, with the file it came from: (file stem, record)."""
+    out = []
+    for path in sorted(glob.glob(os.path.join(data_dir or os.path.join(REPORTS, "data"), "*.json"))):
+        stem = os.path.splitext(os.path.basename(path))[0]
+        data = read_json(path)
+        if not isinstance(data, dict):
+            continue
+        if "scene" in data:
+            out.append((stem, data))
+        elif "points" in data:
+            out.extend((f"{stem}[{i}]", r) for i, r in enumerate(data["points"]) if "scene" in r)
+        else:
+            out.extend((f"{stem}:{k}", r) for k, r in data.items() if isinstance(r, dict) and "scene" in r)
+    return out
+
+
+def _domain(rec):
+    p = rec["params"]
+    return f"{p['L']} x {p.get('lattice_H', p.get('H'))}"
+
+
+def _wrinkle_rows(records):
+    """Paper bilayer (Gf/Gs = 100, h = 2): the FEM at the paper's depth, the lattice as run."""
+    paper = dict(Gs=2.0, Gf=200.0, h=2)
+    pick = {}
+    for stem, rec in records:
+        p = rec["params"]
+        if rec["scene"] == "wrinkle" and all(float(p[k]) == v for k, v in paper.items()):
+            pick.setdefault(rec["solver"], (stem, rec))
+    if not pick:
+        return []
+    lat, fem = (pick.get(s, (None, None)) for s in ("lattice", "fem"))
+    eq_e, eq_l = wrinkle_onset_strain(2.0, 200.0), wrinkle_wavelength(2, 2.0, 200.0)
+
+    def value(item, key):
+        return item[1]["result"].get(key) if item[1] else None
+
+    depths = " / ".join(f"{s} {_domain(item[1])}" for s, item in (("lattice", lat), ("FEM", fem)) if item[1])
+    rows = []
+    for label, key, formula, paper_value in (
+            ("onset strain", "critical_strain", eq_e, PAPER["wrinkle_strain"]),
+            ("wavelength at onset (deformed)", "wavelength", eq_l, PAPER["wrinkle_wavelength"]),
+            ("period-doubling strain", "period_doubling_strain", None, 0.2)):
+        lv, fv = value(lat, key), value(fem, key)
+        rows.append((f"wrinkle ({depths}): {label}", fmt(lv), fmt(fv), fmt(formula), fmt(paper_value),
+                     rel(lv, fv), rel(fv, formula), rel(lv, paper_value),
+                     ", ".join(s for s, _ in (lat, fem) if s)))
+    return rows
+
+
+def _jkr_rows(records):
+    """Per R and domain: pull-off force and radius; gamma from the R = 200 paper-domain runs."""
+    groups = {}
+    for stem, rec in records:
+        if rec["scene"] != "jkr":
+            continue
+        p = rec["params"]
+        if (p["G"], p["lam"], p["eps"], p["sigma"], p["rc"]) != (2.0, 40.0, 0.5, 1.5, 6.0):
+            continue  # extreme cases live in the stability matrix
+        groups.setdefault((float(p["R"]), _domain(rec)), {}).setdefault(rec["solver"], (stem, rec))
+    rows, gamma_rows = [], []
+    for (R, domain), by_solver in sorted(groups.items()):
+        lat, fem = by_solver.get("lattice"), by_solver.get("fem")
+        any_rec = (lat or fem)[1]
+        gamma = any_rec["result"]["gamma_predicted"]
+        files = ", ".join(s for s, _ in filter(None, (lat, fem)))
+        for label, key, formula, paper_value in (
+                ("pull-off force", "pull_off_force", jkr_pull_off_force(2.0, R, gamma),
+                 jkr_pull_off_force(2.0, R, PAPER["gamma_fit"])),
+                ("contact radius at pull-off", "pull_off_contact_radius",
+                 jkr_pull_off_contact_radius(2.0, R, gamma),
+                 jkr_pull_off_contact_radius(2.0, R, PAPER["gamma_fit"]))):
+            lv = lat[1]["result"][key] if lat else None
+            fv = fem[1]["result"][key] if fem else None
+            rows.append((f"JKR R = {R:g}, {domain}: {label}", fmt(lv), fmt(fv), fmt(formula),
+                         fmt(paper_value), rel(lv, fv), rel(fv, formula), rel(lv, paper_value), files))
+        lv = lat[1]["result"]["gamma_fit"] if lat else None
+        fv = fem[1]["result"]["gamma_fit"] if fem else None
+        gamma_rows.append((f"JKR R = {R:g}, {domain}: gamma from the Eq. 4 fit", fmt(lv), fmt(fv),
+                           fmt(gamma), fmt(PAPER["gamma_fit"]), rel(lv, fv), rel(fv, gamma),
+                           rel(lv, PAPER["gamma_fit"]), files))
+    return gamma_rows + rows
+
+
+def _pulloff_rows(records):
+    """Normalized pull-off (wrinkled / flat) of every committed pull-off run."""
+    rows = []
+    for stem, rec in records:
+        if rec["scene"] != "pulloff":
+            continue
+        p, r = rec["params"], rec["result"]
+        if rec["solver"] == "lattice":
+            cells = (fmt(r["normalized_pull_off"]), "-")
+        else:
+            cells = ("-", fmt(r["normalized_pull_off"]))
+        paper_value = PAPER_PULLOFF.get(("strain", float(p["strain"]))) if float(p["eps"]) == 0.1 else \
+            PAPER_PULLOFF.get(("eps", float(p["eps"]))) if float(p["strain"]) == 0.1 else None
+        rows.append((f"pull-off, normalized: strain {p['strain']:g}, eps {p['eps']:g}, h {p['h']:g}, "
+                     f"R {p['R']:g}, {_domain(rec)}", *cells, "-", paper_value or "-", "-", "-", "-",
+                     stem))
+    return rows
+
+
+def section(quick, where):
+    if quick:
+        return ("## Agreement summary\n\nThe quick report's scenes are too small for the paper's "
+                "headline numbers; see the sections below, and `fem-vs-lattice report` for the "
+                "summary of the committed paper-size runs.\n")
+    records = committed_records()
+    rows = _wrinkle_rows(records) + _jkr_rows(records) + _pulloff_rows(records)
+    return ("## Agreement summary\n\n"
+            "Every headline number of the committed runs in `reports/data/` (the file each comes "
+            "from is in the last column; each file's command is in its section below). Formula: "
+            "Eq. 3 (wrinkling); Eqs. 5-6 with gamma predicted from the lattice's structure "
+            "(JKR). Paper: the published values; for JKR, Eqs. 5-6 with the paper's fitted "
+            "gamma = 1.76. The JKR and pull-off rows compare lattice and FEM on the same domain; the wrinkle "
+            "rows give each solver's domain L x H (the lattice runs a reduced depth: see the depth study).\n\n"
+            + table(["quantity", "lattice", "FEM", "formula", "paper", "lattice vs FEM",
+                     "FEM vs formula", "lattice vs paper", "data"], rows))
