@@ -1,0 +1,272 @@
+"""Error against run time (issue #7 item 1): ladders of resolutions of both solvers on the
+`wrinkle` onset and on `jkr` pull-off, each run's error against the closed form and against the
+converged FEM, with its wall time and size.
+
+Scenes (small, so the whole ladder is a few tens of CPU-minutes):
+  * wrinkle onset at the paper's parameters (Gf/Gs = 100, h = 2; FEM body depth H = 300): the
+    onset strain only, no post-buckling path. References: Eq. 3 and the finest FEM rung.
+  * jkr at R = 50 on a 100 x 50 block (eps = 0.5, indenter 6 above, travel 4.5): the pull-off
+    force. References: Eq. 5 with the predicted gamma, and the finest FEM rung on the same
+    domain (a rung on another domain is compared with the finest FEM on that domain).
+
+Knobs: what each scene exposes goes through `cache.cached_run` with scene overrides (lattice
+ftol, domain L x H); the others (FEM mesh size near the surface / contact, formulation, depth-
+step tolerance; lattice depth steps; wrinkle cell and bisection tolerance) call the solver
+libraries directly, cached here by the same key scheme. The lattice wrinkle onset is the root
+of the flat state's Hessian inertia (Newton on a column, no minimiser): its knobs are the cell
+(L, H) and the bisection tolerance; ftol and strain steps do not enter it.
+
+`python -m fem_vs_lattice.ladder [wrinkle|jkr ...]` runs what is missing (finished rungs come from
+the cache) and writes reports/data/ladder-<scene>.json after every rung. Wall times are measured
+on a 2-core machine shared with other jobs: inflated, and noisy.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+
+from .cache import cached_run, run_key, runs_folder
+from .references import jkr_pull_off_force, wrinkle_onset_strain, wrinkle_wavelength
+from .report_tools import REPORTS
+from .results import read_json, write_json
+
+COMMAND = "python -m fem_vs_lattice.ladder"
+THRESHOLDS = (0.01, 0.05, 0.10)
+
+WRINKLE = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2)
+WRINKLE_FEM_H = 300
+JKR = dict(G=2.0, lam=40.0, R=50.0, eps=0.5, sigma=1.5, rc=6.0, L=100, H=50, initial_gap=6.0,
+           max_depth=4.5)
+
+# Rungs: (solver, route, knobs). route "scene": knobs are scene overrides (cached_run);
+# "library": knobs of the direct solver call below. The rung marked reference=True is the
+# converged FEM of its domain.
+WRINKLE_RUNGS = (
+    ("fem", "library", dict(cells_per_wavelength=8, film_layers=2, growth=1.5, bulk_size=80.0)),
+    ("fem", "library", dict(cells_per_wavelength=12, film_layers=2, growth=1.4, bulk_size=40.0)),
+    ("fem", "library", dict(cells_per_wavelength=16, film_layers=2, growth=1.25, bulk_size=40.0)),
+    ("fem", "library", dict()),                                   # the solver's default mesh
+    ("fem", "library", dict(H=60)),                               # shallow body, default mesh
+    ("fem", "library", dict(H=150)),
+    ("fem", "library", dict(cells_per_wavelength=48, film_layers=3, growth=1.2, bulk_size=20.0)),
+    ("fem", "library", dict(cells_per_wavelength=64, film_layers=4, growth=1.15, bulk_size=20.0,
+                            reference=True)),
+    ("lattice", "library", dict(L=42, H=10, xtol=1e-4)),
+    ("lattice", "library", dict(L=42, H=20, xtol=1e-4)),
+    ("lattice", "library", dict(L=42, H=30, xtol=1e-4)),
+    ("lattice", "library", dict(L=42, H=40, xtol=1e-4)),
+    ("lattice", "library", dict(L=42, H=80, xtol=1e-4)),
+    ("lattice", "library", dict(L=42, H=60, xtol=1e-3)),
+    ("lattice", "library", dict(L=42, H=60, xtol=1e-4)),
+    ("lattice", "library", dict(L=42, H=60, xtol=1e-6)),
+    ("lattice", "library", dict(L=84, H=60, xtol=1e-4)),
+    ("lattice", "library", dict(L=168, H=60, xtol=1e-4)),
+    ("lattice", "library", dict(L=337, H=60, xtol=1e-4)),
+    ("lattice", "library", dict(L=42, H=120, xtol=1e-4)),
+)
+
+JKR_RUNGS = (
+    ("fem", "library", dict(contact_size=2.0, growth=1.5, max_force_change=3.0)),
+    ("fem", "library", dict(contact_size=1.0, growth=1.4, max_force_change=3.0)),
+    ("fem", "scene", dict()),                                     # the scene's default mesh/steps
+    ("fem", "library", dict(contact_size=1.0, growth=1.4)),
+    ("fem", "library", dict(contact_size=0.5, growth=1.25)),
+    ("fem", "library", dict(contact_size=0.5, growth=1.25, formulation="displacement")),
+    ("fem", "library", dict(contact_size=0.25, growth=1.2, max_force_change=0.5, reference=True)),
+    ("fem", "library", dict(L=200, H=100, contact_size=0.5, growth=1.25, reference=True)),
+    ("lattice", "scene", dict(ftol=1e-3)),
+    ("lattice", "scene", dict(ftol=1e-4)),
+    ("lattice", "scene", dict(ftol=1e-5)),
+    ("lattice", "scene", dict(ftol=1e-6)),
+    ("lattice", "library", dict(ftol=1e-5, step_initial=0.5, step_max=1.0, max_force_deviation=0.5)),
+    ("lattice", "library", dict(ftol=1e-5, fine_max=0.02)),
+    ("lattice", "scene", dict(L=200, H=100, ftol=1e-5)),
+)
+
+RUNGS = {"wrinkle": WRINKLE_RUNGS, "jkr": JKR_RUNGS}
+
+
+# ---------------------------------------------------------------------------------- one rung
+def _wrinkle_fem(k):
+    from fem.wrinkle import neutral_stability_curve
+
+    mesh = {m: k[m] for m in ("cells_per_wavelength", "film_layers", "growth", "bulk_size") if m in k}
+    H = k.get("H", WRINKLE_FEM_H)
+    guess = wrinkle_wavelength(WRINKLE["h"], WRINKLE["Gs"], WRINKLE["Gf"])
+    # the scene's scan of cell lengths (fem_vs_lattice.scene_wrinkle)
+    out = neutral_stability_curve(*WRINKLE.values(), H, np.linspace(0.6, 1.6, 9) * guess, **mesh)
+    return ({"critical_strain": out["critical_strain"], "wavelength": out["wavelength"]},
+            {"dofs": out["dofs"], "cells_per_wavelength": out["cells_per_wavelength"],
+             "evaluations": out["evaluations"], "H": H})
+
+
+def _wrinkle_lattice(k):
+    from lattice.wrinkle import BilayerCompression
+
+    from .surface import dominant_wave_count
+
+    with BilayerCompression(*WRINKLE.values(), k["L"], k["H"]) as cell:
+        e_c, mode = cell.critical_strain(xtol=k["xtol"])
+        n = dominant_wave_count(cell.lattice.positions[cell.top, 0], mode[cell.top, 1], k["L"])
+        return ({"critical_strain": e_c, "wavelength": k["L"] * (1 - e_c) / n, "n_waves": n},
+                {"atoms": cell.atoms, "force_evaluations": cell.onset_force_evaluations})
+
+
+def _jkr_fem(k):
+    from fem.indent import DepthSteps, IndentationMesh, indent
+
+    from .adhesion import lattice_adhesion_law
+
+    law = lattice_adhesion_law(JKR["eps"], JKR["sigma"], JKR["rc"])
+    mesh = IndentationMesh(contact_size=k["contact_size"], growth=k["growth"])
+    steps = DepthSteps(max_force_change=k.get("max_force_change"))
+    out = indent(JKR["G"], JKR["lam"], JKR["R"], law, k.get("L", JKR["L"]), k.get("H", JKR["H"]),
+                 initial_gap=JKR["initial_gap"], max_depth=JKR["max_depth"], mesh=mesh,
+                 steps=steps, formulation=k.get("formulation", "mixed"), keep_surfaces=False)
+    return ({"pull_off_force": out["pull_off_force"]},
+            {"dofs": out["mesh"]["n_unknowns"], "newton_iterations": out["newton_iterations_total"],
+             "accepted_steps": out["accepted_steps"]})
+
+
+def _jkr_lattice(k):
+    from lattice.indent import DepthSteps, indent
+
+    steps = DepthSteps(initial=k.get("step_initial", 0.25), max=k.get("step_max", 0.5),
+                       max_force_deviation=k.get("max_force_deviation", 0.1),
+                       fine_max=k.get("fine_max"))
+    p = {n: JKR[n] for n in ("G", "lam", "R", "eps", "sigma", "rc")}
+    out = indent(**p, L=k.get("L", JKR["L"]), H=k.get("H", JKR["H"]),
+                 initial_gap=JKR["initial_gap"], max_depth=JKR["max_depth"], steps=steps,
+                 force_tolerance=k["ftol"], keep_surfaces=False)
+    return ({"pull_off_force": out["pull_off_force"]},
+            {"atoms": out["atoms"], "force_evaluations": out["force_evaluations_total"],
+             "accepted_steps": out["accepted_steps"]})
+
+
+LIBRARY = {("wrinkle", "fem"): _wrinkle_fem, ("wrinkle", "lattice"): _wrinkle_lattice,
+           ("jkr", "fem"): _jkr_fem, ("jkr", "lattice"): _jkr_lattice}
+
+
+def _scene_overrides(scene, knobs):
+    base = {"R": JKR["R"], "L": JKR["L"], "H": JKR["H"], "max_depth": JKR["max_depth"]}
+    return {**base, **knobs}
+
+
+def run_rung(scene, solver, route, knobs):
+    """(result, size, wall_time_s) of one rung, from the cache when it has been run before."""
+    knobs = {k: v for k, v in knobs.items() if k != "reference"}
+    if route == "scene":
+        rec = cached_run(scene, solver, _scene_overrides(scene, knobs))
+        return rec["result"], rec["size"], rec["wall_time_s"]
+    fixed = WRINKLE if scene == "wrinkle" else JKR
+    path = os.path.join(runs_folder(), f"ladder-{scene}-{solver}-"
+                        f"{run_key('ladder-' + scene, solver, {**fixed, **knobs})}.json")
+    if os.path.exists(path):
+        rec = read_json(path)
+    else:
+        tic = time.perf_counter()
+        result, size = LIBRARY[(scene, solver)](knobs)
+        rec = {"scene": scene, "solver": solver, "knobs": knobs, "fixed": fixed, "result": result,
+               "size": size, "wall_time_s": time.perf_counter() - tic}
+        write_json(path, rec)
+    return rec["result"], rec["size"], rec["wall_time_s"]
+
+
+# ---------------------------------------------------------------------------------- errors
+def _value(scene, result):
+    return result["critical_strain" if scene == "wrinkle" else "pull_off_force"]
+
+
+def _domain(scene, solver, knobs):
+    if scene == "jkr":
+        return (knobs.get("L", JKR["L"]), knobs.get("H", JKR["H"]))
+    return None      # the onset of a half space: one reference for every wrinkle rung
+
+
+def closed_form(scene):
+    if scene == "wrinkle":
+        return "Eq. 3", wrinkle_onset_strain(WRINKLE["Gs"], WRINKLE["Gf"])
+    from .adhesion import lattice_adhesion_law
+    gamma = lattice_adhesion_law(JKR["eps"], JKR["sigma"], JKR["rc"]).gamma
+    return "Eq. 5", float(jkr_pull_off_force(JKR["G"], JKR["R"], gamma))
+
+
+def cheapest(points, key):
+    """Per solver and threshold: the cheapest rung (wall time) with error below it, or None."""
+    out = {}
+    for solver in ("fem", "lattice"):
+        out[solver] = {}
+        for t in THRESHOLDS:
+            ok = [p for p in points if p["solver"] == solver and p.get(key) is not None
+                  and p[key] <= t and not (key == "error_fem" and p["reference"])]
+            best = min(ok, key=lambda p: p["wall_time_s"]) if ok else None
+            out[solver][f"{t:.0%}"] = None if best is None else {
+                "label": best["label"], "error": best[key], "wall_time_s": best["wall_time_s"]}
+    return out
+
+
+def label(solver, route, knobs):
+    text = ", ".join(f"{k}={v}" for k, v in knobs.items() if k != "reference")
+    return f"{solver} {'scene ' if route == 'scene' else ''}{text or 'default'}"
+
+
+def build(scene):
+    """Every rung (run or from the cache), errors, cheapest runs; writes ladder-<scene>.json."""
+    name, exact = closed_form(scene)
+    done = []
+    for solver, route, knobs in RUNGS[scene]:
+        try:
+            result, size, wall = run_rung(scene, solver, route, knobs)
+        except Exception as exc:  # a rung that fails is recorded with its message, not hidden
+            print(f"ladder {scene}: {label(solver, route, knobs)} FAILED: {exc}", flush=True)
+            done.append({"solver": solver, "route": route, "knobs": knobs,
+                         "label": label(solver, route, knobs), "failed": f"{type(exc).__name__}: {exc}",
+                         "reference": bool(knobs.get("reference")), "wall_time_s": None})
+            continue
+        done.append({"solver": solver, "route": route, "knobs": knobs, "label": label(solver, route, knobs),
+                     "value": _value(scene, result), "result": result, "size": size,
+                     "wall_time_s": wall, "reference": bool(knobs.get("reference"))})
+        print(f"ladder {scene}: {done[-1]['label']}: {done[-1]['value']:.6g} in {wall:.1f} s", flush=True)
+        _write(scene, name, exact, done)
+    return _write(scene, name, exact, done)
+
+
+def _write(scene, name, exact, done):
+    fem_ref = {_domain(scene, p["solver"], p["knobs"]): p["value"]
+               for p in done if p["reference"] and "value" in p}
+    for p in done:
+        if "value" not in p:
+            continue
+        p["error_closed_form"] = abs(p["value"] / exact - 1)
+        ref = fem_ref.get(_domain(scene, p["solver"], p["knobs"]))
+        p["error_fem"] = None if ref is None else abs(p["value"] / ref - 1)
+    ok = [p for p in done if "value" in p]
+    data = {
+        "scene": scene,
+        "command": COMMAND + f" {scene}",
+        "quantity": "critical_strain" if scene == "wrinkle" else "pull_off_force",
+        "fixed": {**WRINKLE, "H_fem": WRINKLE_FEM_H} if scene == "wrinkle" else JKR,
+        "closed_form": {"name": name, "value": exact},
+        "fem_converged": [{"domain": list(d) if d else None, "value": v} for d, v in fem_ref.items()],
+        "points": done,
+        "cheapest_closed_form": cheapest(ok, "error_closed_form"),
+        "cheapest_fem": cheapest(ok, "error_fem"),
+        "note": "wall times measured on 2 cores shared with other jobs (inflated by contention)",
+    }
+    write_json(os.path.join(REPORTS, "data", f"ladder-{scene}.json"), data)
+    return data
+
+
+def main(argv=None):
+    scenes = (argv if argv is not None else sys.argv[1:]) or list(RUNGS)
+    for s in scenes:
+        if s not in RUNGS:
+            raise SystemExit(f"unknown ladder scene {s!r}; allowed: {', '.join(RUNGS)}")
+        build(s)
+
+
+if __name__ == "__main__":
+    main()

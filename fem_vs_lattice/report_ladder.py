@@ -1,0 +1,95 @@
+"""Report section: error against run time (`fem_vs_lattice.ladder`).
+
+Both the full and the quick report read the committed reports/data/ladder-<scene>.json (the
+ladder costs tens of CPU-minutes, too much for the quick report); `python -m
+fem_vs_lattice.ladder` regenerates them (resumable through the cache).
+"""
+from __future__ import annotations
+
+from .ladder import COMMAND, THRESHOLDS
+from .report_tools import load_record, plt, save, table
+
+SCENES = (("wrinkle", "Wrinkle onset strain (paper parameters, Gf/Gs = 100)"),
+          ("jkr", "JKR pull-off force (R = 50, 100 x 50 block, eps = 0.5)"))
+MARKERS = {"fem": ("o", "tab:blue"), "lattice": ("s", "tab:red")}
+#: errors below this are drawn at it (the reference rung itself has error 0 against itself)
+FLOOR = 1e-5
+
+
+def _size(p):
+    s = p.get("size", {})
+    return f"{s['atoms']} atoms" if "atoms" in s else (f"{s['dofs']} dofs" if "dofs" in s else "-")
+
+
+def _pct(v):
+    return "-" if v is None else f"{v:.2%}"
+
+
+def _figure(data, where, name):
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    refs = ((f"{data['closed_form']['name']} ({data['closed_form']['value']:.4g})", "error_closed_form"),
+            ("converged FEM (same domain)", "error_fem"))
+    for ax, (title, key) in zip(axes, refs):
+        for solver, (marker, color) in MARKERS.items():
+            pts = [p for p in data["points"] if p["solver"] == solver and p.get(key) is not None]
+            ax.loglog([p["wall_time_s"] for p in pts], [max(p[key], FLOOR) for p in pts], marker,
+                      color=color, ls="none", label=solver)
+        for t in THRESHOLDS:
+            ax.axhline(t, color="0.7", lw=0.7, ls="--")
+        ax.set_title(f"error against {title}", fontsize=9)
+        ax.set_xlabel("wall time (s, 2 shared cores)")
+        ax.legend(fontsize=8)
+    axes[0].set_ylabel(f"relative error of {data['quantity']}")
+    save(fig, where, name)
+
+
+def _cheapest_rows(data):
+    rows = []
+    for key, ref in (("cheapest_closed_form", data["closed_form"]["name"]), ("cheapest_fem", "converged FEM")):
+        for solver in ("fem", "lattice"):
+            cells = []
+            for t in THRESHOLDS:
+                c = data[key][solver][f"{t:.0%}"]
+                cells.append("not reached" if c is None else
+                             f"{c['label']} ({c['error']:.2%}, {c['wall_time_s']:.1f} s)")
+            rows.append((ref, solver, *cells))
+    return rows
+
+
+def _scene(scene, title, where):
+    data = load_record(f"ladder-{scene}")
+    if data is None:
+        return f"### {title}\n\nNo ladder data yet: `{COMMAND} {scene}`.\n\n"
+    _figure(data, where, f"ladder-{scene}.png")
+    rows = []
+    for p in data["points"]:
+        if "value" in p:
+            rows.append((p["label"] + (" **(reference)**" if p["reference"] else ""), _size(p),
+                         f"{p['value']:.6g}", _pct(p["error_closed_form"]), _pct(p["error_fem"]),
+                         f"{p['wall_time_s']:.1f}"))
+        else:
+            rows.append((p["label"], "-", f"failed: {p['failed']}", "-", "-", "-"))
+    refs = "; ".join(f"domain {r['domain']}: {r['value']:.6g}" if r["domain"] else f"{r['value']:.6g}"
+                     for r in data["fem_converged"])
+    gaps = [p["error_closed_form"] for p in data["points"] if p["reference"] and "value" in p]
+    if gaps:
+        refs += (f" (itself {', '.join(f'{g:.2%}' for g in gaps)} from "
+                 f"{data['closed_form']['name']}: a rung closer than that to the closed form is "
+                 f"closer by cancellation of its discretisation error, not by being better resolved)")
+    return (f"### {title}\n\n"
+            f"Closed form: {data['closed_form']['name']} = {data['closed_form']['value']:.6g}; "
+            f"converged FEM (the rung marked reference): {refs}. Command: `{data['command']}`.\n\n"
+            + table(["rung", "size", data["quantity"], f"error vs {data['closed_form']['name']}",
+                     "error vs converged FEM", "wall (s)"], rows)
+            + "\nCheapest run reaching each error (wall time):\n\n"
+            + table(["reference", "solver"] + [f"<= {t:.0%}" for t in THRESHOLDS], _cheapest_rows(data))
+            + f"\n![error against wall time, {scene}](ladder-{scene}.png)\n\n")
+
+
+def section(quick, where):
+    return ("## Error against run time\n\n"
+            "Each rung is one run of a solver at one resolution; its error is against the closed "
+            "form and against the finest FEM rung on the same domain. Wall times were measured on "
+            "two cores shared with other jobs (inflated, noisy). Read from the committed "
+            "`reports/data/ladder-*.json` in both the full and the quick report.\n\n"
+            + "".join(_scene(s, t, where) for s, t in SCENES))

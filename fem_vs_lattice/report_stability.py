@@ -1,0 +1,53 @@
+"""Report section: the stability matrix on stiff and extreme cases (`fem_vs_lattice.stability`).
+
+Both the full and the quick report read the committed reports/data/stability.json (the matrix
+takes tens of minutes); `python -m fem_vs_lattice.stability` regenerates it.
+"""
+from __future__ import annotations
+
+from .report_tools import load_record, table
+from .stability import COMMAND
+
+SOLVERS = ("lattice", "fem")
+
+
+def _number(v):
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def _outcome(cell):
+    if cell["outcome"] == "converged":
+        text = "converged: " + ", ".join(f"{k} = {_number(v)}" for k, v in cell["key"].items())
+        return text + (f" ({cell['note']})" if cell.get("note") else "")
+    error = f"{cell['error']}: " if cell.get("error") else ""
+    # table cells hold one line; the message is kept verbatim otherwise
+    return f"{cell['outcome']}: {error}{cell['message']}".replace("|", "/").replace("\n", " ")
+
+
+def _counts(cell):
+    counts = cell.get("counts") or {}
+    return ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in counts.items()) or "-"
+
+
+def _wall(cell):
+    return "-" if cell.get("wall_time_s") is None else f"{cell['wall_time_s']:.1f}"
+
+
+def section(quick, where):
+    data = load_record("stability")
+    if data is None:
+        return f"## Stability on stiff and extreme cases\n\nNo data yet: `{COMMAND}`.\n"
+    header = ["case", "domain / setup"]
+    for s in SOLVERS:
+        header += [f"{s}: outcome", f"{s}: iterations / force evaluations", f"{s}: wall (s)"]
+    rows = []
+    for row in data["rows"]:
+        cells = [row["case"], row["description"]]
+        for s in SOLVERS:
+            cells += [_outcome(row[s]), _counts(row[s]), _wall(row[s])]
+        rows.append(cells)
+    return ("## Stability on stiff and extreme cases\n\n"
+            "Outcome: converged (with its key result), stopped (a documented refusal or stop, "
+            "message as raised), failed (anything else), not run (cost). Read from the committed "
+            f"`reports/data/stability.json` in both reports; command: `{COMMAND}`. "
+            "Wall times: two cores shared with other jobs.\n\n" + table(header, rows))

@@ -1,0 +1,286 @@
+"""Stability matrix (issue #7 item 2): stiff and extreme cases, each run once per solver, with
+its outcome recorded exactly.
+
+Outcome of a run:
+  * ``converged``: the solver returned; ``key`` is its headline number (finite, checked);
+  * ``stopped``: the solver refused or stopped with one of its documented errors (``message`` is
+    the exception's text, exactly as raised);
+  * ``failed``: anything else (an undocumented exception, a non-finite number);
+  * ``not run``: too expensive for this machine (``message`` says why).
+Every case is small (reduced domains, named in its description) so the whole matrix takes
+minutes. Scene runs go through `cache.cached_run`; cases needing a knob a scene does not expose
+call the solver libraries. `python -m fem_vs_lattice.stability` writes reports/data/stability.json
+after every case (finished scene runs come from the cache). Wall times are measured on a 2-core
+machine shared with other jobs.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from .cache import cached_run
+from .references import jkr_pull_off_force, wrinkle_onset_strain, wrinkle_wavelength
+from .report_tools import REPORTS
+from .results import write_json
+
+COMMAND = "python -m fem_vs_lattice.stability"
+
+#: the small JKR scene of the matrix (the quick report's): R = 20 on a 46 x 24 block
+JKR_SMALL = {"R": 20.0, "L": 46, "H": 24, "max_depth": 3.0}
+
+
+def _documented_errors():
+    """Exception types the solvers document as a refusal or a stop (anything else is 'failed')."""
+    from fem.indent import IndentationFailed as FemIndentationFailed
+    from fem.newton import SolverFailed
+    from fem.wrinkle import PathStopped
+    from lattice.engine import LatticeError, MinimizationFailed
+    from lattice.indent import IndentationFailed as LatticeIndentationFailed
+
+    from .scenes import SceneError
+    return (SolverFailed, PathStopped, FemIndentationFailed, LatticeIndentationFailed, LatticeError,
+            MinimizationFailed, SceneError, ValueError)
+
+
+# ---------------------------------------------------------------------------------- runners
+# Each returns (key: dict of finite numbers, counts: dict, note: str) or raises.
+
+def _wrinkle_onset_fem(Gs, lam_s, Gf, lam_f, h, H):
+    from fem.wrinkle import neutral_stability_curve
+
+    out = neutral_stability_curve(Gs, lam_s, Gf, lam_f, h, H,
+                                  np.linspace(0.6, 1.6, 9) * wrinkle_wavelength(h, Gs, Gf))
+    key = {"critical_strain": out["critical_strain"], "wavelength": out["wavelength"],
+           "eq3_critical_strain": wrinkle_onset_strain(Gs, Gf)}
+    return key, {"tangent_assemblies": out["evaluations"], "dofs": out["dofs"]}, ""
+
+
+def _wrinkle_onset_lattice(Gs, lam_s, Gf, lam_f, h, L, H):
+    from lattice.wrinkle import BilayerCompression
+
+    with BilayerCompression(Gs, lam_s, Gf, lam_f, h, L, H) as cell:
+        e_c, _ = cell.critical_strain(xtol=1e-6)
+        key = {"critical_strain": e_c, "eq3_critical_strain": wrinkle_onset_strain(Gs, Gf)}
+        return key, {"newton_iterations_flat_column": cell.onset_force_evaluations,
+                     "atoms": cell.atoms}, ""
+
+
+def _scene_jkr(solver, overrides):
+    rec = cached_run("jkr", solver, {**JKR_SMALL, **overrides})
+    r, s = rec["result"], rec["size"]
+    key = {"pull_off_force": r["pull_off_force"], "pull_off_contact_radius": r["pull_off_contact_radius"],
+           "eq5_pull_off_force": r["eq5_pull_off_force"]}
+    counts = {k: s[k] for k in ("force_evaluations", "newton_iterations", "accepted_steps", "atoms", "dofs")
+              if k in s}
+    return key, {**counts, "wall_time_s": rec["wall_time_s"]}, ""
+
+
+def _scene_jkr_full_domain_fem(overrides):
+    rec = cached_run("jkr", "fem", overrides)
+    r, s = rec["result"], rec["size"]
+    key = {"pull_off_force": r["pull_off_force"], "pull_off_contact_radius": r["pull_off_contact_radius"],
+           "eq5_pull_off_force": r["eq5_pull_off_force"],
+           "eq6_pull_off_contact_radius": r["eq6_pull_off_contact_radius"]}
+    return key, {"newton_iterations": s["newton_iterations"], "dofs": s["dofs"],
+                 "wall_time_s": rec["wall_time_s"]}, ""
+
+
+def _jkr_big_step(solver, step):
+    """Fixed depth steps of `step` (10x the solvers' default first step of 0.25), JKR_SMALL."""
+    from .adhesion import lattice_adhesion_law
+
+    law = lattice_adhesion_law(0.5, 1.5, 6.0)
+    p = JKR_SMALL
+    if solver == "fem":
+        from fem.indent import DepthSteps, indent
+        out = indent(2.0, 40.0, p["R"], law, p["L"], p["H"], max_depth=p["max_depth"],
+                     steps=DepthSteps(initial=step, min=step, max=step, adaptive=False),
+                     keep_surfaces=False)
+        counts = {"newton_iterations": out["newton_iterations_total"]}
+    else:
+        from lattice.indent import DepthSteps, indent
+        out = indent(2.0, 40.0, p["R"], 0.5, 1.5, 6.0, p["L"], p["H"], max_depth=p["max_depth"],
+                     steps=DepthSteps(initial=step, min=step, max=step, adaptive=False),
+                     force_tolerance=1e-5, keep_surfaces=False)
+        counts = {"force_evaluations": out["force_evaluations_total"]}
+    counts["accepted_steps"] = out["accepted_steps"]
+    key = {"pull_off_force": out["pull_off_force"],
+           "eq5_pull_off_force": float(jkr_pull_off_force(2.0, p["R"], law.gamma))}
+    return key, counts, f"{len(out['jumps'])} jumps marked"
+
+
+def _compress_30_fem():
+    """The wrinkle path to 30 % on an 84 x 30 cell (two waves) through the scene."""
+    rec = cached_run("wrinkle", "fem", {"L": 84, "H": 30, "strain_max": 0.30, "strain_step": 0.01})
+    r = rec["result"]
+    key = {"critical_strain": r["critical_strain"], "final_strain": r["amplitude_curve"]["strain"][-1],
+           "final_amplitude": r["amplitude_curve"]["amplitude"][-1]}
+    return key, {"newton_iterations": rec["size"]["newton_iterations"],
+                 "wall_time_s": rec["wall_time_s"]}, ""
+
+
+def _compress_30_lattice(L=84, H=30, ftol=1e-5, step=0.01):
+    """The lattice path to 30 % on an L x H cell: seeded critical mode, CG at each strain, and at
+    each strain a check of the top row for self-overlap (the lattice has no self-contact: an
+    overlap is reported, the solver does not stop by itself)."""
+    from fem.wrinkle import surface_self_intersects
+    from lattice.wrinkle import BilayerCompression, seed_imperfection
+
+    from .surface import dominant_wave_count, surface_amplitude
+
+    with BilayerCompression(2.0, 40.0, 200.0, 4000.0, 2, L, H, force_tolerance=ftol) as cell:
+        e_c, mode = cell.critical_strain()
+        n = dominant_wave_count(cell.lattice.positions[cell.top, 0], mode[cell.top, 1], L)
+        cell.reset()
+        seed = seed_imperfection(cell.lattice.positions, mode, 0.01, L, n, 0.01)
+        strains = [e for e in np.arange(0.01, 0.30 + 1e-9, step) if e > e_c]
+        cell.compress_to(e_c * 1.01)
+        cell.displace(seed)
+        overlap = None
+        for e in strains:
+            cell.compress_to(float(e))
+            _, x, y = cell.surface()
+            if overlap is None and surface_self_intersects(x, y, cell.box_length()):
+                overlap = float(e)
+            print(f"stability: lattice 30 % path, strain {e:.3f}, amplitude {surface_amplitude(y):.3f}",
+                  flush=True)
+        key = {"critical_strain": e_c, "final_strain": float(strains[-1]),
+               "final_amplitude": surface_amplitude(y)}
+        note = ("top row self-overlap first seen at strain %.3f; the lattice path has no "
+                "self-contact stop" % overlap) if overlap is not None else "no self-overlap of the top row"
+        return key, {"force_evaluations": cell.force_evaluations, "atoms": cell.atoms}, note
+
+
+def _invert_lattice():
+    """A 4 x 4 block, the atom in the middle moved 3 spacings down, through its element."""
+    from lattice.builders import Material, block
+    from lattice.engine import LatticeSession
+
+    lattice = block(4, 4, Material(2.0, 40.0))
+    x = lattice.positions.copy()
+    centre = int(np.argmin(np.hypot(x[:, 0] - 2.0, x[:, 1] - 2.0)))
+    x[centre, 1] -= 3.0
+    with LatticeSession(lattice) as s:
+        s.hold("bottom", x=True, y=True)
+        s.set_positions(x)
+        stats = s.minimize()
+        return {"max_force": stats.max_force}, {"force_evaluations": stats.force_evaluations}, ""
+
+
+def _invert_fem():
+    """Confined compression of a 10 x 10 block (4 x 4 P2/P1 cells): bottom fixed, sides and top
+    held in x, top prescribed 20 down (2 H) in one step. The area between the held lines vanishes
+    at half the step, so some J <= 0 is forced: the step must be refused (cut) until the solver
+    stops; no inverted state may be accepted."""
+    from fem.constraints import Constraints
+    from fem.material import NeoHookean
+    from fem.mesh import rectangle
+    from fem.newton import NewtonSolver
+    from fem.solid import Solid
+
+    solid = Solid(rectangle(10.0, 10.0, 4, 4), NeoHookean(2.0, 40.0))
+    c = Constraints(solid.n_u)
+    bottom, top = solid.boundary_nodes("bottom"), solid.boundary_nodes("top")
+    sides = np.setdiff1d(np.concatenate([solid.boundary_nodes("left"), solid.boundary_nodes("right"), top]),
+                         bottom)
+    c.fix(solid.node_dofs(bottom), 0.0)
+    c.fix(solid.node_dofs(sides, 0), 0.0)
+    c.fix(solid.node_dofs(top, 1), lambda t: -20.0 * t)
+    sol = NewtonSolver(solid, c).solve(t_end=1.0, dt=1.0)
+    return ({"min_J": min(s.min_J for s in sol.accepted_steps)},
+            {"newton_iterations": int(np.sum(sol.newton_iterations))}, "")
+
+
+WR = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2)
+
+#: (case id, description, {solver: callable})
+CASES = (
+    ("wrinkle lam/G=1e4", "wrinkle onset, lam = 1e4 G in both layers; FEM H=150, lattice cell 42 x 40",
+     {"fem": lambda: _wrinkle_onset_fem(2.0, 2e4, 200.0, 2e6, 2, 150),
+      "lattice": lambda: _wrinkle_onset_lattice(2.0, 2e4, 200.0, 2e6, 2, 42, 40)}),
+    ("wrinkle lam/G=1e5", "wrinkle onset, lam = 1e5 G in both layers; FEM H=150, lattice cell 42 x 40",
+     {"fem": lambda: _wrinkle_onset_fem(2.0, 2e5, 200.0, 2e7, 2, 150),
+      "lattice": lambda: _wrinkle_onset_lattice(2.0, 2e5, 200.0, 2e7, 2, 42, 40)}),
+    ("wrinkle Gf/Gs=1e3", "wrinkle onset, Gf = 2000 (lam = 20 G); FEM H=300, lattice cell 87 x 90",
+     {"fem": lambda: _wrinkle_onset_fem(2.0, 40.0, 2000.0, 4e4, 2, 300),
+      "lattice": lambda: _wrinkle_onset_lattice(2.0, 40.0, 2000.0, 4e4, 2, 87, 90)}),
+    ("wrinkle Gf/Gs=1e4", "wrinkle onset, Gf = 20000 (lam = 20 G); FEM H=600, lattice cell 188 x 120",
+     {"fem": lambda: _wrinkle_onset_fem(2.0, 40.0, 20000.0, 4e5, 2, 600),
+      "lattice": lambda: _wrinkle_onset_lattice(2.0, 40.0, 20000.0, 4e5, 2, 188, 120)}),
+    ("jkr eps=0.05", "jkr R=20 on 46 x 24, weak adhesion",
+     {s: (lambda s=s: _scene_jkr(s, {"eps": 0.05})) for s in ("fem", "lattice")}),
+    ("jkr eps=2", "jkr R=20 on 46 x 24, violent jump to contact",
+     {s: (lambda s=s: _scene_jkr(s, {"eps": 2.0})) for s in ("fem", "lattice")}),
+    ("jkr lam/G=1e4", "jkr R=20 on 46 x 24, lam = 2e4",
+     {s: (lambda s=s: _scene_jkr(s, {"lam": 2e4})) for s in ("fem", "lattice")}),
+    ("jkr R=20", "jkr R=20 (eps = 0.5) on 46 x 24, travel 3: the baseline of the JKR rows; "
+                 "contact of a few lattice spacings",
+     {s: (lambda s=s: _scene_jkr(s, {})) for s in ("fem", "lattice")}),
+    ("jkr R=4000", "jkr R=4000 on the paper's 1000 x 800 domain (FEM); lattice not run",
+     {"fem": lambda: _scene_jkr_full_domain_fem({"R": 4000.0}),
+      "lattice": "not run: a lattice block holding the R=4000 contact (L >= 550) is > 5e4 atoms; "
+                 "the R=200 lattice run on 200 x 100 (2e4 atoms) took 41 min here"}),
+    ("jkr depth step 10x", "jkr R=20 on 46 x 24, fixed depth steps of 2.5 (10x the default first step)",
+     {s: (lambda s=s: _jkr_big_step(s, 2.5)) for s in ("fem", "lattice")}),
+    ("wrinkle compression 30 %", "wrinkle path to 30 % on an 84 x 30 cell (2 waves); lattice ftol 1e-5",
+     {"fem": _compress_30_fem, "lattice": _compress_30_lattice}),
+    ("element inversion", "lattice: 4 x 4 block, one atom moved 3 down; FEM: 10 x 10 block, top "
+                          "prescribed 20 down in one step",
+     {"fem": _invert_fem, "lattice": _invert_lattice}),
+)
+
+
+def _finite(d):
+    return all(v is None or (isinstance(v, (int, float)) and math.isfinite(v)) for v in d.values())
+
+
+def run_case(fn):
+    """One cell of the matrix: outcome, key result or message, counts, wall time."""
+    if isinstance(fn, str):
+        return {"outcome": "not run", "message": fn, "wall_time_s": None}
+    tic = time.perf_counter()
+    try:
+        key, counts, note = fn()
+    except _documented_errors() as exc:
+        return {"outcome": "stopped", "error": type(exc).__name__, "message": str(exc),
+                "wall_time_s": time.perf_counter() - tic}
+    except Exception as exc:
+        return {"outcome": "failed", "error": type(exc).__name__, "message": str(exc),
+                "wall_time_s": time.perf_counter() - tic}
+    # a scene run from the cache carries the wall time of the run that made it
+    wall = counts.pop("wall_time_s", time.perf_counter() - tic)
+    key = {k: (float(v) if v is not None else None) for k, v in key.items()}
+    if not _finite(key):
+        return {"outcome": "failed", "message": f"non-finite result {key}", "wall_time_s": wall}
+    return {"outcome": "converged", "key": key, "counts": counts, "note": note, "wall_time_s": wall}
+
+
+def build(only=None):
+    rows = []
+    for case, description, solvers in CASES:
+        if only and case not in only:
+            continue
+        row = {"case": case, "description": description}
+        for solver in ("fem", "lattice"):
+            row[solver] = run_case(solvers[solver])
+            print(f"stability: {case} / {solver}: {row[solver]['outcome']} "
+                  f"{row[solver].get('key') or row[solver].get('message')}", flush=True)
+        rows.append(row)
+        _write(rows)
+    return _write(rows)
+
+
+def _write(rows):
+    data = {"command": COMMAND, "rows": rows,
+            "note": "wall times on 2 cores shared with other jobs (inflated by contention); "
+                    "scene runs reused from the cache report their first run's wall time"}
+    write_json(os.path.join(REPORTS, "data", "stability.json"), data)
+    return data
+
+
+if __name__ == "__main__":
+    build(sys.argv[1:] or None)

@@ -1,0 +1,68 @@
+"""The error-against-run-time ladder: errors and 'cheapest run' bookkeeping, and two cheap rungs
+whose numbers are known (FEM and lattice wrinkle onsets against Eq. 3)."""
+import os
+
+import pytest
+
+from fem_vs_lattice import ladder
+from fem_vs_lattice.references import wrinkle_onset_strain
+from fem_vs_lattice.report_tools import REPORTS
+from fem_vs_lattice.results import read_json
+
+EQ3 = wrinkle_onset_strain(2.0, 200.0)
+
+
+def _point(solver, err, wall, reference=False):
+    return {"solver": solver, "label": f"{solver} {err} {wall}", "error_closed_form": err,
+            "error_fem": err, "wall_time_s": wall, "reference": reference}
+
+
+def test_cheapest_is_the_fastest_run_under_each_threshold():
+    pts = [_point("fem", 0.2, 1.0), _point("fem", 0.04, 5.0), _point("fem", 0.008, 3.0),
+           _point("fem", 0.0, 0.5, reference=True), _point("lattice", 0.07, 2.0)]
+    c = ladder.cheapest(pts, "error_fem")
+    assert c["fem"]["1%"]["wall_time_s"] == 3.0      # the reference itself does not count
+    assert c["fem"]["5%"]["wall_time_s"] == 3.0      # cheaper than the 4 % run
+    assert c["lattice"]["5%"] is None and c["lattice"]["10%"]["error"] == 0.07
+    c = ladder.cheapest(pts, "error_closed_form")
+    assert c["fem"]["1%"]["wall_time_s"] == 0.5
+
+
+@pytest.fixture()
+def runs(tmp_path, monkeypatch):
+    monkeypatch.setenv("FEM_VS_LATTICE_RUNS", str(tmp_path))
+    return tmp_path
+
+
+def test_fem_onset_rung_is_within_one_percent_of_eq3_and_cached(runs):
+    """16 intervals per wavelength, 2 film layers, H = 300: measured 0.2 % below Eq. 3."""
+    knobs = dict(cells_per_wavelength=16, film_layers=2, growth=1.25, bulk_size=40.0)
+    result, size, _ = ladder.run_rung("wrinkle", "fem", "library", knobs)
+    assert result["critical_strain"] == pytest.approx(EQ3, rel=0.01)
+    assert size["dofs"] > 0 and len(os.listdir(runs)) == 1
+    again, _, _ = ladder.run_rung("wrinkle", "fem", "library", knobs)     # from the cache
+    assert again == result
+
+
+def test_lattice_onset_rung_sits_a_few_percent_below_eq3():
+    """Lattice cell 42 x 20, two film rows: measured 2.1 % below Eq. 3 (4.4 % at H = 60, where the
+    depth no longer matters: the lattice's two-row film; the shallow cell is stiffer)."""
+    result, _ = ladder._wrinkle_lattice(dict(L=42, H=20, xtol=1e-4))
+    assert result["n_waves"] == 1
+    assert 0.01 < 1 - result["critical_strain"] / EQ3 < 0.06
+
+
+def test_committed_ladders_are_consistent():
+    for scene in ladder.RUNGS:
+        path = os.path.join(REPORTS, "data", f"ladder-{scene}.json")
+        if not os.path.exists(path):
+            continue
+        data = read_json(path)
+        pts = [p for p in data["points"] if "value" in p]
+        for p in pts:
+            assert p["error_closed_form"] == pytest.approx(abs(p["value"] / data["closed_form"]["value"] - 1))
+        for key in ("cheapest_closed_form", "cheapest_fem"):
+            for solver, by_t in data[key].items():
+                for t, best in by_t.items():
+                    if best is not None:
+                        assert best["error"] <= float(t.rstrip("%")) / 100

@@ -1,0 +1,54 @@
+"""Stability matrix cases that are cheap enough for the default run: the documented refusal of an
+inverted element by both solvers, finite pull-off under violent adhesion, and the rule that a
+non-finite result is never reported as converged."""
+import math
+
+import numpy as np
+import pytest
+
+from fem.newton import SolverFailed
+from fem_vs_lattice.stability import _invert_fem, _invert_lattice, run_case
+from lattice.indent import indent
+
+
+def test_lattice_refuses_an_inverted_element_with_its_atoms():
+    cell = run_case(_invert_lattice)
+    assert cell["outcome"] == "stopped" and cell["error"] == "LatticeError"
+    assert "non-positive area" in cell["message"] and "(inverted)" in cell["message"]
+
+
+def test_fem_refuses_steps_that_invert_an_element():
+    """Confined compression to -1 of the height: the area between the held lines is zero at
+    t = 0.5, so no equilibrium exists beyond; the solver must stop there with an accepted state
+    that is still uninverted."""
+    with pytest.raises(SolverFailed) as info:
+        _invert_fem()
+    exc = info.value
+    assert 0.4 < exc.t_reached <= 0.5 and exc.last_state.t == exc.t_reached
+    accepted = [r for r in exc.history if r.accepted]
+    assert accepted and all(r.t1 <= 0.5 for r in accepted)
+    assert all(r.min_J > 0 for r in accepted if not math.isnan(r.min_J))
+
+
+def test_violent_adhesion_gives_a_finite_larger_pull_off():
+    """Lattice, R = 10 on a 34 x 14 block: eps = 2 (gamma about 4x that of eps = 0.5) pulls off
+    at a finite force more than twice that of eps = 0.5 (Eq. 5: x gamma^(2/3), about 2.5)."""
+    forces = {}
+    for eps in (0.5, 2.0):
+        out = indent(2.0, 40.0, 10.0, eps, 1.5, 6.0, 34, 14, max_depth=5.0, force_tolerance=1e-5,
+                     keep_surfaces=False)
+        assert out["complete"] and np.all(np.isfinite(out["curve"]["force"]))
+        assert [j["kind"] for j in out["jumps"]].count("pull-off") == 1
+        forces[eps] = out["pull_off_force"]
+    assert math.isfinite(forces[2.0]) and forces[2.0] > 2.0 * forces[0.5] > 0
+
+
+def test_a_non_finite_result_is_never_converged():
+    cell = run_case(lambda: ({"pull_off_force": float("nan")}, {}, ""))
+    assert cell["outcome"] == "failed" and "non-finite" in cell["message"]
+
+
+def test_an_undocumented_exception_is_a_failure_not_a_stop():
+    def broken():
+        raise KeyError("x")
+    assert run_case(broken)["outcome"] == "failed"
