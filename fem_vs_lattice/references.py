@@ -110,3 +110,30 @@ def fit_jkr_gamma(a, P, G, R):
     B = 2.0 * np.sqrt(2.0 * np.pi * G * a)
     q = max(0.0, float(np.sum(B * (A - P)) / np.sum(B * B)))
     return q * q
+
+
+def plane_strain_modulus(G, lam):
+    """Plane-strain modulus E* = E / (1 - nu^2) = 2 G / (1 - nu) of the linearised energy above,
+    nu = lam / (2 (lam + G)) (lam the 3D Lame parameter, as in W(F)):
+
+        E* = 4 G (lam + G) / (lam + 2 G),   which is 4 G for lam -> infinity (Eqs. 4-6).
+
+    Linear theory puts E*/4 in place of G in Eqs. 4-6 for a compressible half space.
+    """
+    if G <= 0 or lam <= 0:
+        raise ValueError(f"need G > 0 and lam > 0, got G={G}, lam={lam}")
+    return 4.0 * G * (lam + G) / (lam + 2.0 * G)
+
+
+def tabor_parameter(R, gamma, E_star, z0):
+    """Tabor's parameter mu = (R gamma^2 / (E*^2 z0^3))^(1/3) (D. Tabor, J. Colloid Interface
+    Sci. 58, 2 (1977); D. Maugis, J. Colloid Interface Sci. 150, 243 (1992) uses
+    lambda = 1.16 mu): the elastic neck height at the contact edge, (R gamma^2 / E*^2)^(1/3),
+    over the interaction range z0 (here the adhesion law's equilibrium gap). JKR (Eqs. 4-6)
+    is the limit mu >> 1 (in practice mu > ~5); for mu ~ 1 the finite range of the attraction
+    matters (Maugis-Dugdale regime; for cylinders: J. M. Baney and C.-Y. Hui, J. Adhesion Sci.
+    Technol. 11, 393 (1997)). E* is the plane-strain modulus (`plane_strain_modulus`).
+    """
+    if min(R, gamma, E_star, z0) <= 0:
+        raise ValueError(f"need R, gamma, E*, z0 > 0, got {R}, {gamma}, {E_star}, {z0}")
+    return (R * gamma * gamma / (E_star * E_star * z0 ** 3)) ** (1.0 / 3.0)

@@ -25,6 +25,20 @@ def pull_off_index(force, phase) -> int:
     return int(retraction[np.argmin(force[retraction])])
 
 
+def branch_gamma_fits(result, G, R):
+    """gamma from Eq. 4 fitted separately to the in-contact points of approach and of retraction
+    (a > 0). An ideal
+    reversible interface gives the same gamma on both; contact-edge pinning (lattice trapping)
+    lowers it on approach and raises it on retraction. Returns {"approach", "retraction"}."""
+    c = result["curve"]
+    a, P, phase = np.asarray(c["contact_radius"]), np.asarray(c["force"]), np.asarray(c["phase"])
+    fits = {}
+    for name in ("approach", "retraction"):
+        on = (phase == name) & (a > 0)
+        fits[name] = fit_jkr_gamma(a[on], P[on], G, R) if on.sum() >= 3 else None
+    return fits
+
+
 def _summarise(p, depth, force, phase, radii, jumps):
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     i = pull_off_index(force, phase)
@@ -46,16 +60,18 @@ def _summarise(p, depth, force, phase, radii, jumps):
     }
 
 
-def _run_lattice(p):
+def run_lattice(p, **options):
+    """The lattice run of resolved scene parameters ``p``; ``options`` go to `lattice.indent.indent`
+    (e.g. ``steps``, ``registry_shift``, ``dump_path``). Returns (result, size, raw output)."""
     from lattice.indent import indent
 
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     edge = contact_edge_gap(law)
+    options.setdefault("progress", lambda s: print(f"jkr/lattice: depth {s.get('depth', 0):.3f} "
+                                                   f"force {s.get('force', 0):.3f}", flush=True))
     out = indent(p["G"], p["lam"], p["R"], p["eps"], p["sigma"], p["rc"], p["L"], p["H"],
                  initial_gap=p["initial_gap"], max_depth=p["max_depth"],
-                 force_tolerance=p["ftol"],
-                 progress=lambda s: print(f"jkr/lattice: depth {s.get('depth', 0):.3f} "
-                                          f"force {s.get('force', 0):.3f}", flush=True))
+                 force_tolerance=p["ftol"], **options)
     c = out["curve"]
     radii = []
     for surf, center in zip(out["surfaces"], c["indenter_center"]):
@@ -65,25 +81,28 @@ def _run_lattice(p):
     result = _summarise(p, c["depth"], c["force"], c["phase"], radii, out["jumps"])
     size = {"atoms": out["atoms"], "force_evaluations": out["force_evaluations_total"],
             "accepted_steps": out["accepted_steps"]}
-    return result, size
+    return result, size, out
 
 
-def _run_fem(p):
+def run_fem(p, law=None, **options):
+    """The FEM run of resolved scene parameters ``p``; ``law`` replaces the registry-averaged
+    adhesion law (the contact definition and Eqs. 5-6 keep the averaged one); ``options`` go to
+    `fem.indent.indent` (e.g. ``steps``, ``vtu_dir``). Returns (result, size, raw output)."""
     from fem.indent import indent
 
-    law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
-    edge = contact_edge_gap(law)
-    out = indent(p["G"], p["lam"], p["R"], law, p["L"], p["H"], initial_gap=p["initial_gap"],
-                 max_depth=p["max_depth"],
-                 progress=lambda s: print(f"jkr/fem: depth {s.get('depth', 0):.3f} "
-                                          f"force {s.get('force', 0):.3f}", flush=True))
+    averaged = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
+    edge = contact_edge_gap(averaged)
+    options.setdefault("progress", lambda s: print(f"jkr/fem: depth {s.get('depth', 0):.3f} "
+                                                   f"force {s.get('force', 0):.3f}", flush=True))
+    out = indent(p["G"], p["lam"], p["R"], law or averaged, p["L"], p["H"],
+                 initial_gap=p["initial_gap"], max_depth=p["max_depth"], **options)
     c = out["curve"]
     radii = [contact_half_width(np.asarray(s["x"]), np.asarray(s["gap"]), edge,
                                 x_axis=out["x_axis"]) for s in out["surfaces"]]
     result = _summarise(p, c["depth"], c["force"], c["phase"], radii, out["jumps"])
     size = {"dofs": out["mesh"]["n_unknowns"], "newton_iterations": out["newton_iterations_total"],
             "accepted_steps": out["accepted_steps"]}
-    return result, size
+    return result, size, out
 
 
 JKR = Scene(
@@ -107,5 +126,5 @@ JKR = Scene(
     ),
     result_keys=("pull_off_force", "pull_off_contact_radius", "gamma_predicted", "gamma_fit",
                  "curve"),
-    runners={"lattice": _run_lattice, "fem": _run_fem},
+    runners={"lattice": lambda p: run_lattice(p)[:2], "fem": lambda p: run_fem(p)[:2]},
 )

@@ -4,7 +4,9 @@ Scene (PHYSICS.md, "Adhesion" and "Scene 2"). A substrate block of L x H square 
 (G, lam; atom type 1), bottom row held in x and y, left and right columns held in x (the
 paper's "symmetry" sides). The indenter is one layer of particles spaced 1 along a circle of
 radius R (type 2, `builders.indenter_arc`), lowest particle on the lattice column x = L/2 (the
-published registry), initially ``initial_gap`` above the surface row y = H. Only the part of the
+published registry; ``registry_shift`` s moves the indenter's axis to x = L/2 + s, e.g. s = 1/2
+puts the particles near the contact above the hollows between columns), initially
+``initial_gap`` above the surface row y = H. Only the part of the
 arc that can ever come within rc of the solid is kept (see `interacting_reach`).
 
 Interaction: ``pair_style lj/cut rc`` with ``pair_coeff 1 2 eps sigma`` only; solid-solid and
@@ -144,10 +146,12 @@ class IndentationLattice:
     box: tuple
 
 
-def indentation_lattice(G, lam, R, L, H, *, initial_gap=6.0, reach, interacting_rows):
-    """Build the block and the kept arc; groups: bottom, left, right, top, indenter, interacting."""
+def indentation_lattice(G, lam, R, L, H, *, initial_gap=6.0, reach, interacting_rows,
+                        registry_shift=0.0):
+    """Build the block and the kept arc (axis at x = L/2 + registry_shift); groups: bottom, left,
+    right, top, indenter, interacting."""
     solid = block(L, H, Material(G, lam))
-    x_axis = 0.5 * L
+    x_axis = 0.5 * L + registry_shift
     arc = indenter_arc(R, (x_axis, H + initial_gap + R), reach)
     n0 = solid.n_atoms
     positions = np.vstack([solid.positions, arc])
@@ -172,7 +176,7 @@ class IndentationSession(Closing):
     """One LAMMPS session with the block and the rigid indenter, moved by depth."""
 
     def __init__(self, G, lam, R, eps, sigma, rc, L, H, *, initial_gap=6.0, max_depth=12.0,
-                 force_tolerance=1e-6, neighbor_skin=1.0, workdir=None):
+                 force_tolerance=1e-6, neighbor_skin=1.0, registry_shift=0.0, workdir=None):
         self.G, self.lam = _positive("G", G), _positive("lam", lam)
         self.R = _positive("R", R)
         self.eps, self.sigma, self.rc = (_positive("eps", eps), _positive("sigma", sigma),
@@ -180,6 +184,11 @@ class IndentationSession(Closing):
         self.L, self.H = _whole("L", L, 2), _whole("H", H, 2)
         self.initial_gap = _positive("initial_gap", initial_gap)
         self.max_depth = _positive("max_depth", max_depth)
+        if not (isinstance(registry_shift, (int, float, np.integer, np.floating))
+                and 0.0 <= registry_shift < 1.0):
+            raise ValueError(f"registry_shift is the indenter axis' offset from the column x = L/2 "
+                             f"in lattice spacings, allowed 0 <= s < 1, got {registry_shift!r}")
+        self.registry_shift = float(registry_shift)
         if self.L % 2:
             raise ValueError(f"L must be even so that the indenter's axis x = L/2 is a lattice "
                              f"column (the published registry), got L = {self.L}")
@@ -201,7 +210,7 @@ class IndentationSession(Closing):
                                    - min(self.reach, self.R) ** 2))
         if self.reach >= self.R:
             half_width = self.R
-        if half_width + self.rc > 0.5 * self.L:
+        if half_width + self.rc + self.registry_shift > 0.5 * self.L:
             raise ValueError(
                 f"the indenter arc (R = {self.R:g}, half-width {half_width:.1f} of the part that "
                 f"can interact) does not fit the block: need L >= 2 (half-width + rc) = "
@@ -213,7 +222,7 @@ class IndentationSession(Closing):
         rows = int(math.ceil(2.0 * (self.rc + self.skin)))
         self.model = indentation_lattice(self.G, self.lam, self.R, self.L, self.H,
                                          initial_gap=self.initial_gap, reach=self.reach,
-                                         interacting_rows=rows)
+                                         interacting_rows=rows, registry_shift=self.registry_shift)
         m = self.model
         self.session = LatticeSession(
             m.lattice, box=m.box, workdir=workdir, min_style="cg",
@@ -326,7 +335,7 @@ class IndentationSession(Closing):
 def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *,
            initial_gap=6.0, max_depth=9.0, max_force=None, retract_to=None,
            steps: DepthSteps | None = None, force_tolerance=1e-6, neighbor_skin=1.0,
-           extrapolate=True, contact_half_width: Callable | None = None,
+           registry_shift=0.0, extrapolate=True, contact_half_width: Callable | None = None,
            gap_function: Callable | None = None, equilibrium_gap: float | None = None,
            progress: Callable[[dict], None] | None = None, dump_path=None,
            keep_surfaces=True, workdir=None) -> dict:
@@ -339,7 +348,8 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
     -> (gap, ...)`` and ``equilibrium_gap``: the shared contact definition, evaluated at every
     step if all three are given. ``dump_path``: a LAMMPS dump (one frame each) at the start,
     before and after every jump, at the deepest point and at the most tensile retraction state.
-    ``progress(dict)`` is called after every accepted step.
+    ``progress(dict)`` is called after every accepted step. ``registry_shift``: the indenter's
+    axis is at x = L/2 + registry_shift (0: the published registry).
 
     Returns a dict: ``curve`` (lists ``depth``, ``force``, ``phase``, ``jump``, ``step``,
     ``force_evaluations``, ``iterations``, ``minimizer``, ``max_residual``, ``contact_radius``,
@@ -369,7 +379,8 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
 
     ind = IndentationSession(G, lam, R, eps, sigma, rc, L, H, initial_gap=initial_gap,
                              max_depth=max_depth, force_tolerance=force_tolerance,
-                             neighbor_skin=neighbor_skin, workdir=workdir)
+                             neighbor_skin=neighbor_skin, registry_shift=registry_shift,
+                             workdir=workdir)
     m = ind.model
     X_surface = m.lattice.positions[m.surface, 0]
     measure_a = (contact_half_width is not None and gap_function is not None
@@ -429,7 +440,8 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
                                            max_force=max_force, retract_to=retract_to,
                                            steps=asdict(steps),
                                            force_tolerance=force_tolerance,
-                                           neighbor_skin=neighbor_skin, extrapolate=extrapolate,
+                                           neighbor_skin=neighbor_skin,
+                                           registry_shift=registry_shift, extrapolate=extrapolate,
                                            reach=ind.reach, dump_path=dump_path))
 
     try:

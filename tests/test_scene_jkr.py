@@ -1,0 +1,73 @@
+"""Scene `jkr` helpers: the indenter registry of the lattice against the fixed-registry adhesion law,
+the approach/retraction gamma fits, and the moduli behind the Tabor parameter."""
+import numpy as np
+import pytest
+
+from fem_vs_lattice.adhesion import _fixed_registry_profile
+from fem_vs_lattice.references import (jkr_force, neo_hookean_energy_density, plane_strain_modulus,
+                                       tabor_parameter)
+from fem_vs_lattice.scene_jkr import branch_gamma_fits
+from lattice.indent import IndentationSession
+
+G, LAM, EPS, SIGMA, RC = 2.0, 40.0, 0.5, 1.5, 6.0
+
+
+@pytest.mark.parametrize("shift", [0.0, 0.5])
+def test_the_unrelaxed_lattice_pulls_each_indenter_particle_by_the_fixed_registry_law(shift):
+    """On the undeformed block every indenter particle at (x, H + g) feels exactly the traction of
+    the flat-line law (A2) at gap g and registry x mod 1: the shift puts the axis at L/2 + s."""
+    L, H, gap = 140, 14, 2.0
+    with IndentationSession(G, LAM, 200.0, EPS, SIGMA, RC, L, H, initial_gap=gap, max_depth=1.0,
+                            registry_shift=shift) as s:
+        x = s.positions()
+        s.set_positions(x)          # one force evaluation, nothing relaxed
+        ind = x[s.model.indenter]
+        lowest = ind[np.argmin(ind[:, 1])]
+        assert lowest[0] == pytest.approx(L / 2 + shift, abs=1e-12)
+        # traction = -dphi/dg of (A2), particle by particle (each has its own registry)
+        expected = -sum(float(_fixed_registry_profile(yi - H, EPS, SIGMA, RC, xi % 1.0)[1])
+                        for xi, yi in ind)
+        assert expected < -1.0      # attraction
+        assert s.force()[1] == pytest.approx(expected, rel=1e-9)
+
+
+def test_registry_shift_outside_one_spacing_is_refused():
+    with pytest.raises(ValueError, match="0 <= s < 1"):
+        IndentationSession(G, LAM, 20.0, EPS, SIGMA, RC, 60, 30, registry_shift=1.0)
+
+
+def _curve(a_approach, a_retraction, gamma_approach, gamma_retraction, R=100.0):
+    a = np.concatenate([[0.0], a_approach, a_retraction, [0.0]])
+    P = np.concatenate([[0.0], jkr_force(a_approach, G, R, gamma_approach),
+                        jkr_force(a_retraction, G, R, gamma_retraction), [0.0]])
+    phase = ["approach"] * (1 + len(a_approach)) + ["retraction"] * (len(a_retraction) + 1)
+    return {"curve": {"contact_radius": list(a), "force": list(P), "phase": phase}}
+
+
+def test_branch_fits_recover_each_branchs_gamma():
+    a = np.linspace(5.0, 30.0, 12)
+    fits = branch_gamma_fits(_curve(a, a[::-1], 1.5, 1.8), G, 100.0)
+    assert fits["approach"] == pytest.approx(1.5, rel=1e-12)
+    assert fits["retraction"] == pytest.approx(1.8, rel=1e-12)
+    fits = branch_gamma_fits(_curve(a[:2], a, 1.5, 1.8), G, 100.0)
+    assert fits["approach"] is None      # fewer than 3 contact points
+
+
+def test_plane_strain_modulus_is_the_small_strain_stiffness_of_the_energy():
+    """Plane strain, stretched in x with the y stress free: W = E* e^2 / 2 to second order, with
+    the lateral strain -nu/(1 - nu) e, nu = lam / (2 (lam + G))."""
+    h = 1e-4
+    nu = LAM / (2 * (LAM + G))
+    t = -nu / (1 - nu) * h
+    F = np.diag([1 + h, 1 + t])
+    energy = neo_hookean_energy_density(F, G, LAM)
+    assert 2 * energy / h**2 == pytest.approx(plane_strain_modulus(G, LAM), rel=1e-3)
+    assert plane_strain_modulus(G, 1e12) == pytest.approx(4 * G, rel=1e-9)
+
+
+def test_tabor_parameter_grows_as_the_cube_root_of_R():
+    E = plane_strain_modulus(G, LAM)
+    mu = [tabor_parameter(R, 1.68, E, 1.58) for R in (100.0, 800.0)]
+    assert mu[1] / mu[0] == pytest.approx(2.0, rel=1e-12)
+    with pytest.raises(ValueError, match="> 0"):
+        tabor_parameter(0.0, 1.68, E, 1.58)
