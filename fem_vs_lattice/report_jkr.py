@@ -1,32 +1,64 @@
 """Report section: cylindrical JKR adhesion (scene `jkr`)."""
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
-from .references import jkr_force
-from .report_tools import fmt, load_record, plt, rel, run_command, run_quick, save, table
+from .references import (jkr_force, jkr_pull_off_contact_radius, jkr_pull_off_force,
+                         plane_strain_modulus, tabor_parameter)
+from .report_tools import (PAPER, REPORTS, fmt, load_record, plt, rel, run_command, run_quick, save,
+                           table)
+from .results import read_json
+from .scene_jkr import branch_gamma_fits
 
 #: small scene of the quick report
 QUICK = {"R": 20, "L": 46, "H": 24, "max_depth": 3.0}
+_RUN = "fem-vs-lattice run jkr --solver {solver} {sets}--json reports/data/{name}.json"
+
+
+def _full(label, name, solver, **sets):
+    return (label, name, _RUN.format(solver=solver, name=name,
+                                     sets="".join(f"--set {k}={v} " for k, v in sets.items())))
+
+
 #: committed full runs (label, data file, command)
 FULL = (
-    ("FEM, paper domain", "jkr-fem", "fem-vs-lattice run jkr --solver fem --json reports/data/jkr-fem.json"),
-    ("FEM, reduced domain", "jkr-fem-same-domain",
-     "fem-vs-lattice run jkr --solver fem --set L=200 --set H=100 --json reports/data/jkr-fem-same-domain.json"),
-    ("lattice, reduced domain", "jkr-lattice",
-     "fem-vs-lattice run jkr --solver lattice --set L=200 --set H=100 --json reports/data/jkr-lattice.json"),
+    _full("FEM, paper domain", "jkr-fem", "fem"),
+    _full("FEM, reduced domain", "jkr-fem-same-domain", "fem", L=200, H=100),
+    _full("lattice, reduced domain", "jkr-lattice", "lattice", L=200, H=100),
+    _full("FEM, paper domain", "jkr-fem-R90", "fem", R=90),
+    _full("FEM, reduced domain", "jkr-fem-R90-200x100", "fem", R=90, L=200, H=100),
+    _full("lattice, reduced domain", "jkr-lattice-R90-200x100", "lattice", R=90, L=200, H=100),
+    _full("FEM, paper domain", "jkr-fem-R400", "fem", R=400),
+    _full("FEM, reduced domain", "jkr-fem-R400-200x100", "fem", R=400, L=200, H=100, max_depth=8),
+    _full("lattice, reduced domain", "jkr-lattice-R400-200x100", "lattice", R=400, L=200, H=100,
+          max_depth=8),
+    _full("FEM, paper domain, lam = 1000 G", "jkr-fem-R200-lam2000", "fem", lam=2000),
 )
+#: the R = 200 runs drawn as curves (paper Fig. 3c-d)
+CURVES = ("jkr-fem", "jkr-fem-same-domain", "jkr-lattice")
+DISCRETENESS = "python -m fem_vs_lattice.benchmarks.jkr_discreteness"
+SNAPSHOTS = "python -m fem_vs_lattice.benchmarks.jkr_snapshots"
 
 
 def section(quick, where):
     if quick:
         records = {f"{s} (same domain)": run_quick("jkr", s, QUICK) for s in ("lattice", "fem")}
-        commands = [run_command("jkr", QUICK)]
-    else:
-        records = {label: load_record(name) for label, name, _ in FULL}
-        records = {k: v for k, v in records.items() if v}
-        commands = [c for _, _, c in FULL]
-    return _section(records, where, commands)
+        return _section(records, where, [run_command("jkr", QUICK)])
+    loaded = [(label, name, cmd, load_record(name)) for label, name, cmd in FULL]
+    loaded = [item for item in loaded if item[3]]
+    curves = {f"{label}, R = {rec['params']['R']:g}": rec for label, name, _, rec in loaded
+              if name in CURVES}
+    text = _section(curves, where, [cmd for _, name, cmd, _ in loaded if name in CURVES])
+    if loaded:
+        text += _sweep(loaded, where) + _effects(loaded)
+    return text + _discreteness() + _surface_stiffness() + _snapshots(where)
+
+
+def _size(rec):
+    unit = "atoms" if "atoms" in rec["size"] else "dofs"
+    return f"{rec['size'][unit]} {unit}"
 
 
 def _section(records, where, commands):
@@ -36,12 +68,10 @@ def _section(records, where, commands):
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
     for label, rec in records.items():
         r, p = rec["result"], rec["params"]
-        size = rec["size"].get("atoms") or rec["size"].get("dofs")
-        unit = "atoms" if "atoms" in rec["size"] else "dofs"
         rows.append((label, f"{p['L']} x {p['H']}", p["R"], f"{r['pull_off_force']:.3f}",
                      f"{r['eq5_pull_off_force']:.3f}", rel(r["pull_off_force"], r["eq5_pull_off_force"]),
                      f"{r['pull_off_contact_radius']:.2f}", f"{r['eq6_pull_off_contact_radius']:.2f}",
-                     fmt(r["gamma_fit"]), f"{r['gamma_predicted']:.4f}", f"{size} {unit}",
+                     fmt(r["gamma_fit"]), f"{r['gamma_predicted']:.4f}", _size(rec),
                      f"{rec['wall_time_s']:.0f}"))
         c = r["curve"]
         ax1.plot(c["depth"], c["force"], ".-", ms=2, lw=0.8, label=label)
@@ -66,3 +96,204 @@ def _section(records, where, commands):
             + table(["run", "domain L x H", "R", "pull-off force", "Eq. 5", "vs Eq. 5", "a at pull-off",
                       "Eq. 6", "gamma fit (Eq. 4)", "gamma predicted", "size", "wall (s)"], rows)
             + "\n![force-depth and force-contact curves](jkr-curves.png)\n")
+
+
+def _default_material(rec):
+    return rec["params"]["lam"] == 40.0
+
+
+def _sweep(loaded, where):
+    """Paper Fig. 3e: pull-off force and contact half-width against R, both solvers, Eqs. 5-6."""
+    rows = []
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    markers = {"FEM, paper domain": "o", "FEM, reduced domain": "s", "lattice, reduced domain": "^"}
+    series = {}
+    for label, name, cmd, rec in loaded:
+        if not _default_material(rec):
+            continue
+        r, p = rec["result"], rec["params"]
+        fits = branch_gamma_fits(r, p["G"], p["R"])
+        rows.append((f"{p['R']:g}", label, f"{p['L']} x {p['H']}", f"{r['pull_off_force']:.2f}",
+                     rel(r["pull_off_force"], r["eq5_pull_off_force"]),
+                     f"{r['pull_off_contact_radius']:.2f}",
+                     rel(r["pull_off_contact_radius"], r["eq6_pull_off_contact_radius"]),
+                     fmt(r["gamma_fit"]), fmt(fits["approach"]), fmt(fits["retraction"]), _size(rec),
+                     f"{rec['wall_time_s']:.0f}", f"`{name}`"))
+        series.setdefault(label, []).append((p["R"], r["pull_off_force"], r["pull_off_contact_radius"],
+                                            f"{p['L']}x{p['H']}"))
+    gamma = loaded[0][3]["result"]["gamma_predicted"]
+    G = loaded[0][3]["params"]["G"]
+    R = np.linspace(60, 450, 100)
+    for g, style, what in ((gamma, "k-", f"gamma predicted = {gamma:.3f}"),
+                           (PAPER["gamma_fit"], "k--", f"paper's fit gamma = {PAPER['gamma_fit']}")):
+        ax1.plot(R, jkr_pull_off_force(G, R, g), style, lw=0.8, label=f"Eq. 5, {what}")
+        ax2.plot(R, jkr_pull_off_contact_radius(G, R, g), style, lw=0.8, label=f"Eq. 6, {what}")
+    for label, pts in series.items():
+        pts.sort()
+        Rs, P, a, _ = zip(*pts)
+        ax1.plot(Rs, P, markers.get(label, "x"), label=label)
+        ax2.plot(Rs, a, markers.get(label, "x"), label=label)
+    ax1.set_ylabel("pull-off force |P_cr|")
+    ax2.set_ylabel("contact half-width at pull-off a_cr")
+    for ax in (ax1, ax2):
+        ax.set_xlabel("indenter radius R")
+        ax.legend(fontsize=7)
+    save(fig, where, "jkr-radius.png")
+    commands = "; ".join(f"`{cmd}`" for _, _, cmd, rec in loaded if _default_material(rec))
+    return ("\n### Pull-off against the indenter radius (paper Fig. 3e)\n\n"
+            "Reduced domain: 200 x 100 for every R. For R = 400 both solvers on it indent to "
+            "max_depth = 8 instead of 9 (2 below the surface: the contact still grows to more "
+            "than a_cr), because at depth 9 the part of the arc that can interact, plus rc on each "
+            "side, would not fit in L = 200 (the lattice needs L >= 207). `gamma fit`: Eq. 4 fitted to all contact points; `approach` / "
+            "`retraction`: fitted to each branch alone (`scene_jkr.branch_gamma_fits`; equal for "
+            "a reversible interface). Commands: " + commands + "\n\n"
+            + table(["R", "run", "domain", "pull-off force", "vs Eq. 5", "a at pull-off", "vs Eq. 6",
+                     "gamma fit", "approach", "retraction", "size", "wall (s)", "data"], rows)
+            + "\n![pull-off force and radius against R](jkr-radius.png)\n")
+
+
+def _by(loaded, R, label, lam=40.0):
+    for lab, _, _, rec in loaded:
+        if lab.startswith(label) and rec["params"]["R"] == R and rec["params"]["lam"] == lam:
+            return rec
+    return None
+
+
+def _ratio(a, b, key):
+    return rel(a["result"][key], b["result"][key]) if a and b else "-"
+
+
+def _effects(loaded):
+    """Each effect behind the residual differences, measured (or bounded) by its own comparison."""
+    rows = []
+    base = _by(loaded, 200.0, "FEM, paper domain")
+    stiff = next((rec for lab, _, _, rec in loaded if not _default_material(rec)), None)
+    if base and stiff:
+        G, lam, lam2 = base["params"]["G"], base["params"]["lam"], stiff["params"]["lam"]
+        linear = (plane_strain_modulus(G, lam) / plane_strain_modulus(G, lam2)) ** (1 / 3) - 1
+        rows.append(("(a) compressibility", "200", f"FEM lam = {lam:g} vs lam = {lam2:g}, paper domain",
+                     _ratio(base, stiff, "pull_off_force"), _ratio(base, stiff, "pull_off_contact_radius"),
+                     f"linear theory (E*(lam)/E*({lam2:g}))^(1/3) - 1 = {linear:+.1%} on the force"))
+    law_gamma = loaded[0][3]["result"]["gamma_predicted"]
+    z0 = _equilibrium_gap(loaded[0][3])
+    for R in sorted({rec["params"]["R"] for _, _, _, rec in loaded}):
+        paper, reduced = _by(loaded, R, "FEM, paper domain"), _by(loaded, R, "FEM, reduced domain")
+        lattice = _by(loaded, R, "lattice, reduced domain")
+        G, lam = (paper or reduced or lattice)["params"]["G"], 40.0
+        mu = tabor_parameter(R, law_gamma, plane_strain_modulus(G, lam), z0)
+        if paper:
+            r = paper["result"]
+            rows.append(("(b) finite range (with compressibility)", f"{R:g}",
+                         f"FEM paper domain vs Eqs. 5-6; Tabor mu = {mu:.2f}",
+                         rel(r["pull_off_force"], r["eq5_pull_off_force"]),
+                         rel(r["pull_off_contact_radius"], r["eq6_pull_off_contact_radius"]),
+                         "mu = (R gamma^2 / (E*^2 z0^3))^(1/3), E* plane strain, z0 = "
+                         f"{z0:.3f} (equilibrium gap)"))
+        if paper and reduced:
+            rows.append(("(c) reduced domain", f"{R:g}",
+                         f"FEM {reduced['params']['L']} x {reduced['params']['H']} vs 1000 x 800",
+                         _ratio(reduced, paper, "pull_off_force"),
+                         _ratio(reduced, paper, "pull_off_contact_radius"), ""))
+        if lattice and reduced:
+            fl = branch_gamma_fits(lattice["result"], G, R)
+            ff = branch_gamma_fits(reduced["result"], G, R)
+            rows.append(("(d) lattice discreteness", f"{R:g}",
+                         f"lattice vs FEM, both {lattice['params']['L']} x {lattice['params']['H']}",
+                         _ratio(lattice, reduced, "pull_off_force"),
+                         _ratio(lattice, reduced, "pull_off_contact_radius"),
+                         f"gamma fit approach / retraction: lattice {fmt(fl['approach'])} / "
+                         f"{fmt(fl['retraction'])}, FEM {fmt(ff['approach'])} / {fmt(ff['retraction'])}"))
+    return ("\n### What the residual differences are made of\n\n"
+            "Each row isolates one effect by comparing two runs that differ in it only "
+            "(runs and commands in the tables above). Finite range: the FEM on the paper's domain "
+            "has the real, finite-range law but is compressible (lam = 20 G), so its departure "
+            "from Eqs. 5-6 (incompressible, zero range) is finite range plus row (a); the Tabor "
+            "parameter (`references.tabor_parameter`) is about 1-2 here, far from the JKR limit "
+            "(mu > ~5), i.e. the interaction range is comparable to the elastic neck at the "
+            "contact edge.\n\n"
+            + table(["effect", "R", "comparison", "pull-off force", "a at pull-off", "note"], rows))
+
+
+def _equilibrium_gap(rec):
+    from .adhesion import lattice_adhesion_law
+
+    p = rec["params"]
+    return lattice_adhesion_law(p["eps"], p["sigma"], p["rc"]).equilibrium_gap
+
+
+def _discreteness():
+    path = os.path.join(REPORTS, "data", "jkr-discreteness.json")
+    if not os.path.exists(path):
+        return ""
+    data = read_json(path)
+    cases = data["cases"]
+    ref_l, ref_f = cases.get("lattice"), cases.get("fem")
+    rows = []
+    for name, c in cases.items():
+        b = c["gamma_fit_branches"]
+        size = c["size"].get("atoms") or c["size"].get("dofs")
+        rows.append((name, f"{c['pull_off_force']:.3f}",
+                     rel(c["pull_off_force"], ref_l["pull_off_force"]) if ref_l else "-",
+                     rel(c["pull_off_force"], ref_f["pull_off_force"]) if ref_f else "-",
+                     f"{c['pull_off_contact_radius']:.2f}", fmt(c["gamma_fit"]), fmt(b["approach"]),
+                     fmt(b["retraction"]), c["size"].get("force_evaluations", "-"), size,
+                     f"{c['wall_time_s']:.0f}"))
+    p = data["case_parameters"]
+    return (f"\n### Lattice discreteness, measured on a small case (R = {p['R']:g}, {p['L']} x {p['H']})\n\n"
+            f"One setting changed at a time (cases described in "
+            f"`fem_vs_lattice/benchmarks/jkr_discreteness.py`). Command: `{DISCRETENESS}` "
+            f"(data `reports/data/jkr-discreteness.json`).\n\n"
+            + table(["case", "pull-off force", "vs lattice", "vs FEM", "a at pull-off", "gamma fit",
+                     "approach", "retraction", "force evaluations", "size", "wall (s)"], rows))
+
+
+def _surface_stiffness():
+    path = os.path.join(REPORTS, "data", "jkr-surface-stiffness.json")
+    if not os.path.exists(path):
+        return ""
+    data = read_json(path)
+    rows = [(r["wavelength"], f"{r['width']} x {r['depth']}", f"{r['ratio']:.4f}",
+             f"{(r['ratio'] - 1) * r['wavelength'] ** 2:.2f}") for r in data["rows"]]
+    return ("\n### Surface compliance of the lattice at short wavelengths\n\n"
+            "Surface row loaded by a normal pressure p cos(2 pi X / lambda) (periodic block, "
+            "bottom fixed, linear response): the lattice's surface displacement amplitude over "
+            "the continuum half space's 2 p / (E* k) (`fem_vs_lattice/benchmarks/"
+            "jkr_surface_stiffness.py`). Above 1 the lattice is softer. Command: "
+            f"`{data['command']}`.\n\n"
+            + table(["lambda", "block", "lattice / continuum", "(ratio - 1) lambda^2"], rows))
+
+
+def _snapshots(where):
+    path = os.path.join(REPORTS, "data", "jkr-snapshots.json")
+    if not os.path.exists(path):
+        return ""
+    data = read_json(path)
+    states = data["states"]
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True, sharey=True)
+    for i, state in enumerate(("pull-in", "pull-off")):
+        values = np.concatenate([states[f"{s}/{state}"]["sigma_yy"] for s in ("lattice", "fem")])
+        lim = float(np.percentile(np.abs(values), 99))
+        for j, solver in enumerate(("lattice", "fem")):
+            e, ax = states[f"{solver}/{state}"], axes[i, j]
+            sc = ax.scatter(e["x"], e["y"], c=e["sigma_yy"], s=6 if solver == "lattice" else 3,
+                            cmap="RdBu_r", vmin=-lim, vmax=lim)
+            if "indenter_x" in e:
+                ax.plot(e["indenter_x"], e["indenter_y"], "k.", ms=2)
+            ax.set_title(f"{solver}, {state} (depth {e['depth']:.2f})", fontsize=9)
+            ax.set_aspect("equal")
+        fig.colorbar(sc, ax=axes[i, :].tolist(), label="sigma_yy")
+    for ax in axes[-1]:
+        ax.set_xlabel("x - axis")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y - H")
+    fig.savefig(os.path.join(where, "jkr-snapshots.png"), dpi=120)
+    plt.close(fig)
+    p = data["lattice_params"]
+    return (f"\n### sigma_yy at pull-in and pull-off (paper Fig. 3b analog; R = {p['R']:g}, "
+            f"{p['L']} x {p['H']})\n\n"
+            "Pull-in: first state after the pull-in jump; pull-off: most tensile state on "
+            "retraction. Lattice: LAMMPS `compute stress/atom` over the atom's reference area; "
+            "FEM: element-averaged Cauchy sigma_yy at the deformed centroids (half model "
+            "mirrored). Tension positive, stress in the units of G. Inputs (LAMMPS dump, VTU in "
+            f"artefacts/jkr-snapshots/): `{data['inputs']}`; this data: `{SNAPSHOTS}` "
+            "(`reports/data/jkr-snapshots.json`).\n\n![sigma_yy snapshots](jkr-snapshots.png)\n")
