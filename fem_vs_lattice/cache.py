@@ -1,37 +1,102 @@
-"""Run records cached by their scene's parameters, so reports and sweeps reuse finished runs and an
+"""Run records cached by what decides them, so reports and sweeps reuse finished runs and an
 interrupted sweep resumes where it stopped.
 
-Key: sha256 of (scene, solver, every resolved parameter). Folder: `$FEM_VS_LATTICE_RUNS`, else
-`cache/runs` at the repository root (ignored by git). Records are written atomically.
+Key: sha256 of (scene, solver, every resolved parameter, the solver's code version). The code
+version (`code_version`) hashes the sources a run of that solver executes (its package, the
+LAMMPS plugin, the scene and comparison modules) and the versions of the numerical libraries, so
+a record made by other code is never taken for a current one; the report and command-line
+modules are left out (they do not change results). Folder: `$FEM_VS_LATTICE_RUNS`, else
+`cache/runs` at the repository root (ignored by git).
+
+Records are written atomically (`results.write_json`): a run interrupted at any point leaves
+either no record or a whole one. A record that cannot be read, or that is not the one its name
+says, is recomputed and replaced.
 """
 from __future__ import annotations
 
+import functools
+import glob
 import hashlib
 import json
 import os
+from importlib import metadata
 
 from .registry import get_scene
 from .results import read_json, write_json
 
-_ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+_HERE = os.path.dirname(os.path.abspath(__file__))
+_ROOT = os.path.join(_HERE, "..")
+
+#: modules of this package that present or schedule results but do not compute them
+_NOT_RESULT_CODE = ("__init__.py", "__main__.py", "artefacts.py", "cache.py", "cli.py",
+                    "mpi_launch.py", "results.py", "sweep.py")
+_SOLVER_SOURCES = {"lattice": ("lattice/*.py", "lattice/plugin/*.cpp", "lattice/plugin/*.h"),
+                   "fem": ("fem/*.py",)}
+_SOLVER_LIBRARIES = {"lattice": ("lammps", "mpich", "numpy", "scipy"),
+                     "fem": ("scikit-fem", "numpy", "scipy", "meshio")}
 
 
 def runs_folder() -> str:
     return os.environ.get("FEM_VS_LATTICE_RUNS", os.path.join(_ROOT, "cache", "runs"))
 
 
+def _version(dist):
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+@functools.lru_cache(maxsize=None)
+def code_version(solver) -> str:
+    """Hash of the code a run of `solver` executes and the versions of its libraries."""
+    root = os.path.normpath(_ROOT)
+    files = [f for pattern in _SOLVER_SOURCES[solver] for f in glob.glob(os.path.join(root, pattern))]
+    files += [f for f in glob.glob(os.path.join(_HERE, "*.py"))
+              if os.path.basename(f) not in _NOT_RESULT_CODE
+              and not os.path.basename(f).startswith("report")]
+    digest = hashlib.sha256()
+    for f in sorted(files):
+        digest.update(os.path.relpath(f, root).encode() + b"\0")
+        with open(f, "rb") as fh:
+            digest.update(fh.read() + b"\0")
+    digest.update(json.dumps({d: _version(d) for d in _SOLVER_LIBRARIES[solver]},
+                             sort_keys=True).encode())
+    return digest.hexdigest()[:16]
+
+
 def run_key(scene_name, solver, params) -> str:
-    text = json.dumps({"scene": scene_name, "solver": solver, "params": params}, sort_keys=True)
+    text = json.dumps({"scene": scene_name, "solver": solver, "params": params,
+                       "code": code_version(solver)}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def record_path(scene_name, solver, params) -> str:
+    return os.path.join(runs_folder(), f"{scene_name}-{solver}-{run_key(scene_name, solver, params)}.json")
+
+
+def _cached(path, scene_name, solver, params):
+    """The record at `path` if it is a whole record of this run, else None."""
+    if not os.path.exists(path):
+        return None
+    try:
+        record = read_json(path)
+    except (OSError, ValueError):  # e.g. cut short by a writer that was not atomic
+        return None
+    same = (isinstance(record, dict) and record.get("scene") == scene_name
+            and record.get("solver") == solver and record.get("params") == params
+            and record.get("code_version") == code_version(solver) and "result" in record)
+    return record if same else None
 
 
 def cached_run(scene_name, solver, overrides=None, refresh=False) -> dict:
     """The run record for these parameters: from the cache if present, else run and store."""
     scene = get_scene(scene_name)
     params = scene.resolve(solver, overrides)
-    path = os.path.join(runs_folder(), f"{scene_name}-{solver}-{run_key(scene_name, solver, params)}.json")
-    if not refresh and os.path.exists(path):
-        return read_json(path)
-    record = scene.run(solver, params)
-    write_json(path, record)
+    path = record_path(scene_name, solver, params)
+    record = None if refresh else _cached(path, scene_name, solver, params)
+    if record is None:
+        record = scene.run(solver, params)
+        record["code_version"] = code_version(solver)
+        write_json(path, record)
     return record

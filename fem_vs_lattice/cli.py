@@ -1,16 +1,24 @@
-"""Command line: `fem-vs-lattice scenes | run SCENE --solver ... | report [--quick]`."""
+"""Command line: `fem-vs-lattice scenes | run SCENE ... | sweep SCENE ... | report [--quick]`."""
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import time
+import traceback
 
+from . import artefacts
+from .mpi_launch import check_ranks, relaunch, relaunched_ranks
 from .registry import SCENES, get_scene
 from .results import write_json
 from .scenes import SOLVERS, NotImplementedForSolver, SceneError, parse_assignments
 
+#: exit code of a sweep in which some point failed (each failure is in its output)
+SWEEP_POINT_FAILED = 4
 
-def _cmd_scenes(args):
+
+def _cmd_scenes(args, argv):
     for scene in SCENES.values():
         print(f"{scene.name}: {scene.doc}")
         for p in scene.parameters:
@@ -19,16 +27,88 @@ def _cmd_scenes(args):
     return 0
 
 
-def _cmd_run(args):
+def _cmd_run(args, argv):
     scene = get_scene(args.scene)
-    record = scene.run(args.solver, parse_assignments(args.set))
+    overrides = parse_assignments(args.set)
+    scene.resolve(args.solver, overrides)  # bad input stops here, before any launch
+    check_ranks(args.np)
+    if args.np > 1 and args.solver != "lattice":
+        raise SceneError(f"--np runs LAMMPS on several MPI ranks: only --solver lattice, "
+                         f"got --solver {args.solver}")
+    if args.np > 1 and relaunched_ranks() is None:
+        return relaunch(argv, args.np)
+    folder = args.artefacts
+    if folder == "":
+        folder = artefacts.default_folder(args.scene, args.solver)
+    with artefacts.writing_to(folder):
+        if relaunched_ranks() is None:
+            record = scene.run(args.solver, overrides)
+        else:
+            record = _run_as_rank(scene, args, overrides)
+            if record is None:
+                return 0
+    record["mpi_ranks"] = args.np
     if args.json:
         write_json(args.json, record)
     print(json.dumps(record, indent=1))
+    if folder is not None:
+        print(f"artefacts in {os.path.abspath(folder)}", file=sys.stderr)
     return 0
 
 
-def _cmd_report(args):
+def _run_as_rank(scene, args, overrides):
+    """One rank of `run --np N`: returns the record on rank 0, None on the others (which print
+    nothing). A failure on any rank ends all of them (MPI_Abort): the others may be waiting in a
+    collective call that would never return."""
+    from lammps import MPIAbortException
+
+    from lattice import mpi_world
+
+    if mpi_world.size() != args.np:
+        raise SceneError(f"this rank belongs to an MPI world of {mpi_world.size()} ranks, "
+                         f"not the {args.np} asked for")
+    root = mpi_world.rank() == 0
+    if not root:
+        sys.stdout = open(os.devnull, "w")
+    try:
+        record = scene.run(args.solver, overrides)
+    except BaseException as exc:
+        # an error every rank meets (bad input, a failed minimisation) is told by rank 0; one
+        # that only this rank met (LAMMPS error->one) by this rank
+        if root or isinstance(exc, MPIAbortException):
+            print(f"fem-vs-lattice (MPI rank {mpi_world.rank()} of {mpi_world.size()}):\n"
+                  + traceback.format_exc(), file=sys.stderr, flush=True)
+        else:
+            time.sleep(2.0)  # let rank 0 tell it first
+        mpi_world.abort(2 if isinstance(exc, SceneError) else 1)
+    return record if root else None
+
+
+def _cmd_sweep(args, argv):
+    from .sweep import grid, run_sweep
+
+    varied = {}
+    for item in args.vary:
+        key, sep, values = item.partition("=")
+        if not sep or not key or not values:
+            raise SceneError(f"--vary expects KEY=V1,V2,..., got {item!r}")
+        varied[key.strip()] = [v.strip() for v in values.split(",")]
+    out = run_sweep(args.scene, args.solver, grid(parse_assignments(args.set), varied),
+                    jobs=args.jobs)
+    if args.json:
+        write_json(args.json, out)
+        print(f"sweep written to {args.json}", file=sys.stderr)
+    for entry in out["points"]:
+        summary = ("FAILED " + entry["error"]) if "error" in entry else json.dumps(entry["result"])[:200]
+        print(f"{json.dumps(entry['overrides'])}: {summary}")
+    if out["failed"]:
+        print(f"fem-vs-lattice: {out['failed']} of {len(out['points'])} sweep points failed",
+              file=sys.stderr)
+        return SWEEP_POINT_FAILED
+    return 0
+
+
+def _cmd_report(args, argv):
     from .report import build_report
 
     print(f"report written to {build_report(quick=args.quick)}")
@@ -45,6 +125,23 @@ def build_parser():
     run.add_argument("--set", action="append", metavar="KEY=VALUE", default=[],
                      help="override a parameter (repeatable)")
     run.add_argument("--json", metavar="PATH", help="also write the run record here")
+    run.add_argument("--np", type=int, default=1, metavar="N",
+                     help="run LAMMPS on N MPI ranks (the mpich wheel's mpiexec; lattice only)")
+    run.add_argument("--artefacts", nargs="?", const="", default=None, metavar="DIR",
+                     help="write VTU files (FEM) / LAMMPS dumps (lattice) of the headline states "
+                          "into DIR (default: artefacts/runs/SCENE-SOLVER/)")
+    sweep = sub.add_parser("sweep", help="run one scene over a grid of parameter points "
+                                         "(cached, in parallel processes)")
+    sweep.add_argument("scene")
+    sweep.add_argument("--solver", choices=SOLVERS, default="lattice")
+    sweep.add_argument("--set", action="append", metavar="KEY=VALUE", default=[],
+                       help="a parameter shared by every point (repeatable)")
+    sweep.add_argument("--vary", action="append", metavar="KEY=V1,V2,...", default=[],
+                       help="a parameter's values; several --vary make a grid (repeatable)")
+    sweep.add_argument("--jobs", type=int, default=1, metavar="N",
+                       help="points run at once, in worker processes (1 to the core count)")
+    sweep.add_argument("--json", metavar="PATH",
+                       help='write {"points": [run record or failure, ...]} here')
     report = sub.add_parser("report", help="regenerate the comparison report (reports/REPORT.md)")
     report.add_argument("--quick", action="store_true",
                         help="small scenes run on the spot, into reports/quick/ (a few minutes)")
@@ -52,10 +149,12 @@ def build_parser():
 
 
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
-    handlers = {"scenes": _cmd_scenes, "run": _cmd_run, "report": _cmd_report}
+    handlers = {"scenes": _cmd_scenes, "run": _cmd_run, "sweep": _cmd_sweep,
+                "report": _cmd_report}
     try:
-        return handlers[args.command](args)
+        return handlers[args.command](args, argv)
     except NotImplementedForSolver as exc:
         print(f"fem-vs-lattice: {exc}", file=sys.stderr)
         return 3

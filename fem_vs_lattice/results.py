@@ -1,4 +1,5 @@
-"""Run records on disk: JSON written atomically (temporary file, fsync, rename)."""
+"""Run records on disk: JSON written atomically (temporary file, fsync, rename): a reader sees the
+old file or the new one, never a part; an interrupted write removes its temporary file."""
 from __future__ import annotations
 
 import json
@@ -24,13 +25,17 @@ def write_json(path, record) -> None:
     path = os.fspath(path)
     directory = os.path.dirname(os.path.abspath(path))
     os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=directory, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(record, fh, indent=1, allow_nan=False)
-        fh.write("\n")
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{os.path.basename(path)}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(record, fh, indent=1, allow_nan=False)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # interrupted or failed: no half-written file stays behind
+        os.unlink(tmp)
+        raise
 
 
 def read_json(path):

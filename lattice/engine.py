@@ -8,6 +8,12 @@ minimisations whose convergence is checked on the force norm, not only on energy
 A minimisation that stops for any reason other than meeting the force tolerance raises
 `MinimizationFailed` with its statistics; a LAMMPS error (e.g. an inverted element) raises
 `LatticeError` carrying LAMMPS's message. No half-converged state is returned as a result.
+
+On several MPI ranks (`mpi_world`) every rank builds the same session and makes the same calls:
+per-atom data are gathered to (and scattered from) every rank by LAMMPS's collective
+gather/scatter, positions being set are rank 0's (broadcast, so all ranks hold the same state bit
+for bit), and what only rank 0 has (the data file it reads, the log it writes) is made or read on
+rank 0 and the outcome broadcast.
 """
 from __future__ import annotations
 
@@ -18,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import mpi_world
 from .builders import Lattice
 from .datafile import coefficient_commands, write_data_file
 from .lammps_library import new_lammps
@@ -93,8 +100,14 @@ class LatticeSession(Closing):
         self.force_tolerance = force_tolerance
         self.force_evaluations = 0
         self._fix_count = 0
-        data_path = os.path.join(workdir, "lattice.data")
-        write_data_file(data_path, lattice, box)
+        self._stress_compute = False
+        # one data file, written by rank 0 before any rank reaches read_data (the broadcast
+        # waits for it); every rank must name a file that exists, rank 0 reads it
+        data_path = None
+        if mpi_world.rank() == 0:
+            data_path = os.path.join(workdir, "lattice.data")
+            write_data_file(data_path, lattice, box)
+        data_path = mpi_world.bcast_object(data_path)
         x_boundary = "p" if lattice.periodic_x else "s"
         self.commands(
             "units metal",
@@ -163,7 +176,7 @@ class LatticeSession(Closing):
         that are less than one period outside)."""
         n = self.lmp.get_natoms()
         x = np.zeros((n, 3))
-        x[:, :2] = positions
+        x[:, :2] = mpi_world.bcast_array(positions)
         if self.lattice.periodic_x:
             (xlo, xhi), _ = self.box()
             x[:, 0] = xlo + np.mod(x[:, 0] - xlo, xhi - xlo)
@@ -191,6 +204,24 @@ class LatticeSession(Closing):
         from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
         return np.array([self.lmp.extract_fix(fix_id, LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, k)
                          for k in (0, 1)])
+
+    def write_dump(self, path):
+        """Append a frame (id type x y fx fy sxx syy sxy) of the current state to a LAMMPS text
+        dump at `path` (OVITO and ParaView read it); one force evaluation.
+
+        s?? is `compute stress/atom` (virial stress times volume, bar A^3 in metal units): divide
+        by (nktv2p of metal units, 1.6021765e6) x the atom's area for a stress, tensile positive.
+        Collective: every rank calls it, rank 0 writes.
+        """
+        if not self._stress_compute:
+            self.commands("compute fvl_stress all stress/atom NULL",
+                          "compute fvl_stress_sum all reduce sum c_fvl_stress[2]")
+            self._stress_compute = True
+        # a thermo output that needs the per-atom virial makes LAMMPS tally it in this run 0
+        self.commands("thermo_style custom step pe fmax fnorm c_fvl_stress_sum", "run 0 post no",
+                      f"write_dump all custom {path} id type x y fx fy c_fvl_stress[1] "
+                      f"c_fvl_stress[2] c_fvl_stress[4] modify sort id append yes",
+                      "thermo_style custom step pe fmax fnorm")
 
     def energy(self) -> float:
         self.commands("run 0 post no")
@@ -229,6 +260,20 @@ class LatticeSession(Closing):
         return stats
 
     def _last_minimization_stats(self) -> MinimizationStats:
+        """Read from LAMMPS's log, which only rank 0 writes; every rank gets rank 0's reading
+        (or its error), so that all take the same branch after a minimisation."""
+        outcome = None
+        if mpi_world.rank() == 0:
+            try:
+                outcome = self._read_minimization_stats()
+            except LatticeError as exc:
+                outcome = exc
+        outcome = mpi_world.bcast_object(outcome)
+        if isinstance(outcome, LatticeError):
+            raise outcome
+        return outcome
+
+    def _read_minimization_stats(self) -> MinimizationStats:
         with open(self.log_path) as fh:
             text = fh.read()
         block = text[text.rfind("Minimization stats:"):]

@@ -1,0 +1,61 @@
+"""`run --np N`: the command line relaunched under the mpich wheel's `mpiexec` on N ranks.
+
+Every rank runs the same scene code; LAMMPS splits the atoms over MPI_COMM_WORLD and the engine
+keeps the ranks in step (`lattice.mpi_world`). Only rank 0 prints and writes files. The child
+processes know they are ranks of a relaunch by `RANKS_ENV` (the rank count asked for), so they
+do not relaunch again.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from importlib import metadata
+
+from .scenes import SceneError
+
+RANKS_ENV = "FEM_VS_LATTICE_MPI_RANKS"
+
+#: one thread per rank: a rank's numpy/BLAS threads would compete with the other ranks for the cores
+_ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+
+
+def available_cores() -> int:
+    return len(os.sched_getaffinity(0))
+
+
+def check_ranks(n) -> int:
+    cores = available_cores()
+    if not isinstance(n, int) or not 1 <= n <= cores:
+        raise SceneError(f"--np must be a whole number of MPI ranks from 1 to {cores} (the cores "
+                         f"this process may use), got {n!r}")
+    return n
+
+
+def mpiexec_path() -> str:
+    """The mpich wheel's launcher (hydra), the one that matches the libmpi LAMMPS is linked to."""
+    beside = os.path.join(os.path.dirname(sys.executable), "mpiexec")
+    if os.access(beside, os.X_OK):
+        return beside
+    try:
+        for f in metadata.distribution("mpich").files or ():
+            if f.name == "mpiexec":
+                return str(f.locate())
+    except metadata.PackageNotFoundError:
+        pass
+    raise SceneError("--np needs the mpich wheel's mpiexec (pip install mpich); not found next to "
+                     f"{sys.executable} nor in the mpich distribution")
+
+
+def relaunch(argv, n, module="fem_vs_lattice") -> int:
+    """Run `python -m module argv` (the command line by default) on n ranks; returns the
+    launcher's exit code."""
+    env = dict(os.environ, **_ONE_THREAD, **{RANKS_ENV: str(n)})
+    cmd = [mpiexec_path(), "-n", str(n), sys.executable, "-m", module, *argv]
+    return subprocess.run(cmd, env=env).returncode
+
+
+def relaunched_ranks() -> int | None:
+    """The rank count of the relaunch this process is a rank of, else None."""
+    value = os.environ.get(RANKS_ENV)
+    return int(value) if value else None
