@@ -50,3 +50,26 @@ def contact_half_width(x, gap, edge_gap, x_axis=0.0) -> float:
     if x.min() >= 0:
         return widths[0]
     return float(np.mean(widths))
+
+
+def contact_segments(x, gap, edge_gap) -> list:
+    """Contact segments [x_start, x_end] along the surface, ordered along x: maximal runs of
+    points with gap below the edge gap, each end interpolated linearly to the crossing
+    g = edge gap (as in `contact_half_width`); a run that reaches the end of the points ends
+    there. x: current surface x (any order); gap: gap at those points. [] when nothing touches.
+    """
+    x = np.asarray(x, dtype=float)
+    gap = np.asarray(gap, dtype=float)
+    order = np.argsort(x)
+    x, gap = x[order], gap[order]
+    inside = (gap < edge_gap).astype(int)
+    change = np.diff(np.concatenate([[0], inside, [0]]))
+    starts, ends = np.flatnonzero(change == 1), np.flatnonzero(change == -1) - 1
+
+    def crossing(i, j):   # i inside, j outside neighbour
+        if not 0 <= j < len(x):
+            return float(x[i])
+        s = (edge_gap - gap[i]) / (gap[j] - gap[i])
+        return float(x[i] + s * (x[j] - x[i]))
+
+    return [[crossing(a, a - 1), crossing(b, b + 1)] for a, b in zip(starts, ends)]

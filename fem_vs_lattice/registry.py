@@ -1,10 +1,11 @@
 """All scenes by name."""
 from .scene_jkr import JKR
+from .scene_pulloff import PULLOFF
 from .scene_uniaxial import UNIAXIAL
 from .scene_wrinkle import WRINKLE
 from .scenes import SceneError
 
-SCENES = {s.name: s for s in (UNIAXIAL, WRINKLE, JKR)}
+SCENES = {s.name: s for s in (UNIAXIAL, WRINKLE, JKR, PULLOFF)}
 
 
 def get_scene(name):

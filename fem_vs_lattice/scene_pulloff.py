@@ -1,0 +1,208 @@
+"""Scene `pulloff`: adhesion of a wrinkled surface (paper Sec. 5, Figs. 4-6), both solvers.
+
+Each run makes two paths with the same solver and the same settings: the bilayer compressed to
+``strain`` (wrinkled) and the same bilayer at strain 0 (flat reference); each is indented by the
+rigid adhesive cylinder and retracted past pull-off. From each solver's raw output (force-depth
+curve with the solver's jump marks, top surface points and indenter centre at every step)
+everything else is measured here, once, for both:
+
+* contact segments: maximal runs of surface points whose gap to the indenter
+  (`adhesion.gap_to_cylinder`) is below the contact edge gap of the adhesion law
+  (`contact.contact_edge_gap`), ends interpolated (`contact.contact_segments`);
+* force jumps: every step the solver marked as a jump, with its size (force after - before), the
+  contact segments before and after, and which segment disappeared (a wrinkle detached) or
+  appeared (a wrinkle snapped into contact);
+* pull-off: the most tensile force on retraction (`scene_jkr.pull_off_index`), and
+  ``normalized_pull_off`` = wrinkled / flat.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from .adhesion import gap_to_cylinder, lattice_adhesion_law
+from .contact import contact_edge_gap, contact_segments
+from .references import wrinkle_wavelength
+from .scene_jkr import pull_off_index
+from .scenes import Parameter, Scene, SceneError
+
+_ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+#: compressed states, keyed by their parameters (ignored by git)
+CACHE = os.path.join(_ROOT, "cache", "pulloff")
+
+
+def check_parameters(p):
+    """Constraints between parameters that a single parameter's range cannot say."""
+    if p["h"] >= p["H"]:
+        raise SceneError(f"film thickness h = {p['h']} must be smaller than the body height "
+                         f"H = {p['H']}")
+    if not 0 <= p["strain"] < 0.5:
+        raise SceneError(f"strain must be in [0, 0.5) (compressive), got {p['strain']}")
+    if not p["rc"] > p["sigma"]:
+        raise SceneError(f"cutoff rc = {p['rc']} must exceed sigma = {p['sigma']}")
+
+
+def _overlaps(a, b):
+    return a[0] <= b[1] and b[0] <= a[1]
+
+
+def describe_jumps(curve, contacts, x_axis):
+    """Every marked jump: depth before/after, size, phase, contact segments before and after,
+    the segment that disappeared (index into the segments before, ordered along x; None if none
+    did) and the one that appeared (index into the segments after)."""
+    out = []
+    for i in np.flatnonzero(curve["jump"]):
+        before, after = contacts[i - 1], contacts[i]
+        gone = [k for k, s in enumerate(before) if not any(_overlaps(s, t) for t in after)]
+        new = [k for k, t in enumerate(after) if not any(_overlaps(s, t) for s in before)]
+        out.append({
+            "phase": curve["phase"][i], "depth_before": curve["depth"][i - 1],
+            "depth": curve["depth"][i], "force_before": curve["force"][i - 1],
+            "force_after": curve["force"][i], "size": curve["force"][i] - curve["force"][i - 1],
+            "n_contacts_before": len(before), "n_contacts_after": len(after),
+            "detached": gone[0] if gone else None,
+            "detached_x": (float(np.mean(before[gone[0]])) - x_axis) if gone else None,
+            "attached": new[0] if new else None,
+            "attached_x": (float(np.mean(after[new[0]])) - x_axis) if new else None,
+        })
+    return out
+
+
+def measure_path(raw, R, edge_gap):
+    """Contacts, jumps and pull-off of one path. ``raw``: ``depth``, ``force``, ``phase``,
+    ``jump`` (lists), ``surfaces`` (per step ``x``, ``y``), ``centers`` (per step), ``x_axis``."""
+    contacts = []
+    for surf, center in zip(raw["surfaces"], raw["centers"]):
+        pts = np.column_stack([surf["x"], surf["y"]])
+        gap = gap_to_cylinder(pts, np.asarray(center, dtype=float), R)[0]
+        contacts.append(contact_segments(pts[:, 0], gap, edge_gap))
+    curve = {k: [v if isinstance(v, str) else (bool(v) if k == "jump" else float(v))
+                 for v in raw[k]] for k in ("depth", "force", "phase", "jump")}
+    curve["contacts"] = contacts
+    curve["n_contacts"] = [len(c) for c in contacts]
+    i = pull_off_index(curve["force"], curve["phase"])
+    pull_off_surface = {k: [float(v) for v in raw["surfaces"][i][k]] for k in ("x", "y")}
+    return {"pull_off_force": -curve["force"][i], "pull_off_depth": curve["depth"][i],
+            "pull_off_contacts": contacts[i], "max_contacts": max(curve["n_contacts"]),
+            "force_jumps": describe_jumps(curve, contacts, raw["x_axis"]), "curve": curve,
+            "x_axis": raw["x_axis"], "start_surface": {k: [float(v) for v in raw["surfaces"][0][k]]
+                                                       for k in ("x", "y")},
+            "pull_off_surface": pull_off_surface}
+
+
+def _summarise(p, wrinkled, flat):
+    law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
+    edge = contact_edge_gap(law)
+    w, f = measure_path(wrinkled, p["R"], edge), measure_path(flat, p["R"], edge)
+    if not f["pull_off_force"] > 0:
+        raise RuntimeError(f"the flat reference did not pull off under tension (most tensile "
+                           f"retraction force {-f['pull_off_force']:.4g}): no normalisation")
+    return {**{k: w[k] for k in ("pull_off_force", "pull_off_depth", "pull_off_contacts",
+                                 "max_contacts", "force_jumps", "curve", "x_axis",
+                                 "start_surface", "pull_off_surface")},
+            "flat_pull_off_force": f["pull_off_force"],
+            "normalized_pull_off": w["pull_off_force"] / f["pull_off_force"],
+            "flat": {k: f[k] for k in ("pull_off_force", "pull_off_depth", "pull_off_contacts",
+                                       "force_jumps", "curve", "x_axis")},
+            "gamma_predicted": law.gamma, "contact_edge_gap": edge}
+
+
+def _paths(p):
+    """(name, strain) of the paths to run: at strain 0 the wrinkled path is the flat one."""
+    return (("wrinkled", p["strain"]), ("flat", 0.0)) if p["strain"] > 0 else (("flat", 0.0),)
+
+
+def _run_lattice(p):
+    from lattice.indent import DepthSteps
+    from lattice.pulloff import pull_off
+
+    check_parameters(p)
+    steps = DepthSteps(initial=p["depth_step"], min=p["min_step"], max=p["max_step"],
+                       max_force_change=p["force_change"], max_force_deviation=p["force_deviation"])
+    runs, size = {}, {}
+    for name, strain in _paths(p):
+        out = pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], p["R"],
+                       p["eps"], p["sigma"], p["rc"], strain, initial_gap=p["initial_gap"],
+                       max_depth=p["max_depth"], steps=steps, force_tolerance=p["ftol"],
+                       cache_dir=CACHE, progress=_printer(f"pulloff/lattice/{name}"))
+        c = out["curve"]
+        runs[name] = dict(c, surfaces=out["surfaces"], centers=c["indenter_center"],
+                          x_axis=out["x_axis"])
+        size[name] = {k: out[k] for k in ("atoms", "force_evaluations", "accepted_steps",
+                                          "rejected_steps", "compression_from_cache",
+                                          "compression_force_evaluations_when_computed",
+                                          "critical_strain", "box_length", "wall_time_s")}
+    runs.setdefault("wrinkled", runs["flat"])
+    size["atoms"] = size["flat"]["atoms"]
+    return _summarise(p, runs["wrinkled"], runs["flat"]), size
+
+
+def _run_fem(p):
+    from fem.pulloff import wrinkled_pull_off
+
+    check_parameters(p)
+    law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
+    # the seed's wave count; the compression then picks the pattern it reaches
+    n_waves = max(1, int(round(p["L"] / wrinkle_wavelength(p["h"], p["Gs"], p["Gf"]))))
+    runs, size = {}, {}
+    for name, strain in _paths(p):
+        out = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"],
+                                p["R"], law, strain, n_waves=n_waves,
+                                initial_gap=p["initial_gap"], max_depth=p["max_depth"],
+                                gap_function=gap_to_cylinder, contact_edge_gap=contact_edge_gap(law),
+                                cache_dir=CACHE + "-fem", progress=_printer(f"pulloff/fem/{name}"))
+        c = out["curve"]
+        y0 = out["wrinkle_state"]["surface_top"] + p["initial_gap"] + p["R"]
+        runs[name] = dict(c, surfaces=out["surfaces"], x_axis=out["x_axis"],
+                          centers=[(out["x_axis"], y0 - d) for d in c["depth"]])
+        size[name] = dict(out["sizes"], wall_time_s=out["wall_time_s"], n_waves=n_waves)
+    runs.setdefault("wrinkled", runs["flat"])
+    size["dofs"] = size["flat"]["dofs"]
+    return _summarise(p, runs["wrinkled"], runs["flat"]), size
+
+
+def _printer(tag):
+    def show(info):
+        shown = " ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                         for k, v in info.items() if k in ("stage", "phase", "message", "strain",
+                                                            "depth", "force", "jump"))
+        print(f"{tag}: {shown}", flush=True)
+    return show
+
+
+PULLOFF = Scene(
+    name="pulloff",
+    doc="Wrinkled bilayer (compressed periodic cell) indented and pulled off by a large adhesive "
+        "cylinder, and the same bilayer flat: pull-off, normalised pull-off, force jumps, contacts.",
+    parameters=(
+        Parameter("Gs", 2.0, "e/r0^2", "substrate shear modulus", minimum=0),
+        Parameter("lam_s", 40.0, "e/r0^2", "substrate Lame lambda", minimum=0),
+        Parameter("Gf", 200.0, "e/r0^2", "film shear modulus", minimum=0),
+        Parameter("lam_f", 4000.0, "e/r0^2", "film Lame lambda", minimum=0),
+        Parameter("h", 4, "r0", "film thickness (element rows)", kind=int, minimum=0),
+        Parameter("L", 2022, "r0", "periodic cell length (reference)", kind=int, minimum=0),
+        Parameter("H", 1000, "r0", "body height", kind=int, minimum=0),
+        Parameter("R", 2000.0, "r0", "indenter radius", minimum=0),
+        Parameter("eps", 0.1, "e", "L-J well depth", minimum=0),
+        Parameter("sigma", 1.5, "r0", "L-J length", minimum=0),
+        Parameter("rc", 6.0, "r0", "L-J cutoff", minimum=0),
+        Parameter("strain", 0.1, "", "compressive strain of the wrinkled cell (0 = flat)"),
+        Parameter("initial_gap", 6.0, "r0", "start gap above the highest surface point", minimum=0),
+        Parameter("max_depth", 12.0, "r0", "deepest indenter travel from the start", minimum=0),
+        Parameter("depth_step", 0.25, "r0", "first depth step (adaptive after)", minimum=0,
+                  solvers=("lattice",)),
+        Parameter("min_step", 0.01, "r0", "smallest depth step (a jump below it)", minimum=0,
+                  solvers=("lattice",)),
+        Parameter("max_step", 0.5, "r0", "largest depth step", minimum=0, solvers=("lattice",)),
+        Parameter("force_change", 2.0, "e/r0", "largest force change in one step", minimum=0,
+                  solvers=("lattice",)),
+        Parameter("force_deviation", 0.1, "e/r0", "largest departure of the force from its "
+                  "linear trend in one step", minimum=0, solvers=("lattice",)),
+        Parameter("ftol", 1e-4, "e/r0", "minimiser tolerance on the largest force component "
+                  "(indentation; the compression uses 1e-6)", minimum=0, solvers=("lattice",)),
+    ),
+    result_keys=("pull_off_force", "flat_pull_off_force", "normalized_pull_off", "force_jumps",
+                 "curve"),
+    runners={"lattice": _run_lattice, "fem": _run_fem},
+)

@@ -1,0 +1,443 @@
+r"""Pull-off of a rigid adhesive cylinder from a compressed (wrinkled) periodic bilayer, in LAMMPS
+(paper Sec. 5, Figs. 4-6).
+
+Three stages:
+
+1. **Compression** (`compressed_bilayer`): the periodic bilayer of `lattice.wrinkle` (bottom row
+   held in y) is compressed to ``strain`` by energy minimisation only (no MD): the flat state is
+   compressed to just past the lattice's own onset strain, the critical mode is added as an
+   imperfection (`seed_imperfection`, with its small period-doubling component), then the strain
+   is raised in increments. The result (positions, box length) is cached on disk as an ``.npz``
+   keyed by the bilayer parameters, the strain and the minimiser settings, so an eps sweep or a
+   resumed run never recomputes it. At strain 0 there is nothing to compute.
+2. **Indentation** and 3. **retraction** (`pull_off`): a new LAMMPS session holds the compressed
+   solid (type 1, bottom row held in y, periodic in x) and a rigid arc of L-J particles spaced 1 on
+   a circle of radius R (type 2). The solid is translated in x (a symmetry of the periodic cell)
+   so that its highest surface atom sits under the indenter's axis, x = box / 2: the indenter meets
+   a wrinkle crest first and the contact is symmetric. The lowest indenter particle starts
+   ``initial_gap`` above that atom. Interaction, loading and the force read are those of
+   `lattice.indent` (PHYSICS.md, "Adhesion"): ``lj/cut`` for indenter-solid pairs only
+   (``pair_modify shift yes`` changes the energy only, so CG's line search sees the potential of
+   LAMMPS's forces), only the top rows and the indenter in the pair neighbour lists, the indenter
+   moved in displacement control and held by ``fix setforce``, whose vector is the force the
+   solid exerts on it, P = f_y > 0 compressive. Depth d > 0 is down from the start.
+
+The depth path follows `lattice.indent.DepthSteps` (same rules and meaning: rejected and cut steps
+where the force bends, an unresolved discontinuity at the smallest step is a jump, start guesses
+extrapolated along the branch). A wrinkled surface detaches wrinkle by wrinkle: every detachment
+is such a jump. Contact segments, which wrinkle detached, and the normalised pull-off force are
+defined in the comparison layer; this module returns the surface rows and the raw curve.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+import time
+from dataclasses import asdict, dataclass
+from typing import Callable
+
+import numpy as np
+
+from .builders import Lattice, Material, bilayer, indenter_arc
+from .engine import Closing, LatticeSession, MinimizationFailed
+from .indent import MIN_RADIUS, DepthSteps, _detached, interacting_reach
+from .wrinkle import BilayerCompression, seed_imperfection
+
+__all__ = ["CompressedBilayer", "compressed_bilayer", "PulloffSession", "PulloffFailed", "pull_off"]
+
+#: Version of the compression protocol; part of the cache key (bump it when the protocol changes).
+COMPRESSION_PROTOCOL = 1
+
+
+class PulloffFailed(RuntimeError):
+    """The path could not be followed; ``result`` holds everything up to the last accepted step."""
+
+    def __init__(self, message, result):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass
+class CompressedBilayer:
+    """Equilibrium of the periodic bilayer compressed to ``strain`` (atom order of `bilayer`)."""
+
+    positions: np.ndarray        # (n, 2), x unwrapped
+    box_length: float            # L (1 - strain)
+    strain: float
+    critical_strain: float | None  # the lattice's onset (None at strain 0: not computed)
+    force_evaluations: int       # of the compression when it was computed
+    from_cache: bool
+
+
+def _bilayer_lattice(Gs, lam_s, Gf, lam_f, h, L, H):
+    return bilayer(int(L), int(H) - int(h), int(h), Material(Gs, lam_s), Material(Gf, lam_f),
+                   periodic_x=True)
+
+
+def _wave_count(mode_y):
+    """Number of waves of a periodic profile: half its sign changes around the cell."""
+    s = np.sign(mode_y[np.abs(mode_y) > 1e-6 * np.abs(mode_y).max()])
+    return int(np.count_nonzero(s != np.roll(s, 1)) // 2)
+
+
+def _save_npz(path, **arrays):
+    """Atomic: a reader never sees half a file, a crash leaves the old one (or none)."""
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=directory, suffix=".npz.tmp")
+    with os.fdopen(fd, "wb") as fh:
+        np.savez(fh, **arrays)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, force_tolerance=1e-6,
+                       seed_amplitude=0.01, strain_step=0.01, cache_dir=None,
+                       progress: Callable[[str], None] | None = None) -> CompressedBilayer:
+    """The bilayer compressed to ``strain`` by minimisation, from the cache if it is there.
+
+    Path: flat compression to 0.2 % of strain past the lattice's onset (`critical_strain` of
+    `BilayerCompression`), the critical mode added with largest vertical displacement
+    ``seed_amplitude`` (plus 1 % of a period-doubling component), then increments of at most
+    ``strain_step``. Below onset the flat state is the answer.
+    """
+    if not (isinstance(strain, (int, float)) and 0 <= strain < 0.5):
+        raise ValueError(f"compressive strain must be in [0, 0.5), got {strain!r}")
+    params = dict(Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=int(h), L=int(L), H=int(H),
+                  strain=float(strain), force_tolerance=force_tolerance,
+                  seed_amplitude=seed_amplitude, strain_step=strain_step,
+                  protocol=COMPRESSION_PROTOCOL)
+    if strain == 0:
+        lat = _bilayer_lattice(Gs, lam_s, Gf, lam_f, h, L, H)
+        return CompressedBilayer(lat.positions.copy(), float(L), 0.0, None, 0, False)
+    key = hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:20]
+    path = None if cache_dir is None else os.path.join(os.fspath(cache_dir), f"bilayer-{key}.npz")
+    if path is not None and os.path.exists(path):
+        with np.load(path) as z:
+            return CompressedBilayer(z["positions"], float(z["box_length"]), float(strain),
+                                     float(z["critical_strain"]), int(z["force_evaluations"]), True)
+    say = progress or (lambda message: None)
+    with BilayerCompression(Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=force_tolerance) as cell:
+        e_c, mode = cell.critical_strain()
+        say(f"lattice onset strain {e_c:.5f}")
+        cell.reset()
+        if strain <= e_c:
+            cell.compress_to(strain)
+        else:
+            first = min(strain, e_c + 0.002)
+            # start CG at the flat equilibrium (Newton on a column, `flat_state`): from the
+            # affinely compressed guess CG needs ~1e5 evaluations to get there (11,700 atoms)
+            cell.displace(cell.flat_state(first) / [1.0 - first, 1.0 / (1.0 - first)]
+                          - cell.positions())
+            cell.compress_to(first)
+            cell.displace(seed_imperfection(cell.lattice.positions, mode, seed_amplitude, L,
+                                            _wave_count(mode[cell.top, 1]), 0.01))
+            n = max(1, int(math.ceil((strain - first) / strain_step - 1e-9)))
+            for e in np.linspace(first, strain, n + 1):
+                cell.compress_to(float(e))
+                say(f"compressed to {e:.4f} ({cell.force_evaluations} force evaluations)")
+        out = CompressedBilayer(cell.positions(), cell.box_length(), float(strain), float(e_c),
+                                int(cell.force_evaluations), False)
+    if path is not None:
+        _save_npz(path, positions=out.positions, box_length=out.box_length,
+                  critical_strain=out.critical_strain, force_evaluations=out.force_evaluations,
+                  params=json.dumps(params))
+    return out
+
+
+class PulloffSession(Closing):
+    """One LAMMPS session: the compressed periodic bilayer and the rigid indenter above its crest."""
+
+    def __init__(self, compressed: CompressedBilayer, Gs, lam_s, Gf, lam_f, h, L, H, R, eps,
+                 sigma, rc, *, initial_gap=6.0, max_depth=12.0, force_tolerance=1e-6,
+                 neighbor_skin=1.0, workdir=None):
+        for name, v in (("R", R), ("eps", eps), ("sigma", sigma), ("rc", rc),
+                        ("initial_gap", initial_gap), ("max_depth", max_depth),
+                        ("force_tolerance", force_tolerance), ("neighbor_skin", neighbor_skin)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+        if R < MIN_RADIUS:
+            raise ValueError(f"indenter radius R = {R:g} is too small for the lattice: "
+                             f"need R >= {MIN_RADIUS:g} lattice spacings")
+        if not rc > sigma:
+            raise ValueError(f"cutoff rc = {rc:g} must exceed sigma = {sigma:g}")
+        self.R, self.initial_gap, self.rc = float(R), float(initial_gap), float(rc)
+        solid = _bilayer_lattice(Gs, lam_s, Gf, lam_f, h, L, H)
+        if compressed.positions.shape != solid.positions.shape:
+            raise ValueError("the compressed state does not belong to this bilayer "
+                             f"({compressed.positions.shape} positions, the bilayer has "
+                             f"{solid.positions.shape})")
+        box = compressed.box_length
+        self.reference = solid.positions   # reference coordinates of the solid's atoms
+        top = solid.groups["top"]
+        self.surface = top[np.argsort(solid.positions[top, 0])]   # top row along reference x
+        x = compressed.positions.copy()
+        crest = self.surface[int(np.argmax(x[self.surface, 1]))]
+        x[:, 0] = np.mod(x[:, 0] + 0.5 * box - x[crest, 0], box)
+        self.x_axis = 0.5 * box
+        self.top0 = float(x[self.surface, 1].max())
+        self.reach = interacting_reach(rc, initial_gap, max_depth)
+        arc = indenter_arc(R, (self.x_axis, self.top0 + initial_gap + R), self.reach)
+        self.arc_top = float(arc[:, 1].max() - arc[:, 1].min())
+        width = float(arc[:, 0].max() - arc[:, 0].min())
+        if width + 2 * rc > box:
+            raise ValueError(
+                f"the part of the indenter that can interact (R = {R:g}, width {width:.1f}) does "
+                f"not fit the periodic cell of length {box:.1f}: need L (1 - strain) >= width + "
+                f"2 rc = {width + 2 * rc:.1f}; lower R or max_depth, or widen L")
+        n0 = solid.n_atoms
+        self.n_solid = n0
+        self.solid = np.arange(n0)
+        self.indenter = np.arange(n0, n0 + len(arc))
+        # rows that can come within rc + skin of the indenter (as in lattice.indent)
+        rows = int(math.ceil(2.0 * (rc + neighbor_skin)))
+        near = np.flatnonzero(solid.positions[:, 1] >= H - rows)
+        groups = dict(solid.groups, indenter=self.indenter,
+                      interacting=np.concatenate([near, self.indenter]))
+        positions = np.vstack([x, arc])
+        self.lattice = Lattice(positions=positions,
+                               atom_type=np.concatenate([solid.atom_type, np.full(len(arc), 2)]),
+                               bonds=solid.bonds, bond_type=solid.bond_type, bond_K=solid.bond_K,
+                               elements=solid.elements, element_type=solid.element_type,
+                               materials=solid.materials, box=((0.0, box), solid.box[1]),
+                               periodic_x=True, groups=groups)
+        y_box = (float(positions[:, 1].min()) - 1.0, float(positions[:, 1].max()) + 1.0)
+        # max_step 0.01: the stiff-film bilayer stalls CG at LAMMPS's default (lattice.wrinkle)
+        self.session = LatticeSession(self.lattice, box=((0.0, box), y_box), workdir=workdir,
+                                      min_style="cg", force_tolerance=force_tolerance,
+                                      max_step=0.01,
+                                      extra_setup=[f"pair_style lj/cut {rc:.15g}"])
+        s = self.session
+        s.commands(
+            # every pair needs coefficients; only 1-2 pairs are ever in a neighbour list
+            f"pair_coeff * * 0.0 {sigma:.15g}",
+            f"pair_coeff 1 2 {eps:.15g} {sigma:.15g}",
+            "pair_modify shift yes",
+            f"neighbor {neighbor_skin:.15g} bin",
+            "neigh_modify exclude type 1 1 exclude type 2 2",
+            "atom_modify first interacting",
+            "neigh_modify include interacting",
+            "timestep 0.003",  # for FIRE only
+        )
+        s.hold("bottom", x=False, y=True)
+        # the periodic solid is free to slide in x: a zero mode that the indenter's weak lateral
+        # pull turns into a very soft one, along which CG crawls (the crest drifts under the
+        # axis). One bottom atom held in x removes it and nothing else.
+        bottom = solid.groups["bottom"]
+        s.define_group("pin", [int(bottom[np.argmin(np.abs(x[bottom, 0] - self.x_axis))]) + 1])
+        s.hold("pin", x=True, y=True)
+        self.indenter_fix = s.hold("indenter", x=True, y=True)
+        self.indenter0 = arc.copy()
+        self._lowest = int(np.argmin(arc[:, 1]))
+        self.extra_evaluations = 0   # run 0 after scattering positions
+
+    @property
+    def atoms(self):
+        return self.lattice.n_atoms
+
+    @property
+    def box_length(self):
+        (xlo, xhi), _ = self.session.box()
+        return xhi - xlo
+
+    @property
+    def force_evaluations(self):
+        return self.session.force_evaluations + self.extra_evaluations
+
+    def positions(self):
+        return self.session.positions()
+
+    def set_positions(self, x):
+        self.session.set_positions(x)
+        self.extra_evaluations += 1
+
+    def depth(self, x):
+        return float(self.indenter0[self._lowest, 1] - x[self.indenter[self._lowest], 1])
+
+    def center(self, depth):
+        return np.array([self.x_axis, self.top0 + self.initial_gap + self.R - depth])
+
+    def force(self):
+        """P: the y force the solid exerts on the indenter at the last evaluation (> 0 pushes up)."""
+        return float(self.session.held_force(self.indenter_fix)[1])
+
+    def relax(self):
+        """CG (restarted by the engine when it stalls), then FIRE if CG still misses the
+        tolerance. Returns (force evaluations, iterations, max force, minimiser)."""
+        s = self.session
+        try:
+            st = s.minimize(max_iterations=200000)
+            return st.force_evaluations, st.iterations, st.max_force, "cg"
+        except MinimizationFailed as exc:
+            first = exc.stats
+        s.commands("min_style fire")
+        try:
+            st = s.minimize(max_iterations=200000)
+        finally:
+            s.commands("min_style cg")
+        return (first.force_evaluations + st.force_evaluations, first.iterations + st.iterations,
+                st.max_force, "cg+fire")
+
+    def close(self):
+        self.session.close()
+
+
+def _periodic_difference(a, b, box):
+    """a - b for unwrapped positions that may have been wrapped into the box in between."""
+    d = a - b
+    d[:, 0] -= box * np.round(d[:, 0] / box)
+    return d
+
+
+def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=2000.0,
+             eps=0.1, sigma=1.5, rc=6.0, strain=0.1, *, initial_gap=6.0, max_depth=12.0,
+             steps: DepthSteps | None = None, force_tolerance=1e-6,
+             compression_tolerance=1e-6, neighbor_skin=1.0, cache_dir=None,
+             progress: Callable[[dict], None] | None = None, workdir=None) -> dict:
+    """Compress (or load the cached compressed state), indent to ``max_depth``, retract until the
+    indenter has pulled off (a retraction jump after which |P| < 5 % of the most tensile force,
+    or nothing left within rc).
+
+    Returns a dict: ``curve`` (lists ``depth``, ``force`` (P > 0 compressive), ``phase``,
+    ``jump``, ``step``, ``force_evaluations``, ``indenter_center``, ``wall_time_s``),
+    ``surfaces`` (per step: reference ``X``, current ``x``, ``y`` of the top row along X),
+    ``jumps`` (phase, depth and force before/after, index into the curve), ``pull_off_force``
+    (most tensile retraction force, magnitude), ``x_axis``, ``box_length``, ``critical_strain``,
+    ``atoms``, ``solid_atoms``, ``indenter_atoms``, ``force_evaluations`` (``compression``,
+    ``approach``, ``retraction``), ``compression_from_cache``, ``accepted_steps`` and
+    ``rejected_steps`` (per phase), ``wall_time_s``, ``parameters``.
+    Raises `PulloffFailed` with the partial result if a depth cannot be reached.
+    """
+    tic = time.perf_counter()
+    steps = steps or DepthSteps()
+    if not (0 < steps.min <= steps.initial <= steps.max):
+        raise ValueError(f"need 0 < min <= initial <= max for the depth steps, got {steps!r}")
+    say = progress or (lambda info: None)
+    compressed = compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain,
+                                    force_tolerance=compression_tolerance, cache_dir=cache_dir,
+                                    progress=lambda m: say(dict(stage="compression", message=m)))
+    parameters = dict(Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=h, L=L, H=H, R=R, eps=eps,
+                      sigma=sigma, rc=rc, strain=strain, initial_gap=initial_gap,
+                      max_depth=max_depth, steps=asdict(steps), force_tolerance=force_tolerance,
+                      compression_tolerance=compression_tolerance, neighbor_skin=neighbor_skin)
+    curve = {k: [] for k in ("depth", "force", "phase", "jump", "step", "force_evaluations",
+                             "indenter_center", "wall_time_s")}
+    surfaces, jumps = [], []
+    evals = {"compression": 0 if compressed.from_cache else compressed.force_evaluations,
+             "approach": 0, "retraction": 0}
+    accepted = {"approach": 0, "retraction": 0}
+    rejected = {"approach": 0, "retraction": 0}
+
+    with PulloffSession(compressed, Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc,
+                        initial_gap=initial_gap, max_depth=max_depth,
+                        force_tolerance=force_tolerance, neighbor_skin=neighbor_skin,
+                        workdir=workdir) as s:
+        X = s.reference[s.surface, 0]
+        box = s.box_length
+
+        def result(complete, message=""):
+            retraction = [f for f, p in zip(curve["force"], curve["phase"]) if p == "retraction"]
+            return {"curve": {k: list(v) for k, v in curve.items()}, "surfaces": list(surfaces),
+                    "jumps": list(jumps),
+                    "pull_off_force": max(0.0, -min(retraction)) if retraction else None,
+                    "x_axis": s.x_axis, "box_length": box,
+                    "critical_strain": compressed.critical_strain, "atoms": s.atoms,
+                    "solid_atoms": s.n_solid, "indenter_atoms": len(s.indenter),
+                    "force_evaluations": dict(evals),
+                    "compression_force_evaluations_when_computed": compressed.force_evaluations,
+                    "compression_from_cache": compressed.from_cache,
+                    "accepted_steps": dict(accepted), "rejected_steps": dict(rejected),
+                    "complete": complete, "message": message,
+                    "wall_time_s": time.perf_counter() - tic, "parameters": parameters}
+
+        def record(x, force, phase, jump, h_step, n_evals):
+            depth = s.depth(x)
+            for key, value in (("depth", depth), ("force", force), ("phase", phase),
+                               ("jump", bool(jump)), ("step", float(h_step)),
+                               ("force_evaluations", int(n_evals)),
+                               ("indenter_center", [float(c) for c in s.center(depth)]),
+                               ("wall_time_s", time.perf_counter() - tic)):
+                curve[key].append(value)
+            xs = x[s.surface]
+            surfaces.append({"X": X.tolist(), "x": xs[:, 0].tolist(), "y": xs[:, 1].tolist()})
+            # the dropped part of the arc must stay out of range of the solid
+            lowest = s.indenter0[s._lowest, 1] - depth
+            if float(x[s.solid, 1].max()) > lowest + s.arc_top - rc:
+                raise PulloffFailed(f"the solid rose to within rc of the dropped part of the "
+                                    f"indenter arc at depth {depth:.4g}; increase max_depth "
+                                    f"(the kept reach grows with it)", result(False, "arc"))
+            say(dict(stage=phase, depth=depth, force=force, jump=bool(jump), step=float(h_step),
+                     force_evaluations=s.force_evaluations,
+                     wall_time_s=time.perf_counter() - tic))
+
+        n, _, _, _ = s.relax()
+        evals["approach"] += n
+        x = s.positions()
+        record(x, s.force(), "approach", False, 0.0, n)
+        history = [x]
+        branch = [(0.0, curve["force"][-1])]
+        for phase, direction in (("approach", 1.0), ("retraction", -1.0)):
+            h_step = steps.initial
+            while True:
+                depth, force = curve["depth"][-1], curve["force"][-1]
+                if phase == "approach" and depth >= max_depth - 1e-9:
+                    break
+                if phase == "retraction" and (_detached(curve) or force == 0.0):
+                    break
+                if len(curve["depth"]) > steps.max_steps:
+                    raise PulloffFailed(f"more than {steps.max_steps} depth steps",
+                                        result(False, "max_steps"))
+                h_try = h_step if phase == "retraction" else min(h_step, max_depth - depth)
+                most_tensile = min(curve["force"])
+                if (steps.fine_max is not None and phase == "retraction" and most_tensile < 0
+                        and force < steps.fine_fraction * most_tensile):
+                    h_try = min(h_try, steps.fine_max)
+                x_old = history[-1]
+                x_new = x_old.copy()
+                x_new[s.indenter, 1] -= direction * h_try
+                if len(history) >= 2:   # linear extrapolation along the branch
+                    d_prev, d_last = s.depth(history[-2]), s.depth(history[-1])
+                    if abs(d_last - d_prev) > 1e-12:
+                        x_new[s.solid] += (direction * h_try / (d_last - d_prev)) * \
+                            _periodic_difference(history[-1][s.solid], history[-2][s.solid], box)
+                s.set_positions(x_new)
+                try:
+                    n, _, _, _ = s.relax()
+                except MinimizationFailed as exc:
+                    raise PulloffFailed(f"{phase}: no converged minimum at depth "
+                                        f"{depth + direction * h_try:.6g}: {exc}",
+                                        result(False, str(exc))) from None
+                n += 1  # the evaluation after scattering the start guess
+                evals[phase] += n
+                new_force = s.force()
+                x = s.positions()
+                d_new = s.depth(x)
+                change = abs(new_force - force) / steps.max_force_change
+                if steps.max_force_deviation is not None and len(branch) >= 2:
+                    (d0, f0), (d1, f1) = branch[-2], branch[-1]
+                    predicted = f1 + (f1 - f0) * (d_new - d1) / (d1 - d0)
+                    change = max(change, abs(new_force - predicted) / steps.max_force_deviation)
+                at_min = h_try <= steps.min * (1 + 1e-9)
+                if steps.adaptive and change > 1.0 and not at_min:
+                    rejected[phase] += 1
+                    h_step = max(h_try * max(0.125, min(0.5, 0.7 / change)), steps.min)
+                    continue
+                jump = change > 1.0 if steps.adaptive else abs(new_force - force) > steps.max_force_change
+                accepted[phase] += 1
+                if jump:
+                    jumps.append(dict(phase=phase, depth_before=depth, depth=d_new,
+                                      force_before=force, force_after=new_force,
+                                      index=len(curve["depth"])))
+                    history, branch = [x], [(d_new, new_force)]
+                else:
+                    history, branch = [history[-1], x], [branch[-1], (d_new, new_force)]
+                record(x, new_force, phase, jump, h_try, n)
+                if change < 0.5 or not steps.adaptive:
+                    h_step = min(h_try * (steps.grow if steps.adaptive else 1.0), steps.max)
+                else:
+                    h_step = h_try
+        return result(True)

@@ -1,0 +1,66 @@
+"""Lattice pull-off (paper Sec. 5) on tiny periodic bilayers in LAMMPS: the flat reference obeys
+JKR, a wrinkled surface detaches through force jumps, and the compressed state is cached."""
+import numpy as np
+import pytest
+
+from fem_vs_lattice.adhesion import gap_to_cylinder, lattice_adhesion_law
+from fem_vs_lattice.references import jkr_pull_off_force
+from fem_vs_lattice.scene_pulloff import measure_path
+from fem_vs_lattice.contact import contact_edge_gap
+from lattice.pulloff import compressed_bilayer, pull_off
+
+EPS, SIGMA, RC = 0.5, 1.5, 6.0
+#: two wrinkles of the paper's bilayer (h = 2, Gf/Gs = 100) on a shallow cell
+WRINKLED = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2, L=84, H=16)
+
+
+def test_flat_thin_film_pull_off_follows_jkr_eq5():
+    # a one-row film only twice as stiff as the substrate: the body is the substrate (G = 2)
+    out = pull_off(2.0, 40.0, 4.0, 80.0, 1, 46, 24, 20.0, EPS, SIGMA, RC, 0.0, max_depth=3.0,
+                   force_tolerance=1e-5)
+    gamma = lattice_adhesion_law(EPS, SIGMA, RC).gamma
+    # measured +0.8 % at this size (lattice JKR on a block: +7 % at R = 200); the domain is tiny
+    assert out["pull_off_force"] == pytest.approx(jkr_pull_off_force(2.0, 20.0, gamma), rel=0.05)
+    assert out["force_evaluations"]["compression"] == 0
+    # P > 0 compressive: the pull-in jump on approach pulls the indenter down
+    pull_in = [j for j in out["jumps"] if j["phase"] == "approach"]
+    assert pull_in and min(j["force_after"] - j["force_before"] for j in pull_in) < -5.0
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("pulloff-cache")
+
+
+@pytest.fixture(scope="module")
+def wrinkled(cache):
+    return pull_off(**WRINKLED, R=30.0, eps=EPS, sigma=SIGMA, rc=RC, strain=0.08, max_depth=6.5,
+                    cache_dir=cache, force_tolerance=1e-4)
+
+
+def test_compressed_state_is_wrinkled_and_cached(wrinkled, cache):
+    y = np.asarray(wrinkled["surfaces"][0]["y"])
+    # two rows of film compressed 8 % (3.4 x the onset strain): amplitude of order h
+    assert 0.5 * (y.max() - y.min()) > 1.5
+    assert wrinkled["force_evaluations"]["compression"] > 0
+    again = compressed_bilayer(**{k: WRINKLED[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L",
+                                                            "H")}, strain=0.08, cache_dir=cache)
+    assert again.from_cache
+    assert again.box_length == pytest.approx(84 * 0.92)
+    assert again.critical_strain == pytest.approx(wrinkled["critical_strain"])
+
+
+def test_wrinkled_surface_attaches_and_detaches_through_jumps(wrinkled):
+    edge = contact_edge_gap(lattice_adhesion_law(EPS, SIGMA, RC))
+    c = wrinkled["curve"]
+    raw = dict(c, surfaces=wrinkled["surfaces"], centers=c["indenter_center"],
+               x_axis=wrinkled["x_axis"])
+    m = measure_path(raw, 30.0, edge)
+    jumps = m["force_jumps"]
+    assert any(j["phase"] == "approach" and j["attached"] is not None for j in jumps)
+    detach = [j for j in jumps if j["phase"] == "retraction" and j["detached"] is not None]
+    assert detach and all(j["size"] > 0 for j in detach)   # losing contact loses tension
+    assert m["pull_off_force"] > 0
+    # the indenter sits on a crest: first contact is the segment under the axis
+    first = next(j for j in jumps if j["attached"] is not None)
+    assert abs(first["attached_x"]) < 2.0

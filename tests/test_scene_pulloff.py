@@ -1,0 +1,50 @@
+"""Scene `pulloff`: parameter checks, the shared contact segments and the jump bookkeeping."""
+import numpy as np
+import pytest
+
+from fem_vs_lattice.contact import contact_segments
+from fem_vs_lattice.registry import get_scene
+from fem_vs_lattice.scene_pulloff import describe_jumps
+from fem_vs_lattice.scenes import SceneError
+
+
+@pytest.mark.parametrize("solver", ["lattice", "fem"])
+@pytest.mark.parametrize("overrides, message", [
+    ({"h": 40, "H": 30}, "film thickness h = 40 must be smaller than the body height H = 30"),
+    ({"Gf": -200.0}, "parameter Gf must be > 0"),
+    ({"Gs": 0.0}, "parameter Gs must be > 0"),
+    ({"strain": 0.6}, "strain must be in [0, 0.5)"),
+    ({"strain": -0.1}, "strain must be in [0, 0.5)"),
+    ({"sigma": 7.0}, "cutoff rc = 6.0 must exceed sigma = 7.0"),
+])
+def test_bad_parameters_are_refused_before_any_work(solver, overrides, message):
+    with pytest.raises(SceneError, match=message.replace("[", r"\[").replace(")", r"\)")):
+        get_scene("pulloff").run(solver, overrides)
+
+
+def test_defaults_are_the_papers_section_5_2():
+    p = get_scene("pulloff").resolve("fem")
+    assert (p["Gs"], p["Gf"], p["h"], p["L"], p["H"], p["R"], p["eps"], p["sigma"], p["rc"],
+            p["strain"]) == (2.0, 200.0, 4, 2022, 1000, 2000.0, 0.1, 1.5, 6.0, 0.1)
+
+
+def test_contact_segments_of_a_wavy_gap_are_its_runs_below_the_edge():
+    # gap 2 + cos x below 1.5 where cos x < -0.5: |x - pi (2k+1)| < pi/3, ends exact to O(dx^2)
+    x = np.linspace(-10, 10, 2001)
+    segments = contact_segments(x[::-1], (2 + np.cos(x))[::-1], 1.5)   # order does not matter
+    expected = [[-10.0, -3 * np.pi + np.pi / 3], [-np.pi - np.pi / 3, -np.pi + np.pi / 3],
+                [np.pi - np.pi / 3, np.pi + np.pi / 3], [3 * np.pi - np.pi / 3, 10.0]]
+    assert np.allclose(segments, expected, atol=1e-5)
+    assert contact_segments(x, 2 + np.cos(x) + 5, 1.5) == []
+    assert contact_segments(x, 2 + np.cos(x) - 5, 1.5) == [[-10.0, 10.0]]
+
+
+def test_a_jump_that_loses_a_contact_names_the_wrinkle_that_detached():
+    curve = {"depth": [3.0, 2.9, 2.8], "force": [-10.0, -12.0, -4.0],
+             "phase": ["retraction"] * 3, "jump": [False, False, True]}
+    contacts = [[[-50, -40], [-5, 5], [40, 50]], [[-49, -41], [-4, 4], [41, 49]],
+                [[-3, 3], [42, 48]]]
+    (j,) = describe_jumps(curve, contacts, x_axis=0.0)
+    assert (j["detached"], j["detached_x"], j["attached"]) == (0, -45.0, None)
+    assert j["size"] == pytest.approx(8.0)
+    assert (j["n_contacts_before"], j["n_contacts_after"], j["depth"]) == (3, 2, 2.8)
