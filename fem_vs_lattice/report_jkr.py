@@ -10,7 +10,7 @@ from .references import (jkr_force, jkr_pull_off_contact_radius, jkr_pull_off_fo
 from .report_tools import (PAPER, REPORTS, fmt, load_record, plt, rel, run_command, run_quick, save,
                            table)
 from .results import read_json
-from .scene_jkr import branch_gamma_fits
+from .scene_jkr import branch_gamma_fits, pull_off_index
 
 #: small scene of the quick report
 QUICK = {"R": 20, "L": 46, "H": 24, "max_depth": 3.0}
@@ -28,12 +28,13 @@ FULL = (
     _full("FEM, reduced domain", "jkr-fem-same-domain", "fem", L=200, H=100),
     _full("lattice, reduced domain", "jkr-lattice", "lattice", L=200, H=100),
     _full("FEM, paper domain", "jkr-fem-R90", "fem", R=90),
-    _full("FEM, reduced domain", "jkr-fem-R90-200x100", "fem", R=90, L=200, H=100),
-    _full("lattice, reduced domain", "jkr-lattice-R90-200x100", "lattice", R=90, L=200, H=100),
+    _full("FEM, reduced domain", "jkr-fem-R90-200x100", "fem", R=90, L=200, H=100, max_depth=3.5),
+    _full("lattice, reduced domain", "jkr-lattice-R90-200x100", "lattice", R=90, L=200, H=100,
+          max_depth=3.5),
     _full("FEM, paper domain", "jkr-fem-R400", "fem", R=400),
-    _full("FEM, reduced domain", "jkr-fem-R400-200x100", "fem", R=400, L=200, H=100, max_depth=8),
+    _full("FEM, reduced domain", "jkr-fem-R400-200x100", "fem", R=400, L=200, H=100, max_depth=3.5),
     _full("lattice, reduced domain", "jkr-lattice-R400-200x100", "lattice", R=400, L=200, H=100,
-          max_depth=8),
+          max_depth=3.5),
     _full("FEM, paper domain, lam = 1000 G", "jkr-fem-R200-lam2000", "fem", lam=2000),
 )
 #: the R = 200 runs drawn as curves (paper Fig. 3c-d)
@@ -52,7 +53,7 @@ def section(quick, where):
               if name in CURVES}
     text = _section(curves, where, [cmd for _, name, cmd, _ in loaded if name in CURVES])
     if loaded:
-        text += _sweep(loaded, where) + _effects(loaded)
+        text += _sweep(loaded, where) + _effects(loaded) + _pinning(loaded, where)
     return text + _discreteness() + _surface_stiffness() + _snapshots(where)
 
 
@@ -141,10 +142,12 @@ def _sweep(loaded, where):
     save(fig, where, "jkr-radius.png")
     commands = "; ".join(f"`{cmd}`" for _, _, cmd, rec in loaded if _default_material(rec))
     return ("\n### Pull-off against the indenter radius (paper Fig. 3e)\n\n"
-            "Reduced domain: 200 x 100 for every R. For R = 400 both solvers on it indent to "
-            "max_depth = 8 instead of 9 (2 below the surface: the contact still grows to more "
-            "than a_cr), because at depth 9 the part of the arc that can interact, plus rc on each "
-            "side, would not fit in L = 200 (the lattice needs L >= 207). `gamma fit`: Eq. 4 fitted to all contact points; `approach` / "
+            "Reduced domain: 200 x 100 for every R. For R = 90 and 400 both solvers on it indent to "
+            "max_depth = 3.5 instead of 9 (about 1 past pull-in, where the contact is already "
+            "wider than at pull-off): the lattice's cost is in the contact steps (the contact edge "
+            "snaps site by site, each snap found by cutting the step to its minimum), and the "
+            "first R = 90 lattice run (to depth 9) had only reached depth 4.57 (pull-in at 2.39) "
+            "after 27 min on this loaded machine and was stopped. `gamma fit`: Eq. 4 fitted to all contact points; `approach` / "
             "`retraction`: fitted to each branch alone (`scene_jkr.branch_gamma_fits`; equal for "
             "a reversible interface). Commands: " + commands + "\n\n"
             + table(["R", "run", "domain", "pull-off force", "vs Eq. 5", "a at pull-off", "vs Eq. 6",
@@ -174,6 +177,15 @@ def _effects(loaded):
         rows.append(("(a) compressibility", "200", f"FEM lam = {lam:g} vs lam = {lam2:g}, paper domain",
                      _ratio(base, stiff, "pull_off_force"), _ratio(base, stiff, "pull_off_contact_radius"),
                      f"linear theory (E*(lam)/E*({lam2:g}))^(1/3) - 1 = {linear:+.1%} on the force"))
+        r = stiff["result"]
+        mu = tabor_parameter(200.0, r["gamma_predicted"], plane_strain_modulus(G, lam2),
+                             _equilibrium_gap(stiff))
+        rows.append(("(b) finite range alone", "200",
+                     f"FEM lam = {lam2:g}, paper domain, vs Eqs. 5-6; Tabor mu = {mu:.2f}",
+                     rel(r["pull_off_force"], r["eq5_pull_off_force"]),
+                     rel(r["pull_off_contact_radius"], r["eq6_pull_off_contact_radius"]),
+                     "nearly incompressible, so only the law's finite range (and the finite paper "
+                     "domain) separates it from Eqs. 5-6"))
     law_gamma = loaded[0][3]["result"]["gamma_predicted"]
     z0 = _equilibrium_gap(loaded[0][3])
     for R in sorted({rec["params"]["R"] for _, _, _, rec in loaded}):
@@ -212,6 +224,98 @@ def _effects(loaded):
             "(mu > ~5), i.e. the interaction range is comparable to the elastic neck at the "
             "contact edge.\n\n"
             + table(["effect", "R", "comparison", "pull-off force", "a at pull-off", "note"], rows))
+
+
+def sawtooth(result, teeth=5):
+    """The lattice's retraction around the most tensile state: the contact edge stays pinned on a
+    lattice site while the tension grows, then snaps inward by one site (a "trapping" jump).
+    Returns the mean force rise at the ``teeth`` snaps nearest the most tensile state, the mean
+    contact half-width change at them, and the number of snaps on retraction; None if there
+    are fewer than ``teeth``."""
+    c = result["curve"]
+    snaps = [j for j in result["jumps"] if j["phase"] == "retraction" and j.get("kind") == "trapping"]
+    if len(snaps) < teeth:
+        return None
+    i = pull_off_index(c["force"], c["phase"])
+    near = sorted(snaps, key=lambda j: abs(j["index"] - i))[:teeth]
+    a = c["contact_radius"]
+    return {"force_rise": float(np.mean([j["force_after"] - j["force_before"] for j in near])),
+            "a_step": float(np.mean([a[j["index"] - 1] - a[j["index"]] for j in near])),
+            "snaps": len(snaps)}
+
+
+def branch_offsets(lattice, fem, margin=0.05):
+    """Mean lattice - FEM difference of P and of a at the same depth, in contact, per branch
+    (FEM interpolated linearly in depth; depths within ``margin`` of the FEM branch's ends left
+    out). Returns {phase: (mean dP, mean da, points)}."""
+    def branch(c, phase):
+        on = [i for i, ph in enumerate(c["phase"]) if ph == phase and c["contact_radius"][i] > 0]
+        d = np.asarray(c["depth"])[on]
+        order = np.argsort(d)
+        return d[order], np.asarray(c["force"])[on][order], np.asarray(c["contact_radius"])[on][order]
+
+    out = {}
+    for phase in ("approach", "retraction"):
+        dl, Pl, al = branch(lattice["curve"], phase)
+        df, Pf, af = branch(fem["curve"], phase)
+        if len(df) < 2:
+            continue
+        m = (dl > df.min() + margin) & (dl < df.max() - margin)
+        if m.any():
+            out[phase] = (float(np.mean(Pl[m] - np.interp(dl[m], df, Pf))),
+                          float(np.mean(al[m] - np.interp(dl[m], df, af))), int(m.sum()))
+    return out
+
+
+def _pinning(loaded, where):
+    rows = []
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    for R in sorted({rec["params"]["R"] for _, _, _, rec in loaded}):
+        lattice, fem = _by(loaded, R, "lattice, reduced domain"), _by(loaded, R, "FEM, reduced domain")
+        if not lattice or not fem or sawtooth(lattice["result"]) is None:
+            continue
+        t = sawtooth(lattice["result"])
+        P, Pf = lattice["result"]["pull_off_force"], fem["result"]["pull_off_force"]
+        off = branch_offsets(lattice["result"], fem["result"])
+        shift = lambda phase, k: f"{off[phase][k]:+.2f}" if phase in off else "-"
+        rows.append((f"{R:g}", f"{P:.2f}", f"{t['force_rise']:.2f}", f"{P - t['force_rise']:.2f}",
+                     f"{Pf:.2f}", rel(P - t["force_rise"], Pf), f"{t['a_step']:.2f}", t["snaps"],
+                     f"{shift('approach', 0)} / {shift('retraction', 0)}",
+                     f"{shift('approach', 1)} / {shift('retraction', 1)}",
+                     f"{Pf - off['retraction'][0] + t['force_rise'] / 2:.2f}" if "retraction" in off else "-"))
+        if R == 200.0:
+            for rec, label in ((lattice, "lattice"), (fem, "FEM")):
+                c = rec["result"]["curve"]
+                for phase, style in (("approach", "--"), ("retraction", "-")):
+                    on = [i for i, ph in enumerate(c["phase"]) if ph == phase and c["contact_radius"][i] > 0]
+                    d = np.asarray(c["depth"])[on]
+                    for ax, key in ((ax1, "force"), (ax2, "contact_radius")):
+                        ax.plot(d, np.asarray(c[key])[on], style, lw=0.7,
+                                color="C0" if label == "lattice" else "C1", label=f"{label}, {phase}")
+    if not rows:
+        plt.close(fig)
+        return ""
+    for ax, what in ((ax1, "P"), (ax2, "contact half-width a")):
+        ax.set_xlabel("indenter depth (R = 200, 200 x 100)")
+        ax.set_ylabel(what)
+        ax.legend(fontsize=8)
+    save(fig, where, "jkr-pinning.png")
+    return ("\n### Contact-edge pinning on the lattice (retraction)\n\n"
+            "Near pull-off the lattice's contact edge stays on a lattice site while the tension "
+            "grows and then snaps inward by one site (`trapping` jumps, `report_jkr.sawtooth`); "
+            "the pull-off force is the top of the highest tooth. `tooth height`: mean force rise at "
+            "the 5 snaps nearest the most tensile state; `tooth bottom`: pull-off force minus it; FEM on the same "
+            "domain for comparison. `P lattice - FEM`, `a lattice - FEM`: mean difference at the "
+            "same depth over each branch in contact (`report_jkr.branch_offsets`; P < 0 is "
+            "tension). On approach the lattice follows the FEM; on retraction the pinned edge "
+            "keeps a wider contact and more tension at every depth; the last column rebuilds the "
+            "lattice's pull-off from the FEM's, that offset and half a tooth.\n\n"
+            + table(["R", "lattice pull-off", "tooth height", "tooth bottom", "FEM pull-off",
+                     "tooth bottom vs FEM", "a step per snap", "snaps on retraction",
+                     "P lattice - FEM, approach / retraction", "a lattice - FEM, approach / retraction",
+                     "FEM pull-off + retraction offset + half a tooth"],
+                    rows)
+            + "\n![approach and retraction in contact, R = 200](jkr-pinning.png)\n")
 
 
 def _equilibrium_gap(rec):
@@ -275,8 +379,12 @@ def _snapshots(where):
         lim = float(np.percentile(np.abs(values), 99))
         for j, solver in enumerate(("lattice", "fem")):
             e, ax = states[f"{solver}/{state}"], axes[i, j]
-            sc = ax.scatter(e["x"], e["y"], c=e["sigma_yy"], s=6 if solver == "lattice" else 3,
+            sc = ax.scatter(e["x"], e["y"], c=e["sigma_yy"], s=6 if solver == "lattice" else 8,
                             cmap="RdBu_r", vmin=-lim, vmax=lim)
+            p = data[f"{solver}_params"]
+            x = np.linspace(min(e["x"]), max(e["x"]), 200)
+            ax.plot(x, p["initial_gap"] + p["R"] - e["depth"] - np.sqrt(p["R"] ** 2 - x * x), "k-",
+                    lw=0.6)
             if "indenter_x" in e:
                 ax.plot(e["indenter_x"], e["indenter_y"], "k.", ms=2)
             ax.set_title(f"{solver}, {state} (depth {e['depth']:.2f})", fontsize=9)

@@ -1,7 +1,7 @@
 """Why does the lattice's JKR pull-off exceed the FEM's on the same domain? Cheap measurements.
 
-A small case of the scene `jkr` (R = 50 on a 100 x 50 block, everything else the scene's defaults,
-i.e. the paper's eps, sigma, rc, G, lam) is run by both solvers with one setting changed at a time:
+A small case of the scene `jkr` (R = 50 on a 100 x 50 block, indenting to max_depth = 4,
+everything else the scene's defaults, i.e. the paper's eps, sigma, rc, G, lam) is run by both solvers with one setting changed at a time:
 
 - ``lattice``: the scene's lattice run (published registry: the lowest indenter particle on a
   column; CG to a largest force component of ``ftol`` = 1e-5; `lattice.indent.DepthSteps` defaults).
@@ -41,7 +41,9 @@ ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 PATH = os.path.join(ROOT, "reports", "data", "jkr-discreteness.json")
 #: the baseline cases also write their snapshots (LAMMPS dump, VTU) here, for `jkr_snapshots`
 SNAPSHOTS = os.path.join(ROOT, "artefacts", "jkr-snapshots")
-SMALL = {"R": 50.0, "L": 100, "H": 50}
+#: max_depth 4: about 1.5 past pull-in; deeper only adds (costly) lattice steps, the contact at
+#: pull-in is already wider than at pull-off
+SMALL = {"R": 50.0, "L": 100, "H": 50, "max_depth": 4.0}
 COMMAND = "python -m fem_vs_lattice.benchmarks.jkr_discreteness"
 
 
@@ -89,12 +91,13 @@ def main(argv=None):
     unknown = [n for n in names if n not in CASES]
     if unknown:
         raise SystemExit(f"unknown case(s) {unknown}; allowed: {', '.join(CASES)}")
-    record = (read_json(PATH) if os.path.exists(PATH)
-              else {"command": COMMAND, "case_parameters": SMALL, "cases": {}})
     for name in names:
         case = run_case(name)
         print(f"{name}: pull-off {case['pull_off_force']:.4f} a {case['pull_off_contact_radius']:.3f} "
               f"gamma fit {case['gamma_fit_branches']} wall {case['wall_time_s']:.0f} s", flush=True)
+        # read just before writing: other cases may be running in another process
+        record = (read_json(PATH) if os.path.exists(PATH)
+                  else {"command": COMMAND, "case_parameters": SMALL, "cases": {}})
         record["cases"][name] = case
         write_json(PATH, record)
 

@@ -27,11 +27,12 @@ import os
 import meshio
 import numpy as np
 
+from lattice.builders import Material, block
 from lattice.indent import NKTV2P_METAL
 
 from ..results import read_json, write_json
 from .jkr_discreteness import PATH as CASES_PATH
-from .jkr_discreteness import ROOT
+from .jkr_discreteness import ROOT, SNAPSHOTS
 
 OUT = os.path.join(ROOT, "reports", "data", "jkr-snapshots.json")
 #: half-width and depth of the window shown, in units of Eq. 6's pull-off half-width
@@ -59,17 +60,16 @@ def _window(x, y, x_axis, H, a_cr):
     return (np.abs(x - x_axis) <= half) & (y >= H - depth)
 
 
-def lattice_state(case, label):
+def lattice_state(case, label, dump_path):
     p = case["params"]
     labels = [s["label"] for s in case["snapshots"]]
-    frame = read_dump_frame(os.path.join(ROOT, "artefacts", "jkr-snapshots", "lattice.dump"),
-                            labels.index(label))
+    frame = read_dump_frame(dump_path, labels.index(label))
     solid = frame["type"] == 1
     x, y = frame["x"][solid], frame["y"][solid]
-    # the reference surface row y = H is the last row of ids (the builder numbers rows bottom-up)
-    n_row = p["L"] + 1
+    # reference area per atom: the quarter-elements it owns (atom ids are the builder's order)
+    reference = block(p["L"], p["H"], Material(p["G"], p["lam"])).positions
     area = np.ones(solid.sum())
-    area[-n_row:] = 0.5
+    area[reference[:, 1] == p["H"]] = 0.5
     sigma_yy = frame["c_fvl_stress[2]"][solid] / (NKTV2P_METAL * area)
     indenter = np.column_stack([frame["x"][~solid], frame["y"][~solid]])
     return x, y, sigma_yy, indenter
@@ -96,8 +96,8 @@ def _pull_in_label(case):
     return "approach-after-jump"
 
 
-def main():
-    cases = read_json(CASES_PATH)["cases"]
+def snapshot_states(cases, dump_path):
+    """The compact record: per solver and state, points in the window with their sigma_yy."""
     out = {"command": COMMAND, "inputs": "python -m fem_vs_lattice.benchmarks.jkr_discreteness lattice fem",
            "window_in_a_cr": list(WINDOW), "states": {}}
     for solver in ("lattice", "fem"):
@@ -107,7 +107,7 @@ def main():
         for state, label in (("pull-in", _pull_in_label(case)),
                              ("pull-off", "most-tensile" if solver == "lattice" else "pull-off")):
             if solver == "lattice":
-                x, y, s, indenter = lattice_state(case, label)
+                x, y, s, indenter = lattice_state(case, label, dump_path)
                 x_axis = p["L"] / 2
             else:
                 x, y, s = fem_state(case, label)
@@ -117,12 +117,18 @@ def main():
                      "sigma_yy": np.round(s[keep], 4).tolist(), "label": label,
                      "depth": _depth(case, label)}
             if indenter is not None:
-                near = _window(indenter[:, 0], indenter[:, 1] - 2 * WINDOW[1] * a_cr, x_axis, p["H"], a_cr)
+                near = ((np.abs(indenter[:, 0] - x_axis) <= WINDOW[0] * a_cr)
+                        & (indenter[:, 1] <= p["H"] + WINDOW[1] * a_cr))
                 entry["indenter_x"] = np.round(indenter[near, 0] - x_axis, 3).tolist()
                 entry["indenter_y"] = np.round(indenter[near, 1] - p["H"], 3).tolist()
             out["states"][f"{solver}/{state}"] = entry
         out[f"{solver}_params"] = p
-    write_json(OUT, out)
+    return out
+
+
+def main():
+    write_json(OUT, snapshot_states(read_json(CASES_PATH)["cases"],
+                                    os.path.join(SNAPSHOTS, "lattice.dump")))
     print(f"wrote {OUT}")
 
 
