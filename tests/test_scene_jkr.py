@@ -71,3 +71,38 @@ def test_tabor_parameter_grows_as_the_cube_root_of_R():
     assert mu[1] / mu[0] == pytest.approx(2.0, rel=1e-12)
     with pytest.raises(ValueError, match="> 0"):
         tabor_parameter(0.0, 1.68, E, 1.58)
+
+
+def _two_branch_curve(shift_retraction, teeth=0):
+    """A smooth P(d) = (d - 3)^2 - 10 on both branches, a = d + 5; the retraction shifted by
+    ``shift_retraction`` (more tension) and, with ``teeth``, saw-toothed by snaps of height 1."""
+    d_in, d_out = np.linspace(0.0, 4.0, 41), np.linspace(4.0, 0.0, 401)
+    P_in, P_out = (d_in - 3) ** 2 - 10, (d_out - 3) ** 2 - 10 + shift_retraction
+    jumps = []
+    if teeth:
+        phase_in_tooth = np.mod(np.arange(len(d_out)), 20)
+        P_out = P_out - 0.5 + phase_in_tooth * (-1.0 / 19)      # falls by 1 over a tooth ...
+        jumps = [dict(phase="retraction", kind="trapping", index=41 + k, force_before=P_out[k - 1],
+                      force_after=P_out[k]) for k in range(20, len(d_out), 20)]   # ... and snaps back
+    curve = {"depth": list(d_in) + list(d_out), "force": list(P_in) + list(P_out),
+             "contact_radius": list(d_in + 5) + list(d_out + 5),
+             "phase": ["approach"] * len(d_in) + ["retraction"] * len(d_out)}
+    return {"curve": curve, "jumps": jumps}
+
+
+def test_branch_offsets_measure_the_shift_of_each_branch():
+    from fem_vs_lattice.report_jkr import branch_offsets
+
+    off = branch_offsets(_two_branch_curve(-1.5), _two_branch_curve(0.0))
+    assert off["approach"][0] == pytest.approx(0.0, abs=1e-12)
+    assert off["retraction"][0] == pytest.approx(-1.5, abs=1e-12)
+    assert off["retraction"][1] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_sawtooth_reports_the_tooth_height_at_the_snaps():
+    from fem_vs_lattice.report_jkr import sawtooth
+
+    t = sawtooth(_two_branch_curve(0.0, teeth=True))
+    # the snap's rise is the tooth (1) plus the smooth curve's change over one step (< 0.06)
+    assert t["force_rise"] == pytest.approx(1.0, abs=0.06)
+    assert t["snaps"] == 20
