@@ -16,8 +16,14 @@ from .scenes import SceneError
 
 RANKS_ENV = "FEM_VS_LATTICE_MPI_RANKS"
 
-#: one thread per rank: a rank's numpy/BLAS threads would compete with the other ranks for the cores
-_ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+#: defaults for the ranks (a user's own setting wins): one BLAS thread per rank, whose threads
+#: would compete with the other ranks for the cores; and MPICH's progress throttle (a usleep after
+#: 4096 idle polls). Without it a rank waiting in a collective call spins, and on a machine shared
+#: with other jobs the rank it waits for may not get a core: a 3,721-atom CG relaxation (1,999 force
+#: evaluations) took 7 to 155 s on 2 ranks without it, 2 to 16 s with it, 1.2 to 1.4 s on one rank
+#: (load average 8 to 9 on 2 cores).
+_RANK_DEFAULTS = {**{k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")},
+                  "MPIR_CVAR_CH4_PROGRESS_THROTTLE": "1"}
 
 
 def available_cores() -> int:
@@ -50,7 +56,7 @@ def mpiexec_path() -> str:
 def relaunch(argv, n, module="fem_vs_lattice") -> int:
     """Run `python -m module argv` (the command line by default) on n ranks; returns the
     launcher's exit code."""
-    env = dict(os.environ, **_ONE_THREAD, **{RANKS_ENV: str(n)})
+    env = {**_RANK_DEFAULTS, **os.environ, RANKS_ENV: str(n)}
     cmd = [mpiexec_path(), "-n", str(n), sys.executable, "-m", module, *argv]
     return subprocess.run(cmd, env=env).returncode
 
