@@ -2,8 +2,9 @@
 the lattice), when asked to (`fem-vs-lattice run ... --artefacts [DIR]`).
 
 The request is not a parameter of the scene: it does not change the result and is not part of the
-run's cache key. A runner asks `path(name)` for each headline state it can write; the answer is
-None when no artefacts were requested (write nothing), else the file to write. On several MPI
+run's cache key. A runner asks `path(name)` for each headline state it can write (or `folder()`, for
+a solver that names its own files); the answer is None when no artefacts were requested (write
+nothing), else the file (folder) to write to. On several MPI
 ranks every rank gets the same path: LAMMPS's `write_dump` is collective and writes on rank 0.
 """
 from __future__ import annotations
@@ -35,6 +36,11 @@ def writing_to(folder):
         yield folder
     finally:
         _folder = previous
+
+
+def folder() -> str | None:
+    """The requested folder (for a solver that names its own files), or None."""
+    return _folder
 
 
 def path(name) -> str | None:

@@ -75,13 +75,22 @@ def _run_as_rank(scene, args, overrides):
     except BaseException as exc:
         # an error every rank meets (bad input, a failed minimisation) is told by rank 0; one
         # that only this rank met (LAMMPS error->one) by this rank
-        if root or isinstance(exc, MPIAbortException):
+        if root or _chain_holds(exc, MPIAbortException):
             print(f"fem-vs-lattice (MPI rank {mpi_world.rank()} of {mpi_world.size()}):\n"
                   + traceback.format_exc(), file=sys.stderr, flush=True)
         else:
             time.sleep(2.0)  # let rank 0 tell it first
         mpi_world.abort(2 if isinstance(exc, SceneError) else 1)
     return record if root else None
+
+
+def _chain_holds(exc, kind) -> bool:
+    """Is `exc`, or an exception it was raised from, a `kind`?"""
+    while exc is not None:
+        if isinstance(exc, kind):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 def _cmd_sweep(args, argv):

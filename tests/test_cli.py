@@ -40,7 +40,7 @@ def test_artefacts_folder_reaches_the_runner_and_only_during_the_run(tmp_path, m
     main(["run", "uniaxial", "--solver", "fem", "--artefacts"])
     assert seen == [str(tmp_path / "vtu" / "uniaxial-fem.vtu"), None,
                     str(tmp_path / "default" / "uniaxial-fem" / "uniaxial-fem.vtu")]
-    assert (tmp_path / "vtu").is_dir() and artefacts.path("x.vtu") is None
+    assert (tmp_path / "vtu").is_dir() and artefacts.path("x.vtu") is None and artefacts.folder() is None
     with artefacts.writing_to(tmp_path), pytest.raises(ValueError, match="plain file name"):
         artefacts.path("../x.vtu")
 
