@@ -120,6 +120,7 @@ class SnapThrough:
     max_iterations: int = 300       # per round
     negative_curvature_kept: float = 0.5
     rounds: int = 4
+    max_shifts: int = 8
 
 
 class IndentationFailed(RuntimeError):
@@ -147,9 +148,13 @@ class IndentationProblem:
 
 def default_newton_options():
     """Newton settings of a regular depth step: tight equilibrium (|R| <= 1e-9 of the force
-    scale), few iterations (a regular step needs 2-10; more means the branch has ended), no cuts
-    inside the solver (the depth stepping of :func:`indent` cuts instead)."""
-    return NewtonOptions(rtol=1e-9, max_iterations=12, max_cuts=0, dt_initial=np.inf, dt_max=np.inf)
+    scale), few iterations (a regular step needs 2-10; more means the branch has ended), one
+    Levenberg-Marquardt shift at most (an indefinite tangent also means the branch has ended:
+    past a fold each shift is a factorisation, and a failing step should be cheap), no cuts
+    inside the solver (the depth stepping of :func:`indent` cuts instead). A snap
+    (:class:`SnapThrough`) allows ``snap.max_shifts``."""
+    return NewtonOptions(rtol=1e-9, max_iterations=12, max_shifts=1, max_cuts=0, dt_initial=np.inf,
+                         dt_max=np.inf)
 
 
 def indentation_problem(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, symmetric=True,
@@ -239,7 +244,8 @@ class _Advance:
         convexified-tangent descent (loose tolerance, tightened by 10 each round) and exact
         Newton polish, each round restarting from the last iterate of the one before."""
         o, term, snap = self.solver.options, self.term, self.snap
-        saved = (o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept)
+        saved = (o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept, o.max_shifts)
+        o.max_shifts = max(o.max_shifts, snap.max_shifts)
         current, iterations, error = state, 0, None
         try:
             for round_ in range(snap.rounds):
@@ -260,7 +266,7 @@ class _Advance:
                     current, error = self._last_iterate(depth, current), exc
                     iterations += rec.iterations
         finally:
-            o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept = saved
+            o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept, o.max_shifts = saved
         raise SolverFailed(f"snap not converged in {snap.rounds} rounds ({iterations} iterations): {error}",
                            state, state.t, [])
 

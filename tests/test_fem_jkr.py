@@ -143,3 +143,15 @@ def test_without_adhesion_force_follows_hertz():
     loaded = a > 15.0
     assert loaded.sum() >= 4
     assert np.allclose(P[loaded], jkr_force(a[loaded], G, R, 0.0), rtol=0.03)
+
+
+@pytest.mark.slow
+def test_half_model_equals_the_full_model(small_cycle):
+    """Mirror symmetry is exact: the full block gives the same curve as the half block."""
+    edge = contact_edge_gap(LAW)
+    full = indent(SMALL["G"], SMALL["lam"], SMALL["R"], LAW, SMALL["L"], SMALL["H"], max_depth=4.5,
+                  symmetric=False, mesh=IndentationMesh(contact_zone=25.0, surface_size=5.0),
+                  steps=DepthSteps(max_force_change=3.0),
+                  contact_half_width=contact_half_width, contact_edge_gap=edge, gap_function=gap_to_cylinder)
+    assert full["pull_off_force"] == pytest.approx(small_cycle["pull_off_force"], rel=2e-3)
+    assert full["pull_in_depth"] == pytest.approx(small_cycle["pull_in_depth"], abs=0.03)
