@@ -1,0 +1,129 @@
+"""Report section: adhesion of a wrinkled surface (scene `pulloff`, paper Sec. 5): the cross-check
+scene run by both solvers, the FEM at the paper's size and the FEM design curves."""
+from __future__ import annotations
+
+from .report_tools import fmt, load_record, plt, rel, run_command, run_quick, save, table
+
+#: small scene of the quick report: two wrinkles of the paper's h = 2 bilayer, a small cylinder
+QUICK = {"h": 2, "L": 84, "H": 16, "R": 30, "eps": 0.5, "strain": 0.08, "max_depth": 6.5}
+#: the cross-check scene both solvers run (reduced so that the lattice fits this machine: nine
+#: wrinkles, the start 2.5 above the crest, inside the pull-in range, skips the slow approach)
+CROSSCHECK = {"h": 2, "L": 379, "H": 20, "R": 1000, "eps": 0.5, "strain": 0.1, "initial_gap": 2.5,
+              "max_depth": 5}
+#: the lattice's own step settings of the cross-check run
+CROSSCHECK_LATTICE = {"min_step": 0.02, "force_deviation": 0.3}
+#: committed FEM runs at the paper's size (label, data file)
+PAPER_POINTS = (("FEM, Sec. 5.2 (h = 4, eps = 0.1, strain 0.1)", "pulloff-fem-sec52"),
+                ("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"))
+#: design curves (each file {"points": [run record, ...]}) and the parameter along each
+SWEEPS = (("pulloff-strain-sweep-fem", "strain",
+           "paper (Fig. 5c): enhanced at 5 %, weakened at 10 %, plateau above 10 %"),
+          ("pulloff-eps-sweep-fem", "eps",
+           "paper (Fig. 6d): weakened for small eps, enhanced for large eps, crossover near 0.5"))
+
+
+def section(quick, where):
+    if quick:
+        records = {s: run_quick("pulloff", s, QUICK) for s in ("lattice", "fem")}
+        commands = [run_command("pulloff", QUICK)]
+        paper, sweeps = {}, {}
+    else:
+        cross = load_record("pulloff-crosscheck") or {}
+        records = {s: cross[s] for s in ("lattice", "fem") if s in cross}
+        commands = [run_command("pulloff", CROSSCHECK, "fem"),
+                    run_command("pulloff", {**CROSSCHECK, **CROSSCHECK_LATTICE}, "lattice")]
+        paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
+        sweeps = {name: (key, reading, rec["points"]) for name, key, reading in SWEEPS
+                  if (rec := load_record(name))}
+    return _section(records, paper, sweeps, where, commands)
+
+
+def _size(rec):
+    s = rec["size"]
+    if "atoms" in s:
+        evals = sum(sum(s[k]["force_evaluations"].values()) for k in ("wrinkled", "flat") if k in s)
+        return f"{s['atoms']} atoms, {evals} force evaluations"
+    iters = sum(s[k]["newton_iterations"] for k in ("wrinkled", "flat") if k in s)
+    return f"{s['dofs']} dofs, {iters} Newton iterations"
+
+
+def _contact_jumps(r):
+    """Jumps where a wrinkle came into or out of contact (the others: the lattice's contact edge
+    snapping by a site, steep stretches the smallest step did not resolve)."""
+    return [j for j in r["force_jumps"] if j["detached"] is not None or j["attached"] is not None]
+
+
+def _curves(ax, label, r):
+    for name, c in (("wrinkled", r["curve"]), ("flat", r["flat"]["curve"])):
+        ax.plot(c["depth"], c["force"], ".-", ms=2, lw=0.8, label=f"{label}, {name}")
+
+
+def _row(label, rec):
+    r, p = rec["result"], rec["params"]
+    return (label, f"{p['L']} x {p['H']}, h = {p['h']}", p["R"], p["eps"], p["strain"],
+            f"{r['pull_off_force']:.3f}", f"{r['flat_pull_off_force']:.3f}",
+            f"{r['normalized_pull_off']:.3f}", r["max_contacts"], len(_contact_jumps(r)),
+            _size(rec), f"{rec['wall_time_s']:.0f}")
+
+
+HEADER = ["run", "L x H, film", "R", "eps", "strain", "pull-off", "flat pull-off", "normalized",
+          "max contacts", "contact jumps", "size", "wall (s)"]
+
+
+def _section(records, paper, sweeps, where, commands):
+    text = "## Adhesion of a wrinkled surface (pull-off)\n\n"
+    if not (records or paper or sweeps):
+        return text + "No pull-off runs yet: " + "; ".join(f"`{c}`" for c in commands) + "\n"
+    text += ("Each run: the bilayer compressed to `strain` (wrinkled) and the same bilayer at strain "
+             "0 (flat), same solver and settings; indent, retract past pull-off. Pull-off: most "
+             "tensile force on retraction; normalized = wrinkled / flat. Contact segments: surface "
+             "runs with gap below the gap of most tensile traction (`fem_vs_lattice/contact.py`). "
+             "Wall times measured with other jobs sharing the two cores. Commands: "
+             + "; ".join(f"`{c}`" for c in commands) + "\n\n")
+    rows = [_row(f"{s} (cross-check)", rec) for s, rec in records.items()]
+    rows += [_row(label, rec) for label, rec in paper.items()]
+    text += table(HEADER, rows)
+    if "lattice" in records and "fem" in records:
+        lat, fem = records["lattice"]["result"], records["fem"]["result"]
+        text += (f"\nLattice vs FEM: pull-off {rel(lat['pull_off_force'], fem['pull_off_force'])}, "
+                 f"flat {rel(lat['flat_pull_off_force'], fem['flat_pull_off_force'])}, normalized "
+                 f"{rel(lat['normalized_pull_off'], fem['normalized_pull_off'])} (target: 10 %).\n")
+    if records or paper:
+        fig, axes = plt.subplots(1, 1 + bool(paper), figsize=(6 + 5 * bool(paper), 4), squeeze=False)
+        for s, rec in records.items():
+            _curves(axes[0][0], s, rec["result"])
+        axes[0][0].set_title("cross-check scene" if records else "")
+        for label, rec in paper.items():
+            _curves(axes[0][-1], label.split(" (")[0], rec["result"])
+        for ax in axes[0]:
+            ax.set_xlabel("indenter depth (r0)")
+            ax.set_ylabel("P (compressive > 0)")
+            ax.legend(fontsize=7)
+        save(fig, where, "pulloff-curves.png")
+        text += "\n![force-depth, flat and wrinkled](pulloff-curves.png)\n"
+    for label, rec in list(records.items()) + list(paper.items()):
+        jumps = _contact_jumps(rec["result"])
+        if jumps:
+            text += (f"\nContact jumps, {label} (x of the wrinkle relative to the indenter axis):\n\n"
+                     + table(["phase", "depth before", "depth after", "size", "contacts before",
+                              "after", "detached at x", "attached at x"],
+                             [(j["phase"], f"{j['depth_before']:.3f}", f"{j['depth']:.3f}",
+                               f"{j['size']:+.3f}", j["n_contacts_before"], j["n_contacts_after"],
+                               fmt(j["detached_x"]), fmt(j["attached_x"])) for j in jumps]))
+    for name, (key, reading, points) in sweeps.items():
+        pts = sorted(points, key=lambda rec: rec["params"][key])
+        xs = [rec["params"][key] for rec in pts]
+        ys = [rec["result"]["normalized_pull_off"] for rec in pts]
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        ax.plot(xs, ys, "o-")
+        ax.axhline(1.0, color="k", lw=0.5)
+        ax.set_xlabel(key)
+        ax.set_ylabel("normalized pull-off")
+        save(fig, where, f"{name}.png")
+        text += (f"\nDesign curve `{name}` ({reading}):\n\n"
+                 + table([key, "pull-off", "flat", "normalized"],
+                         [(x, f"{rec['result']['pull_off_force']:.3f}",
+                           f"{rec['result']['flat_pull_off_force']:.3f}", f"{y:.3f}")
+                          for x, y, rec in zip(xs, ys, pts)])
+                 + f"\n![{key} sweep]({name}.png)\n")
+    return text
