@@ -5,7 +5,10 @@
 Modules: material (energy and its derivatives), mesh (graded rectangles with a film),
 solid (mixed Taylor-Hood u-p or displacement-only discretisation, vectorised assembly),
 constraints (Dirichlet and periodic ties: u = S z + g(t)), newton (energy-descent Newton with
-load stepping), uniaxial (the homogeneous patch test), export (VTU output).
+load stepping), uniaxial (the homogeneous patch test), export (VTU output), wrinkle (bilayer
+wrinkling: onset and post-buckling path), adhesion_term (distributed adhesion to a rigid
+cylinder), indent (JKR indentation and retraction: the depth stepping shared by every indented
+body), pulloff (the wrinkled bilayer compressed, indented and pulled off).
 Only scikit-fem, numpy, scipy and meshio are used here.
 """
 from .constraints import Constraints

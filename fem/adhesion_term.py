@@ -76,7 +76,8 @@ def _law_evaluator(law):
 
 
 class CylinderAdhesion(EnergyTerm):
-    """Eq. (Ea) on the ``boundary`` (default ``top``, a straight line y = H) of ``solid``.
+    """Eq. (Ea) on the ``boundary`` (default ``top``, the line y = H, possibly carrying a
+    geometric imperfection much smaller than its node spacing) of ``solid``.
 
     law             adhesion law object (see the module docstring)
     radius          indenter radius R
@@ -109,12 +110,18 @@ class CylinderAdhesion(EnergyTerm):
         self.interaction_range = np.inf if rc is None else float(rc)
         self.n_u = solid.n_u
 
-        # facets of the straight boundary: its nodes sorted along x, degree + 1 per facet
+        # facets of the (nearly) straight boundary: its nodes sorted along x, degree + 1 per
+        # facet. A reference surface carrying a small geometric imperfection (a wrinkle seed)
+        # is allowed: sorting along x still orders the chain while its height range stays far
+        # below the node spacing
         nodes = solid.boundary_nodes(boundary)
         X = solid.node_positions[nodes]
-        if np.ptp(X[:, 1]) > 1e-9 * max(1.0, np.ptp(X[:, 0])):
-            raise ValueError(f"boundary {boundary!r} is not a horizontal line")
-        nodes = nodes[np.argsort(X[:, 0])]
+        nodes, X = nodes[np.argsort(X[:, 0])], X[np.argsort(X[:, 0])]
+        spacing = float(np.diff(X[:, 0]).min()) if len(X) > 1 else 0.0
+        if not (spacing > 0 and np.ptp(X[:, 1]) < 0.1 * spacing):
+            raise ValueError(f"boundary {boundary!r} is not a horizontal line (height range "
+                             f"{np.ptp(X[:, 1]):.3g}; allowed: below a tenth of the node spacing "
+                             f"{spacing:.3g})")
         k = solid.degree
         if (len(nodes) - 1) % k:
             raise ValueError(f"boundary {boundary!r} has {len(nodes)} nodes: not a chain of degree-{k} facets")

@@ -25,6 +25,10 @@ are instabilities: at the depth where the current branch ends, the energy-descen
 on the other branch. A change above tolerance that persists at the smallest step is such a snap;
 it is accepted and marked (``jump``), and the path goes on.
 
+The stepping (:func:`follow_indentation`) works on any :class:`IndentationProblem`: the
+homogeneous block built here (:func:`indent`) and the wrinkled periodic bilayer of
+:mod:`fem.pulloff` go through the same code.
+
 The FEM knows nothing about the contact half-width definition: :func:`indent` returns the
 surface (current x and gap of the surface nodes) at every step, and evaluates
 ``contact_half_width(x, gap, equilibrium_gap, x_axis)`` if the caller passes one.
@@ -47,8 +51,8 @@ from .mesh import graded_rectangle
 from .newton import NewtonOptions, NewtonSolver, SolverFailed, State, StepRecord
 from .solid import Solid
 
-__all__ = ["IndentationMesh", "DepthSteps", "SnapThrough", "IndentationFailed", "indentation_problem",
-           "indent", "default_newton_options"]
+__all__ = ["IndentationMesh", "DepthSteps", "SnapThrough", "IndentationFailed", "IndentationProblem",
+           "indentation_problem", "indent", "follow_indentation", "path_tolerances", "default_newton_options"]
 
 
 @dataclass
@@ -133,7 +137,10 @@ class IndentationFailed(RuntimeError):
 
 @dataclass
 class IndentationProblem:
-    """The assembled pieces: body, constraints, adhesion term, solver, indenter geometry."""
+    """The assembled pieces: body, constraints, adhesion term, solver, indenter geometry
+    (:func:`indentation_problem` for the homogeneous block, :mod:`fem.pulloff` for the wrinkled
+    bilayer); ``modulus`` is the shear modulus setting the default force scale of the depth
+    steps (the block's G, the substrate's for a bilayer)."""
 
     solid: Solid
     constraints: Constraints
@@ -144,6 +151,7 @@ class IndentationProblem:
     contact_zone: float
     initial_gap: float
     R: float
+    modulus: float
 
 
 def default_newton_options():
@@ -192,7 +200,7 @@ def indentation_problem(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, s
     options = newton_options or default_newton_options()
     solver = NewtonSolver(solid, c, terms=[adhesion], options=options)
     return IndentationProblem(solid, c, adhesion, solver, x_axis, 2.0 if symmetric else 1.0, zone,
-                              float(initial_gap), float(R))
+                              float(initial_gap), float(R), float(G))
 
 
 @dataclass
@@ -287,9 +295,10 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
            newton_options: NewtonOptions | None = None, contact_half_width: Callable | None = None,
            contact_edge_gap=None, gap_function=None, progress: Callable[[dict], None] | None = None, vtu_dir=None,
            keep_surfaces=True):
-    """Indent to ``max_depth`` (or until the force reaches ``max_force``), then retract until the
-    indenter has pulled off (a jump on retraction after which |P| is below 5 % of the most
-    tensile force), or down to depth ``retract_to`` if given.
+    """Indent the homogeneous block to ``max_depth`` (or until the force reaches ``max_force``),
+    then retract until the indenter has pulled off (a jump on retraction after which |P| is
+    below 5 % of the most tensile force; or the indenter is back at its starting gap), or down
+    to depth ``retract_to`` if given.
 
     ``law``: adhesion law object (``evaluate(g)`` or ``energy/traction/stiffness``; ``gamma``
     and ``rc`` are used when present). ``contact_half_width(x, gap, contact_edge_gap, x_axis)``:
@@ -297,6 +306,56 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
     ``gap_function``: see :class:`fem.adhesion_term.CylinderAdhesion`. ``progress(dict)`` is
     called after every accepted step. ``vtu_dir``: VTU snapshots at the start, before and after
     every jump, at the deepest point and at the pull-off force.
+
+    Returns the dict of :func:`follow_indentation`, with ``parameters`` (the arguments).
+    Raises :class:`IndentationFailed` (with the partial result) if a depth cannot be reached.
+    """
+    tic = time.perf_counter()
+    steps, snap = steps or DepthSteps(), snap or SnapThrough()
+    path_tolerances(steps, law, G, R, max_depth)           # bad input fails before the mesh is built
+    problem = indentation_problem(G, lam, R, law, L, H, initial_gap=initial_gap, symmetric=symmetric,
+                                  mesh=mesh, formulation=formulation, newton_options=newton_options,
+                                  gap_function=gap_function)
+    parameters = dict(G=G, lam=lam, R=R, L=L, H=H, initial_gap=initial_gap, max_depth=max_depth,
+                      max_force=max_force, retract_to=retract_to, symmetric=symmetric,
+                      formulation=formulation, mesh=asdict(mesh or IndentationMesh()))
+    start = problem.solver.equilibrate(problem.solver.initial_state(0.0))
+    return follow_indentation(problem, law, start, max_depth=max_depth, max_force=max_force,
+                              retract_to=retract_to, steps=steps, snap=snap,
+                              contact_half_width=contact_half_width, contact_edge_gap=contact_edge_gap,
+                              progress=progress, vtu_dir=vtu_dir, keep_surfaces=keep_surfaces,
+                              parameters=parameters, tic=tic)
+
+
+def path_tolerances(steps: DepthSteps, law, modulus, R, max_depth):
+    """Checked step settings with their defaults resolved: dict ``max_force_change``,
+    ``max_energy_change``, ``jump_force``, ``gamma`` (``modulus``: the shear modulus that sets
+    the force scale (G gamma^2 R)^(1/3), the substrate's for a bilayer)."""
+    if not (0 < steps.min <= steps.initial <= steps.max):
+        raise ValueError(f"need 0 < min <= initial <= max for the depth steps, got {steps!r}")
+    if not (np.isfinite(max_depth) and max_depth > 0):
+        raise ValueError(f"max_depth must be a positive finite number, got {max_depth!r}")
+    gamma = float(getattr(law, "gamma", np.nan))
+    has_gamma = np.isfinite(gamma) and gamma > 0
+    force_scale = (modulus * gamma**2 * R) ** (1.0 / 3.0) if has_gamma else 1.0
+    dP_max = steps.max_force_change if steps.max_force_change is not None else 0.2 * force_scale
+    dE_max = (steps.max_energy_change if steps.max_energy_change is not None
+              else (4.0 * gamma if has_gamma else np.inf))
+    jump_force = steps.jump_force if steps.jump_force is not None else dP_max
+    return dict(max_force_change=dP_max, max_energy_change=dE_max, jump_force=jump_force, gamma=gamma)
+
+
+def follow_indentation(problem: IndentationProblem, law, start: State, *, max_depth, max_force=None,
+                       retract_to=None, steps: DepthSteps | None = None, snap: SnapThrough | None = None,
+                       contact_half_width: Callable | None = None, contact_edge_gap=None,
+                       progress: Callable[[dict], None] | None = None, vtu_dir=None, keep_surfaces=True,
+                       parameters=None, tic=None):
+    """The indentation path of any :class:`IndentationProblem` (the homogeneous block of
+    :func:`indent`, the wrinkled bilayer of :mod:`fem.pulloff`) from the equilibrium ``start``
+    (load parameter = depth): approach to ``max_depth`` / ``max_force``, then retraction past
+    pull-off (or to ``retract_to``), with the adaptive depth steps, snaps and jump marking of the
+    module docstring. ``parameters`` (dict) is returned with the resolved step settings added;
+    ``tic`` is the wall-clock start to count from (default: now).
 
     Returns a dict: ``curve`` (lists per accepted step: ``depth``, ``force``,
     ``adhesion_energy``, ``min_gap``, ``contact_radius`` (None without a definition), ``phase``
@@ -312,24 +371,11 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
     ``snapshots``, ``wall_time_s``, ``complete``, ``message``, ``parameters``.
     Raises :class:`IndentationFailed` (with the partial result) if a depth cannot be reached.
     """
-    tic = time.perf_counter()
+    tic = time.perf_counter() if tic is None else tic
     steps = steps or DepthSteps()
     snap = snap or SnapThrough()
-    gamma = float(getattr(law, "gamma", np.nan))
-    has_gamma = np.isfinite(gamma) and gamma > 0
-    force_scale = (G * gamma**2 * R) ** (1.0 / 3.0) if has_gamma else 1.0
-    dP_max = steps.max_force_change if steps.max_force_change is not None else 0.2 * force_scale
-    dE_max = (steps.max_energy_change if steps.max_energy_change is not None
-              else (4.0 * gamma if has_gamma else np.inf))
-    jump_force = steps.jump_force if steps.jump_force is not None else dP_max
-    if not (0 < steps.min <= steps.initial <= steps.max):
-        raise ValueError(f"need 0 < min <= initial <= max for the depth steps, got {steps!r}")
-    if not (np.isfinite(max_depth) and max_depth > 0):
-        raise ValueError(f"max_depth must be a positive finite number, got {max_depth!r}")
-
-    problem = indentation_problem(G, lam, R, law, L, H, initial_gap=initial_gap, symmetric=symmetric,
-                                  mesh=mesh, formulation=formulation, newton_options=newton_options,
-                                  gap_function=gap_function)
+    tol = path_tolerances(steps, law, problem.modulus, problem.R, max_depth)
+    dP_max, dE_max, jump_force = tol["max_force_change"], tol["max_energy_change"], tol["jump_force"]
     solid, solver, term, k = problem.solid, problem.solver, problem.adhesion, problem.symmetry_factor
     advance = _Advance(solver, term, snap)
     if contact_half_width is not None and contact_edge_gap is None:
@@ -356,12 +402,9 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
                      min_J=float(min_J), unstable_directions=unstable, contact_radius=a,
                      surface={"X": surf["X"], "x": surf["x"][:, 0], "y": surf["x"][:, 1], "gap": surf["gap"]})
 
-    parameters = dict(G=G, lam=lam, R=R, L=L, H=H, initial_gap=initial_gap, max_depth=max_depth,
-                      max_force=max_force, retract_to=retract_to, symmetric=symmetric,
-                      formulation=formulation, mesh=asdict(mesh or IndentationMesh()),
-                      steps=asdict(steps), snap=asdict(snap), max_force_change=dP_max,
-                      max_energy_change=dE_max, jump_force=jump_force, gamma=gamma)
-    state = solver.equilibrate(solver.initial_state(0.0))
+    parameters = {**(parameters or {}), "max_depth": max_depth, "max_force": max_force,
+                  "retract_to": retract_to, "steps": asdict(steps), "snap": asdict(snap), **tol}
+    state = start
     history = [measure(state, "approach", 0, solid.min_jacobian(state.u), None, False)]
     snapshot("start", state)
     jumps, rejected = [], [0]
@@ -384,8 +427,8 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
             else:
                 if retract_to is not None and last.depth <= retract_to + 1e-12:
                     break
-                if retract_to is None and _detached(history):
-                    break
+                if retract_to is None and (_detached(history) or last.min_gap >= history[0].min_gap):
+                    break          # pulled off, or back at the starting gap without a contact
                 target = retract_to if retract_to is not None else -np.inf
             if len(history) > steps.max_steps:
                 raise IndentationFailed(f"more than {steps.max_steps} depth steps", result(False, "max_steps"))

@@ -1,0 +1,313 @@
+r"""Adhesion of a wrinkled bilayer to a large rigid cylinder (paper Sec. 5): compress, indent and
+retract in one continuous FEM state.
+
+Stage 1, compression (:func:`wrinkled_state`). The periodic bilayer cell of
+:func:`fem.wrinkle.compress_bilayer` (substrate ``Gs, lam_s`` under a film ``Gf, lam_f`` of
+thickness ``h``, cell ``L x H``, bottom held in y, ``n_waves`` wrinkles seeded by a geometric
+imperfection) is compressed to ``strain`` along that module's post-buckling path (output
+strains every :data:`PATH_STRAIN_STEP`, then ``strain``). The indenter is not there at all during this
+stage (the same as parked out of reach: the adhesion term is zero beyond the law's range).
+``strain = 0`` is the flat reference bilayer on the same mesh (only the imperfection, of
+amplitude ``seed_amplitude``, is there). Folds or self-contact of the surface stop the path with
+:class:`fem.wrinkle.SurfaceSelfContact` / :class:`fem.wrinkle.PathStopped` (raised unchanged).
+
+The compressed state is cached on disk (``cache_dir``): an ``.npz`` holding the imperfect mesh
+vertices and the state vectors (u, p), keyed by a hash of every bilayer, mesh, seed and strain
+parameter and written atomically (temporary file, then rename), so a sweep over the adhesion
+law does not recompute it and an interrupted sweep resumes.
+
+Stage 2-3, indentation and retraction (:func:`wrinkled_pull_off`). The cell stays compressed:
+the periodic ties are held at ``strain`` (:class:`HeldConstraints`) while the load parameter of
+the Newton solver becomes the indenter depth ``d``. The indenter (radius ``R``, adhesion
+``law`` and ``gap_function`` passed by the caller, as in :mod:`fem.indent`) is centred over the
+wrinkle crest nearest the middle of the compressed cell (the highest surface point within half
+a wavelength of it, its x refined by a parabola through the neighbouring nodes), its lowest
+point starting ``initial_gap`` above the highest surface point of the cell. Depth steps,
+snap-throughs, jump marking and pull-off detection are those of
+:func:`fem.indent.follow_indentation` (the same code as the homogeneous JKR block).
+
+Symmetry. The full periodic cell is solved: the seed carries a period-doubling component with
+an arbitrary phase and the crest's neighbours are not mirror images of each other, so the
+wrinkle pattern is not exactly symmetric about any crest, and a half model would impose a
+symmetry the body does not have. The indenter's periodic images (at +-L (1 - strain)) are far
+out of range for R << L; for R comparable to L the caller must check that the contact stays
+well inside the cell.
+
+Mesh: :func:`fem.wrinkle.bilayer_cell_mesh` (``wrinkle_mesh`` options): elements of about one
+film row at the top all along the periodic surface (the whole wrinkled surface is a potential
+contact zone; by default ``max_aspect`` 1.4 film rows long, at least 32 per wavelength),
+``film_layers`` rows through the film, rows growing by ``growth`` with depth up to ``bulk_size``
+and x intervals merged deep down.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .adhesion_term import CylinderAdhesion
+from .constraints import Constraints
+from .indent import (DepthSteps, IndentationFailed, IndentationProblem, SnapThrough, default_newton_options,
+                     follow_indentation, path_tolerances)
+from .newton import NewtonOptions, NewtonSolver, State
+from .solid import Solid
+from .wrinkle import DEFAULT_MESH, bilayer_solid, compress_bilayer
+# the imperfect cell and its periodic ties exactly as compress_bilayer builds them (rebuilt when
+# the compressed state comes from the cache)
+from .wrinkle import _periodic_constraints, _perturbed_solid
+
+__all__ = ["HeldConstraints", "WrinkledState", "wrinkled_state", "wrinkled_pull_off", "newton_options",
+           "CACHE_VERSION", "PATH_STRAIN_STEP"]
+
+#: Bumped whenever the cached content or the compression protocol changes.
+CACHE_VERSION = 1
+
+
+class HeldConstraints:
+    """``constraints`` with their load parameter held at ``t_held``: u = S z + g(t_held) whatever
+    the solver's load parameter (here the indenter depth) is. Everything else is delegated."""
+
+    def __init__(self, constraints: Constraints, t_held: float):
+        self._constraints, self.t_held = constraints, float(t_held)
+
+    def __getattr__(self, name):
+        return getattr(self._constraints, name)
+
+    def prescribed(self, t):
+        return self._constraints.prescribed(self.t_held)
+
+    def expand(self, z, t):
+        return self._constraints.expand(z, self.t_held)
+
+
+@dataclass
+class WrinkledState:
+    """The compressed cell: ``solid`` (imperfect reference body), ``constraints`` (periodic ties,
+    load parameter = strain), equilibrium ``state`` at ``strain`` and ``info`` (see
+    :func:`wrinkled_state`)."""
+
+    solid: Solid
+    constraints: Constraints
+    state: State
+    strain: float
+    info: dict
+
+
+#: Output strains of the compression path below the target: every 0.01 (the solver cuts its
+#: steps where it must, e.g. through the onset; only the end state is used here).
+PATH_STRAIN_STEP = 0.01
+
+
+def _path_strains(strain):
+    return np.append(np.arange(1, math.ceil(strain / PATH_STRAIN_STEP - 1e-9)) * PATH_STRAIN_STEP, strain)
+
+
+def newton_options(**changes):
+    """Newton settings of this module: those of :mod:`fem.indent` (``indentation=True``) or of
+    :func:`fem.wrinkle.compress_bilayer`, with SuperLU's minimum-degree ordering of A^T + A:
+    on the periodic cell it fills a third of what the geometric nested dissection does (paper
+    cell h = 4, 58,000 unknowns: 9.3e6 against 2.7e7 entries, 6x faster)."""
+    indentation = changes.pop("indentation", True)
+    base = (default_newton_options() if indentation
+            else NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6))
+    return dataclasses.replace(base, ordering="MMD_AT_PLUS_A", **changes)
+
+
+def _cache_key(params):
+    text = json.dumps(params, sort_keys=True, default=float)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _write_npz_atomic(path: Path, **arrays):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def wrinkled_state(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, n_waves, seed_amplitude=1e-3,
+                   cache_dir=None, progress: Callable[[dict], None] | None = None,
+                   wrinkle_mesh: dict | None = None) -> WrinkledState:
+    """Stage 1: the bilayer cell compressed to ``strain`` (module docstring), from the cache in
+    ``cache_dir`` when it holds this parameter set.
+
+    ``info``: ``n_waves``, ``strain``, ``x_reference`` (top nodes' reference x in [0, L)),
+    ``surface_x``, ``surface_y`` (their current positions at ``strain``: the caller measures
+    amplitude and spectrum with its own definitions), ``dofs``, ``newton_iterations`` (of the
+    compression path), ``rescues``, ``compression_wall_time_s`` (when it was computed),
+    ``from_cache`` (True: read from ``cache_file``, nothing recomputed), ``cache_file``.
+    """
+    strain = float(strain)
+    if not (math.isfinite(strain) and 0.0 <= strain < 1.0):
+        raise ValueError(f"strain must be in [0, 1) (0: the flat bilayer), got {strain!r}")
+    if int(n_waves) != n_waves or n_waves < 1:
+        raise ValueError(f"n_waves must be a positive integer (wrinkles in the cell), got {n_waves!r}")
+    mesh = {**DEFAULT_MESH, **(wrinkle_mesh or {})}
+    key_params = dict(version=CACHE_VERSION, Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=h, L=L, H=H,
+                      strain=strain, n_waves=int(n_waves), seed_amplitude=seed_amplitude, mesh=mesh,
+                      path=[float(e) for e in _path_strains(strain)])
+    cache_file = None
+    if cache_dir is not None:
+        cache_file = Path(cache_dir) / f"wrinkled-{_cache_key(key_params)}.npz"
+        if cache_file.exists():
+            return _load(cache_file, Gs, lam_s, Gf, lam_f, h, L, H, strain, seed_amplitude, mesh)
+
+    def report(e, record):
+        if progress is not None:
+            progress(dict(phase="compression", strain=float(e), newton_iterations=record["newton_iterations"]))
+
+    path = compress_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, _path_strains(strain), n_waves=int(n_waves),
+                            seed_amplitude=seed_amplitude, progress=report,
+                            options=newton_options(indentation=False), **mesh)
+    solver, state = path["solver"], path["final_state"]
+    if abs(state.t - strain) > 1e-12:
+        raise RuntimeError(f"compress_bilayer ended at strain {state.t}, not at {strain}")
+    info = dict(n_waves=int(n_waves), strain=strain, x_reference=np.asarray(path["x_reference"]),
+                surface_x=np.asarray(path["surface_x"][-1]), surface_y=np.asarray(path["surface_y"][-1]),
+                dofs=int(path["dofs"]), newton_iterations=int(np.sum(path["newton_iterations"])),
+                rescues=int(path["rescues"]), compression_wall_time_s=float(path["wall_time_s"]),
+                from_cache=False, cache_file=str(cache_file) if cache_file else None)
+    if cache_file is not None:
+        solid = solver.solid
+        scalars = {k: v for k, v in info.items() if not isinstance(v, np.ndarray)}
+        _write_npz_atomic(cache_file, vertices=solid.mesh.p, u=state.u, p=state.p,
+                          n_x=len(solid.mesh.boundaries["top"]),
+                          x_reference=info["x_reference"], surface_x=info["surface_x"],
+                          surface_y=info["surface_y"], info=json.dumps(scalars),
+                          parameters=json.dumps(key_params, sort_keys=True, default=float))
+    return WrinkledState(solver.solid, solver.constraints, state, strain, info)
+
+
+def _load(cache_file, Gs, lam_s, Gf, lam_f, h, L, H, strain, seed_amplitude, mesh):
+    """The cached compressed cell: the flat mesh rebuilt, its vertices moved to the cached
+    imperfect positions, the cached state on it."""
+    with np.load(cache_file) as data:
+        arrays = {k: data[k] for k in data.files}
+    layout = {k: v for k, v in mesh.items() if k not in ("cells_per_wavelength", "max_aspect")}
+    flat = bilayer_solid(Gs, lam_s, Gf, lam_f, h, L, H, int(arrays["n_x"]), **layout)
+    vertices = arrays["vertices"]
+    if vertices.shape != flat.mesh.p.shape or np.abs(vertices - flat.mesh.p).max() > 10 * seed_amplitude + 1e-9:
+        raise RuntimeError(f"cache file {cache_file} does not match the mesh of these parameters: delete it")
+    solid = _perturbed_solid(flat, (vertices - flat.mesh.p).T)
+    if arrays["u"].shape != (solid.n_u,) or arrays["p"].shape != (solid.n_p,):
+        raise RuntimeError(f"cache file {cache_file} holds a state of another size: delete it")
+    info = json.loads(str(arrays["info"]))
+    info.update(x_reference=arrays["x_reference"], surface_x=arrays["surface_x"],
+                surface_y=arrays["surface_y"], from_cache=True, cache_file=str(cache_file))
+    return WrinkledState(solid, _periodic_constraints(solid), State(strain, arrays["u"], arrays["p"]),
+                         strain, info)
+
+
+def _crest(x, y, period, n_waves):
+    """x of the crest nearest the middle of the cell (current positions of the top nodes in
+    reference order): the highest node within half a wavelength, refined by a parabola."""
+    middle = x[0] + 0.5 * period
+    window = np.abs(x - middle) <= 0.5 * period / n_waves
+    i = int(np.flatnonzero(window)[np.argmax(y[window])])
+    if 0 < i < len(x) - 1:
+        c2, c1, _ = np.polyfit(x[i - 1:i + 2] - x[i], y[i - 1:i + 2], 2)
+        if c2 < 0:
+            return float(x[i] + np.clip(-c1 / (2 * c2), x[i - 1] - x[i], x[i + 1] - x[i]))
+    return float(x[i])
+
+
+def wrinkled_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves, initial_gap=6.0,
+                      max_depth=10.0, max_force=None, steps: DepthSteps | None = None,
+                      snap: SnapThrough | None = None, gap_function=None, contact_half_width=None,
+                      contact_edge_gap=None, seed_amplitude=1e-3, wrinkle_mesh: dict | None = None,
+                      n_quadrature=8, options: NewtonOptions | None = None, cache_dir=None,
+                      progress: Callable[[dict], None] | None = None, vtu_dir=None, keep_surfaces=True):
+    """Compress the bilayer to ``strain``, indent the cylinder to ``max_depth`` (or to the
+    compressive force ``max_force``), retract past pull-off (module docstring).
+
+    ``n_waves``: wrinkles in the cell (the caller picks it, e.g. L over the onset wavelength).
+    ``law``, ``gap_function``: as in :mod:`fem.indent` (the caller holds the project's law and gap
+    definition). ``contact_half_width(x, gap, contact_edge_gap, x_axis)`` optional, per step.
+    ``steps`` / ``snap``: :class:`fem.indent.DepthSteps` / :class:`fem.indent.SnapThrough`
+    (default force scale from ``Gs``). ``options``: Newton settings of the depth steps (default
+    :func:`newton_options`). ``progress(dict)``: after each compression output strain
+    (``phase`` "compression") and each accepted depth step. ``vtu_dir``: snapshots as in
+    :func:`fem.indent.indent`.
+
+    Returns a dict, everything of :func:`fem.indent.follow_indentation` (among them ``curve``
+    with per-step ``depth``, ``force`` (P > 0 compressive), ``phase`` 'approach' / 'retraction',
+    ``jump``, ``snap``, ``min_gap``, ``min_J``; ``surfaces`` per step (surface nodes' reference
+    ``X``, current ``x``, ``y``, ``gap``; the x = L node is the periodic copy of x = 0);
+    ``jumps`` (``phase``, ``depth``, ``depth_before``, ``force_before``, ``force_after``, ...);
+    ``pull_off_force`` (magnitude of the most tensile force on retraction), ``pull_off_depth``,
+    ``min_J``, ``x_axis`` (the indenter's x), ``accepted_steps``, ``newton_iterations_total``,
+    ``complete``, ``message``, ``parameters``) and:
+
+    ``wrinkle_state``  :func:`wrinkled_state`'s ``info`` plus ``crest_x`` (current x of the crest
+                       under the indenter) and ``surface_top`` (highest surface y)
+    ``sizes``          ``dofs``, ``newton_iterations`` (indentation + retraction),
+                       ``compression_newton_iterations``, ``accepted_steps``, ``rejected_steps``
+    ``wall_time_s``    the whole call (a cached compression costs only its loading)
+
+    Raises :class:`fem.indent.IndentationFailed` (partial result, with ``wrinkle_state``) if a
+    depth cannot be reached, and the compression's stops (folds, self-contact) unchanged.
+    """
+    tic = time.perf_counter()
+    steps, snap = steps or DepthSteps(), snap or SnapThrough()
+    for name, value in dict(R=R, initial_gap=initial_gap).items():
+        if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    path_tolerances(steps, law, Gs, R, max_depth)        # bad input fails before the compression
+    if contact_half_width is not None and contact_edge_gap is None:
+        raise ValueError("contact_half_width needs its threshold: pass contact_edge_gap")
+
+    cell = wrinkled_state(Gs, lam_s, Gf, lam_f, h, L, H, strain, n_waves=n_waves,
+                          seed_amplitude=seed_amplitude, cache_dir=cache_dir, progress=progress,
+                          wrinkle_mesh=wrinkle_mesh)
+    solid = cell.solid
+    top = solid.boundary_nodes("top")
+    top = top[np.argsort(solid.node_positions[top, 0])]
+    x_top = solid.node_positions[top] + cell.state.u.reshape(-1, 2)[top]
+    period = float(L) * (1.0 - cell.strain)
+    x_axis = _crest(x_top[:, 0], x_top[:, 1], period, int(n_waves))
+    y_top = float(x_top[:, 1].max())
+    centre_y0 = y_top + float(initial_gap) + float(R)
+
+    def center(depth):
+        return np.array([x_axis, centre_y0 - depth])
+
+    adhesion = CylinderAdhesion(solid, law, R, center, n_quadrature=n_quadrature, gap_function=gap_function)
+    held = HeldConstraints(cell.constraints, cell.strain)
+    solver = NewtonSolver(solid, held, terms=[adhesion], options=options or newton_options())
+    problem = IndentationProblem(solid, held, adhesion, solver, x_axis, 1.0, 0.5 * period,
+                                 float(initial_gap), float(R), float(Gs))
+    # the cached / computed equilibrium, re-converged on this solver (the indenter is out of reach)
+    start = solver.equilibrate(State(0.0, cell.state.u, cell.state.p))
+    wrinkle = {**cell.info, "crest_x": x_axis, "surface_top": y_top}
+    parameters = dict(Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=h, L=L, H=H, R=R, strain=cell.strain,
+                      n_waves=int(n_waves), initial_gap=initial_gap, seed_amplitude=seed_amplitude,
+                      wrinkle_mesh={**DEFAULT_MESH, **(wrinkle_mesh or {})}, n_quadrature=n_quadrature)
+    try:
+        out = follow_indentation(problem, law, start, max_depth=max_depth, max_force=max_force, steps=steps,
+                                 snap=snap, contact_half_width=contact_half_width,
+                                 contact_edge_gap=contact_edge_gap, progress=progress, vtu_dir=vtu_dir,
+                                 keep_surfaces=keep_surfaces, parameters=parameters, tic=tic)
+    except IndentationFailed as exc:
+        exc.result.update(wrinkle_state=wrinkle)
+        raise
+    out["wrinkle_state"] = wrinkle
+    out["sizes"] = dict(dofs=solver.n_unknowns, newton_iterations=out["newton_iterations_total"],
+                        compression_newton_iterations=cell.info["newton_iterations"],
+                        accepted_steps=out["accepted_steps"], rejected_steps=out["rejected_steps"])
+    out["wall_time_s"] = time.perf_counter() - tic
+    return out

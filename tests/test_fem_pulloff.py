@@ -1,0 +1,95 @@
+"""FEM pull-off of a wrinkled bilayer (paper Sec. 5): the flat homogeneous limit is the JKR
+cylinder, the compressed state is cached and reused, the wrinkled surface detaches in jumps."""
+import numpy as np
+import pytest
+
+from fem.indent import DepthSteps
+from fem.pulloff import wrinkled_pull_off, wrinkled_state
+from fem_vs_lattice.adhesion import gap_to_cylinder, lattice_adhesion_law
+from fem_vs_lattice.contact import contact_edge_gap, contact_half_width
+from fem_vs_lattice.references import jkr_pull_off_contact_radius, jkr_pull_off_force
+from fem_vs_lattice.surface import surface_amplitude
+
+LAW = lattice_adhesion_law(0.5, 1.5, 6.0)
+EDGE = contact_edge_gap(LAW)
+
+# Gf = Gs: the "bilayer" is one homogeneous block, periodic in x, bottom held in y. The
+# indenter is much smaller than the cell, so its pull-off is the JKR one of a half space.
+HOMOGENEOUS = dict(Gs=2.0, lam_s=40.0, Gf=2.0, lam_f=40.0, h=2.0, L=100.0, H=50.0)
+
+
+@pytest.fixture(scope="module")
+def flat_cycle(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("pulloff-cache")
+    p = HOMOGENEOUS
+    r = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 50.0, LAW, 0.0,
+                          n_waves=2, max_depth=4.5, steps=DepthSteps(max_force_change=3.0),
+                          gap_function=gap_to_cylinder, contact_half_width=contact_half_width,
+                          contact_edge_gap=EDGE, cache_dir=cache)
+    return r, cache
+
+
+def test_flat_homogeneous_bilayer_pulls_off_as_the_jkr_cylinder(flat_cycle):
+    """strain 0 and Gf = Gs: a flat homogeneous periodic block. R = 50 on 100 x 50, eps = 0.5:
+    the pull-off force and contact radius follow Eqs. 5 and 6 (the JKR block of
+    tests/test_fem_jkr.py, same size, sides held instead of periodic: +1.2 % and +3 %; 10 %
+    leaves room for the law's finite range, the small block and the mesh), one pull-in and one
+    pull-off jump, nothing else (the flat curve is smooth)."""
+    r, _ = flat_cycle
+    assert r["complete"]
+    assert [j["phase"] for j in r["jumps"]] == ["approach", "retraction"]
+    assert r["pull_off_force"] == pytest.approx(jkr_pull_off_force(2.0, 50.0, LAW.gamma), rel=0.10)
+    assert r["pull_off_contact_radius"] == pytest.approx(jkr_pull_off_contact_radius(2.0, 50.0, LAW.gamma),
+                                                         rel=0.10)
+    assert np.all(np.isfinite(r["curve"]["force"])) and r["min_J"] > 0
+    pull_off = r["jumps"][-1]
+    assert abs(pull_off["force_after"]) < 0.05 * r["pull_off_force"]
+    assert r["wrinkle_state"]["n_waves"] == 2 and not r["wrinkle_state"]["from_cache"]
+    # strain 0: the surface is flat up to the seed imperfection (1e-3)
+    assert surface_amplitude(r["wrinkle_state"]["surface_y"]) < 2e-3
+
+
+def test_compressed_state_is_read_from_the_cache(flat_cycle):
+    """The second request for the same parameters loads the stored state: flagged, identical."""
+    r, cache = flat_cycle
+    p = HOMOGENEOUS
+    again = wrinkled_state(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 0.0, n_waves=2,
+                           cache_dir=cache)
+    assert again.info["from_cache"] and again.info["cache_file"] == r["wrinkle_state"]["cache_file"]
+    assert np.array_equal(again.info["surface_y"], r["wrinkle_state"]["surface_y"])
+    other = wrinkled_state(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 0.0, n_waves=2,
+                           seed_amplitude=2e-3, cache_dir=cache)
+    assert not other.info["from_cache"]                       # another key: computed
+
+
+@pytest.mark.parametrize("change, message", [(dict(strain=-0.1), "strain must be in"),
+                                             (dict(n_waves=0), "n_waves must be a positive integer")])
+def test_bad_input_is_refused_with_a_clear_error(change, message):
+    p = {**HOMOGENEOUS, "strain": 0.0, "n_waves": 2, **change}
+    with pytest.raises(ValueError, match=message):
+        wrinkled_state(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], p["strain"],
+                       n_waves=p["n_waves"])
+
+
+# Gf/Gs = 100, h = 2 (wavelength about 40): four wrinkles, compressed 10 %, under R = 200.
+WRINKLED = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=162.0, H=80.0)
+
+
+@pytest.mark.slow
+def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
+    """The crests under the indenter let go one at a time: more than one jump on retraction,
+    each listed with the force before and after (its size), the path stays admissible."""
+    p = WRINKLED
+    r = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 200.0, LAW, 0.1,
+                          n_waves=4, max_depth=8.0, gap_function=gap_to_cylinder,
+                          contact_half_width=contact_half_width, contact_edge_gap=EDGE, cache_dir=tmp_path)
+    assert r["complete"] and r["min_J"] > 0 and np.all(np.isfinite(r["curve"]["force"]))
+    assert surface_amplitude(r["wrinkle_state"]["surface_y"]) > 1.0          # wrinkled (h = 2)
+    retraction = [j for j in r["jumps"] if j["phase"] == "retraction"]
+    assert len(retraction) >= 2
+    curve = r["curve"]
+    for j in r["jumps"]:
+        i = curve["depth"].index(j["depth"])
+        assert curve["jump"][i] and curve["force"][i] == j["force_after"]
+        assert abs(j["force_after"] - j["force_before"]) > 0
+    assert r["pull_off_force"] == pytest.approx(-min(curve["force"]), rel=1e-12)
