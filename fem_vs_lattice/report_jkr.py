@@ -202,10 +202,15 @@ def _effects(loaded):
                          "mu = (R gamma^2 / (E*^2 z0^3))^(1/3), E* plane strain, z0 = "
                          f"{z0:.3f} (equilibrium gap)"))
         if paper and reduced:
+            depths = {rec["params"]["max_depth"] for rec in (paper, reduced)}
+            note = ("" if len(depths) == 1 else
+                    f"max_depth {reduced['params']['max_depth']:g} vs {paper['params']['max_depth']:g}: "
+                    "the FEM's contact path is reversible (equal approach and retraction gamma "
+                    "fits above), so the deepest point does not change its pull-off")
             rows.append(("(c) reduced domain", f"{R:g}",
                          f"FEM {reduced['params']['L']} x {reduced['params']['H']} vs 1000 x 800",
                          _ratio(reduced, paper, "pull_off_force"),
-                         _ratio(reduced, paper, "pull_off_contact_radius"), ""))
+                         _ratio(reduced, paper, "pull_off_contact_radius"), note))
         if lattice and reduced:
             fl = branch_gamma_fits(lattice["result"], G, R)
             ff = branch_gamma_fits(reduced["result"], G, R)
