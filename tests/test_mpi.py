@@ -25,11 +25,11 @@ def _run(tmp_path, scene, ranks, *sets):
 
 @needs_two_cores
 def test_uniaxial_on_two_ranks_is_the_one_rank_patch_test(tmp_path):
-    sets = ("L=12", "H=8", "stretch=1.25")
+    sets = ("L=8", "H=4", "stretch=1.25")
     _, one = _run(tmp_path, "uniaxial", 1, *sets)
     proc, two = _run(tmp_path, "uniaxial", 2, *sets)
     assert proc.returncode == 0, proc.stderr
-    assert two["mpi_ranks"] == 2 and two["size"]["atoms"] == one["size"]["atoms"] == 117
+    assert two["mpi_ranks"] == 2 and two["size"]["atoms"] == one["size"]["atoms"] == 45
     exact = uniaxial_plane_strain(2.0, 40.0, 1.25)
     for key in ("lateral_stretch", "nominal_stress"):
         # both at the minimiser's tolerance (max force 1e-10) of the exact affine state
