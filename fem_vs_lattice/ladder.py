@@ -150,7 +150,8 @@ LIBRARY = {("wrinkle", "fem"): _wrinkle_fem, ("wrinkle", "lattice"): _wrinkle_la
            ("jkr", "fem"): _jkr_fem, ("jkr", "lattice"): _jkr_lattice}
 
 
-def _scene_overrides(scene, knobs):
+def _jkr_overrides(knobs):
+    """Scene overrides of a jkr rung (only jkr rungs use the scene route)."""
     base = {"R": JKR["R"], "L": JKR["L"], "H": JKR["H"], "max_depth": JKR["max_depth"]}
     return {**base, **knobs}
 
@@ -159,7 +160,7 @@ def run_rung(scene, solver, route, knobs):
     """(result, size, wall_time_s) of one rung, from the cache when it has been run before."""
     knobs = {k: v for k, v in knobs.items() if k != "reference"}
     if route == "scene":
-        rec = cached_run(scene, solver, _scene_overrides(scene, knobs))
+        rec = cached_run(scene, solver, _jkr_overrides(knobs))
         return rec["result"], rec["size"], rec["wall_time_s"]
     fixed = WRINKLE if scene == "wrinkle" else JKR
     path = os.path.join(runs_folder(), f"ladder-{scene}-{solver}-"
@@ -180,7 +181,7 @@ def _value(scene, result):
     return result["critical_strain" if scene == "wrinkle" else "pull_off_force"]
 
 
-def _domain(scene, solver, knobs):
+def _domain(scene, knobs):
     if scene == "jkr":
         return (knobs.get("L", JKR["L"]), knobs.get("H", JKR["H"]))
     return None      # the onset of a half space: one reference for every wrinkle rung
@@ -235,13 +236,13 @@ def build(scene):
 
 
 def _write(scene, name, exact, done):
-    fem_ref = {_domain(scene, p["solver"], p["knobs"]): p["value"]
+    fem_ref = {_domain(scene, p["knobs"]): p["value"]
                for p in done if p["reference"] and "value" in p}
     for p in done:
         if "value" not in p:
             continue
         p["error_closed_form"] = abs(p["value"] / exact - 1)
-        ref = fem_ref.get(_domain(scene, p["solver"], p["knobs"]))
+        ref = fem_ref.get(_domain(scene, p["knobs"]))
         p["error_fem"] = None if ref is None else abs(p["value"] / ref - 1)
     ok = [p for p in done if "value" in p]
     data = {

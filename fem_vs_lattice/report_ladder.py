@@ -12,7 +12,7 @@ from .report_tools import load_record, plt, save, table
 SCENES = (("wrinkle", "Wrinkle onset strain (paper parameters, Gf/Gs = 100)"),
           ("jkr", "JKR pull-off force (R = 50, 100 x 50 block, eps = 0.5)"))
 MARKERS = {"fem": ("o", "tab:blue"), "lattice": ("s", "tab:red")}
-#: errors below this are drawn at it (the reference rung itself has error 0 against itself)
+#: errors below this are drawn at it
 FLOOR = 1e-5
 
 
@@ -31,11 +31,14 @@ def _figure(data, where, name):
             ("converged FEM (same domain)", "error_fem"))
     for ax, (title, key) in zip(axes, refs):
         for solver, (marker, color) in MARKERS.items():
-            pts = [p for p in data["points"] if p["solver"] == solver and p.get(key) is not None]
+            # the reference rung is not drawn against itself
+            pts = [p for p in data["points"] if p["solver"] == solver and p.get(key) is not None
+                   and not (key == "error_fem" and p["reference"])]
             ax.loglog([p["wall_time_s"] for p in pts], [max(p[key], FLOOR) for p in pts], marker,
                       color=color, ls="none", label=solver)
         for t in THRESHOLDS:
             ax.axhline(t, color="0.7", lw=0.7, ls="--")
+        ax.xaxis.set_minor_formatter(plt.NullFormatter())
         ax.set_title(f"error against {title}", fontsize=9)
         ax.set_xlabel("wall time (s, 2 shared cores)")
         ax.legend(fontsize=8)

@@ -6,6 +6,7 @@ Outcome of a run:
   * ``stopped``: the solver refused or stopped with one of its documented errors (``message`` is
     the exception's text, exactly as raised);
   * ``failed``: anything else (an undocumented exception, a non-finite number);
+  * ``timed out``: still running after ``TIME_LIMIT`` (the run is abandoned);
   * ``not run``: too expensive for this machine (``message`` says why).
 Every case is small (reduced domains, named in its description) so the whole matrix takes
 minutes. Scene runs go through `cache.cached_run`; cases needing a knob a scene does not expose
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import sys
 import time
 
@@ -25,7 +27,7 @@ import numpy as np
 from .cache import cached_run
 from .references import jkr_pull_off_force, wrinkle_onset_strain, wrinkle_wavelength
 from .report_tools import REPORTS
-from .results import write_json
+from .results import read_json, write_json
 
 COMMAND = "python -m fem_vs_lattice.stability"
 
@@ -211,26 +213,28 @@ CASES = (
     ("wrinkle Gf/Gs=1e4", "wrinkle onset, Gf = 20000 (lam = 20 G); FEM H=600, lattice cell 188 x 120",
      {"fem": lambda: _wrinkle_onset_fem(2.0, 40.0, 20000.0, 4e5, 2, 600),
       "lattice": lambda: _wrinkle_onset_lattice(2.0, 40.0, 20000.0, 4e5, 2, 188, 120)}),
-    ("jkr eps=0.05", "jkr R=20 on 46 x 24, weak adhesion",
-     {s: (lambda s=s: _scene_jkr(s, {"eps": 0.05})) for s in ("fem", "lattice")}),
+    ("jkr eps=0.05", "jkr R=20 on 46 x 24, weak adhesion; travel 5.5 (with the baseline's 3 the "
+                     "indenter never reaches contact)",
+     {s: (lambda s=s: _scene_jkr(s, {"eps": 0.05, "max_depth": 5.5})) for s in ("fem", "lattice")}),
     ("jkr eps=2", "jkr R=20 on 46 x 24, violent jump to contact",
      {s: (lambda s=s: _scene_jkr(s, {"eps": 2.0})) for s in ("fem", "lattice")}),
-    ("jkr lam/G=1e4", "jkr R=20 on 46 x 24, lam = 2e4",
-     {s: (lambda s=s: _scene_jkr(s, {"lam": 2e4})) for s in ("fem", "lattice")}),
+    ("jkr lam/G=1e4", "jkr R=20 on 46 x 24, lam = 2e4; travel 5.5 (with the baseline's 3 the stiffer "
+                      "block never reaches contact)",
+     {s: (lambda s=s: _scene_jkr(s, {"lam": 2e4, "max_depth": 5.5})) for s in ("fem", "lattice")}),
     ("jkr R=20", "jkr R=20 (eps = 0.5) on 46 x 24, travel 3: the baseline of the JKR rows; "
                  "contact of a few lattice spacings",
      {s: (lambda s=s: _scene_jkr(s, {})) for s in ("fem", "lattice")}),
+    ("jkr depth step 10x", "jkr R=20 on 46 x 24, fixed depth steps of 2.5 (10x the default first step)",
+     {s: (lambda s=s: _jkr_big_step(s, 2.5)) for s in ("fem", "lattice")}),
+    ("element inversion", "lattice: 4 x 4 block, one atom moved 3 down; FEM: 10 x 10 block, top "
+                          "prescribed 20 down in one step",
+     {"fem": _invert_fem, "lattice": _invert_lattice}),
+    ("wrinkle compression 30 %", "wrinkle path to 30 % on an 84 x 30 cell (2 waves); lattice ftol 1e-5",
+     {"fem": _compress_30_fem, "lattice": _compress_30_lattice}),
     ("jkr R=4000", "jkr R=4000 on the paper's 1000 x 800 domain (FEM); lattice not run",
      {"fem": lambda: _scene_jkr_full_domain_fem({"R": 4000.0}),
       "lattice": "not run: a lattice block holding the R=4000 contact (L >= 550) is > 5e4 atoms; "
                  "the R=200 lattice run on 200 x 100 (2e4 atoms) took 41 min here"}),
-    ("jkr depth step 10x", "jkr R=20 on 46 x 24, fixed depth steps of 2.5 (10x the default first step)",
-     {s: (lambda s=s: _jkr_big_step(s, 2.5)) for s in ("fem", "lattice")}),
-    ("wrinkle compression 30 %", "wrinkle path to 30 % on an 84 x 30 cell (2 waves); lattice ftol 1e-5",
-     {"fem": _compress_30_fem, "lattice": _compress_30_lattice}),
-    ("element inversion", "lattice: 4 x 4 block, one atom moved 3 down; FEM: 10 x 10 block, top "
-                          "prescribed 20 down in one step",
-     {"fem": _invert_fem, "lattice": _invert_lattice}),
 )
 
 
@@ -238,19 +242,41 @@ def _finite(d):
     return all(v is None or (isinstance(v, (int, float)) and math.isfinite(v)) for v in d.values())
 
 
-def run_case(fn):
-    """One cell of the matrix: outcome, key result or message, counts, wall time."""
+class CaseTimeLimit(Exception):
+    """A case still running when its time limit expired."""
+
+
+def _expired(signum, frame):
+    raise CaseTimeLimit
+
+
+#: wall-time limit of one solver on one case (s): the matrix is a set of small cases, and a
+#: solver still running after this long is recorded as such instead of holding up the rest
+TIME_LIMIT = 480
+
+
+def run_case(fn, time_limit=TIME_LIMIT):
+    """One cell of the matrix: outcome, key result or message, counts, wall time. The limit is
+    checked whenever control is back in Python (between LAMMPS commands, Newton iterations)."""
     if isinstance(fn, str):
         return {"outcome": "not run", "message": fn, "wall_time_s": None}
     tic = time.perf_counter()
+    previous = signal.signal(signal.SIGALRM, _expired)
+    signal.setitimer(signal.ITIMER_REAL, time_limit)
     try:
         key, counts, note = fn()
+    except CaseTimeLimit:
+        return {"outcome": "timed out", "message": f"still running after the matrix's limit of "
+                f"{time_limit} s (wall time on the shared cores)", "wall_time_s": time.perf_counter() - tic}
     except _documented_errors() as exc:
         return {"outcome": "stopped", "error": type(exc).__name__, "message": str(exc),
                 "wall_time_s": time.perf_counter() - tic}
     except Exception as exc:
         return {"outcome": "failed", "error": type(exc).__name__, "message": str(exc),
                 "wall_time_s": time.perf_counter() - tic}
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
     # a scene run from the cache carries the wall time of the run that made it
     wall = counts.pop("wall_time_s", time.perf_counter() - tic)
     key = {k: (float(v) if v is not None else None) for k, v in key.items()}
@@ -260,7 +286,13 @@ def run_case(fn):
 
 
 def build(only=None):
-    rows = []
+    """Run the cases (all, or those named in `only`, whose rows then replace the ones already
+    in stability.json) and write the matrix after each."""
+    path = os.path.join(REPORTS, "data", "stability.json")
+    unknown = set(only or ()) - {c[0] for c in CASES}
+    if unknown:
+        raise SystemExit(f"unknown case(s) {sorted(unknown)}; allowed: {[c[0] for c in CASES]}")
+    rows = {r["case"]: r for r in read_json(path)["rows"]} if only and os.path.exists(path) else {}
     for case, description, solvers in CASES:
         if only and case not in only:
             continue
@@ -269,16 +301,17 @@ def build(only=None):
             row[solver] = run_case(solvers[solver])
             print(f"stability: {case} / {solver}: {row[solver]['outcome']} "
                   f"{row[solver].get('key') or row[solver].get('message')}", flush=True)
-        rows.append(row)
-        _write(rows)
-    return _write(rows)
+        rows[case] = row
+        _write(path, rows)
+    return _write(path, rows)
 
 
-def _write(rows):
-    data = {"command": COMMAND, "rows": rows,
+def _write(path, rows):
+    order = [c[0] for c in CASES]
+    data = {"command": COMMAND, "rows": sorted(rows.values(), key=lambda r: order.index(r["case"])),
             "note": "wall times on 2 cores shared with other jobs (inflated by contention); "
                     "scene runs reused from the cache report their first run's wall time"}
-    write_json(os.path.join(REPORTS, "data", "stability.json"), data)
+    write_json(path, data)
     return data
 
 

@@ -52,3 +52,30 @@ def test_an_undocumented_exception_is_a_failure_not_a_stop():
     def broken():
         raise KeyError("x")
     assert run_case(broken)["outcome"] == "failed"
+
+
+def test_committed_matrix_is_finite_and_violent_adhesion_pulls_off_harder():
+    """reports/data/stability.json (if committed): no converged cell without a finite key result,
+    every cell a known outcome, and eps = 2 pulls off harder than eps = 0.5 in both solvers."""
+    import os
+
+    from fem_vs_lattice.report_tools import REPORTS
+    from fem_vs_lattice.results import read_json
+
+    path = os.path.join(REPORTS, "data", "stability.json")
+    if not os.path.exists(path):
+        pytest.skip("no committed stability matrix")
+    rows = {r["case"]: r for r in read_json(path)["rows"]}
+    for row in rows.values():
+        for solver in ("fem", "lattice"):
+            cell = row[solver]
+            assert cell["outcome"] in ("converged", "stopped", "failed", "timed out", "not run")
+            if cell["outcome"] == "converged":
+                assert all(v is None or math.isfinite(v) for v in cell["key"].values())
+            else:
+                assert cell["message"]
+    if "jkr eps=2" in rows and "jkr R=20" in rows:
+        for solver in ("fem", "lattice"):
+            strong, base = rows["jkr eps=2"][solver], rows["jkr R=20"][solver]
+            if strong["outcome"] == base["outcome"] == "converged":
+                assert strong["key"]["pull_off_force"] > base["key"]["pull_off_force"] > 0
