@@ -23,10 +23,28 @@ def path_strains(critical_strain, strain_max, strain_step, fine_step=0.001):
     return [float(e) for e in np.concatenate([[0.5 * start], fine, coarse]) if e <= strain_max]
 
 
+#: strains whose surface profiles the run record keeps (the nearest path strain to each)
+SNAPSHOT_STRAINS = (0.05, 0.1, 0.15, 0.2, 0.25)
+
+
+def _snapshots(strains, profiles):
+    """Surface profiles (reference x, current x, current y; 4 decimals) at the path strains
+    nearest to SNAPSHOT_STRAINS within the path's range."""
+    strains = np.asarray(strains)
+    picks = sorted({int(np.argmin(np.abs(strains - e))) for e in SNAPSHOT_STRAINS
+                    if e <= strains[-1] + 0.5 * (strains[-1] - strains[-2])})
+    r = lambda a: np.round(np.asarray(a, float), 4).tolist()
+    return {"strain": [float(strains[i]) for i in picks],
+            "x_reference": r(profiles[0][0]),
+            "x": [r(profiles[i][1]) for i in picks],
+            "y": [r(profiles[i][2]) for i in picks]}
+
+
 def _evolution(strains, profiles, L, seed_amplitude, n_waves):
-    """Amplitude curve, onset from amplitude, period doubling from surface profiles."""
-    amplitude = [surface_amplitude(y) for _, y in profiles]
-    ratios = [period_doubling_ratio(x, y, L, n_waves) for x, y in profiles]
+    """Amplitude curve, onset from amplitude, period doubling and snapshots from surface profiles
+    (reference x, current x, current y) at each strain."""
+    amplitude = [surface_amplitude(y) for _, _, y in profiles]
+    ratios = [period_doubling_ratio(x, y, L, n_waves) for x, _, y in profiles]
     # only a grown pattern can double its period: before onset the seed's own components rule
     doubled = [e for e, r, a in zip(strains, ratios, amplitude)
                if r >= PERIOD_DOUBLING_RATIO and a > 10.0 * seed_amplitude]
@@ -37,12 +55,13 @@ def _evolution(strains, profiles, L, seed_amplitude, n_waves):
         "critical_strain_from_amplitude": onset,
         "amplitude_fit_points": used,
         "period_doubling_strain": doubled[0] if doubled else None,
-        "wave_count_at_end": dominant_wave_count(*profiles[-1], L),
+        "wave_count_at_end": dominant_wave_count(profiles[-1][0], profiles[-1][2], L),
+        "surface_profiles": _snapshots(strains, profiles),
     }
 
 
 def _run_lattice(p):
-    from lattice.wrinkle import BilayerCompression, seed_imperfection
+    from lattice.wrinkle import BilayerCompression, PathPredictor, seed_imperfection
 
     L, H = p["L"], p["lattice_H"]
     with BilayerCompression(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], L, H,
@@ -52,23 +71,28 @@ def _run_lattice(p):
         n_waves = dominant_wave_count(top_x, mode[cell.top, 1], L)
         cell.reset()
         seed = p["seed_amplitude"]
-        perturbation = seed_imperfection(cell.lattice.positions, mode, seed, L, n_waves, 0.01)
+        # the imperfection's shape, largest y displacement 1
+        direction = seed_imperfection(cell.lattice.positions, mode, 1.0, L, n_waves, 0.01,
+                                      symmetric=True)
+        predictor = PathPredictor(cell, e_c)
         strains = path_strains(e_c, p["strain_max"], p["strain_step"])
         profiles = []
         for e in strains:
-            # a displacement seed relaxes away while the flat state is stable: add it once the
-            # flat state has become a saddle, so the minimiser leaves it for the wrinkled branch
-            if e >= e_c and perturbation is not None:
-                cell.compress_to(e)
-                cell.displace(perturbation)
-                perturbation = None
-            cell.compress_to(e)
-            x_ref, _, y = cell.surface()
-            profiles.append((x_ref, y))
+            start = predictor.predict(e)
+            if e >= e_c and not predictor.wrinkled:
+                # the flat state is a saddle from here on: start on the critical mode, at the
+                # amplitude that minimises the energy along it (at least the seed's)
+                cell.change_box(e)
+                start = start + cell.amplitude_along(start, direction, seed) * direction
+            cell.compress_to(e, start)
+            predictor.record(e, cell.positions())
+            x_ref, x, y = cell.surface()
+            profiles.append((x_ref, x, y))
             print(f"wrinkle/lattice: strain {e:.4f} amplitude {surface_amplitude(y):.4f} "
                   f"force evaluations {cell.force_evaluations}", flush=True)
         path_evaluations = cell.force_evaluations
         onset_evaluations = cell.onset_force_evaluations
+        newton = dict(cell.newton_stats, fire_fallbacks=cell.fire_fallbacks) if cell.newton else None
         atoms = cell.atoms
     result = {
         "critical_strain": e_c,
@@ -78,7 +102,7 @@ def _run_lattice(p):
         **_evolution(strains, profiles, L, seed, n_waves),
     }
     size = {"atoms": atoms, "lattice_H": H, "force_evaluations_onset": onset_evaluations,
-            "force_evaluations_path": path_evaluations,
+            "force_evaluations_path": path_evaluations, "newton": newton,
             "force_evaluations_published_protocol_estimate": int(round(p["strain_max"] / 0.001)) * 30000}
     return result, size
 
@@ -98,7 +122,8 @@ def _run_fem(p):
     path = compress_bilayer(*bilayer, L, p["H"], strains, n_waves=n_waves,
                             seed_amplitude=p["seed_amplitude"],
                             progress=lambda e, rec: print(f"wrinkle/fem: strain {e:.4f}", flush=True))
-    profiles = [(np.asarray(path["x_reference"]), np.asarray(y)) for y in path["surface_y"]]
+    profiles = [(np.asarray(path["x_reference"]), np.asarray(x), np.asarray(y))
+                for x, y in zip(path["surface_x"], path["surface_y"])]
     result = {
         "critical_strain": onset["critical_strain"],
         "wavelength_reference": onset["wavelength_reference"],
@@ -134,8 +159,9 @@ WRINKLE = Scene(
                   minimum=0),
         Parameter("ftol", 1e-6, "e/r0", "minimiser tolerance on the largest force component",
                   minimum=0, solvers=("lattice",)),
-        Parameter("min_style", "cg", "", "LAMMPS minimiser", kind=str,
-                  choices=("cg", "hftn", "fire"), solvers=("lattice",)),
+        Parameter("min_style", "newton", "", "minimiser: newton (lattice Hessian on LAMMPS forces, "
+                  "CG where it fails) or a LAMMPS min_style", kind=str,
+                  choices=("newton", "cg", "hftn", "fire"), solvers=("lattice",)),
     ),
     result_keys=("critical_strain", "wavelength", "wavelength_reference", "n_waves",
                  "amplitude_curve", "period_doubling_strain"),

@@ -42,7 +42,7 @@ def period_doubling_ratio(x_ref, y, L, n_waves) -> float:
     if n_waves % 2:
         return 0.0
     c = surface_spectrum(x_ref, y, L)
-    return float(c[n_waves // 2] / c[n_waves])
+    return float(c[n_waves // 2] / c[n_waves]) if c[n_waves] > 0 else 0.0
 
 
 def onset_from_amplitude(strain, amplitude, seed_amplitude, window=0.01):

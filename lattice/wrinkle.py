@@ -17,11 +17,12 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.optimize import brentq
+from scipy.optimize import minimize_scalar
 
 from .builders import Material, bilayer
-from .engine import DEFAULT_FORCE_TOLERANCE, Closing, LatticeSession
+from .engine import DEFAULT_FORCE_TOLERANCE, Closing, LatticeError, LatticeSession, MinimizationFailed
 from .hessian import energy_and_forces, stiffness_matrix
+from .newton_min import newton_minimize
 
 
 class BilayerCompression(Closing):
@@ -38,8 +39,14 @@ class BilayerCompression(Closing):
         self.lattice = bilayer(self.L, self.H - self.h, self.h, Material(Gs, lam_s),
                                Material(Gf, lam_f), periodic_x=True)
         self.onset_force_evaluations = 0  # Newton iterations on the flat column (numpy)
+        # "newton": Newton with the lattice's Hessian on LAMMPS's energy and forces (newton_min),
+        # LAMMPS's CG where it does not reach a minimum
+        self.newton = min_style == "newton"
+        self.force_tolerance = force_tolerance
+        self.newton_stats = {"calls": 0, "fallbacks": 0, "factorizations": 0, "negative_curvature_steps": 0}
+        self.fire_fallbacks = 0  # CG minimisations that failed and were done by FIRE
         self.session = LatticeSession(self.lattice, force_tolerance=force_tolerance,
-                                      max_step=0.01, min_style=min_style)
+                                      max_step=0.01, min_style="cg" if self.newton else min_style)
         self.session.hold("bottom", x=False, y=True)
         self.strain = 0.0
         self.force_evaluations = 0
@@ -53,24 +60,86 @@ class BilayerCompression(Closing):
     def box_length(self, strain=None):
         return self.L * (1.0 - (self.strain if strain is None else strain))
 
-    def compress_to(self, strain):
-        """Shrink the periodic box to L (1 - strain) and minimise.
+    def compress_to(self, strain, start=None):
+        """Shrink the periodic box to L (1 - strain) and minimise from `start` (n, 2 positions).
 
-        Start guess: x scaled with the box, y scaled by the inverse ratio about the bottom (both
+        Default start: x scaled with the box, y scaled by the inverse ratio about the bottom (both
         layers are nearly incompressible). Without the y part the stiff film starts with a
         volumetric error of lam_f * ln J and CG, slowed by the film/substrate stiffness contrast,
         may not recover within its iteration budget.
         """
         if not 0 <= strain < 1:
             raise ValueError(f"compressive strain must be in [0, 1), got {strain}")
-        ratio = (1.0 - strain) / (1.0 - self.strain)
-        x = self.positions()
-        self.session.commands(f"change_box all x final 0.0 {self.box_length(strain):.15g} units box")
-        self.strain = strain
-        self.session.set_positions(x * [ratio, 1.0 / ratio])
-        stats = self.session.minimize()
+        if start is None:
+            ratio = (1.0 - strain) / (1.0 - self.strain)
+            start = self.positions() * [ratio, 1.0 / ratio]
+        self.change_box(strain)
+        self.session.set_positions(start)
+        self.force_evaluations += 1  # set_positions' evaluation
+        if self.newton:
+            stats = newton_minimize(self.session, self.lattice, self._free_dofs(), self.box_length(),
+                                    self.force_tolerance)
+            s = self.newton_stats
+            s["calls"] += 1
+            self.force_evaluations += stats.force_evaluations
+            s["factorizations"] += stats.factorizations
+            s["negative_curvature_steps"] += stats.negative_curvature_steps
+            if stats.converged:
+                return stats
+            s["fallbacks"] += 1  # CG goes on from Newton's last state (lower energy than start)
+        try:  # CG's budget: a few times what it needs on a smooth increment of this path
+            stats = self.session.minimize(max_iterations=20000 if self.newton else 100000)
+        except MinimizationFailed as exc:
+            if self.session.min_style != "cg":
+                raise
+            # a snap to another branch (period doubling) can defeat CG's line search with the
+            # small dmax a stiff film needs; FIRE (the published scripts' minimiser) follows it
+            self.force_evaluations += exc.stats.force_evaluations
+            self.fire_fallbacks += 1
+            self.session.commands("min_style fire")
+            try:
+                stats = self.session.minimize()
+            finally:
+                self.session.commands("min_style cg")
         self.force_evaluations += stats.force_evaluations
         return stats
+
+    def change_box(self, strain):
+        """Periodic length to L (1 - strain); atoms are not moved (see compress_to)."""
+        if not 0 <= strain < 1:
+            raise ValueError(f"compressive strain must be in [0, 1), got {strain}")
+        self.session.commands(f"change_box all x final 0.0 {self.box_length(strain):.15g} units box")
+        self.strain = strain
+
+    def energy_at(self, x):
+        """Energy of positions x (n, 2) in the current box (one force evaluation, counted);
+        +inf where an element inverts."""
+        try:
+            self.session.set_positions(x)
+        except LatticeError:
+            return np.inf
+        finally:
+            self.force_evaluations += 1
+        return float(self.session.lmp.get_thermo("pe"))
+
+    def amplitude_along(self, base, direction, smallest):
+        """The amplitude a >= `smallest` minimising the energy of base + a direction in the current
+        box: bracketed by doubling from `smallest`, then Brent's bounded search (about 15 energy
+        evaluations). Past onset, with the flat state as base and the critical mode as direction,
+        this starts the minimiser near the wrinkled branch instead of at the saddle, where CG
+        needs tens of thousands of evaluations to grow a small seed along a nearly flat valley."""
+        energy = lambda a: self.energy_at(base + a * direction)
+        a, e_a = smallest, energy(smallest)
+        while True:
+            e_next = energy(2 * a)
+            if e_next >= e_a:
+                break
+            a, e_a = 2 * a, e_next
+        if a == smallest:
+            return smallest
+        res = minimize_scalar(energy, bounds=(0.5 * a, 2 * a), method="bounded",
+                              options={"xatol": 1e-3 * a})
+        return float(res.x) if res.fun < e_a else a
 
     def reset(self):
         """Back to the reference box and positions."""
@@ -111,7 +180,7 @@ class BilayerCompression(Closing):
         for iteration in range(50):
             energy, f = energy_and_forces(column, x, length)
             residual = f.ravel()[free]
-            if np.abs(residual).max() < 1e-9:  # round-off of the spring forces is ~1e-11
+            if np.abs(residual).max() < 1e-8:  # round-off floor: 1e-11 to 2e-9 (seen) with depth
                 break
             K = stiffness_matrix(column, x, length)[free][:, free]
             step = np.zeros(x.size)
@@ -202,15 +271,81 @@ class BilayerCompression(Closing):
         self.session.close()
 
 
-def seed_imperfection(lattice_positions, mode, amplitude, L, n_waves, subharmonic_fraction):
-    """Imperfection: `mode` scaled so its largest y displacement is `amplitude`, plus a vertical
-    cos(pi n x / L) field (period 2L/n) of relative size `subharmonic_fraction`, decaying with depth.
+def mirror_symmetric(lattice_positions, mode, L):
+    """`mode` made mirror symmetric about the vertical line through its largest top-surface |u_y|:
+    (u + mirror image) / 2, with u_x odd and u_y even about that line; returns (mode, x of the line).
+
+    A critical mode of the periodic cell comes as a sin/cos pair; an arbitrary combination puts
+    the wrinkles at an arbitrary phase along the lattice, where the phase is neutral but for the
+    lattice's discreteness (Hessian eigenvalue ~1e-12) and Newton's step along it is unbounded.
+    A symmetric seed keeps the whole path symmetric: no force along the phase.
     """
+    X, Y = np.round(lattice_positions).astype(np.int64).T
+    top = Y == Y.max()
+    c = int(X[top][np.argmax(np.abs(mode[top, 1]))])
+    index = {(x, y): i for i, (x, y) in enumerate(zip(X % L, Y))}
+    image = np.array([index[((2 * c - x) % L, y)] for x, y in zip(X, Y)])
+    sym = 0.5 * (mode + mode[image] * [-1.0, 1.0])
+    return sym, float(c)
+
+
+def seed_imperfection(lattice_positions, mode, amplitude, L, n_waves, subharmonic_fraction,
+                      symmetric=False):
+    """Imperfection: `mode` (made mirror symmetric if `symmetric`, see mirror_symmetric) scaled so
+    its largest y displacement is `amplitude`, plus a vertical cos(pi n (x - x_c) / L) field
+    (period 2L/n; x_c the symmetry line, else 0) of relative size `subharmonic_fraction`, decaying
+    with depth."""
+    mode, x_c = mirror_symmetric(lattice_positions, mode, L) if symmetric else (mode, 0.0)
     u = mode / np.abs(mode[:, 1]).max() * amplitude
     if n_waves >= 2 and subharmonic_fraction > 0:
         x, y = lattice_positions[:, 0], lattice_positions[:, 1]
         depth = y.max() - y
         k = np.pi * n_waves / L
-        u = u.copy()
-        u[:, 1] += subharmonic_fraction * amplitude * np.cos(k * x) * np.exp(-k * depth)
+        u[:, 1] += subharmonic_fraction * amplitude * np.cos(k * (x - x_c)) * np.exp(-k * depth)
     return u
+
+
+class PathPredictor:
+    """Start guesses along the compression path of a `BilayerCompression`, from its equilibria.
+
+    An equilibrium x(e) is split into the flat state (`BilayerCompression.flat_state`: exact, and
+    cheap: Newton on a narrow column) and the wrinkle v = x - flat(e). Past the onset e_c the
+    wrinkle of a supercritical pitchfork grows as sqrt(e - e_c), so v is extrapolated linearly in
+    s = sqrt(e - e_c) from the last two equilibria (exact to leading order right after onset, where
+    a secant in e overshoots; far from onset both are smooth). Below onset the guess is the flat
+    state itself. The equilibria are what the minimiser finds from the guess: only the number of
+    force evaluations depends on it.
+    """
+
+    def __init__(self, cell: BilayerCompression, critical_strain):
+        self.cell, self.critical_strain = cell, float(critical_strain)
+        self.history = []  # (s, v) of the last two equilibria
+
+    def _s(self, strain):
+        """sqrt(e - e_c); 0 within 1e-3 e_c of the onset, where the equilibrium keeps whatever
+        amplitude it was seeded with (the mode is neutral) and is no base for extrapolation."""
+        excess = strain - self.critical_strain
+        return np.sqrt(excess) if excess > 1e-3 * self.critical_strain else 0.0
+
+    @property
+    def wrinkled(self):
+        """True once an equilibrium past the onset has been recorded."""
+        return bool(self.history) and self.history[-1][0] > 0
+
+    def record(self, strain, x):
+        v = x - self.cell.flat_state(strain)
+        length = self.cell.box_length(strain)
+        v[:, 0] -= length * np.round(v[:, 0] / length)  # minimum image: atoms wrapped by LAMMPS
+        self.history = (self.history + [(self._s(strain), v)])[-2:]
+
+    def predict(self, strain):
+        """Guess of the positions at `strain`: the flat state plus the extrapolated wrinkle (none
+        before an equilibrium past the onset is known)."""
+        flat = self.cell.flat_state(strain)
+        if not self.wrinkled:
+            return flat
+        (s1, v1) = self.history[-1]
+        s0, v0 = self.history[-2] if len(self.history) == 2 else (0.0, 0.0 * v1)
+        if s1 == s0:
+            return flat + v1
+        return flat + v1 + (v1 - v0) * (self._s(strain) - s1) / (s1 - s0)

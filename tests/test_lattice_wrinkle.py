@@ -26,3 +26,70 @@ def test_lattice_onset_is_near_the_classical_formula(small_wrinkle):
 
 def test_no_period_doubling_right_after_onset(small_wrinkle):
     assert small_wrinkle["result"]["period_doubling_strain"] is None
+
+
+# -- the Newton minimiser and the path predictor ---------------------------------------------------
+import numpy as np  # noqa: E402
+
+from fem_vs_lattice.surface import surface_amplitude  # noqa: E402
+from lattice.wrinkle import BilayerCompression, PathPredictor  # noqa: E402
+
+
+def _wrinkled_equilibrium(min_style):
+    """One wrinkle of the paper's bilayer, 20 rows deep, 10 % past its onset, minimised from the
+    flat state plus the critical mode at amplitude 0.3."""
+    with BilayerCompression(2.0, 40.0, 200.0, 4000.0, 2, 42, 20, force_tolerance=1e-7,
+                            min_style=min_style) as cell:
+        e_c, mode = cell.critical_strain()
+        e = 1.1 * e_c
+        start = cell.flat_state(e) + 0.3 * mode / np.abs(mode[:, 1]).max()
+        cell.compress_to(e, start)
+        energy = cell.session.energy()
+        return energy, surface_amplitude(cell.surface()[2]), cell.force_evaluations, cell.newton_stats
+
+
+def test_newton_reaches_the_cg_equilibrium_with_far_fewer_force_evaluations():
+    e_newton, a_newton, n_newton, stats = _wrinkled_equilibrium("newton")
+    e_cg, a_cg, n_cg, _ = _wrinkled_equilibrium("cg")
+    assert stats["fallbacks"] == 0
+    assert e_newton == pytest.approx(e_cg, rel=1e-9)
+    assert a_newton == pytest.approx(a_cg, rel=2e-3)  # near the top of the square-root growth
+    assert a_newton > 0.3
+    assert n_newton * 20 < n_cg
+
+
+class _FlatCell:
+    """Stand-in for BilayerCompression: flat state zero, a long box."""
+    def flat_state(self, strain):
+        return np.zeros((3, 2))
+
+    def box_length(self, strain=None):
+        return 1e6
+
+
+def test_predictor_is_exact_for_square_root_growth():
+    e_c = 0.02
+    phi = np.arange(6.0).reshape(3, 2)
+    predictor = PathPredictor(_FlatCell(), e_c)
+    assert np.all(predictor.predict(0.01) == 0)
+    for e in (0.021, 0.024):
+        predictor.record(e, np.sqrt(e - e_c) * phi)
+    assert predictor.wrinkled
+    assert np.allclose(predictor.predict(0.03), np.sqrt(0.03 - e_c) * phi, rtol=1e-12)
+
+
+def test_symmetric_seed_is_its_own_mirror_image():
+    from lattice.builders import Material, bilayer
+    from lattice.wrinkle import mirror_symmetric
+
+    lat = bilayer(12, 3, 2, Material(2.0, 40.0), Material(200.0, 4000.0), periodic_x=True)
+    X, Y = lat.positions.T
+    mode = np.column_stack([np.sin(2 * np.pi * (X - 0.3) / 12), np.cos(2 * np.pi * (X - 0.3) / 12)]) * Y[:, None]
+    sym, c = mirror_symmetric(lat.positions, mode, 12)
+    assert c == 0.0  # the top atom with the largest |u_y| of cos(2 pi (x - 0.3) / 12)
+    image = {(round(x) % 12, round(y)): i for i, (x, y) in enumerate(lat.positions)}
+    for i, (x, y) in enumerate(lat.positions):
+        j = image[((2 * round(c) - round(x)) % 12, round(y))]
+        assert sym[j, 0] == pytest.approx(-sym[i, 0], abs=1e-14)
+        assert sym[j, 1] == pytest.approx(sym[i, 1], abs=1e-14)
+    assert np.abs(sym[:, 1]).max() > 0.5 * np.abs(mode[:, 1]).max()

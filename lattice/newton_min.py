@@ -1,0 +1,195 @@
+"""Energy minimisation of a LAMMPS lattice by Newton's method with the lattice's own Hessian.
+
+LAMMPS evaluates the energy and forces (one `run 0` per trial state: one force evaluation, counted);
+the Hessian of the same energy is assembled in numpy (hessian.py, checked against LAMMPS by the
+tests) and factorised by SuperLU. Where LAMMPS's CG needs thousands of force evaluations per
+compression increment of a stiff-film bilayer (its convergence rate is set by the film/substrate
+stiffness contrast), Newton needs a handful.
+
+Negative curvature (the flat state past the wrinkling onset, a branch past period doubling; seen
+in the inertia of the factorisation) is handled by shifting the Hessian, K + mu I, with mu raised
+until the inertia shows it positive definite: along a negative mode the step then goes downhill.
+No atom moves more than `max_move` in one step, and a step is accepted only if the energy does
+not rise (backtracking). The result is a minimum: the
+largest force component at or below the tolerance with a Hessian that is positive definite up to
+round-off (see NEUTRAL).
+Anything else returns None and the caller falls back to LAMMPS's own minimiser.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .engine import LatticeError
+from .hessian import stiffness_matrix
+
+
+#: eigenvalues above -NEUTRAL x (mean |diagonal| of the Hessian) count as zero at a minimum
+NEUTRAL = 1e-10
+
+
+#: below this largest force component a state with negative curvature is treated as a saddle
+SADDLE_FORCE = 1e-3
+
+
+def _descend_along_lowest_mode(K, x, free, energy, evaluate, max_doublings=16):
+    """From a near-saddle x, move along the eigenvector of K's lowest eigenvalue (shift-invert
+    about a shift below the spectrum) towards the energy minimum along it: doubling from 1e-3
+    (largest atom move) while the energy falls. Returns (x, energy, forces) or None if the energy
+    does not fall either way."""
+    eye = sp.identity(K.shape[0], format="csc")
+    mu = 1e-3 * float(np.abs(K.diagonal()).mean())
+    while True:
+        lu, n_negative = _factor(K + mu * eye)
+        if n_negative == 0:
+            break
+        mu *= 4.0
+        if mu > 1e3 * float(np.abs(K.diagonal()).mean()):
+            return None
+    inverse = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+    _, vec = spla.eigsh(K, k=1, sigma=-mu, which="LM", OPinv=inverse)
+    phi = vec[:, 0] / np.abs(vec[:, 0]).max()
+
+    def at(t):
+        trial = x.copy()
+        trial.reshape(-1)[free] += t * phi
+        return trial, *evaluate(trial)
+
+    best = (x, energy, None)
+    for sign in (1.0, -1.0):
+        t = 1e-3 * sign
+        candidate = at(t)
+        if candidate[1] >= energy:
+            continue
+        for _ in range(max_doublings):
+            nxt = at(2 * t)
+            if nxt[1] >= candidate[1]:
+                break
+            t, candidate = 2 * t, nxt
+        if candidate[1] < best[1]:
+            best = candidate
+        break
+    if best[2] is None:
+        return None
+    return best
+
+
+@dataclass
+class NewtonStats:
+    converged: bool
+    iterations: int
+    force_evaluations: int
+    factorizations: int
+    max_force: float
+    negative_curvature_steps: int
+
+
+def _factor(K):
+    """SuperLU of the symmetric K with diagonal pivots (LDL^T-like) and its negative pivot count
+    (Sylvester's inertia); count None if SuperLU pivoted off the diagonal."""
+    lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                   options={"SymmetricMode": True})
+    if not np.array_equal(lu.perm_r, lu.perm_c):
+        return lu, None
+    return lu, int(np.count_nonzero(lu.U.diagonal() < 0))
+
+
+def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,
+                    max_backtracks=8, max_move=0.2):
+    """Minimise the energy of `session` (a LatticeSession holding `lattice`) over the dofs `free`
+    (indices into the (2n,) position vector; the others stay where they are) from its current
+    positions. Returns NewtonStats; not ``converged`` (the session then holds the last accepted
+    state) when no shift makes the Hessian positive definite, the backtracking finds no descent,
+    or the iterations run out."""
+    lmp = session.lmp
+    n = lattice.n_atoms
+    evaluations = factorizations = bends = 0
+
+    def evaluate(x):
+        nonlocal evaluations
+        evaluations += 1
+        try:
+            session.set_positions(x)
+        except LatticeError:  # an element inverted: no energy there
+            return np.inf, None
+        f = np.ctypeslib.as_array(lmp.gather_atoms("f", 1, 3)).reshape(n, 3)[:, :2]
+        return float(lmp.get_thermo("pe")), f.ravel()[free].copy()
+
+    def stats(converged, iteration, fmax):
+        return NewtonStats(converged, iteration, evaluations, factorizations, fmax, bends)
+
+    x = session.positions()
+    shift = None
+    energy, r = evaluate(x)
+    for iteration in range(max_iterations):
+        fmax = float(np.abs(r).max())
+        K = stiffness_matrix(lattice, x, box_length)[free][:, free].tocsc()
+        lu, n_negative = _factor(K)
+        factorizations += 1
+        if n_negative != 0:
+            # a negative eigenvalue within round-off of zero: the wrinkles' phase along the
+            # periodic cell, neutral but for the lattice's discreteness (seen: -3e-12 with a
+            # mean diagonal of 350); a real soft mode is orders of magnitude stiffer
+            if _factor(K + NEUTRAL * float(np.abs(K.diagonal()).mean())
+                       * sp.identity(K.shape[0], format="csc"))[1] == 0:
+                n_negative = 0
+            factorizations += 1
+        if fmax <= force_tolerance and n_negative == 0:
+            return stats(True, iteration, fmax)
+        mu = 0.0
+        if n_negative and fmax < SADDLE_FORCE:
+            # near an unstable equilibrium (the wrinkles past period doubling, seen 8 -> 4 waves):
+            # shifted steps are tiny there; leave it along the most negative mode instead
+            moved = _descend_along_lowest_mode(K, x, free, energy, evaluate)
+            if moved is None:
+                return stats(False, iteration, fmax)
+            bends += 1
+            x, energy, r = moved
+            continue
+        if n_negative:
+            # shift K by mu I until it is positive definite (inertia): a Levenberg-Marquardt step,
+            # which goes downhill along the negative modes (their component is r.phi / (lam + mu))
+            bends += 1
+            mu = 1e-3 * float(np.abs(K.diagonal()).mean()) if shift is None else shift
+            eye = sp.identity(K.shape[0], format="csc")
+            while True:
+                lu, n_negative = _factor(K + mu * eye)
+                factorizations += 1
+                if n_negative == 0:
+                    break
+                mu *= 4.0
+                if mu > 1e3 * float(np.abs(K.diagonal()).mean()):
+                    return stats(False, iteration, fmax)
+            shift = 0.25 * mu  # the next shift starts a little below this one
+        step = lu.solve(r)
+        if np.abs(step).max() < 1e-12:  # a saddle with no force off it: Newton stays there
+            return stats(False, iteration, fmax)
+        # a nearly singular direction (the wrinkles' phase along a periodic cell, neutral but for
+        # the lattice's discreteness) makes the step huge along it. Damp it with a shift that
+        # leaves the stiffer modes' Newton steps nearly as they are, until no atom moves more
+        # than max_move (scaling the whole step down instead stalls Newton near convergence)
+        damping = 1e-9 * float(np.abs(K.diagonal()).mean())
+        while np.abs(step).max() > max_move and damping < 1e-5 * float(np.abs(K.diagonal()).mean()):
+            lu, n_shifted = _factor(K + (mu + damping) * sp.identity(K.shape[0], format="csc"))
+            factorizations += 1
+            if n_shifted == 0:
+                step = lu.solve(r)
+            damping *= 100.0
+        alpha = min(1.0, max_move / float(np.abs(step).max()))
+        for _ in range(max_backtracks):
+            trial = x.copy()
+            trial.reshape(-1)[free] += alpha * step
+            e_trial, r_trial = evaluate(trial)
+            # round-off of the total energy: accept a rise below it when the force falls
+            if e_trial <= energy + 1e-12 * abs(energy) and (
+                    e_trial < energy or np.abs(r_trial).max() < fmax):
+                break
+            alpha *= 0.25
+        else:
+            session.set_positions(x)
+            return stats(False, iteration, fmax)
+        x, energy, r = trial, e_trial, r_trial
+    return stats(False, max_iterations, float(np.abs(r).max()))
