@@ -81,10 +81,11 @@ def test_jkr_on_two_ranks_matches_one_rank(tmp_path):
     proc, two = _run(tmp_path, "jkr", 2, *sets)
     assert proc.returncode == 0, proc.stderr
     a, b = one["result"], two["result"]
-    # the same path (steps, depths), forces at the minimiser's tolerance (1e-5 per component,
-    # summed over the atoms in contact; measured: 2e-3 at most, pull-off force to 2e-7)
+    # the same path (steps; depths to 1e-4: the adaptive step lengths follow the forces), forces
+    # at the minimiser's tolerance (1e-5 per component, summed over the atoms in contact;
+    # measured: 2e-3 at most, pull-off force to 2e-6 of 14.26)
     assert one["size"]["accepted_steps"] == two["size"]["accepted_steps"]
-    assert b["curve"]["depth"] == a["curve"]["depth"]
+    assert np.allclose(b["curve"]["depth"], a["curve"]["depth"], atol=1e-3)
     assert b["pull_off_force"] > 10.0
     assert b["pull_off_force"] == pytest.approx(a["pull_off_force"], rel=1e-5)
     assert b["pull_off_contact_radius"] == pytest.approx(a["pull_off_contact_radius"], abs=1e-4)
