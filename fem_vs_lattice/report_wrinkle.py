@@ -13,7 +13,7 @@ QUICK = {"L": 84, "H": 30, "lattice_H": 30, "strain_max": 0.06, "strain_step": 0
 FULL = {
     "fem": "fem-vs-lattice run wrinkle --solver fem --json reports/data/wrinkle-fem.json",
     "lattice": "fem-vs-lattice run wrinkle --solver lattice --set lattice_H=30 --set strain_step=0.01 "
-               "--set min_style=newton --json reports/data/wrinkle-lattice.json",
+               "--set strain_max=0.225 --set min_style=newton --json reports/data/wrinkle-lattice.json",
 }
 #: the published protocol: about 30,000 MD steps (plus a minimisation) per 0.001 of strain
 PUBLISHED_EVALUATIONS_PER_MILLISTRAIN = 30000
@@ -146,7 +146,13 @@ def _evaluations_text(lat):
                  f"sparse factorisations) on LAMMPS's energy and forces, falling back to LAMMPS's CG "
                  f"{newton['fallbacks']} times in {newton['calls']} minimisations; predictor: flat state "
                  "plus the wrinkle extrapolated in sqrt(strain - onset).")
-    return text + f" Onset (Hessian inertia): {s['force_evaluations_onset']} Newton iterations on a flat column.\n"
+    text += f" Onset (Hessian inertia): {s['force_evaluations_onset']} Newton iterations on a flat column."
+    if strain_max < 0.25:
+        text += (" The lattice path stops short of 25 %: with strain_max=0.25 the increment to "
+                 "0.234 failed (Newton found no minimum, CG stalled at max force 1.4e-3 after "
+                 "20,000 iterations, and FIRE inverted an element near the surface): the snap to "
+                 "the period-doubled branch is not followed yet.")
+    return text + "\n"
 
 
 def _rel2(a, b):

@@ -29,10 +29,10 @@ SNAPSHOT_STRAINS = (0.05, 0.1, 0.15, 0.2, 0.25)
 
 def _snapshots(strains, profiles):
     """Surface profiles (reference x, current x, current y; 4 decimals) at the path strains
-    nearest to SNAPSHOT_STRAINS within the path's range."""
+    nearest to SNAPSHOT_STRAINS within the path's range, and at its last strain."""
     strains = np.asarray(strains)
     picks = sorted({int(np.argmin(np.abs(strains - e))) for e in SNAPSHOT_STRAINS
-                    if e <= strains[-1] + 0.5 * (strains[-1] - strains[-2])})
+                    if e <= strains[-1] + 0.5 * (strains[-1] - strains[-2])} | {len(strains) - 1})
     r = lambda a: np.round(np.asarray(a, float), 4).tolist()
     return {"strain": [float(strains[i]) for i in picks],
             "x_reference": r(profiles[0][0]),

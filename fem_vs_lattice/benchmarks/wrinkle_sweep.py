@@ -119,10 +119,17 @@ def case(ratio, h):
             "wall_time_s": time.perf_counter() - tic}
 
 
-def main():
+def main(argv=None):
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--ratios", type=float, nargs="+", default=RATIOS, help="Gf/Gs values")
+    args = ap.parse_args(argv)
+    ratios = [int(r) if float(r).is_integer() else r for r in args.ratios]
+    command = COMMAND + ("" if tuple(ratios) == RATIOS else " --ratios " + " ".join(map(str, ratios)))
     out = ROOT / "reports" / "data" / "wrinkle-sweep.json"
     cases = []
-    for ratio in RATIOS:
+    for ratio in ratios:
         for h in THICKNESSES:
             print(f"Gf/Gs={ratio} h={h}", flush=True)
             cases.append(case(ratio, h))
@@ -130,7 +137,7 @@ def main():
             print(f"  eq3 {c['eq3']['critical_strain']:.6g}  fem {c['fem']['critical_strain']:.6g}  "
                   f"lattice {c['lattice']['critical_strain']:.6g}  fem same geometry "
                   f"{c['fem_same_geometry']['critical_strain']:.6g}  ({c['wall_time_s']:.0f} s)", flush=True)
-            write_json(out, {"command": COMMAND, "cases": cases,
+            write_json(out, {"command": command, "cases": cases,
                              "note": "wall times measured with other jobs sharing the two cores"})
 
 
