@@ -70,6 +70,13 @@ def _section(records, where, commands, extra):
             + (f"; FEM row on the lattice's geometry: `{depth['command']}`" if same else "") + "\n\n"
             + table(["solver", "depth H", "onset strain", "vs Eq. 3", "onset from amplitude",
                      "wavelength", "vs Eq. 3", "waves in cell", "period doubling", "wall (s)"], rows))
+    if lat and lat["result"]["period_doubling_strain"] is None:
+        c = lat["result"]["amplitude_curve"]
+        text += (f"\nThe lattice shows no period doubling up to its last strain {c['strain'][-1]:.3f} "
+                 f"(half-frequency ratio {c['period_doubling_ratio'][-1]:.2g} there, threshold 0.1), "
+                 "where the FEM on the paper's depth doubles its period. Not yet separated: the "
+                 "lattice's depth (30, against a period of 2 x 42 for the period-doubled mode) and "
+                 "its imperfection (period-2L/n part 1 % of the seeded mode, the FEM's 5 %).\n")
     if same and lat:
         e_l, e_f = lat["result"]["critical_strain"], same["paper_cell"]["critical_strain"]
         text += (f"\nLattice onset against the FEM on the same geometry (L = 337, H = 30, 8 waves): "
@@ -118,8 +125,10 @@ def _snapshot_figure(fem, lat, where):
         for i, target in enumerate(SNAPSHOTS):
             k = int(np.argmin(np.abs(np.asarray(sp["strain"]) - target)))
             x, y = np.asarray(sp["x"][k]), np.asarray(sp["y"][k])
+            x = np.mod(x, rec["params"]["L"] * (1 - sp["strain"][k]))  # periodic images into the cell
+            order = np.argsort(x)
             ax = axes[i, j]
-            ax.plot(x, y - y.mean(), "-", lw=1)
+            ax.plot(x[order], y[order] - y.mean(), "-", lw=1)
             state = "" if pd is None else (" (after period doubling)" if sp["strain"][k] >= pd
                                            else " (before period doubling)")
             ax.set_title(f"{name}, strain {sp['strain'][k]:.3f}{state}", fontsize=9)
