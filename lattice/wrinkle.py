@@ -1,8 +1,11 @@
 """Compression of a periodic film-substrate bilayer in LAMMPS: onset and growth of wrinkles.
 
 Protocol (instead of the published hot-MD + FIRE + long MD at every 0.001 of strain):
-  * the periodic box is shrunk in x with an affine remap, then CG minimises the energy to a
-    tolerance on the largest force component; bottom row held in y; no pair style, no indenter;
+  * the periodic box is shrunk in x, then the energy is minimised to a tolerance on the largest
+    force component: by LAMMPS's CG from an affine remap, or (min_style "newton") by Newton with
+    the lattice's own Hessian on LAMMPS's energy and forces (newton_min.py) from a PathPredictor
+    guess, with CG (then FIRE) where Newton finds no minimum; bottom row held in y; no pair
+    style, no indenter;
   * the instability is seeded deliberately: the lattice's own critical mode (lowest eigenvector
     of its Hessian at onset) with a small amplitude, plus a much smaller period-2L/n component so
     that period doubling is not suppressed by symmetry;
