@@ -33,10 +33,11 @@ FULL = (
           max_depth=3.5),
     _full("FEM, paper domain", "jkr-fem-R400", "fem", R=400),
     _full("FEM, reduced domain", "jkr-fem-R400-200x100", "fem", R=400, L=200, H=100, max_depth=3.5),
-    _full("lattice, reduced domain", "jkr-lattice-R400-200x100", "lattice", R=400, L=200, H=100,
-          max_depth=3.5),
     _full("FEM, paper domain, lam = 1000 G", "jkr-fem-R200-lam2000", "fem", lam=2000),
 )
+#: wanted, not run yet (the section says so, with the command)
+MISSING = (_full("lattice, reduced domain", "jkr-lattice-R400-200x100", "lattice", R=400, L=200,
+                 H=100, max_depth=3.5),)
 #: the R = 200 runs drawn as curves (paper Fig. 3c-d)
 CURVES = ("jkr-fem", "jkr-fem-same-domain", "jkr-lattice")
 DISCRETENESS = "python -m fem_vs_lattice.benchmarks.jkr_discreteness"
@@ -141,13 +142,19 @@ def _sweep(loaded, where):
         ax.legend(fontsize=7)
     save(fig, where, "jkr-radius.png")
     commands = "; ".join(f"`{cmd}`" for _, _, cmd, rec in loaded if _default_material(rec))
+    shallow = "".join(f"; the R = {rec['params']['R']:g} lattice run to {rec['params']['max_depth']:g} "
+                      f"took {rec['wall_time_s'] / 60:.0f} min" for _, _, _, rec in loaded
+                      if rec["solver"] == "lattice" and rec["params"]["max_depth"] < 9)
+    missing = [cmd for _, name, cmd in MISSING if not load_record(name)]
+    missing = ("Not run (it would not have finished in the time left): "
+               + "; ".join(f"`{c}`" for c in missing) + ". ") if missing else ""
     return ("\n### Pull-off against the indenter radius (paper Fig. 3e)\n\n"
             "Reduced domain: 200 x 100 for every R. For R = 90 and 400 both solvers on it indent to "
-            "max_depth = 3.5 instead of 9 (about 1 past pull-in, where the contact is already "
+            "max_depth = 3.5 instead of 9 (pull-in is near 2.2-2.4 and the contact is then already "
             "wider than at pull-off): the lattice's cost is in the contact steps (the contact edge "
             "snaps site by site, each snap found by cutting the step to its minimum), and the "
             "first R = 90 lattice run (to depth 9) had only reached depth 4.57 (pull-in at 2.39) "
-            "after 27 min on this loaded machine and was stopped. `gamma fit`: Eq. 4 fitted to all contact points; `approach` / "
+            "after 27 min on this loaded machine and was stopped" + shallow + ". " + missing + "`gamma fit`: Eq. 4 fitted to all contact points; `approach` / "
             "`retraction`: fitted to each branch alone (`scene_jkr.branch_gamma_fits`; equal for "
             "a reversible interface). Commands: " + commands + "\n\n"
             + table(["R", "run", "domain", "pull-off force", "vs Eq. 5", "a at pull-off", "vs Eq. 6",
