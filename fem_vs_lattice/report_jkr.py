@@ -227,6 +227,7 @@ def _effects(loaded):
                          _ratio(lattice, reduced, "pull_off_contact_radius"),
                          f"gamma fit approach / retraction: lattice {fmt(fl['approach'])} / "
                          f"{fmt(fl['retraction'])}, FEM {fmt(ff['approach'])} / {fmt(ff['retraction'])}"))
+    rows += _discreteness_effects(loaded)
     return ("\n### What the residual differences are made of\n\n"
             "Each row isolates one effect by comparing two runs that differ in it only "
             "(runs and commands in the tables above). Finite range: the FEM on the paper's domain "
@@ -328,6 +329,45 @@ def _pinning(loaded, where):
                      "FEM pull-off + retraction offset + half a tooth"],
                     rows)
             + "\n![approach and retraction in contact, R = 200](jkr-pinning.png)\n")
+
+
+def _discreteness_effects(loaded):
+    """Rows (d1...) of the effects table: the causes of (d), each from its own measurement."""
+    rows = []
+    path = os.path.join(REPORTS, "data", "jkr-discreteness.json")
+    cases = read_json(path)["cases"] if os.path.exists(path) else {}
+    small = "R = 50, 100 x 50"
+    for name, ref, what in (("fem-registry-0", "fem", "FEM with the in-register law (the lattice's "
+                                                       "registry) vs the registry-averaged law"),
+                            ("fem-registry-0.5", "fem", "FEM with the law above the hollows vs averaged"),
+                            ("lattice-registry-0.5", "lattice", "lattice, indenter shifted by half a "
+                                                                "spacing vs the published registry"),
+                            ("lattice-ftol-1e-6", "lattice", "lattice, minimiser tolerance 1e-6 vs 1e-5"),
+                            ("lattice-fine-steps", "lattice", "lattice, depth-step tolerances / 4")):
+        if name in cases and ref in cases:
+            c, r = cases[name], cases[ref]
+            rows.append(("(d) " + name, small, what, rel(c["pull_off_force"], r["pull_off_force"]),
+                         rel(c["pull_off_contact_radius"], r["pull_off_contact_radius"]), ""))
+    for R in sorted({rec["params"]["R"] for _, _, _, rec in loaded}):
+        lattice, fem = _by(loaded, R, "lattice, reduced domain"), _by(loaded, R, "FEM, reduced domain")
+        if lattice and fem and sawtooth(lattice["result"]) and "retraction" in branch_offsets(lattice["result"], fem["result"]):
+            t = sawtooth(lattice["result"])
+            off = branch_offsets(lattice["result"], fem["result"])
+            Pf = fem["result"]["pull_off_force"]
+            rows.append(("(d) contact-edge pinning", f"{R:g}", "lattice retraction branch vs FEM "
+                         "(mean offset at the same depth) + half a tooth, over the FEM pull-off",
+                         f"{(-off['retraction'][0] + t['force_rise'] / 2) / Pf:+.1%}", "-",
+                         f"approach branch offset {-off['approach'][0] / Pf:+.1%}: there the lattice follows the FEM"
+                         if "approach" in off else ""))
+    path = os.path.join(REPORTS, "data", "jkr-surface-stiffness.json")
+    if os.path.exists(path):
+        by = {r["wavelength"]: r["ratio"] for r in read_json(path)["rows"]}
+        if 4 in by and 16 in by:
+            rows.append(("(d) surface compliance", "-", "lattice surface row vs continuum, normal "
+                         "load of wavelength 4 / 16", f"softer by {by[4] - 1:.0%} / {by[16] - 1:.1%}",
+                         "-", "not a pull-off number; the lattice is softer, not stiffer, at "
+                         "wavelengths of a few spacings"))
+    return rows
 
 
 def _equilibrium_gap(rec):
