@@ -230,12 +230,18 @@ def _effects(loaded):
     rows += _discreteness_effects(loaded)
     return ("\n### What the residual differences are made of\n\n"
             "Each row isolates one effect by comparing two runs that differ in it only "
-            "(runs and commands in the tables above). Finite range: the FEM on the paper's domain "
+            "(runs and commands in the tables above and below). Finite range: the FEM on the paper's domain "
             "has the real, finite-range law but is compressible (lam = 20 G), so its departure "
             "from Eqs. 5-6 (incompressible, zero range) is finite range plus row (a); the Tabor "
             "parameter (`references.tabor_parameter`) is about 1-2 here, far from the JKR limit "
             "(mu > ~5), i.e. the interaction range is comparable to the elastic neck at the "
-            "contact edge.\n\n"
+            "contact edge; yet the FEM's pull-off force on the paper's domain stays within about 1 % of "
+            "Eq. 5 at every R (the "
+            "contact half-width, taken at the flat force minimum, is much less well defined). "
+            "Lattice discreteness (rows (d)): the registry, the minimiser tolerance and the step "
+            "size are measured on the small case; the contact-edge pinning rows rebuild the "
+            "lattice's excess over the FEM from its retraction branch alone (see the pinning "
+            "section below). a at pull-off: the half-width at the most tensile state.\n\n"
             + table(["effect", "R", "comparison", "pull-off force", "a at pull-off", "note"], rows))
 
 
