@@ -28,6 +28,10 @@ PAPER_PULLOFF = {
 }
 
 
+def _is_record(data):
+    return isinstance(data, dict) and {"scene", "solver", "params", "result"} <= data.keys()
+
+
 def committed_records(data_dir=None):
     """Every run record in the data folder, with the file it came from: (file stem, record)."""
     out = []
@@ -36,12 +40,12 @@ def committed_records(data_dir=None):
         data = read_json(path)
         if not isinstance(data, dict):
             continue
-        if "scene" in data:
+        if _is_record(data):
             out.append((stem, data))
-        elif "points" in data:
-            out.extend((f"{stem}[{i}]", r) for i, r in enumerate(data["points"]) if "scene" in r)
+        elif isinstance(data.get("points"), list):
+            out.extend((f"{stem}[{i}]", r) for i, r in enumerate(data["points"]) if _is_record(r))
         else:
-            out.extend((f"{stem}:{k}", r) for k, r in data.items() if isinstance(r, dict) and "scene" in r)
+            out.extend((f"{stem}:{k}", r) for k, r in data.items() if _is_record(r))
     return out
 
 
@@ -114,21 +118,27 @@ def _jkr_rows(records):
 
 
 def _pulloff_rows(records):
-    """Normalized pull-off (wrinkled / flat) of every committed pull-off run."""
-    rows = []
+    """Pull-off force and normalized pull-off (wrinkled / flat) per pull-off scene, lattice and
+    FEM side by side where both ran it."""
+    groups = {}
     for stem, rec in records:
-        if rec["scene"] != "pulloff":
-            continue
-        p, r = rec["params"], rec["result"]
-        if rec["solver"] == "lattice":
-            cells = (fmt(r["normalized_pull_off"]), "-")
-        else:
-            cells = ("-", fmt(r["normalized_pull_off"]))
-        paper_value = PAPER_PULLOFF.get(("strain", float(p["strain"]))) if float(p["eps"]) == 0.1 else \
-            PAPER_PULLOFF.get(("eps", float(p["eps"]))) if float(p["strain"]) == 0.1 else None
-        rows.append((f"pull-off, normalized: strain {p['strain']:g}, eps {p['eps']:g}, h {p['h']:g}, "
-                     f"R {p['R']:g}, {_domain(rec)}", *cells, "-", paper_value or "-", "-", "-", "-",
-                     stem))
+        if rec["scene"] == "pulloff":
+            p = rec["params"]
+            key = tuple(float(p[k]) for k in ("strain", "eps", "h", "R", "Gf", "Gs")) + (_domain(rec),)
+            groups.setdefault(key, {}).setdefault(rec["solver"], (stem, rec))
+    rows = []
+    for (strain, eps, h, R, Gf, Gs, domain), by_solver in sorted(groups.items()):
+        lat, fem = by_solver.get("lattice"), by_solver.get("fem")
+        files = ", ".join(s for s, _ in filter(None, (lat, fem)))
+        paper = (PAPER_PULLOFF.get(("strain", strain)) if eps == 0.1 else None) or \
+            (PAPER_PULLOFF.get(("eps", eps)) if strain == 0.1 else None)
+        label = f"pull-off: strain {strain:g}, eps {eps:g}, h {h:g}, Gf/Gs {Gf / Gs:g}, R {R:g}, {domain}"
+        for what, key, paper_value in (("pull-off force", "pull_off_force", None),
+                                       ("normalized pull-off", "normalized_pull_off", paper)):
+            lv = lat[1]["result"][key] if lat else None
+            fv = fem[1]["result"][key] if fem else None
+            rows.append((f"{label}: {what}", fmt(lv), fmt(fv), "-", paper_value or "-", rel(lv, fv),
+                         "-", "-", files))
     return rows
 
 

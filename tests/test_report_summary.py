@@ -17,7 +17,7 @@ def test_records_of_every_file_kind_are_found(tmp_path):
     (tmp_path / "pair.json").write_text(json.dumps({"fem": _jkr("fem", 50.0, 100, 50, 1.0),
                                                     "lattice": _jkr("lattice", 50.0, 100, 50, 1.1)}))
     (tmp_path / "sweep.json").write_text(json.dumps({"points": [_jkr("fem", 400.0, 200, 100, 3.0)]}))
-    (tmp_path / "other.json").write_text(json.dumps({"rows": [1, 2]}))
+    (tmp_path / "other.json").write_text(json.dumps({"rows": [1, 2], "case": {"scene": "jkr"}}))
     stems = [s for s, _ in committed_records(tmp_path)]
     assert stems == ["one", "pair:fem", "pair:lattice", "sweep[0]"]
 
