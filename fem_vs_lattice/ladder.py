@@ -12,7 +12,8 @@ Scenes (small, so the whole ladder is a few tens of CPU-minutes):
 Knobs: what each scene exposes goes through `cache.cached_run` with scene overrides (lattice
 ftol, domain L x H); the others (FEM mesh size near the surface / contact, formulation, depth-
 step tolerance; lattice depth steps; wrinkle cell and bisection tolerance) call the solver
-libraries directly, cached here by the same key scheme. The lattice wrinkle onset is the root
+libraries directly, cached here by the same key scheme. A finished rung is reused whatever code
+version made it (see `_finished`): the ladder's records span the edits made meanwhile. The lattice wrinkle onset is the root
 of the flat state's Hessian inertia (Newton on a column, no minimiser): its knobs are the cell
 (L, H) and the bisection tolerance; ftol and strain steps do not enter it.
 
@@ -22,13 +23,15 @@ on a 2-core machine shared with other jobs: inflated, and noisy.
 """
 from __future__ import annotations
 
+import glob
 import os
 import sys
 import time
 
 import numpy as np
 
-from .cache import cached_run, run_key, runs_folder
+from .cache import cached_run, code_version, run_key, runs_folder
+from .registry import get_scene
 from .references import jkr_pull_off_force, wrinkle_onset_strain, wrinkle_wavelength
 from .report_tools import REPORTS
 from .results import read_json, write_json
@@ -77,13 +80,14 @@ JKR_RUNGS = (
     ("fem", "library", dict(contact_size=0.5, growth=1.25, formulation="displacement")),
     ("fem", "library", dict(contact_size=0.25, growth=1.2, max_force_change=0.5, reference=True)),
     ("fem", "library", dict(L=200, H=100, contact_size=0.5, growth=1.25, reference=True)),
+    ("fem", "library", dict(L=140, H=70, contact_size=0.5, growth=1.25, reference=True)),
     ("lattice", "scene", dict(ftol=1e-3)),
     ("lattice", "scene", dict(ftol=1e-4)),
     ("lattice", "scene", dict(ftol=1e-5)),
     ("lattice", "scene", dict(ftol=1e-6)),
     ("lattice", "library", dict(ftol=1e-5, step_initial=0.5, step_max=1.0, max_force_deviation=0.5)),
     ("lattice", "library", dict(ftol=1e-5, fine_max=0.02)),
-    ("lattice", "scene", dict(L=200, H=100, ftol=1e-5)),
+    ("lattice", "scene", dict(L=140, H=70, ftol=1e-5)),
 )
 
 RUNGS = {"wrinkle": WRINKLE_RUNGS, "jkr": JKR_RUNGS}
@@ -156,23 +160,42 @@ def _jkr_overrides(knobs):
     return {**base, **knobs}
 
 
+def _finished(prefix, same):
+    """The newest record in the runs folder named `prefix`-* for which `same(record)` holds.
+
+    A finished rung is reused whatever code version made it (each record names its version):
+    the other engineers' edits of fem/ and lattice/ would otherwise restart the whole ladder
+    on every resume."""
+    best = None
+    for path in glob.glob(os.path.join(runs_folder(), f"{prefix}-*.json")):
+        try:
+            rec = read_json(path)
+        except (OSError, ValueError):
+            continue
+        if same(rec) and (best is None or os.path.getmtime(path) > best[0]):
+            best = (os.path.getmtime(path), rec)
+    return None if best is None else best[1]
+
+
 def run_rung(scene, solver, route, knobs):
-    """(result, size, wall_time_s) of one rung, from the cache when it has been run before."""
+    """(result, size, wall_time_s) of one rung, from a finished record when there is one."""
     knobs = {k: v for k, v in knobs.items() if k != "reference"}
     if route == "scene":
-        rec = cached_run(scene, solver, _jkr_overrides(knobs))
+        params = get_scene(scene).resolve(solver, _jkr_overrides(knobs))
+        rec = (_finished(f"{scene}-{solver}", lambda r: r.get("params") == params and "result" in r)
+               or cached_run(scene, solver, params))
         return rec["result"], rec["size"], rec["wall_time_s"]
     fixed = WRINKLE if scene == "wrinkle" else JKR
-    path = os.path.join(runs_folder(), f"ladder-{scene}-{solver}-"
-                        f"{run_key('ladder-' + scene, solver, {**fixed, **knobs})}.json")
-    if os.path.exists(path):
-        rec = read_json(path)
-    else:
+    rec = _finished(f"ladder-{scene}-{solver}",
+                    lambda r: r.get("knobs") == knobs and r.get("fixed") == fixed and "result" in r)
+    if rec is None:
         tic = time.perf_counter()
         result, size = LIBRARY[(scene, solver)](knobs)
         rec = {"scene": scene, "solver": solver, "knobs": knobs, "fixed": fixed, "result": result,
-               "size": size, "wall_time_s": time.perf_counter() - tic}
-        write_json(path, rec)
+               "size": size, "wall_time_s": time.perf_counter() - tic,
+               "code_version": code_version(solver)}
+        write_json(os.path.join(runs_folder(), f"ladder-{scene}-{solver}-"
+                                f"{run_key('ladder-' + scene, solver, {**fixed, **knobs})}.json"), rec)
     return rec["result"], rec["size"], rec["wall_time_s"]
 
 

@@ -91,21 +91,22 @@ def _scene_jkr_full_domain_fem(overrides):
                  "wall_time_s": rec["wall_time_s"]}, ""
 
 
-def _jkr_big_step(solver, step):
-    """Fixed depth steps of `step` (10x the solvers' default first step of 0.25), JKR_SMALL."""
+def _jkr_big_step(solver, step, max_depth=5.5):
+    """Fixed depth steps of `step` (10x the solvers' default first step of 0.25) on JKR_SMALL,
+    travelling to `max_depth` (the steps 0, 2.5, 5 reach contact; the baseline's 3 would not)."""
     from .adhesion import lattice_adhesion_law
 
     law = lattice_adhesion_law(0.5, 1.5, 6.0)
     p = JKR_SMALL
     if solver == "fem":
         from fem.indent import DepthSteps, indent
-        out = indent(2.0, 40.0, p["R"], law, p["L"], p["H"], max_depth=p["max_depth"],
+        out = indent(2.0, 40.0, p["R"], law, p["L"], p["H"], max_depth=max_depth,
                      steps=DepthSteps(initial=step, min=step, max=step, adaptive=False),
                      keep_surfaces=False)
         counts = {"newton_iterations": out["newton_iterations_total"]}
     else:
         from lattice.indent import DepthSteps, indent
-        out = indent(2.0, 40.0, p["R"], 0.5, 1.5, 6.0, p["L"], p["H"], max_depth=p["max_depth"],
+        out = indent(2.0, 40.0, p["R"], 0.5, 1.5, 6.0, p["L"], p["H"], max_depth=max_depth,
                      steps=DepthSteps(initial=step, min=step, max=step, adaptive=False),
                      force_tolerance=1e-5, keep_surfaces=False)
         counts = {"force_evaluations": out["force_evaluations_total"]}
@@ -145,8 +146,11 @@ def _compress_30_lattice(L=84, H=30, ftol=1e-5, step=0.01):
         overlap = None
         for e in strains:
             cell.compress_to(float(e))
-            _, x, y = cell.surface()
-            if overlap is None and surface_self_intersects(x, y, cell.box_length()):
+            x_ref, x, y = cell.surface()
+            # positions come wrapped into the periodic box: unwrap against the affine state
+            box = cell.box_length()
+            x = x - box * np.round((x - x_ref * (1.0 - e)) / box)
+            if overlap is None and surface_self_intersects(x, y, box):
                 overlap = float(e)
             print(f"stability: lattice 30 % path, strain {e:.3f}, amplitude {surface_amplitude(y):.3f}",
                   flush=True)
@@ -224,7 +228,8 @@ CASES = (
     ("jkr R=20", "jkr R=20 (eps = 0.5) on 46 x 24, travel 3: the baseline of the JKR rows; "
                  "contact of a few lattice spacings",
      {s: (lambda s=s: _scene_jkr(s, {})) for s in ("fem", "lattice")}),
-    ("jkr depth step 10x", "jkr R=20 on 46 x 24, fixed depth steps of 2.5 (10x the default first step)",
+    ("jkr depth step 10x", "jkr R=20 on 46 x 24, travel 5.5, fixed depth steps of 2.5 (10x the "
+                           "default first step)",
      {s: (lambda s=s: _jkr_big_step(s, 2.5)) for s in ("fem", "lattice")}),
     ("element inversion", "lattice: 4 x 4 block, one atom moved 3 down; FEM: 10 x 10 block, top "
                           "prescribed 20 down in one step",
@@ -242,8 +247,9 @@ def _finite(d):
     return all(v is None or (isinstance(v, (int, float)) and math.isfinite(v)) for v in d.values())
 
 
-class CaseTimeLimit(Exception):
-    """A case still running when its time limit expired."""
+class CaseTimeLimit(BaseException):
+    """A case still running when its time limit expired. Not an Exception: the solvers'
+    handlers (e.g. the LAMMPS session's, which wraps any Exception) must not catch it."""
 
 
 def _expired(signum, frame):
