@@ -5,13 +5,13 @@ from __future__ import annotations
 from .report_tools import fmt, load_record, plt, rel, run_command, run_quick, save, table
 
 #: small scene of the quick report: two wrinkles of the paper's h = 2 bilayer, a small cylinder
-QUICK = {"h": 2, "L": 84, "H": 16, "R": 30, "eps": 0.5, "strain": 0.08, "max_depth": 6.5}
-#: the cross-check scene both solvers run (reduced so that the lattice fits this machine: nine
-#: wrinkles, the start 2.5 above the crest, inside the pull-in range, skips the slow approach)
-CROSSCHECK = {"h": 2, "L": 379, "H": 20, "R": 1000, "eps": 0.5, "strain": 0.1, "initial_gap": 2.5,
-              "max_depth": 5}
+QUICK = {"h": 2, "L": 84, "H": 16, "R": 30, "eps": 0.5, "strain": 0.08, "max_depth": 4.5}
+#: the cross-check scene both solvers run, reduced so that the lattice fits this machine: two
+#: wrinkles of the paper's h = 2 bilayer, one under a small cylinder. (The target of four wrinkles
+#: under the contact, e.g. L = 378, R = 1000, was out of reach of the lattice's CG in the time.)
+CROSSCHECK = {"h": 2, "L": 84, "H": 20, "R": 30, "eps": 0.5, "strain": 0.08, "max_depth": 4.5}
 #: the lattice's own step settings of the cross-check run
-CROSSCHECK_LATTICE = {"min_step": 0.02, "force_deviation": 0.3}
+CROSSCHECK_LATTICE = {}
 #: committed FEM runs at the paper's size (label, data file)
 PAPER_POINTS = (("FEM, Sec. 5.2 (h = 4, eps = 0.1, strain 0.1)", "pulloff-fem-sec52"),
                 ("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"))
@@ -23,8 +23,14 @@ SWEEPS = (("pulloff-strain-sweep-fem", "strain",
 
 
 def section(quick, where):
+    failures = {}
     if quick:
-        records = {s: run_quick("pulloff", s, QUICK) for s in ("lattice", "fem")}
+        records = {}
+        for s in ("lattice", "fem"):
+            try:
+                records[s] = run_quick("pulloff", s, QUICK)
+            except Exception as exc:   # a solver that stops is reported with its message
+                failures[s] = f"{type(exc).__name__}: {exc}"
         commands = [run_command("pulloff", QUICK)]
         paper, sweeps = {}, {}
     else:
@@ -35,7 +41,8 @@ def section(quick, where):
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
         sweeps = {name: (key, reading, rec["points"]) for name, key, reading in SWEEPS
                   if (rec := load_record(name))}
-    return _section(records, paper, sweeps, where, commands)
+    return _section(records, paper, sweeps, where, commands) + "".join(
+        f"\n**{s} run failed** ({run_command('pulloff', QUICK, s)}): {m}\n" for s, m in failures.items())
 
 
 def _size(rec):

@@ -267,8 +267,16 @@ class PulloffSession(Closing):
 
     def relax(self):
         """CG (restarted by the engine when it stalls), then FIRE if CG still misses the
-        tolerance. Returns (force evaluations, iterations, max force, minimiser)."""
+        tolerance. Returns (force evaluations, iterations, max force, minimiser); the count
+        includes the check of the current state (counted in extra_evaluations, not again)."""
         s = self.session
+        # a state already in equilibrium is not handed to CG: from forces at round-off (2e-13,
+        # the flat reference bilayer, Gf = 200) its line search took steps that inverted an
+        # element within 16 iterations
+        self.extra_evaluations += 1
+        residual = float(np.abs(s.forces()).max())
+        if residual <= s.force_tolerance:
+            return 1, 0, residual, "none"
         try:
             st = s.minimize(max_iterations=200000)
             return st.force_evaluations, st.iterations, st.max_force, "cg"
