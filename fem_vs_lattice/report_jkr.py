@@ -349,10 +349,13 @@ def _discreteness_effects(loaded):
                             ("lattice-registry-0.5", "lattice", "lattice, indenter shifted by half a "
                                                                 "spacing vs the published registry"),
                             ("lattice-ftol-1e-6", "lattice", "lattice, minimiser tolerance 1e-6 vs 1e-5"),
-                            ("lattice-fine-steps", "lattice", "lattice, depth-step tolerances / 4")):
+                            ("lattice-fine-steps", "lattice", "lattice, depth-step tolerances / 4"),
+                            ("lattice", "fem-registry-0", "lattice vs the FEM with the same (in-register) law"),
+                            ("lattice-registry-0.5", "fem-registry-0.5", "lattice shifted by half a "
+                             "spacing vs the FEM with the same (above-the-hollows) law")):
         if name in cases and ref in cases:
             c, r = cases[name], cases[ref]
-            rows.append(("(d) " + name, small, what, rel(c["pull_off_force"], r["pull_off_force"]),
+            rows.append((f"(d) {name} / {ref}", small, what, rel(c["pull_off_force"], r["pull_off_force"]),
                          rel(c["pull_off_contact_radius"], r["pull_off_contact_radius"]), ""))
     for R in sorted({rec["params"]["R"] for _, _, _, rec in loaded}):
         lattice, fem = _by(loaded, R, "lattice, reduced domain"), _by(loaded, R, "FEM, reduced domain")
@@ -363,7 +366,7 @@ def _discreteness_effects(loaded):
             rows.append(("(d) contact-edge pinning", f"{R:g}", "lattice retraction branch vs FEM "
                          "(mean offset at the same depth) + half a tooth, over the FEM pull-off",
                          f"{(-off['retraction'][0] + t['force_rise'] / 2) / Pf:+.1%}", "-",
-                         f"approach branch offset {-off['approach'][0] / Pf:+.1%}: there the lattice follows the FEM"
+                         f"same offset on the approach branch: {-off['approach'][0] / Pf:+.1%} (more tension > 0)"
                          if "approach" in off else ""))
     path = os.path.join(REPORTS, "data", "jkr-surface-stiffness.json")
     if os.path.exists(path):
