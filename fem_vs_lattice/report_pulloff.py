@@ -5,7 +5,8 @@ from __future__ import annotations
 from .report_tools import fmt, load_record, plt, rel, run_command, run_quick, save, table
 
 #: small scene of the quick report: two wrinkles of the paper's h = 2 bilayer, a small cylinder
-QUICK = {"h": 2, "L": 84, "H": 16, "R": 30, "eps": 0.5, "strain": 0.08, "max_depth": 4.5}
+QUICK = {"h": 2, "L": 84, "H": 16, "R": 20, "eps": 0.5, "strain": 0.08, "max_depth": 4.0,
+         "min_step": 0.02, "force_deviation": 0.5}
 #: the cross-check scene both solvers run, reduced so that the lattice fits this machine: two
 #: wrinkles of the paper's h = 2 bilayer, one under a small cylinder. (The target of four wrinkles
 #: under the contact, e.g. L = 378, R = 1000, was out of reach of the lattice's CG in the time.)
@@ -41,7 +42,7 @@ def section(quick, where):
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
         sweeps = {name: (key, reading, rec["points"]) for name, key, reading in SWEEPS
                   if (rec := load_record(name))}
-    return _section(records, paper, sweeps, where, commands) + "".join(
+    return _section(records, paper, sweeps, where, commands, quick) + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', QUICK, s)}): {m}\n" for s, m in failures.items())
 
 
@@ -77,7 +78,7 @@ HEADER = ["run", "L x H, film", "R", "eps", "strain", "pull-off", "flat pull-off
           "max contacts", "contact jumps", "size", "wall (s)"]
 
 
-def _section(records, paper, sweeps, where, commands):
+def _section(records, paper, sweeps, where, commands, quick=False):
     text = "## Adhesion of a wrinkled surface (pull-off)\n\n"
     if not (records or paper or sweeps):
         return text + "No pull-off runs yet: " + "; ".join(f"`{c}`" for c in commands) + "\n"
@@ -87,7 +88,8 @@ def _section(records, paper, sweeps, where, commands):
              "runs with gap below the gap of most tensile traction (`fem_vs_lattice/contact.py`). "
              "Wall times measured with other jobs sharing the two cores. Commands: "
              + "; ".join(f"`{c}`" for c in commands) + "\n\n")
-    rows = [_row(f"{s} (cross-check)", rec) for s, rec in records.items()]
+    scene = "quick scene" if quick else "cross-check"
+    rows = [_row(f"{s} ({scene})", rec) for s, rec in records.items()]
     rows += [_row(label, rec) for label, rec in paper.items()]
     text += table(HEADER, rows)
     if "lattice" in records and "fem" in records:
@@ -99,7 +101,7 @@ def _section(records, paper, sweeps, where, commands):
         fig, axes = plt.subplots(1, 1 + bool(paper), figsize=(6 + 5 * bool(paper), 4), squeeze=False)
         for s, rec in records.items():
             _curves(axes[0][0], s, rec["result"])
-        axes[0][0].set_title("cross-check scene" if records else "")
+        axes[0][0].set_title(scene if records else "")
         for label, rec in paper.items():
             _curves(axes[0][-1], label.split(" (")[0], rec["result"])
         for ax in axes[0]:
