@@ -12,7 +12,8 @@ tensile state on retraction. Lattice stress: sigma_yy = s_yy / (nktv2p x area pe
 s_yy the per-atom virial stress x volume of LAMMPS (bonds, the neohookean improper and the L-J
 pairs, tension positive) and the atom's reference area (1 inside, 1/2 on the surface row: the
 quarter-elements it owns); over the current area it would be the Cauchy stress, so the two
-differ by the area change J (|J - 1| below a few per cent here). The FEM's is the Cauchy stress
+differ by the area change J (the FEM's element-averaged J in the window of the R = 50 case runs
+from 0.998 to 1.065, largest under the contact edges). The FEM's is the Cauchy stress
 averaged over each element, placed at the element's deformed centroid; the half model is mirrored.
 
     python -m fem_vs_lattice.benchmarks.jkr_snapshots
