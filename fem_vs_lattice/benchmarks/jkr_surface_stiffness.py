@@ -1,9 +1,9 @@
 """How stiff is the lattice's surface row at short wavelengths? Measured against the continuum.
 
-The JKR contact edge carries the adhesive traction over a cohesive zone of one to three lattice
-spacings (the law's most tensile traction, 2.4 for eps = 0.5, acts between gaps 1.6 and ~3), so
-the solid's response at wavelengths of a few spacings matters there, where the lattice is not
-a continuum. Problem: a block periodic in x (one period, width lambda; depth max(2 lambda, 16),
+The JKR contact edge carries the adhesive traction over a cohesive zone set by the law's short
+range (for eps = 0.5 the most tensile traction, 2.37, is at gap 1.78 and falls to a tenth of it
+by gap 3), so the solid's response at wavelengths of a few spacings matters there, where the
+lattice is not a continuum. Problem: a block periodic in x (one period, width lambda; depth max(2 lambda, 16),
 bottom row fixed), the surface row loaded by a normal force f_y = -p cos(k X) per atom
 (spacing 1, so a surface pressure p cos(k X)), k = 2 pi / lambda (width: whole periods, at least 8), small p (linear response).
 The continuum answer for a half space in plane strain (K. L. Johnson, Contact Mechanics, 1985,
