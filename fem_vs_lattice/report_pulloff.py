@@ -33,7 +33,7 @@ def section(quick, where):
             except Exception as exc:   # a solver that stops is reported with its message
                 failures[s] = f"{type(exc).__name__}: {exc}"
         commands = [run_command("pulloff", QUICK)]
-        paper, sweeps = {}, {}
+        paper, sweeps, cross_sweep = {}, {}, None
     else:
         cross = load_record("pulloff-crosscheck") or {}
         records = {s: cross[s] for s in ("lattice", "fem") if s in cross}
@@ -42,8 +42,44 @@ def section(quick, where):
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
         sweeps = {name: (key, reading, rec["points"]) for name, key, reading in SWEEPS
                   if (rec := load_record(name))}
-    return _section(records, paper, sweeps, where, commands, quick) + "".join(
+        cross_sweep = load_record("pulloff-crosscheck-eps-sweep")
+    return _section(records, paper, sweeps, where, commands, quick) + _cross_sweep(
+        cross_sweep, where) + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', QUICK, s)}): {m}\n" for s, m in failures.items())
+
+
+def _cross_sweep(sweep, where):
+    """The cross-check scene over eps, both solvers (file {solver: {"points", "failures"}})."""
+    if not sweep:
+        return ""
+    by_eps = {}
+    for solver, data in sweep.items():
+        for rec in data["points"]:
+            by_eps.setdefault(rec["params"]["eps"], {})[solver] = rec["result"]
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for solver in sweep:
+        eps = sorted(e for e in by_eps if solver in by_eps[e])
+        ax.plot(eps, [by_eps[e][solver]["normalized_pull_off"] for e in eps], "o-", label=solver)
+    ax.axhline(1.0, color="k", lw=0.5)
+    ax.set_xlabel("eps")
+    ax.set_ylabel("normalized pull-off")
+    ax.legend(fontsize=8)
+    save(fig, where, "pulloff-crosscheck-eps.png")
+
+    def cell(e, solver, key):
+        r = by_eps[e].get(solver)
+        return f"{r[key]:.3f}" if r else "-"
+    rows = [(e, *(cell(e, s, k) for k in ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")
+                  for s in ("lattice", "fem")),
+             rel(by_eps[e]["lattice"]["pull_off_force"], by_eps[e]["fem"]["pull_off_force"])
+             if len(by_eps[e]) == 2 else "-") for e in sorted(by_eps)]
+    failures = [f"{s} at eps = {f['eps']}: {f['error']}" for s, d in sweep.items() for f in d["failures"]]
+    return ("\nCross-check scene over eps (`reports/data/pulloff-crosscheck-eps-sweep.json`; each "
+            f"point `{run_command('pulloff', {**CROSSCHECK, 'eps': 'E'})}`):\n\n"
+            + table(["eps", "pull-off lattice", "FEM", "flat lattice", "FEM", "normalized lattice",
+                     "FEM", "lattice vs FEM"], rows)
+            + "".join(f"\n- stopped: {m}\n" for m in failures)
+            + "\n![normalized pull-off over eps, cross-check scene](pulloff-crosscheck-eps.png)\n")
 
 
 def _size(rec):
