@@ -100,7 +100,7 @@ def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, force_tolerance
                        progress: Callable[[str], None] | None = None) -> CompressedBilayer:
     """The bilayer compressed to ``strain`` by minimisation, from the cache if it is there.
 
-    Path: flat compression to 0.2 % of strain past the lattice's onset (`critical_strain` of
+    Path: flat compression to 0.002 of strain past the lattice's onset (`critical_strain` of
     `BilayerCompression`), the critical mode added with largest vertical displacement
     ``seed_amplitude`` (plus 1 % of a period-doubling component), then increments of at most
     ``strain_step``. Below onset the flat state is the answer.
@@ -129,8 +129,9 @@ def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, force_tolerance
             cell.compress_to(strain)
         else:
             first = min(strain, e_c + 0.002)
-            # start CG at the flat equilibrium (Newton on a column, `flat_state`): from the
-            # affinely compressed guess CG needs ~1e5 evaluations to get there (11,700 atoms)
+            # start CG at the flat equilibrium (Newton on a column, `flat_state`), not at the
+            # affinely compressed guess; most of the cost left (7.2e4 of 1.06e5 evaluations at
+            # 379 x 20) is the seed's slow growth this close to onset
             cell.displace(cell.flat_state(first) / [1.0 - first, 1.0 / (1.0 - first)]
                           - cell.positions())
             cell.compress_to(first)
