@@ -350,6 +350,7 @@ def _discreteness_effects(loaded):
                                                                 "spacing vs the published registry"),
                             ("lattice-ftol-1e-6", "lattice", "lattice, minimiser tolerance 1e-6 vs 1e-5"),
                             ("lattice-fine-steps", "lattice", "lattice, depth-step tolerances / 4"),
+                            ("lattice-max-depth-9", "lattice", "lattice indented to depth 9 vs 4"),
                             ("lattice", "fem-registry-0", "lattice vs the FEM with the same (in-register) law"),
                             ("lattice-registry-0.5", "fem-registry-0.5", "lattice shifted by half a "
                              "spacing vs the FEM with the same (above-the-hollows) law")):

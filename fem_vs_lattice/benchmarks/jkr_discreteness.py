@@ -10,6 +10,8 @@ everything else the scene's defaults, i.e. the paper's eps, sigma, rc, G, lam) i
 - ``lattice-ftol-1e-6``: minimiser tolerance 10x tighter.
 - ``lattice-fine-steps``: depth steps 4x finer (force-change and trend tolerances / 4, smallest
   step 0.0025).
+- ``lattice-max-depth-9``: indented to depth 9 (the scene's default) instead of 4: does the
+  deepest point change the pinned retraction?
 - ``fem``: the scene's FEM run (registry-averaged law); ``fem-registry-0`` / ``fem-registry-0.5``:
   the FEM with the fixed-registry law of the lattice (`adhesion.lattice_adhesion_law(registry=s)`),
   so the registry's effect is measured without the lattice's other features.
@@ -65,6 +67,7 @@ CASES = {
     "lattice-registry-0.5": ("lattice", {}, lambda: {"registry_shift": 0.5}),
     "lattice-ftol-1e-6": ("lattice", {"ftol": 1e-6}, dict),
     "lattice-fine-steps": ("lattice", {}, lambda: {"steps": _fine_steps()}),
+    "lattice-max-depth-9": ("lattice", {"max_depth": 9.0}, dict),
     "fem": ("fem", {}, lambda: {"vtu_dir": os.path.join(SNAPSHOTS, "fem")}),
     "fem-registry-0": ("fem", {}, lambda: {"law": _law(0.0)}),
     "fem-registry-0.5": ("fem", {}, lambda: {"law": _law(0.5)}),
