@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import artefacts
 from .adhesion import gap_to_cylinder, lattice_adhesion_law
 from .contact import contact_edge_gap, contact_half_width
 from .references import fit_jkr_gamma, jkr_pull_off_contact_radius, jkr_pull_off_force
@@ -67,6 +68,7 @@ def run_lattice(p, **options):
 
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     edge = contact_edge_gap(law)
+    options.setdefault("dump_path", artefacts.path("jkr-lattice.dump"))
     options.setdefault("progress", lambda s: print(f"jkr/lattice: depth {s.get('depth', 0):.3f} "
                                                    f"force {s.get('force', 0):.3f}", flush=True))
     out = indent(p["G"], p["lam"], p["R"], p["eps"], p["sigma"], p["rc"], p["L"], p["H"],
@@ -92,6 +94,7 @@ def run_fem(p, law=None, **options):
 
     averaged = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     edge = contact_edge_gap(averaged)
+    options.setdefault("vtu_dir", artefacts.folder())
     options.setdefault("progress", lambda s: print(f"jkr/fem: depth {s.get('depth', 0):.3f} "
                                                    f"force {s.get('force', 0):.3f}", flush=True))
     out = indent(p["G"], p["lam"], p["R"], law or averaged, p["L"], p["H"],

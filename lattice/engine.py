@@ -31,6 +31,8 @@ from .lammps_library import new_lammps
 
 #: Default tolerance on the largest force component, in units of G r0 (substrate G).
 DEFAULT_FORCE_TOLERANCE = 1e-8
+#: LAMMPS metal units: pressure*volume (bar A^3) per energy unit (eV), to read `compute stress/atom`.
+NKTV2P_METAL = 1.6021765e6
 
 
 class LatticeError(RuntimeError):
@@ -210,7 +212,7 @@ class LatticeSession(Closing):
         dump at `path` (OVITO and ParaView read it); one force evaluation.
 
         s?? is `compute stress/atom` (virial stress times volume, bar A^3 in metal units): divide
-        by (nktv2p of metal units, 1.6021765e6) x the atom's area for a stress, tensile positive.
+        by NKTV2P_METAL x the atom's area for a stress, tensile positive.
         Collective: every rank calls it, rank 0 writes.
         """
         if not self._stress_compute:

@@ -63,9 +63,6 @@ __all__ = ["DepthSteps", "IndentationFailed", "IndentationLattice", "indentation
 #: more than a handful of particles within the interaction range of a lattice site.
 MIN_RADIUS = 2.0
 
-#: LAMMPS metal units: pressure*volume (bar A^3) per energy unit (eV), to read `compute stress/atom`.
-NKTV2P_METAL = 1.6021765e6
-
 
 @dataclass
 class DepthSteps:
@@ -248,7 +245,6 @@ class IndentationSession(Closing):
         self.indenter0 = m.lattice.positions[m.indenter].copy()
         self._lowest = int(np.argmin(self.indenter0[:, 1]))
         self._extra_evaluations = 0   # run 0 after scattering positions, dumps
-        self._stress_compute = False
 
     # -- state --------------------------------------------------------------------------
     @property
@@ -310,22 +306,10 @@ class IndentationSession(Closing):
         return float(x[self.solid, 1].max())
 
     # -- output -------------------------------------------------------------------------
-    def write_dump(self, path, label=""):
-        """Append a frame (id type x y fx fy sxx syy sxy) to a LAMMPS text dump (OVITO reads it).
-
-        s?? is `compute stress/atom` (virial stress times volume, bar A^3 in metal units);
-        sigma = s / (NKTV2P_METAL x atom area), tensile positive; the paper colours by it.
-        """
-        s = self.session
-        if not self._stress_compute:
-            s.commands("compute fvl_stress all stress/atom NULL",
-                       "compute fvl_stress_sum all reduce sum c_fvl_stress[2]")
-            self._stress_compute = True
-        # a thermo output that needs the per-atom virial makes LAMMPS tally it in this run 0
-        s.commands("thermo_style custom step pe fmax fnorm c_fvl_stress_sum", "run 0 post no",
-                   f"write_dump all custom {path} id type x y fx fy c_fvl_stress[1] "
-                   f"c_fvl_stress[2] c_fvl_stress[4] modify sort id append yes",
-                   "thermo_style custom step pe fmax fnorm")
+    def write_dump(self, path):
+        """Append a frame of the current state to a LAMMPS text dump (see
+        `LatticeSession.write_dump`; the paper colours by sigma_yy); one force evaluation."""
+        self.session.write_dump(path)
         self._extra_evaluations += 1
 
     def close(self):
@@ -399,7 +383,7 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
         if x is not None:
             keep = ind.positions()
             ind.set_positions(x)
-        ind.write_dump(dump_path, label)
+        ind.write_dump(dump_path)
         snapshots.append(dict(label=label, depth=ind.depth()))
         if x is not None:
             ind.set_positions(keep)

@@ -29,7 +29,7 @@ import meshio
 import numpy as np
 
 from lattice.builders import Material, block
-from lattice.indent import NKTV2P_METAL
+from lattice.engine import NKTV2P_METAL
 
 from ..results import read_json, write_json
 from .jkr_discreteness import PATH as CASES_PATH
