@@ -19,6 +19,8 @@ def _outcome(cell):
     if cell["outcome"] == "converged":
         text = "converged: " + ", ".join(f"{k} = {_number(v)}" for k, v in cell["key"].items())
         return text + (f" ({cell['note']})" if cell.get("note") else "")
+    if cell["outcome"] == "not run":        # the message says "not run: why"
+        return cell["message"]
     error = f"{cell['error']}: " if cell.get("error") else ""
     # table cells hold one line; the message is kept verbatim otherwise
     return f"{cell['outcome']}: {error}{cell['message']}".replace("|", "/").replace("\n", " ")
@@ -48,6 +50,6 @@ def section(quick, where):
         rows.append(cells)
     return ("## Stability on stiff and extreme cases\n\n"
             "Outcome: converged (with its key result), stopped (a documented refusal or stop, "
-            "message as raised), failed (anything else), not run (cost). Read from the committed "
+            "message as raised), failed (anything else), timed out (still running at the matrix's time limit), not run (cost). Read from the committed "
             f"`reports/data/stability.json` in both reports; command: `{COMMAND}`. "
             "Wall times: two cores shared with other jobs.\n\n" + table(header, rows))

@@ -231,8 +231,8 @@ CASES = (
     ("jkr depth step 10x", "jkr R=20 on 46 x 24, travel 5.5, fixed depth steps of 2.5 (10x the "
                            "default first step)",
      {s: (lambda s=s: _jkr_big_step(s, 2.5)) for s in ("fem", "lattice")}),
-    ("element inversion", "lattice: 4 x 4 block, one atom moved 3 down; FEM: 10 x 10 block, top "
-                          "prescribed 20 down in one step",
+    ("element inversion", "lattice: 4 x 4 block, one atom moved 3 down; FEM: 10 x 10 block, confined "
+                          "(sides and top held in x), top prescribed 20 down in one step",
      {"fem": _invert_fem, "lattice": _invert_lattice}),
     ("wrinkle compression 30 %", "wrinkle path to 30 % on an 84 x 30 cell (2 waves); lattice ftol 1e-5",
      {"fem": _compress_30_fem, "lattice": _compress_30_lattice}),
