@@ -57,7 +57,7 @@ from .builders import Lattice, Material, block, indenter_arc
 from .engine import Closing, LatticeSession, MinimizationFailed
 
 __all__ = ["DepthSteps", "IndentationFailed", "IndentationLattice", "indentation_lattice",
-           "interacting_reach", "IndentationSession", "indent"]
+           "interacting_reach", "indenter_pair_commands", "IndentationSession", "indent"]
 
 #: The smallest indenter radius accepted: a circle of particles spaced 1 needs R >= 2 to have
 #: more than a handful of particles within the interaction range of a lattice site.
@@ -143,6 +143,23 @@ class IndentationLattice:
     box: tuple
 
 
+def indenter_pair_commands(eps, sigma, neighbor_skin):
+    """LAMMPS commands for the indenter-solid L-J pairs only (atom type 1 solid, type 2 indenter,
+    pair_style lj/cut set up with the session; the group `interacting` holds the solid rows in
+    reach and the indenter)."""
+    return (
+        # every pair needs coefficients; only 1-2 pairs are ever in a neighbour list
+        f"pair_coeff * * 0.0 {sigma:.15g}",
+        f"pair_coeff 1 2 {eps:.15g} {sigma:.15g}",
+        "pair_modify shift yes",
+        f"neighbor {neighbor_skin:.15g} bin",
+        "neigh_modify exclude type 1 1 exclude type 2 2",
+        "atom_modify first interacting",
+        "neigh_modify include interacting",
+        "timestep 0.003",  # for FIRE only (metal units, masses 1: ~0.3 of the natural unit)
+    )
+
+
 def indentation_lattice(G, lam, R, L, H, *, initial_gap=6.0, reach, interacting_rows,
                         registry_shift=0.0):
     """Build the block and the kept arc (axis at x = L/2 + registry_shift); groups: bottom, left,
@@ -226,17 +243,7 @@ class IndentationSession(Closing):
             force_tolerance=self.force_tolerance,
             extra_setup=[f"pair_style lj/cut {self.rc:.15g}"])
         s = self.session
-        s.commands(
-            # every pair needs coefficients; only 1-2 pairs are ever in a neighbour list
-            f"pair_coeff * * 0.0 {self.sigma:.15g}",
-            f"pair_coeff 1 2 {self.eps:.15g} {self.sigma:.15g}",
-            "pair_modify shift yes",
-            f"neighbor {self.skin:.15g} bin",
-            "neigh_modify exclude type 1 1 exclude type 2 2",
-            "atom_modify first interacting",
-            "neigh_modify include interacting",
-            "timestep 0.003",  # for FIRE only (metal units, masses 1: ~0.3 of the natural unit)
-        )
+        s.commands(*indenter_pair_commands(self.eps, self.sigma, self.skin))
         s.hold("bottom", x=True, y=True)
         s.hold("left", x=True, y=False)
         s.hold("right", x=True, y=False)

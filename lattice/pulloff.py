@@ -43,7 +43,7 @@ import numpy as np
 
 from .builders import Lattice, Material, bilayer, indenter_arc
 from .engine import Closing, LatticeSession, MinimizationFailed
-from .indent import MIN_RADIUS, DepthSteps, _detached, interacting_reach
+from .indent import MIN_RADIUS, DepthSteps, _detached, indenter_pair_commands, interacting_reach
 from .wrinkle import BilayerCompression, seed_imperfection
 
 __all__ = ["CompressedBilayer", "compressed_bilayer", "PulloffSession", "PulloffFailed", "pull_off"]
@@ -213,17 +213,7 @@ class PulloffSession(Closing):
                                       max_step=0.01,
                                       extra_setup=[f"pair_style lj/cut {rc:.15g}"])
         s = self.session
-        s.commands(
-            # every pair needs coefficients; only 1-2 pairs are ever in a neighbour list
-            f"pair_coeff * * 0.0 {sigma:.15g}",
-            f"pair_coeff 1 2 {eps:.15g} {sigma:.15g}",
-            "pair_modify shift yes",
-            f"neighbor {neighbor_skin:.15g} bin",
-            "neigh_modify exclude type 1 1 exclude type 2 2",
-            "atom_modify first interacting",
-            "neigh_modify include interacting",
-            "timestep 0.003",  # for FIRE only
-        )
+        s.commands(*indenter_pair_commands(eps, sigma, neighbor_skin))
         s.hold("bottom", x=False, y=True)
         # the periodic solid is free to slide in x: a zero mode that the indenter's weak lateral
         # pull turns into a very soft one, along which CG crawls (the crest drifts under the
