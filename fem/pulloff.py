@@ -115,9 +115,12 @@ def newton_options(**changes):
     """Newton settings of this module: those of :mod:`fem.indent` (``indentation=True``) or of
     :func:`fem.wrinkle.compress_bilayer`, with SuperLU's minimum-degree ordering of A^T + A:
     on the periodic cell it fills a third of what the geometric nested dissection does (paper
-    cell h = 4, 58,000 unknowns: 9.3e6 against 2.7e7 entries, 6x faster)."""
+    cell h = 4, 58,000 unknowns: 9.3e6 against 2.7e7 entries, 6x faster). The depth steps
+    converge to |R| <= 1e-6 of the force scale: with the stiff film in contact the residual
+    stalls at about 1e-5 (Gf/Gs = 100, h = 2, R = 200, measured: |R| = 6e-6 to 1.4e-5 with force
+    scales 44-75, where 1e-9 asked for 7.5e-8 and 1e-7 for 4.4e-6)."""
     indentation = changes.pop("indentation", True)
-    base = (default_newton_options() if indentation
+    base = (dataclasses.replace(default_newton_options(), rtol=1e-6) if indentation
             else NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6))
     return dataclasses.replace(base, ordering="MMD_AT_PLUS_A", **changes)
 

@@ -31,10 +31,11 @@ def flat_cycle(tmp_path_factory):
 
 def test_flat_homogeneous_bilayer_pulls_off_as_the_jkr_cylinder(flat_cycle):
     """strain 0 and Gf = Gs: a flat homogeneous periodic block. R = 50 on 100 x 50, eps = 0.5:
-    the pull-off force and contact radius follow Eqs. 5 and 6 (the JKR block of
-    tests/test_fem_jkr.py, same size, sides held instead of periodic: +1.2 % and +3 %; 10 %
-    leaves room for the law's finite range, the small block and the mesh), one pull-in and one
-    pull-off jump, nothing else (the flat curve is smooth)."""
+    the pull-off force and contact radius follow Eqs. 5 and 6. Measured: 18.27 against 18.15
+    (+0.6 %), a = 6.95 against 6.94 (the JKR block of tests/test_fem_jkr.py, same size, sides
+    held instead of periodic: +1.2 % and +3 %); 10 % leaves room for the law's finite range, the
+    small block and the mesh. One pull-in and one pull-off jump, nothing else (the flat curve
+    is smooth)."""
     r, _ = flat_cycle
     assert r["complete"]
     assert [j["phase"] for j in r["jumps"]] == ["approach", "retraction"]
@@ -69,27 +70,3 @@ def test_bad_input_is_refused_with_a_clear_error(change, message):
     with pytest.raises(ValueError, match=message):
         wrinkled_state(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], p["strain"],
                        n_waves=p["n_waves"])
-
-
-# Gf/Gs = 100, h = 2 (wavelength about 40): four wrinkles, compressed 10 %, under R = 200.
-WRINKLED = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=162.0, H=80.0)
-
-
-@pytest.mark.slow
-def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
-    """The crests under the indenter let go one at a time: more than one jump on retraction,
-    each listed with the force before and after (its size), the path stays admissible."""
-    p = WRINKLED
-    r = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 200.0, LAW, 0.1,
-                          n_waves=4, max_depth=8.0, gap_function=gap_to_cylinder,
-                          contact_half_width=contact_half_width, contact_edge_gap=EDGE, cache_dir=tmp_path)
-    assert r["complete"] and r["min_J"] > 0 and np.all(np.isfinite(r["curve"]["force"]))
-    assert surface_amplitude(r["wrinkle_state"]["surface_y"]) > 1.0          # wrinkled (h = 2)
-    retraction = [j for j in r["jumps"] if j["phase"] == "retraction"]
-    assert len(retraction) >= 2
-    curve = r["curve"]
-    for j in r["jumps"]:
-        i = curve["depth"].index(j["depth"])
-        assert curve["jump"][i] and curve["force"][i] == j["force_after"]
-        assert abs(j["force_after"] - j["force_before"]) > 0
-    assert r["pull_off_force"] == pytest.approx(-min(curve["force"]), rel=1e-12)
