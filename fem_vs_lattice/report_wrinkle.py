@@ -11,7 +11,7 @@ from .report_tools import PAPER, fmt, load_record, plt, rel, run_command, run_qu
 QUICK = {"L": 84, "H": 30, "lattice_H": 30, "strain_max": 0.06, "strain_step": 0.004}
 #: committed full runs and the commands that made them
 FULL = {
-    "fem": "fem-vs-lattice run wrinkle --solver fem --json reports/data/wrinkle-fem.json",
+    "fem": "fem-vs-lattice run wrinkle --solver fem --set strain_max=0.245 --json reports/data/wrinkle-fem.json",
     "lattice": "fem-vs-lattice run wrinkle --solver lattice --set lattice_H=30 --set strain_step=0.01 "
                "--set strain_max=0.225 --set min_style=newton --json reports/data/wrinkle-lattice.json",
 }
