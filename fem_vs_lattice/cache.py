@@ -29,7 +29,7 @@ _ROOT = os.path.join(_HERE, "..")
 
 #: modules of this package that present or schedule results but do not compute them
 _NOT_RESULT_CODE = ("__init__.py", "__main__.py", "artefacts.py", "cache.py", "cli.py",
-                    "mpi_launch.py", "results.py", "sweep.py")
+                    "ladder.py", "mpi_launch.py", "results.py", "stability.py", "sweep.py")
 _SOLVER_SOURCES = {"lattice": ("lattice/*.py", "lattice/plugin/*.cpp", "lattice/plugin/*.h"),
                    "fem": ("fem/*.py",)}
 _SOLVER_LIBRARIES = {"lattice": ("lammps", "mpich", "numpy", "scipy"),
