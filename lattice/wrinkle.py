@@ -180,10 +180,16 @@ class BilayerCompression(Closing):
         fixed[0] = True
         free = np.flatnonzero(~fixed)
         length = 10 * (1.0 - strain)
+        # round-off of the energy and forces: both are sums over elements of terms of size
+        # (G + lam) A0, so their floor grows with the stiffest modulus and the column's size (the
+        # energy itself is a small difference of such terms near the reference state)
+        modulus = max(m.G + m.lam for m in column.materials)
+        energy_noise = 1e-14 * modulus * column.n_atoms
+        force_floor = max(1e-8, 1e-12 * modulus)  # seen: 1e-11 to 2e-9 at lam = 4000 with depth
         for iteration in range(50):
             energy, f = energy_and_forces(column, x, length)
             residual = f.ravel()[free]
-            if np.abs(residual).max() < 1e-8:  # round-off floor: 1e-11 to 2e-9 (seen) with depth
+            if np.abs(residual).max() < force_floor:
                 break
             K = stiffness_matrix(column, x, length)[free][:, free]
             step = np.zeros(x.size)
@@ -192,7 +198,7 @@ class BilayerCompression(Closing):
             while True:  # backtrack on energy; trial states with inverted elements are refused
                 trial = x + alpha * step.reshape(x.shape)
                 try:
-                    if energy_and_forces(column, trial, length)[0] <= energy + 1e-12 * abs(energy):
+                    if energy_and_forces(column, trial, length)[0] <= energy + energy_noise:
                         break
                 except ValueError:
                     pass
