@@ -28,16 +28,11 @@ centre is (L/2, H + initial_gap + R - d). The contact force is
 
 At every depth the energy is minimised by LAMMPS (CG, tolerance on the largest force component);
 a CG run that stalls is restarted, then finished by FIRE; no unconverged state is accepted. The
-start guess of the solid is extrapolated linearly from the last two equilibria of the same
-branch (the minimiser then only removes the O(h^2) error); after a jump it is the last state.
-
-Depth steps (`DepthSteps`): a step is rejected and cut (down to ``min``) while the force changes
-by more than ``max_force_change`` or leaves its linear extrapolation along the branch by more
-than ``max_force_deviation``; it grows after easy steps. A step of the smallest size that still
-fails is a discontinuity the minimiser resolved by descending to another branch: it is marked
-as a jump. On approach the pull-in is the jump that gains the most attraction, on retraction
-the pull-off is the jump that loses the most tension; the others are the lattice's contact edge
-snapping by one site ("trapping"), or steep stretches just before an instability.
+depth path (start guesses extrapolated along the branch, adaptive steps, jumps) is
+`lattice.depth_path.follow_depth_path`, shared with `lattice.pulloff`. On approach the pull-in
+is the jump that gains the most attraction, on retraction the pull-off is the jump that loses
+the most tension; the others are the lattice's contact edge snapping by one site ("trapping"),
+or steep stretches just before an instability.
 
 The lattice knows nothing about the contact half-width: `indent` returns the surface row at
 every step, and evaluates the caller's ``contact_half_width`` with the caller's ``gap_function``
@@ -54,6 +49,7 @@ from typing import Callable
 import numpy as np
 
 from .builders import Lattice, Material, block, indenter_arc
+from .depth_path import DepthPathFailed, DepthSteps, follow_depth_path
 from .engine import Closing, LatticeSession, MinimizationFailed
 
 __all__ = ["DepthSteps", "IndentationFailed", "IndentationLattice", "indentation_lattice",
@@ -62,38 +58,6 @@ __all__ = ["DepthSteps", "IndentationFailed", "IndentationLattice", "indentation
 #: The smallest indenter radius accepted: a circle of particles spaced 1 needs R >= 2 to have
 #: more than a handful of particles within the interaction range of a lattice site.
 MIN_RADIUS = 2.0
-
-
-@dataclass
-class DepthSteps:
-    """Adaptive depth increments (length units).
-
-    A step is rejected (and cut, down to ``min``) when the indenter force changes by more than
-    ``max_force_change`` or departs by more than ``max_force_deviation`` from its linear
-    extrapolation along the current branch (so steps are long where P(d) is straight and short
-    where it bends or jumps); after a step with less than half of both it grows by ``grow`` (up
-    to ``max``). A step of size ``min`` that still fails is an unresolved discontinuity: it is
-    accepted and marked as a jump. ``max_force_deviation=None`` leaves only the force-change
-    rule of `fem.indent.DepthSteps`. ``adaptive=False``: fixed steps of ``initial`` (the paper's
-    protocol is ``initial=0.05, adaptive=False``); jumps are then marked where the force changes
-    by more than ``max_force_change`` in one step.
-
-    ``fine_max``: on retraction, where the force is more tensile than ``fine_fraction`` times
-    the most tensile force met so far, steps are at most ``fine_max``: the pull-off force is the
-    most tensile point of a curve that the lattice makes saw-toothed (the contact edge snaps
-    from site to site), so it needs a few samples per tooth there and nowhere else.
-    """
-
-    initial: float = 0.25
-    min: float = 0.01
-    max: float = 0.5
-    max_force_change: float = 2.0
-    max_force_deviation: float | None = 0.1
-    grow: float = 1.5
-    adaptive: bool = True
-    max_steps: int = 2000
-    fine_max: float | None = None
-    fine_fraction: float = 0.7
 
 
 class IndentationFailed(RuntimeError):
@@ -281,6 +245,22 @@ class IndentationSession(Closing):
         """(fx, fy) the solid exerts on the indenter at the last force evaluation."""
         return self.session.held_force(self.indenter_fix)
 
+    def contact_force(self):
+        """P = fy, the solid on the indenter (> 0 compressive): the path's force."""
+        return float(self.force()[1])
+
+    @property
+    def indenter(self):
+        return self.model.indenter
+
+    @property
+    def arc_top(self):
+        return self.model.arc_top
+
+    def solid_difference(self, a, b):
+        """The solid's displacement from state b to state a (the block is not periodic)."""
+        return a[self.solid] - b[self.solid]
+
     def move_indenter(self, dy):
         self.session.commands(f"displace_atoms indenter move 0.0 {dy:.17g} 0.0 units box")
 
@@ -308,9 +288,6 @@ class IndentationSession(Closing):
                 if fire:
                     s.commands("min_style cg")
         raise last
-
-    def solid_top(self, x):
-        return float(x[self.solid, 1].max())
 
     # -- output -------------------------------------------------------------------------
     def write_dump(self, path):
@@ -356,11 +333,7 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
     """
     tic = time.perf_counter()
     steps = steps or DepthSteps()
-    if not (0 < steps.min <= steps.initial <= steps.max):
-        raise ValueError(f"need 0 < min <= initial <= max for the depth steps, got {steps!r}")
-    _positive("max_force_change", steps.max_force_change)
-    if steps.max_force_deviation is not None:
-        _positive("max_force_deviation", steps.max_force_deviation)
+    steps.check()
     if retract_to is not None and not (math.isfinite(retract_to) and retract_to < max_depth):
         raise ValueError(f"retract_to must be a finite depth below max_depth, got {retract_to!r}")
     if dump_path is not None:
@@ -380,13 +353,9 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
                              "iterations", "minimizer", "max_residual", "contact_radius",
                              "indenter_center", "wall_time_s")}
     surfaces = []
-    jumps = []
     snapshots = []
-    counters = dict(rejected=0, rejected_evals=0)
 
     def snapshot(label, x=None):
-        if dump_path is None:
-            return
         if x is not None:
             keep = ind.positions()
             ind.set_positions(x)
@@ -395,37 +364,31 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
         if x is not None:
             ind.set_positions(keep)
 
-    def record(x, force, phase, jump, h, evals, iters, used, residual):
-        depth = ind.depth(x)
-        center = ind.center(depth)
-        xs = x[m.surface]
+    def record(s):
+        center = ind.center(s.depth)
+        xs = s.x[m.surface]
         a = None
         if measure_a:
             gap = np.asarray(gap_function(xs, center, ind.R)[0])
             a = float(contact_half_width(xs[:, 0], gap, equilibrium_gap, m.x_axis))
-        for key, value in (("depth", depth), ("force", float(force)), ("phase", phase),
-                           ("jump", bool(jump)), ("step", float(h)), ("force_evaluations", int(evals)),
-                           ("iterations", int(iters)), ("minimizer", used),
-                           ("max_residual", float(residual)), ("contact_radius", a),
+        for key, value in (("depth", s.depth), ("force", s.force), ("phase", s.phase),
+                           ("jump", s.jump), ("step", s.step),
+                           ("force_evaluations", s.force_evaluations),
+                           ("iterations", s.iterations), ("minimizer", s.minimizer),
+                           ("max_residual", s.max_residual), ("contact_radius", a),
                            ("indenter_center", [float(c) for c in center]),
                            ("wall_time_s", time.perf_counter() - tic)):
             curve[key].append(value)
         if keep_surfaces:
             surfaces.append({"X": X_surface.tolist(), "x": xs[:, 0].tolist(),
                              "y": xs[:, 1].tolist()})
-        # the dropped part of the arc must stay out of range of the solid
-        lowest = m.lattice.positions[m.indenter, 1].min() - depth
-        if ind.solid_top(x) > lowest + m.arc_top - rc:
-            raise IndentationFailed(
-                f"the solid rose to within rc of the dropped part of the indenter arc at depth "
-                f"{depth:.4g}; increase the kept reach", result(False, "arc truncated"))
         if progress is not None:
-            progress(dict(phase=phase, depth=depth, force=float(force), contact_radius=a,
-                          jump=bool(jump), step=float(h), force_evaluations=int(evals),
+            progress(dict(phase=s.phase, depth=s.depth, force=s.force, contact_radius=a,
+                          jump=s.jump, step=s.step, force_evaluations=s.force_evaluations,
                           wall_time_s=time.perf_counter() - tic))
 
-    def result(complete, message=""):
-        return _result(curve, surfaces, jumps, snapshots, ind, counters, tic, complete, message,
+    def result(path, complete, message=""):
+        return _result(curve, surfaces, path, snapshots, ind, tic, complete, message,
                        keep_surfaces, dict(G=G, lam=lam, R=R, eps=eps, sigma=sigma, rc=rc, L=L, H=H,
                                            initial_gap=initial_gap, max_depth=max_depth,
                                            max_force=max_force, retract_to=retract_to,
@@ -436,109 +399,17 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
                                            reach=ind.reach, dump_path=dump_path))
 
     try:
-        evals, iters, residual, used = ind.relax()
-        x = ind.positions()
-        record(x, ind.force()[1], "approach", False, 0.0, evals, iters, used, residual)
-        snapshot("start")
-        history = [x]            # equilibria of the current branch, for the start guess
-        branch = [(0.0, curve["force"][-1])]   # (depth, force) along the current branch
-        best = None              # (force, positions) most tensile on retraction
-        h = steps.initial
-        for phase, direction in (("approach", 1.0), ("retraction", -1.0)):
-            while True:
-                depth, force = curve["depth"][-1], curve["force"][-1]
-                if phase == "approach":
-                    # max_force is reached from below (the force starts at 0 and turns tensile)
-                    if depth >= max_depth - 1e-9 or (max_force is not None and force >= max_force
-                                                     and min(curve["force"]) < max_force):
-                        break
-                    target = max_depth
-                else:
-                    if retract_to is not None:
-                        if depth <= retract_to + 1e-9:
-                            break
-                        target = float(retract_to)
-                    else:
-                        # detached, or nothing left within the cutoff (the force is then exactly 0)
-                        if _detached(curve) or (force == 0.0 and depth < max_depth):
-                            break
-                        target = -math.inf
-                if len(curve["depth"]) > steps.max_steps:
-                    raise IndentationFailed(f"more than {steps.max_steps} depth steps",
-                                            result(False, "max_steps"))
-                h_try = min(h, abs(target - depth))
-                most_tensile = min(curve["force"])
-                if (steps.fine_max is not None and phase == "retraction" and most_tensile < 0
-                        and force < steps.fine_fraction * most_tensile):
-                    h_try = min(h_try, steps.fine_max)
-                d_new = depth + direction * h_try
-                x_old = history[-1]
-                x_new = x_old.copy()
-                x_new[m.indenter, 1] -= direction * h_try
-                if extrapolate and len(history) >= 2:
-                    d_prev, d_last = ind.depth(history[-2]), ind.depth(history[-1])
-                    if abs(d_last - d_prev) > 1e-12:
-                        scale = (direction * h_try) / (d_last - d_prev)
-                        x_new[ind.solid] += scale * (history[-1][ind.solid] - history[-2][ind.solid])
-                ind.set_positions(x_new)
-                try:
-                    evals, iters, residual, used = ind.relax()
-                except MinimizationFailed as exc:
-                    raise IndentationFailed(f"{phase}: no converged minimum at depth {d_new:.6g}: "
-                                            f"{exc}", result(False, str(exc))) from None
-                evals += 1  # the evaluation after scattering the start guess
-                new_force = float(ind.force()[1])
-                change = abs(new_force - force) / steps.max_force_change
-                if steps.max_force_deviation is not None and len(branch) >= 2:
-                    (d0, f0), (d1, f1) = branch[-2], branch[-1]
-                    predicted = f1 + (f1 - f0) * (d_new - d1) / (d1 - d0)
-                    change = max(change, abs(new_force - predicted) / steps.max_force_deviation)
-                at_min = h_try <= steps.min * (1 + 1e-9)
-                if steps.adaptive and change > 1.0 and not at_min:
-                    counters["rejected"] += 1
-                    counters["rejected_evals"] += evals
-                    h = max(h_try * max(0.125, min(0.5, 0.7 / change)), steps.min)
-                    ind.set_positions(x_old)
-                    continue
-                x = ind.positions()
-                jump = change > 1.0 if steps.adaptive else abs(new_force - force) > steps.max_force_change
-                if jump:
-                    jumps.append(dict(kind="jump", phase=phase, depth_before=depth,
-                                      depth=ind.depth(x), force_before=force,
-                                      force_after=new_force, index=len(curve["depth"])))
-                    snapshot(f"{phase}-before-jump-{len(jumps)}", x_old)
-                    snapshot(f"{phase}-after-jump-{len(jumps)}")
-                    history, branch = [x], [(ind.depth(x), new_force)]
-                else:
-                    history = [history[-1], x]
-                    branch = [branch[-1], (ind.depth(x), new_force)]
-                record(x, new_force, phase, jump, h_try, evals, iters, used, residual)
-                if phase == "retraction" and (best is None or new_force < best[0]):
-                    best = (new_force, x)
-                if change < 0.5 or not steps.adaptive:
-                    h = min(h_try * (steps.grow if steps.adaptive else 1.0), steps.max)
-                else:
-                    h = h_try
-            if phase == "approach":
-                snapshot("deepest")
-                h = steps.initial
-        if best is not None:
-            snapshot("most-tensile", best[1])
-        return result(True)
+        path = follow_depth_path(ind, steps, max_depth=max_depth, max_force=max_force,
+                                 retract_to=retract_to, extrapolate=extrapolate, record=record,
+                                 snapshot=None if dump_path is None else snapshot)
+        return result(path, True)
+    except DepthPathFailed as exc:
+        raise IndentationFailed(str(exc), result(exc.path, False, exc.reason)) from None
     finally:
         ind.close()
 
 
-def _detached(curve):
-    """Pulled off: a jump on retraction, after which |P| is below 5 % of the most tensile force."""
-    idx = [i for i, p in enumerate(curve["phase"]) if p == "retraction"]
-    if not any(curve["jump"][i] for i in idx):
-        return False
-    most_tensile = min(curve["force"][i] for i in idx)
-    return abs(curve["force"][idx[-1]]) < 0.05 * abs(most_tensile)
-
-
-def _label_jumps(jumps, curve):
+def _label_jumps(jumps):
     """Pull-in: the jump on approach that gains the most attraction. Pull-off: the jump on
     retraction that loses the most tension. Other jumps are the contact edge snapping by a
     lattice site ("trapping") or steep stretches the smallest step did not resolve."""
@@ -553,9 +424,10 @@ def _label_jumps(jumps, curve):
         max(losses, key=lambda j: j["force_after"] - j["force_before"])["kind"] = "pull-off"
 
 
-def _result(curve, surfaces, jumps, snapshots, ind, counters, tic, complete, message,
-            keep_surfaces, parameters):
-    out = {"curve": {k: list(v) for k, v in curve.items()}, "jumps": list(jumps),
+def _result(curve, surfaces, path, snapshots, ind, tic, complete, message, keep_surfaces,
+            parameters):
+    out = {"curve": {k: list(v) for k, v in curve.items()},
+           "jumps": [dict(kind="jump", **j) for j in path.jumps],
            "complete": complete, "message": message}
     retraction = [i for i, p in enumerate(curve["phase"]) if p == "retraction"]
     if retraction:
@@ -566,7 +438,7 @@ def _result(curve, surfaces, jumps, snapshots, ind, counters, tic, complete, mes
     else:
         out.update(pull_off_force=None, pull_off_depth=None, pull_off_index=None,
                    pull_off_contact_radius=None)
-    _label_jumps(out["jumps"], curve)
+    _label_jumps(out["jumps"])
     pull_in = [j for j in out["jumps"] if j["kind"] == "pull-in"]
     out["pull_in_depth"] = pull_in[0]["depth_before"] if pull_in else None
     out["pull_in_force"] = pull_in[0]["force_before"] if pull_in else None
@@ -579,8 +451,8 @@ def _result(curve, surfaces, jumps, snapshots, ind, counters, tic, complete, mes
     out["solid_atoms"] = ind.model.n_solid
     out["indenter_atoms"] = len(ind.model.indenter)
     out["force_evaluations_total"] = int(ind.force_evaluations)
-    out["rejected_steps"] = counters["rejected"]
-    out["rejected_force_evaluations"] = counters["rejected_evals"]
+    out["rejected_steps"] = sum(path.rejected.values())
+    out["rejected_force_evaluations"] = sum(path.rejected_evaluations.values())
     out["accepted_steps"] = max(0, len(curve["depth"]) - 1)
     out["travel"] = float(np.abs(np.diff(curve["depth"])).sum()) if curve["depth"] else 0.0
     out["wall_time_s"] = time.perf_counter() - tic

@@ -22,11 +22,12 @@ Three stages:
    moved in displacement control and held by ``fix setforce``, whose vector is the force the
    solid exerts on it, P = f_y > 0 compressive. Depth d > 0 is down from the start.
 
-The depth path follows `lattice.indent.DepthSteps` (same rules and meaning: rejected and cut steps
-where the force bends, an unresolved discontinuity at the smallest step is a jump, start guesses
-extrapolated along the branch). A wrinkled surface detaches wrinkle by wrinkle: every detachment
-is such a jump. Contact segments, which wrinkle detached, and the normalised pull-off force are
-defined in the comparison layer; this module returns the surface rows and the raw curve.
+The depth path is `lattice.depth_path.follow_depth_path`, the one `lattice.indent` follows (same
+`DepthSteps` rules: rejected and cut steps where the force bends, an unresolved discontinuity at
+the smallest step is a jump, start guesses extrapolated along the branch). A wrinkled surface
+detaches wrinkle by wrinkle: every detachment is such a jump. Contact segments, which wrinkle
+detached, and the normalised pull-off force are defined in the comparison layer; this module
+returns the surface rows and the raw curve.
 """
 from __future__ import annotations
 
@@ -42,8 +43,9 @@ from typing import Callable
 import numpy as np
 
 from .builders import Lattice, Material, bilayer, indenter_arc
+from .depth_path import DepthPathFailed, DepthSteps, follow_depth_path
 from .engine import Closing, LatticeSession, MinimizationFailed
-from .indent import MIN_RADIUS, DepthSteps, _detached, indenter_pair_commands, interacting_reach
+from .indent import MIN_RADIUS, indenter_pair_commands, interacting_reach
 from .wrinkle import BilayerCompression, seed_imperfection
 
 __all__ = ["CompressedBilayer", "compressed_bilayer", "PulloffSession", "PulloffFailed", "pull_off"]
@@ -180,6 +182,7 @@ class PulloffSession(Closing):
         crest = self.surface[int(np.argmax(x[self.surface, 1]))]
         x[:, 0] = np.mod(x[:, 0] + 0.5 * box - x[crest, 0], box)
         self.x_axis = 0.5 * box
+        self.period = box
         self.top0 = float(x[self.surface, 1].max())
         self.reach = interacting_reach(rc, initial_gap, max_depth)
         arc = indenter_arc(R, (self.x_axis, self.top0 + initial_gap + R), self.reach)
@@ -252,9 +255,17 @@ class PulloffSession(Closing):
     def center(self, depth):
         return np.array([self.x_axis, self.top0 + self.initial_gap + self.R - depth])
 
-    def force(self):
+    def contact_force(self):
         """P: the y force the solid exerts on the indenter at the last evaluation (> 0 pushes up)."""
         return float(self.session.held_force(self.indenter_fix)[1])
+
+    def solid_difference(self, a, b):
+        """The solid's displacement from state b to state a: set_positions wraps x into the
+        periodic cell, so an atom may have been wrapped in between (the block of lattice.indent
+        is not periodic and takes the plain difference)."""
+        d = a[self.solid] - b[self.solid]
+        d[:, 0] -= self.period * np.round(d[:, 0] / self.period)
+        return d
 
     def relax(self):
         """CG (restarted by the engine when it stalls), then FIRE if CG still misses the
@@ -263,7 +274,8 @@ class PulloffSession(Closing):
         s = self.session
         # a state already in equilibrium is not handed to CG: from forces at round-off (2e-13,
         # the flat reference bilayer, Gf = 200) its line search took steps that inverted an
-        # element within 16 iterations
+        # element within 16 iterations. (This check is the session's, not the depth path's:
+        # IndentationSession.relax keeps its own CG restarts, and its curves, as they are.)
         self.extra_evaluations += 1
         residual = float(np.abs(s.forces()).max())
         if residual <= s.force_tolerance:
@@ -283,13 +295,6 @@ class PulloffSession(Closing):
 
     def close(self):
         self.session.close()
-
-
-def _periodic_difference(a, b, box):
-    """a - b for unwrapped positions that may have been wrapped into the box in between."""
-    d = a - b
-    d[:, 0] -= box * np.round(d[:, 0] / box)
-    return d
 
 
 def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=2000.0,
@@ -313,8 +318,7 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
     """
     tic = time.perf_counter()
     steps = steps or DepthSteps()
-    if not (0 < steps.min <= steps.initial <= steps.max):
-        raise ValueError(f"need 0 < min <= initial <= max for the depth steps, got {steps!r}")
+    steps.check()
     say = progress or (lambda info: None)
     compressed = compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain,
                                     force_tolerance=compression_tolerance, cache_dir=cache_dir,
@@ -325,118 +329,45 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
                       compression_tolerance=compression_tolerance, neighbor_skin=neighbor_skin)
     curve = {k: [] for k in ("depth", "force", "phase", "jump", "step", "force_evaluations",
                              "indenter_center", "wall_time_s")}
-    surfaces, jumps = [], []
-    evals = {"compression": 0 if compressed.from_cache else compressed.force_evaluations,
-             "approach": 0, "retraction": 0}
-    accepted = {"approach": 0, "retraction": 0}
-    rejected = {"approach": 0, "retraction": 0}
+    surfaces = []
 
     with PulloffSession(compressed, Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc,
                         initial_gap=initial_gap, max_depth=max_depth,
                         force_tolerance=force_tolerance, neighbor_skin=neighbor_skin,
                         workdir=workdir) as s:
         X = s.reference[s.surface, 0]
-        box = s.box_length
 
-        def result(complete, message=""):
+        def result(path, complete, message=""):
             retraction = [f for f, p in zip(curve["force"], curve["phase"]) if p == "retraction"]
+            evals = {"compression": 0 if compressed.from_cache else compressed.force_evaluations,
+                     **path.evaluations}
             return {"curve": {k: list(v) for k, v in curve.items()}, "surfaces": list(surfaces),
-                    "jumps": list(jumps),
+                    "jumps": list(path.jumps),
                     "pull_off_force": max(0.0, -min(retraction)) if retraction else None,
-                    "x_axis": s.x_axis, "box_length": box,
+                    "x_axis": s.x_axis, "box_length": s.box_length,
                     "critical_strain": compressed.critical_strain, "atoms": s.atoms,
                     "solid_atoms": s.n_solid, "indenter_atoms": len(s.indenter),
-                    "force_evaluations": dict(evals),
+                    "force_evaluations": evals,
                     "compression_force_evaluations_when_computed": compressed.force_evaluations,
                     "compression_from_cache": compressed.from_cache,
-                    "accepted_steps": dict(accepted), "rejected_steps": dict(rejected),
+                    "accepted_steps": dict(path.accepted), "rejected_steps": dict(path.rejected),
                     "complete": complete, "message": message,
                     "wall_time_s": time.perf_counter() - tic, "parameters": parameters}
 
-        def record(x, force, phase, jump, h_step, n_evals):
-            depth = s.depth(x)
-            for key, value in (("depth", depth), ("force", force), ("phase", phase),
-                               ("jump", bool(jump)), ("step", float(h_step)),
-                               ("force_evaluations", int(n_evals)),
-                               ("indenter_center", [float(c) for c in s.center(depth)]),
+        def record(step):
+            for key, value in (("depth", step.depth), ("force", step.force), ("phase", step.phase),
+                               ("jump", step.jump), ("step", step.step),
+                               ("force_evaluations", step.force_evaluations),
+                               ("indenter_center", [float(c) for c in s.center(step.depth)]),
                                ("wall_time_s", time.perf_counter() - tic)):
                 curve[key].append(value)
-            xs = x[s.surface]
+            xs = step.x[s.surface]
             surfaces.append({"X": X.tolist(), "x": xs[:, 0].tolist(), "y": xs[:, 1].tolist()})
-            # the dropped part of the arc must stay out of range of the solid
-            lowest = s.indenter0[s._lowest, 1] - depth
-            if float(x[s.solid, 1].max()) > lowest + s.arc_top - rc:
-                raise PulloffFailed(f"the solid rose to within rc of the dropped part of the "
-                                    f"indenter arc at depth {depth:.4g}; increase max_depth "
-                                    f"(the kept reach grows with it)", result(False, "arc"))
-            say(dict(stage=phase, depth=depth, force=force, jump=bool(jump), step=float(h_step),
-                     force_evaluations=s.force_evaluations,
+            say(dict(stage=step.phase, depth=step.depth, force=step.force, jump=step.jump,
+                     step=step.step, force_evaluations=s.force_evaluations,
                      wall_time_s=time.perf_counter() - tic))
 
-        n, _, _, _ = s.relax()
-        evals["approach"] += n
-        x = s.positions()
-        record(x, s.force(), "approach", False, 0.0, n)
-        history = [x]
-        branch = [(0.0, curve["force"][-1])]
-        for phase, direction in (("approach", 1.0), ("retraction", -1.0)):
-            h_step = steps.initial
-            while True:
-                depth, force = curve["depth"][-1], curve["force"][-1]
-                if phase == "approach" and depth >= max_depth - 1e-9:
-                    break
-                if phase == "retraction" and (_detached(curve) or force == 0.0):
-                    break
-                if len(curve["depth"]) > steps.max_steps:
-                    raise PulloffFailed(f"more than {steps.max_steps} depth steps",
-                                        result(False, "max_steps"))
-                h_try = h_step if phase == "retraction" else min(h_step, max_depth - depth)
-                most_tensile = min(curve["force"])
-                if (steps.fine_max is not None and phase == "retraction" and most_tensile < 0
-                        and force < steps.fine_fraction * most_tensile):
-                    h_try = min(h_try, steps.fine_max)
-                x_old = history[-1]
-                x_new = x_old.copy()
-                x_new[s.indenter, 1] -= direction * h_try
-                if len(history) >= 2:   # linear extrapolation along the branch
-                    d_prev, d_last = s.depth(history[-2]), s.depth(history[-1])
-                    if abs(d_last - d_prev) > 1e-12:
-                        x_new[s.solid] += (direction * h_try / (d_last - d_prev)) * \
-                            _periodic_difference(history[-1][s.solid], history[-2][s.solid], box)
-                s.set_positions(x_new)
-                try:
-                    n, _, _, _ = s.relax()
-                except MinimizationFailed as exc:
-                    raise PulloffFailed(f"{phase}: no converged minimum at depth "
-                                        f"{depth + direction * h_try:.6g}: {exc}",
-                                        result(False, str(exc))) from None
-                n += 1  # the evaluation after scattering the start guess
-                evals[phase] += n
-                new_force = s.force()
-                x = s.positions()
-                d_new = s.depth(x)
-                change = abs(new_force - force) / steps.max_force_change
-                if steps.max_force_deviation is not None and len(branch) >= 2:
-                    (d0, f0), (d1, f1) = branch[-2], branch[-1]
-                    predicted = f1 + (f1 - f0) * (d_new - d1) / (d1 - d0)
-                    change = max(change, abs(new_force - predicted) / steps.max_force_deviation)
-                at_min = h_try <= steps.min * (1 + 1e-9)
-                if steps.adaptive and change > 1.0 and not at_min:
-                    rejected[phase] += 1
-                    h_step = max(h_try * max(0.125, min(0.5, 0.7 / change)), steps.min)
-                    continue
-                jump = change > 1.0 if steps.adaptive else abs(new_force - force) > steps.max_force_change
-                accepted[phase] += 1
-                if jump:
-                    jumps.append(dict(phase=phase, depth_before=depth, depth=d_new,
-                                      force_before=force, force_after=new_force,
-                                      index=len(curve["depth"])))
-                    history, branch = [x], [(d_new, new_force)]
-                else:
-                    history, branch = [history[-1], x], [branch[-1], (d_new, new_force)]
-                record(x, new_force, phase, jump, h_try, n)
-                if change < 0.5 or not steps.adaptive:
-                    h_step = min(h_try * (steps.grow if steps.adaptive else 1.0), steps.max)
-                else:
-                    h_step = h_try
-        return result(True)
+        try:
+            return result(follow_depth_path(s, steps, max_depth=max_depth, record=record), True)
+        except DepthPathFailed as exc:
+            raise PulloffFailed(str(exc), result(exc.path, False, exc.reason)) from None

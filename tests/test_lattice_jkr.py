@@ -94,3 +94,59 @@ def test_bad_input_is_refused():
         IndentationSession(G, LAM, 20.0, 0.0, SIGMA, RC, 60, 30)
     with pytest.raises(ValueError, match="min <= initial <= max"):
         indent(G, LAM, 20.0, EPS, SIGMA, RC, 60, 30, steps=DepthSteps(initial=1.0, max=0.5))
+
+
+class _HystereticContact:
+    """A stand-in session for `follow_depth_path`: one indenter atom, and one solid atom whose
+    height (0 or 1) is the branch, so that a rejected trial is undone with the positions. A
+    two-branch force law with the hysteresis of adhesion: out of contact P = -0.1 d (weak
+    attraction), in contact P = 10 (d - 2) + 0.1. Contact is made at d >= 1.5 and lost at
+    d < 0.5, so P jumps by -4.75 on approach and by +14.85 on retraction."""
+
+    indenter, solid = np.array([1]), np.array([0])
+    indenter0 = np.array([[0.0, 10.0]])
+    arc_top, rc = 0.0, 1.0
+
+    def __init__(self):
+        self.x = np.array([[0.0, 0.0], [0.0, 10.0]])
+
+    def positions(self):
+        return self.x.copy()
+
+    def set_positions(self, x):
+        self.x = np.array(x, float)
+
+    def depth(self, x):
+        return float(10.0 - x[1, 1])
+
+    def relax(self):
+        d, attached = self.depth(self.x), self.x[0, 1] > 0.5
+        self.x[0, 1] = float(d >= 0.5 if attached else d >= 1.5)
+        return 1, 0, 0.0, "exact"
+
+    def contact_force(self):
+        d = self.depth(self.x)
+        return 10.0 * (d - 2.0) + 0.1 if self.x[0, 1] > 0.5 else -0.1 * d
+
+    def solid_difference(self, a, b):
+        return a[self.solid] - b[self.solid]
+
+
+def test_depth_path_marks_pull_in_and_pull_off_jumps_at_the_smallest_step():
+    from lattice.depth_path import follow_depth_path
+
+    steps = DepthSteps(initial=0.25, min=0.01, max=0.5, max_force_change=2.0)
+    recorded = []
+    path = follow_depth_path(_HystereticContact(), steps, max_depth=3.0, record=recorded.append)
+    assert [s.depth for s in recorded] == path.depth
+    pull_in, pull_off = path.jumps
+    assert pull_in["phase"] == "approach" and pull_off["phase"] == "retraction"
+    # each jump is found within the smallest step of the branch's end
+    assert pull_in["depth_before"] < 1.5 <= pull_in["depth"] < 1.5 + steps.min + 1e-9
+    assert pull_in["force_after"] - pull_in["force_before"] == pytest.approx(-4.75, abs=0.15)
+    assert pull_off["depth"] < 0.5 <= pull_off["depth_before"] < 0.5 + steps.min + 1e-9
+    assert pull_off["force_after"] - pull_off["force_before"] == pytest.approx(14.85, abs=0.15)
+    # the path turns at max_depth, stops at detachment, and cut steps near both jumps
+    assert max(path.depth) == pytest.approx(3.0) and path.depth[-1] == pull_off["depth"]
+    assert path.rejected["approach"] > 0 and path.rejected["retraction"] > 0
+    assert min(path.force) == pytest.approx(10.0 * (0.5 - 2.0) + 0.1, abs=10 * steps.min)
