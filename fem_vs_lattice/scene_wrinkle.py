@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import artefacts
 from .scenes import Parameter, Scene
 from .surface import (PERIOD_DOUBLING_RATIO, dominant_wave_count, onset_from_amplitude,
                       period_doubling_ratio, surface_amplitude)
@@ -60,6 +61,13 @@ def _evolution(strains, profiles, L, seed_amplitude, n_waves):
     }
 
 
+def _headline_strains(strains, critical_strain):
+    """The states worth opening in ParaView / OVITO (`run --artefacts`): the first strain past
+    onset and the last one."""
+    past = [e for e in strains if e >= critical_strain]
+    return sorted({past[0], strains[-1]}) if past else [strains[-1]]
+
+
 def _run_lattice(p):
     from lattice.wrinkle import BilayerCompression, PathPredictor, seed_imperfection
 
@@ -76,6 +84,7 @@ def _run_lattice(p):
                                       symmetric=True)
         predictor = PathPredictor(cell, e_c)
         strains = path_strains(e_c, p["strain_max"], p["strain_step"])
+        headline = _headline_strains(strains, e_c)
         profiles = []
         for e in strains:
             start = predictor.predict(e)
@@ -86,6 +95,10 @@ def _run_lattice(p):
                 start = start + cell.amplitude_along(start, direction, seed) * direction
             cell.compress_to(e, start)
             predictor.record(e, cell.positions())
+            if e in headline:
+                dump = artefacts.path(f"wrinkle-lattice-strain{e:.4f}.dump")
+                if dump:  # every rank calls it (collective); a LAMMPS text dump for OVITO
+                    cell.session.write_dump(dump)
             x_ref, x, y = cell.surface()
             profiles.append((x_ref, x, y))
             print(f"wrinkle/lattice: strain {e:.4f} amplitude {surface_amplitude(y):.4f} "
@@ -120,7 +133,8 @@ def _run_fem(p):
     n_waves = max(1, int(round(L / onset["wavelength_reference"])))
     strains = path_strains(onset["critical_strain"], p["strain_max"], p["strain_step"])
     path = compress_bilayer(*bilayer, L, p["H"], strains, n_waves=n_waves,
-                            seed_amplitude=p["seed_amplitude"],
+                            seed_amplitude=p["seed_amplitude"], vtu_dir=artefacts.folder(),
+                            vtu_strains=_headline_strains(strains, onset["critical_strain"]),
                             progress=lambda e, rec: print(f"wrinkle/fem: strain {e:.4f}", flush=True))
     profiles = [(np.asarray(path["x_reference"]), np.asarray(x), np.asarray(y))
                 for x, y in zip(path["surface_x"], path["surface_y"])]
