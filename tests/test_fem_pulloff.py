@@ -70,3 +70,31 @@ def test_bad_input_is_refused_with_a_clear_error(change, message):
     with pytest.raises(ValueError, match=message):
         wrinkled_state(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], p["strain"],
                        n_waves=p["n_waves"])
+
+
+# Gf/Gs = 100, h = 2 (wavelength about 40): four wrinkles, compressed 10 %, under R = 200.
+WRINKLED = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=162.0, H=80.0)
+
+
+@pytest.mark.slow
+def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
+    """The crests under the indenter snap in and let go one at a time: more than one jump on
+    retraction, each listed with the force before and after (its size), the path stays
+    admissible. Measured on this case (7,757 unknowns, 101 steps): approach jumps at depths
+    2.55, 5.85, 6.98; retraction jumps at 4.02 (-33.1 -> -17.7), 2.27 (-13.3 -> -8.8) and -0.41
+    (-14.6 -> 0.0, the last crest); pull-off force 33.76 at depth 4.20."""
+    p = WRINKLED
+    r = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 200.0, LAW, 0.1,
+                          n_waves=4, max_depth=8.0, gap_function=gap_to_cylinder,
+                          contact_half_width=contact_half_width, contact_edge_gap=EDGE, cache_dir=tmp_path)
+    assert r["complete"] and r["min_J"] > 0 and np.all(np.isfinite(r["curve"]["force"]))
+    assert surface_amplitude(r["wrinkle_state"]["surface_y"]) > 1.0          # wrinkled (h = 2)
+    retraction = [j for j in r["jumps"] if j["phase"] == "retraction"]
+    assert len(retraction) >= 2
+    curve = r["curve"]
+    marked = [i for i, jump in enumerate(curve["jump"]) if jump]
+    assert len(marked) == len(r["jumps"])
+    for i, j in zip(marked, r["jumps"]):            # the list is the marked steps, in order
+        assert (curve["phase"][i], curve["depth"][i], curve["force"][i]) == (j["phase"], j["depth"], j["force_after"])
+        assert abs(j["force_after"] - j["force_before"]) > 1.0   # a jump in force, listed with its size
+    assert r["pull_off_force"] == pytest.approx(-min(curve["force"]), rel=1e-12)
