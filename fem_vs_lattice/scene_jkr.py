@@ -14,6 +14,7 @@ from . import artefacts
 from .adhesion import gap_to_cylinder, lattice_adhesion_law
 from .contact import contact_edge_gap, contact_half_width
 from .references import fit_jkr_gamma, jkr_pull_off_contact_radius, jkr_pull_off_force
+from .scene_parameters import adhesion_parameters
 from .scenes import Parameter, Scene
 
 
@@ -115,9 +116,7 @@ JKR = Scene(
         Parameter("G", 2.0, "e/r0^2", "substrate shear modulus", minimum=0),
         Parameter("lam", 40.0, "e/r0^2", "substrate Lame lambda", minimum=0),
         Parameter("R", 200.0, "r0", "indenter radius", minimum=0),
-        Parameter("eps", 0.5, "e", "L-J well depth", minimum=0),
-        Parameter("sigma", 1.5, "r0", "L-J length", minimum=0),
-        Parameter("rc", 6.0, "r0", "L-J cutoff", minimum=0),
+        *adhesion_parameters(eps=0.5),
         Parameter("L", 1000, "r0", "substrate width (the lattice needs a reduced one, e.g. 200)",
                   kind=int, minimum=0),
         Parameter("H", 800, "r0", "substrate depth (the lattice needs a reduced one, e.g. 100)",

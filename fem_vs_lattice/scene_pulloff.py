@@ -25,6 +25,7 @@ from .adhesion import gap_to_cylinder, lattice_adhesion_law
 from .contact import contact_edge_gap, contact_segments
 from .references import wrinkle_wavelength
 from .scene_jkr import pull_off_index
+from .scene_parameters import adhesion_parameters, bilayer_parameters
 from .scenes import Parameter, Scene, SceneError
 
 _ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
@@ -176,17 +177,11 @@ PULLOFF = Scene(
     doc="Wrinkled bilayer (compressed periodic cell) indented and pulled off by a large adhesive "
         "cylinder, and the same bilayer flat: pull-off, normalised pull-off, force jumps, contacts.",
     parameters=(
-        Parameter("Gs", 2.0, "e/r0^2", "substrate shear modulus", minimum=0),
-        Parameter("lam_s", 40.0, "e/r0^2", "substrate Lame lambda", minimum=0),
-        Parameter("Gf", 200.0, "e/r0^2", "film shear modulus", minimum=0),
-        Parameter("lam_f", 4000.0, "e/r0^2", "film Lame lambda", minimum=0),
-        Parameter("h", 4, "r0", "film thickness (element rows)", kind=int, minimum=0),
+        *bilayer_parameters(h=4),
         Parameter("L", 2022, "r0", "periodic cell length (reference)", kind=int, minimum=0),
         Parameter("H", 1000, "r0", "body height", kind=int, minimum=0),
         Parameter("R", 2000.0, "r0", "indenter radius", minimum=0),
-        Parameter("eps", 0.1, "e", "L-J well depth", minimum=0),
-        Parameter("sigma", 1.5, "r0", "L-J length", minimum=0),
-        Parameter("rc", 6.0, "r0", "L-J cutoff", minimum=0),
+        *adhesion_parameters(eps=0.1),
         Parameter("strain", 0.1, "", "compressive strain of the wrinkled cell (0 = flat)"),
         Parameter("initial_gap", 6.0, "r0", "start gap above the highest surface point", minimum=0),
         Parameter("max_depth", 12.0, "r0", "deepest indenter travel from the start", minimum=0),

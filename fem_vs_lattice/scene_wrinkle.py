@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import artefacts
+from .scene_parameters import bilayer_parameters
 from .scenes import Parameter, Scene
 from .surface import (PERIOD_DOUBLING_RATIO, dominant_wave_count, onset_from_amplitude,
                       period_doubling_ratio, surface_amplitude)
@@ -157,11 +158,7 @@ WRINKLE = Scene(
     name="wrinkle",
     doc="Periodic bilayer compressed in x: wrinkling onset, wavelength, amplitude growth, period doubling.",
     parameters=(
-        Parameter("Gs", 2.0, "e/r0^2", "substrate shear modulus", minimum=0),
-        Parameter("lam_s", 40.0, "e/r0^2", "substrate Lame lambda", minimum=0),
-        Parameter("Gf", 200.0, "e/r0^2", "film shear modulus", minimum=0),
-        Parameter("lam_f", 4000.0, "e/r0^2", "film Lame lambda", minimum=0),
-        Parameter("h", 2, "r0", "film thickness (element rows)", kind=int, minimum=0),
+        *bilayer_parameters(h=2),
         Parameter("L", 337, "r0", "periodic cell length", kind=int, minimum=0),
         Parameter("H", 300, "r0", "body height (FEM)", kind=int, minimum=0, solvers=("fem",)),
         Parameter("lattice_H", 60, "r0", "body height of the lattice (reduced depth; the FEM "
