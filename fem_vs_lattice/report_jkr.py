@@ -33,11 +33,12 @@ FULL = (
           max_depth=3.5),
     _full("FEM, paper domain", "jkr-fem-R400", "fem", R=400),
     _full("FEM, reduced domain", "jkr-fem-R400-200x100", "fem", R=400, L=200, H=100, max_depth=3.5),
+    _full("lattice, reduced domain", "jkr-lattice-R400-200x100", "lattice", R=400, L=200,
+          H=100, max_depth=3.5),
     _full("FEM, paper domain, lam = 1000 G", "jkr-fem-R200-lam2000", "fem", lam=2000),
 )
 #: wanted, not run yet (the section says so, with the command)
-MISSING = (_full("lattice, reduced domain", "jkr-lattice-R400-200x100", "lattice", R=400, L=200,
-                 H=100, max_depth=3.5),)
+MISSING = ()
 #: the R = 200 runs drawn as curves (paper Fig. 3c-d)
 CURVES = ("jkr-fem", "jkr-fem-same-domain", "jkr-lattice")
 DISCRETENESS = "python -m fem_vs_lattice.benchmarks.jkr_discreteness"
