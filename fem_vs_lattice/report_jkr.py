@@ -14,12 +14,10 @@ from .scene_jkr import branch_gamma_fits, pull_off_index
 
 #: small scene of the quick report
 QUICK = {"R": 20, "L": 46, "H": 24, "max_depth": 3.0}
-_RUN = "fem-vs-lattice run jkr --solver {solver} {sets}--json reports/data/{name}.json"
 
 
 def _full(label, name, solver, **sets):
-    return (label, name, _RUN.format(solver=solver, name=name,
-                                     sets="".join(f"--set {k}={v} " for k, v in sets.items())))
+    return (label, name, run_command("jkr", sets, solver, data_file=name))
 
 
 #: committed full runs (label, data file, command)

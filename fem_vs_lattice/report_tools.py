@@ -48,6 +48,10 @@ def run_quick(scene, solver, overrides):
     return rec
 
 
-def run_command(scene, overrides, solver="SOLVER"):
-    """The command line that makes a run of `scene` with `overrides`."""
-    return f"fem-vs-lattice run {scene} --solver {solver} " + " ".join(f"--set {k}={v}" for k, v in overrides.items())
+def run_command(scene, overrides, solver="SOLVER", data_file=None):
+    """The command line that makes a run of `scene` with `overrides` (writing the committed
+    record reports/data/`data_file`.json if given)."""
+    command = f"fem-vs-lattice run {scene} --solver {solver} " + " ".join(f"--set {k}={v}" for k, v in overrides.items())
+    if data_file is None:
+        return command
+    return command.rstrip() + f" --json reports/data/{data_file}.json"
