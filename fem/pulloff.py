@@ -60,7 +60,7 @@ from .indent import (DepthSteps, IndentationFailed, IndentationProblem, SnapThro
                      follow_indentation, path_tolerances)
 from .newton import NewtonOptions, NewtonSolver, State
 from .solid import Solid
-from .wrinkle import DEFAULT_MESH, bilayer_solid, compress_bilayer
+from .wrinkle import DEFAULT_MESH, bilayer_solid, compress_bilayer, compression_newton_options
 # the imperfect cell and its periodic ties exactly as compress_bilayer builds them (rebuilt when
 # the compressed state comes from the cache)
 from .wrinkle import _periodic_constraints, _perturbed_solid
@@ -121,7 +121,7 @@ def newton_options(**changes):
     scales 44-75, where 1e-9 asked for 7.5e-8 and 1e-7 for 4.4e-6)."""
     indentation = changes.pop("indentation", True)
     base = (dataclasses.replace(default_newton_options(), rtol=1e-6) if indentation
-            else NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6))
+            else compression_newton_options())
     return dataclasses.replace(base, ordering="MMD_AT_PLUS_A", **changes)
 
 

@@ -614,6 +614,12 @@ def _perturbed_solid(solid: Solid, delta):
     return Solid(body, solid.materials)
 
 
+def compression_newton_options():
+    """Default Newton settings of :func:`compress_bilayer`: a snap (to the period-doubled branch,
+    a fold closing) is one long descent, so Newton gets room for it before the step is cut."""
+    return NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6)
+
+
 def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0, H=300.0,
                      strains=None, *, n_waves=8, seed_mode=None, seed_amplitude=1e-3,
                      subharmonic_fraction=0.05, subharmonic_phase=1.0, vtu_dir=None,
@@ -677,9 +683,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                                       float(subharmonic_fraction), float(subharmonic_phase))
     solid = _perturbed_solid(flat, delta)
     constraints = _periodic_constraints(solid)
-    # a snap (to the period-doubled branch, a fold closing) is one long descent: give Newton
-    # room for it before cutting the step
-    opts = options or NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6)
+    opts = options or compression_newton_options()
     solver = NewtonSolver(solid, constraints, options=opts)
 
     top = solid.boundary_nodes("top")
