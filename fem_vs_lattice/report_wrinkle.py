@@ -15,6 +15,9 @@ FULL = {
     "lattice": "fem-vs-lattice run wrinkle --solver lattice --set lattice_H=30 --set strain_step=0.01 "
                "--set strain_max=0.225 --set min_style=newton --json reports/data/wrinkle-lattice.json",
 }
+#: FEM runs on the lattice's exact cell (L = 337, H = 30), to separate depth and seed in the
+#: lattice's missing period doubling: data file -> subharmonic_fraction it used
+SAME_CELL = {"wrinkle-fem-H30": 0.05, "wrinkle-fem-H30-seed1": 0.02}
 #: the published protocol: about 30,000 MD steps (plus a minimisation) per 0.001 of strain
 PUBLISHED_EVALUATIONS_PER_MILLISTRAIN = 30000
 #: snapshot strains of the figure: before and after period doubling (nearest stored profile)
@@ -30,7 +33,8 @@ def section(quick, where):
         records = {s: load_record(f"wrinkle-{s}") for s in ("fem", "lattice")}
         records = {k: v for k, v in records.items() if v}
         commands = [FULL["fem"], FULL["lattice"]]
-        extra = {"depth": load_record("wrinkle-depth-fem"), "sweep": load_record("wrinkle-sweep")}
+        extra = {"depth": load_record("wrinkle-depth-fem"), "sweep": load_record("wrinkle-sweep"),
+                 "same_cell": {name: load_record(name) for name in SAME_CELL}}
     return _section(records, where, commands, extra)
 
 
@@ -56,6 +60,14 @@ def _section(records, where, commands, extra):
         rows.append(("FEM, lattice's geometry (L = 337, H = 30)", 30, f"{c['critical_strain']:.5f}",
                      rel(c["critical_strain"], eq_e), "", f"{c['wavelength']:.2f}",
                      rel(c["wavelength"], eq_l), c["n_waves"], "", ""))
+    same_cell = {k: v for k, v in extra.get("same_cell", {}).items() if v}
+    for name, rec in same_cell.items():
+        r, f = rec["result"], SAME_CELL[name]
+        rows.append((f"FEM, lattice's cell, imperfection's period-2L/n part {f / 2:.1%}",
+                     rec["params"]["H"], f"{r['critical_strain']:.5f}", rel(r["critical_strain"], eq_e),
+                     f"{r['critical_strain_from_amplitude']:.5f}", f"{r['wavelength']:.2f}",
+                     rel(r["wavelength"], eq_l), r["n_waves"], fmt(r["period_doubling_strain"]),
+                     f"{rec['wall_time_s']:.0f}"))
     rows.append(("Eq. 3", "half space", f"{eq_e:.5f}", "", "", f"{eq_l:.2f}", "", "", "", ""))
     rows.append(("paper (lattice)", 300, PAPER["wrinkle_strain"], rel(PAPER["wrinkle_strain"], eq_e),
                  "", PAPER["wrinkle_wavelength"], rel(PAPER["wrinkle_wavelength"], eq_l), 8, 0.2, ""))
@@ -67,16 +79,12 @@ def _section(records, where, commands, extra):
             "Period doubling: first strain where the half-frequency Fourier component of the surface "
             "reaches 0.1 of the wrinkle's. Wall times were measured with other jobs sharing the two "
             "cores. Commands: " + "; ".join(f"`{c}`" for c in commands)
-            + (f"; FEM row on the lattice's geometry: `{depth['command']}`" if same else "") + "\n\n"
+            + (f"; FEM row on the lattice's geometry: `{depth['command']}`" if same else "")
+            + "".join(f"; `{rec['command']}`" for rec in same_cell.values()) + "\n\n"
             + table(["solver", "depth H", "onset strain", "vs Eq. 3", "onset from amplitude",
                      "wavelength", "vs Eq. 3", "waves in cell", "period doubling", "wall (s)"], rows))
     if lat and lat["result"]["period_doubling_strain"] is None:
-        c = lat["result"]["amplitude_curve"]
-        text += (f"\nThe lattice shows no period doubling up to its last strain {c['strain'][-1]:.3f} "
-                 f"(half-frequency ratio {c['period_doubling_ratio'][-1]:.2g} there, threshold 0.1), "
-                 "where the FEM on the paper's depth doubles its period. Not yet separated: the "
-                 "lattice's depth (30, against a period of 2 x 42 for the period-doubled mode) and "
-                 "its imperfection (period-2L/n part 1 % of the seeded mode, the FEM's 5 %).\n")
+        text += _doubling_text(lat, fem, same_cell)
     if same and lat:
         e_l, e_f = lat["result"]["critical_strain"], same["paper_cell"]["critical_strain"]
         text += (f"\nLattice onset against the FEM on the same geometry (L = 337, H = 30, 8 waves): "
@@ -92,6 +100,69 @@ def _section(records, where, commands, extra):
     if extra.get("sweep"):
         text += _sweep_text(extra["sweep"])
     return text
+
+
+def _ratio_before(curve, strain):
+    """(strain, half-frequency ratio) at the last path strain below `strain`."""
+    e, r = np.asarray(curve["strain"]), np.asarray(curve["period_doubling_ratio"])
+    k = int(np.flatnonzero(e < strain)[-1])
+    return e[k], r[k]
+
+
+def _doubling_text(lat, fem, same_cell):
+    """Why the lattice shows no period doubling: its depth, not its seed (every number from the
+    committed records)."""
+    c = lat["result"]["amplitude_curve"]
+    text = (f"\nThe lattice (depth {lat['params']['lattice_H']}) shows no period doubling up to "
+            f"its last strain {c['strain'][-1]:.3f} (half-frequency ratio "
+            f"{c['period_doubling_ratio'][-1]:.2g} there, threshold 0.1)")
+    if fem and fem["result"]["period_doubling_strain"] is not None:
+        text += (f", where the FEM on the paper's depth {fem['params']['H']} has doubled since "
+                 f"{fem['result']['period_doubling_strain']:.3f}")
+    text += "."
+    runs = [(SAME_CELL[name], rec) for name, rec in same_cell.items()]
+    doubled = [(f, rec) for f, rec in runs if rec["result"]["period_doubling_strain"] is not None]
+    if not doubled:
+        return text + "\n"
+    parts = []
+    for f, rec in runs:
+        pd = rec["result"]["period_doubling_strain"]
+        if pd is None:
+            parts.append(f"with a period-2L/n part of {f / 2:.1%} it does not double up to "
+                         f"{rec['result']['amplitude_curve']['strain'][-1]:.3f}")
+            continue
+        e0, r0 = _ratio_before(rec["result"]["amplitude_curve"], pd)
+        parts.append(f"with a period-2L/n part of {f / 2:.1%} of the wrinkle it doubles at {pd:.3f} "
+                     f"(ratio {r0:.2g} at {e0:.3f})")
+    strains = [rec["result"]["period_doubling_strain"] for _, rec in doubled]
+    e_first = min(strains)
+    text += " On the lattice's own cell (L = 337, H = 30) the FEM doubles late: " + "; ".join(parts) + "."
+    if len(doubled) == len(runs) > 1 and fem and fem["result"]["period_doubling_strain"] is not None:
+        text += (f" The seed's size moves the doubling by {max(strains) - min(strains):.3f}, the "
+                 f"depth (300 to 30) by {e_first - fem['result']['period_doubling_strain']:+.3f}: the "
+                 "shallow cell, not the seed, holds it back (the period-doubled wave, period "
+                 f"{2 * lat['result']['wavelength_reference']:.0f}, reaches the fixed bottom).")
+    ref = doubled[0][1]["result"]["amplitude_curve"]
+    e_l, r_l = _ratio_before(c, e_first - 0.015)  # well before the FEM's snap
+    k = int(np.argmin(np.abs(np.asarray(ref["strain"]) - e_l)))
+    text += (f" The lattice's equilibria stop at {c['strain'][-1]:.3f}, "
+             f"{'below' if c['strain'][-1] < e_first else 'past'} the FEM's first doubling strain on "
+             f"the same cell, {e_first:.3f}; its next increment, to 0.234, is the one its minimisers "
+             "failed on (below): that is the snap to the doubled branch, not a missing instability. "
+             "Nor does the lattice's seed decide it: the seed is a displacement of the first state "
+             "past onset on a perfect lattice, and its period-2L/n part relaxes at once (ratio "
+             f"{c['period_doubling_ratio'][_first_grown(lat)]:.2g} at the first wrinkled strain, "
+             f"{lat['params'].get('lattice_subharmonic', 0.01):.0%} seeded); what remains is the "
+             "lattice's own imperfection (337 is not a whole number of 8 waves), as large as the "
+             f"FEM's persistent (geometric) one before doubling: ratio {r_l:.2g} at {e_l:.3f} against "
+             f"{ref['period_doubling_ratio'][k]:.2g} at {ref['strain'][k]:.3f}.\n")
+    return text
+
+
+def _first_grown(rec):
+    """Index of the first path strain whose amplitude exceeds ten times the seed."""
+    a = np.asarray(rec["result"]["amplitude_curve"]["amplitude"])
+    return int(np.flatnonzero(a > 10 * rec["params"]["seed_amplitude"])[0])
 
 
 def _depth_case(depth, H):

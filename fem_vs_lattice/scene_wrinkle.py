@@ -81,8 +81,8 @@ def _run_lattice(p):
         cell.reset()
         seed = p["seed_amplitude"]
         # the imperfection's shape, largest y displacement 1
-        direction = seed_imperfection(cell.lattice.positions, mode, 1.0, L, n_waves, 0.01,
-                                      symmetric=True)
+        direction = seed_imperfection(cell.lattice.positions, mode, 1.0, L, n_waves,
+                                      p["lattice_subharmonic"], symmetric=True)
         predictor = PathPredictor(cell, e_c)
         strains = path_strains(e_c, p["strain_max"], p["strain_step"])
         headline = _headline_strains(strains, e_c)
@@ -134,7 +134,8 @@ def _run_fem(p):
     n_waves = max(1, int(round(L / onset["wavelength_reference"])))
     strains = path_strains(onset["critical_strain"], p["strain_max"], p["strain_step"])
     path = compress_bilayer(*bilayer, L, p["H"], strains, n_waves=n_waves,
-                            seed_amplitude=p["seed_amplitude"], vtu_dir=artefacts.folder(),
+                            seed_amplitude=p["seed_amplitude"],
+                            subharmonic_fraction=p["subharmonic_fraction"], vtu_dir=artefacts.folder(),
                             vtu_strains=_headline_strains(strains, onset["critical_strain"]),
                             progress=lambda e, rec: print(f"wrinkle/fem: strain {e:.4f}", flush=True))
     profiles = [(np.asarray(path["x_reference"]), np.asarray(x), np.asarray(y))
@@ -168,6 +169,16 @@ WRINKLE = Scene(
         Parameter("strain_step", 0.005, "", "strain increment away from onset", minimum=0),
         Parameter("seed_amplitude", 0.01, "r0", "imperfection amplitude in the critical mode",
                   minimum=0),
+        # the period-2L/n part of the imperfection, in each solver's own form (a surface Fourier
+        # component c_{n/2} / c_n of f / 2 in the FEM, f in the lattice): the defaults are the
+        # committed runs'
+        Parameter("subharmonic_fraction", 0.05, "", "FEM imperfection: the critical mode times "
+                  "(1 + f cos(pi n x / L + 1)), a geometric (stress-free) imperfection; its period-2L/n "
+                  "surface component is f / 2 of the wrinkle's", minimum=0, solvers=("fem",)),
+        Parameter("lattice_subharmonic", 0.01, "", "lattice seed: the critical mode plus f of its "
+                  "amplitude in cos(pi n (x - x_c) / L) decaying with depth, a displacement of the "
+                  "first state past onset (the reference lattice stays perfect)", minimum=0,
+                  solvers=("lattice",)),
         Parameter("ftol", 1e-6, "e/r0", "minimiser tolerance on the largest force component",
                   minimum=0, solvers=("lattice",)),
         Parameter("min_style", "newton", "", "minimiser: newton (lattice Hessian on LAMMPS forces, "

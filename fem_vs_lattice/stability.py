@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from .cache import cached_run
+from .registry import get_scene
 from .references import jkr_pull_off_force, wrinkle_onset_strain, wrinkle_wavelength
 from .report_tools import REPORTS
 from .results import read_json, write_json
@@ -33,6 +34,9 @@ COMMAND = "python -m fem_vs_lattice.stability"
 
 #: the small JKR scene of the matrix (the quick report's): R = 20 on a 46 x 24 block
 JKR_SMALL = {"R": 20.0, "L": 46, "H": 24, "max_depth": 3.0}
+#: the pull-off cross-check scene (issue #6; report_pulloff.CROSSCHECK): two wrinkles of 42 on
+#: an 84 x 20 cell, R = 30; the pull-off rows change one parameter each
+PULLOFF_SMALL = {"h": 2, "L": 84, "H": 20, "R": 30.0, "eps": 0.5, "strain": 0.08, "max_depth": 4.5}
 
 
 def _documented_errors():
@@ -42,10 +46,12 @@ def _documented_errors():
     from fem.wrinkle import PathStopped
     from lattice.engine import LatticeError, MinimizationFailed
     from lattice.indent import IndentationFailed as LatticeIndentationFailed
+    from lattice.pulloff import PulloffFailed
+    from lattice.wrinkle import SurfaceSelfContact
 
     from .scenes import SceneError
     return (SolverFailed, PathStopped, FemIndentationFailed, LatticeIndentationFailed, LatticeError,
-            MinimizationFailed, SceneError, ValueError)
+            MinimizationFailed, PulloffFailed, SurfaceSelfContact, SceneError, ValueError)
 
 
 # ---------------------------------------------------------------------------------- runners
@@ -116,49 +122,37 @@ def _jkr_big_step(solver, step, max_depth=5.5):
     return key, counts, f"{len(out['jumps'])} jumps marked"
 
 
-def _compress_30_fem():
-    """The wrinkle path to 30 % on an 84 x 30 cell (two waves) through the scene."""
-    rec = cached_run("wrinkle", "fem", {"L": 84, "H": 30, "strain_max": 0.30, "strain_step": 0.01})
+#: the cell of the 30 % row: two wrinkles of the paper's bilayer, as deep as the period-doubled
+#: wave is long (84), so that the doubled pattern is not held back by the bottom (the FEM on
+#: the lattice's earlier depth 30 doubles only at 0.225 against 0.185 on the paper's depth)
+COMPRESS_30 = {"L": 84, "H": 84, "lattice_H": 84, "strain_max": 0.30, "strain_step": 0.01}
+
+
+def _compress_30(solver):
+    """The wrinkle scene's path to 30 % on the COMPRESS_30 cell, through the cache. Both solvers
+    stop with SurfaceSelfContact where the top surface crosses itself (no self-contact model)."""
+    rec = cached_run("wrinkle", solver, get_scene("wrinkle").overrides_for(solver, COMPRESS_30))
     r = rec["result"]
-    key = {"critical_strain": r["critical_strain"], "final_strain": r["amplitude_curve"]["strain"][-1],
-           "final_amplitude": r["amplitude_curve"]["amplitude"][-1]}
-    return key, {"newton_iterations": rec["size"]["newton_iterations"],
-                 "wall_time_s": rec["wall_time_s"]}, ""
+    c = r["amplitude_curve"]
+    key = {"critical_strain": r["critical_strain"], "final_strain": c["strain"][-1],
+           "final_amplitude": c["amplitude"][-1], "period_doubling_strain": r["period_doubling_strain"]}
+    counts = {k: rec["size"][k] for k in ("newton_iterations", "force_evaluations_path", "atoms", "dofs")
+              if k in rec["size"]}
+    note = f"{r['wave_count_at_end']} waves at the last strain (seeded {r['n_waves']})"
+    return key, {**counts, "wall_time_s": rec["wall_time_s"]}, note
 
 
-def _compress_30_lattice(L=84, H=30, ftol=1e-5, step=0.01):
-    """The lattice path to 30 % on an L x H cell: seeded critical mode, CG at each strain, and at
-    each strain a check of the top row for self-overlap (the lattice has no self-contact: an
-    overlap is reported, the solver does not stop by itself)."""
-    from fem.wrinkle import surface_self_intersects
-    from lattice.wrinkle import BilayerCompression, seed_imperfection
-
-    from .surface import dominant_wave_count, surface_amplitude
-
-    with BilayerCompression(2.0, 40.0, 200.0, 4000.0, 2, L, H, force_tolerance=ftol) as cell:
-        e_c, mode = cell.critical_strain()
-        n = dominant_wave_count(cell.lattice.positions[cell.top, 0], mode[cell.top, 1], L)
-        cell.reset()
-        seed = seed_imperfection(cell.lattice.positions, mode, 0.01, L, n, 0.01)
-        strains = [e for e in np.arange(0.01, 0.30 + 1e-9, step) if e > e_c]
-        cell.compress_to(e_c * 1.01)
-        cell.displace(seed)
-        overlap = None
-        for e in strains:
-            cell.compress_to(float(e))
-            x_ref, x, y = cell.surface()
-            # positions come wrapped into the periodic box: unwrap against the affine state
-            box = cell.box_length()
-            x = x - box * np.round((x - x_ref * (1.0 - e)) / box)
-            if overlap is None and surface_self_intersects(x, y, box):
-                overlap = float(e)
-            print(f"stability: lattice 30 % path, strain {e:.3f}, amplitude {surface_amplitude(y):.3f}",
-                  flush=True)
-        key = {"critical_strain": e_c, "final_strain": float(strains[-1]),
-               "final_amplitude": surface_amplitude(y)}
-        note = ("top row self-overlap first seen at strain %.3f; the lattice path has no "
-                "self-contact stop" % overlap) if overlap is not None else "no self-overlap of the top row"
-        return key, {"force_evaluations": cell.force_evaluations, "atoms": cell.atoms}, note
+def _scene_pulloff(solver, overrides):
+    rec = cached_run("pulloff", solver, {**PULLOFF_SMALL, **overrides})
+    r, s = rec["result"], rec["size"]
+    key = {"pull_off_force": r["pull_off_force"], "flat_pull_off_force": r["flat_pull_off_force"],
+           "normalized_pull_off": r["normalized_pull_off"], "max_contacts": r["max_contacts"]}
+    runs = [s[name] for name in ("wrinkled", "flat") if name in s]
+    counts = {k: sum(run[k] for run in runs) for k in ("force_evaluations", "newton_iterations")
+              if all(k in run for run in runs)}
+    counts.update({k: s[k] for k in ("atoms", "dofs") if k in s})
+    note = f"{len(r['force_jumps'])} force jumps"
+    return key, {**counts, "wall_time_s": rec["wall_time_s"]}, note
 
 
 def _invert_lattice():
@@ -234,8 +228,25 @@ CASES = (
     ("element inversion", "lattice: 4 x 4 block, one atom moved 3 down; FEM: 10 x 10 block, confined "
                           "(sides and top held in x), top prescribed 20 down in one step",
      {"fem": _invert_fem, "lattice": _invert_lattice}),
-    ("wrinkle compression 30 %", "wrinkle path to 30 % on an 84 x 30 cell (2 waves); lattice ftol 1e-5",
-     {"fem": _compress_30_fem, "lattice": _compress_30_lattice}),
+    ("wrinkle compression 30 %", "wrinkle scene's path to 30 % (steps of 0.01 past onset) on an "
+                                 "84 x 84 cell (2 waves, as deep as the period-doubled wave is long)",
+     {s: (lambda s=s: _compress_30(s)) for s in ("fem", "lattice")}),
+    ("pulloff strain 0.3", "pulloff cross-check scene (84 x 20, h = 2, R = 30, eps = 0.5, travel "
+                           "4.5) compressed to 30 % instead of 8 %: past period doubling, folds may form",
+     {s: (lambda s=s: _scene_pulloff(s, {"strain": 0.3})) for s in ("fem", "lattice")}),
+    ("pulloff eps=2", "pulloff cross-check scene (84 x 20, h = 2, R = 30, strain 0.08, travel 4.5) "
+                      "with eps = 2: violent jump to contact on the wrinkles",
+     {s: (lambda s=s: _scene_pulloff(s, {"eps": 2.0})) for s in ("fem", "lattice")}),
+    ("pulloff R=200", "pulloff cross-check scene with R = 200 on a wider cell L = 168 (4 wrinkles "
+                      "of 42; the lattice's interacting arc, 119 wide, plus 2 rc must fit the "
+                      "compressed period 154.6), H = 20, h = 2, eps = 0.5, strain 0.08, travel 4.5",
+     {s: (lambda s=s: _scene_pulloff(s, {"R": 200.0, "L": 168})) for s in ("fem", "lattice")}),
+    ("pulloff Gf/Gs=1e3", "pulloff cross-check scene with Gf = 2000, lam_f = 40000 on L = 87 "
+                          "(one onset wavelength of Eq. 3, 87.1; on this 20-deep cell one wave is "
+                          "also the FEM's lowest mode, 0.00757 against 0.00882 for two), H = 20, "
+                          "h = 2, R = 30, eps = 0.5, strain 0.08, travel 4.5",
+     {s: (lambda s=s: _scene_pulloff(s, {"Gf": 2000.0, "lam_f": 40000.0, "L": 87}))
+      for s in ("fem", "lattice")}),
     ("jkr R=4000", "jkr R=4000 on the paper's 1000 x 800 domain (FEM); lattice not run",
      {"fem": lambda: _scene_jkr_full_domain_fem({"R": 4000.0}),
       "lattice": "not run: a lattice block holding the R=4000 contact (L >= 550) is > 5e4 atoms; "
@@ -259,6 +270,9 @@ def _expired(signum, frame):
 #: wall-time limit of one solver on one case (s): the matrix is a set of small cases, and a
 #: solver still running after this long is recorded as such instead of holding up the rest
 TIME_LIMIT = 480
+#: cases that need longer: two paths (wrinkled and flat) of a pull-off, a compression path to 30 %
+CASE_TIME_LIMITS = {"wrinkle compression 30 %": 1800, "pulloff strain 0.3": 1500,
+                    "pulloff eps=2": 1500, "pulloff R=200": 2400, "pulloff Gf/Gs=1e3": 1500}
 
 
 def run_case(fn, time_limit=TIME_LIMIT):
@@ -304,7 +318,7 @@ def build(only=None):
             continue
         row = {"case": case, "description": description}
         for solver in ("fem", "lattice"):
-            row[solver] = run_case(solvers[solver])
+            row[solver] = run_case(solvers[solver], CASE_TIME_LIMITS.get(case, TIME_LIMIT))
             print(f"stability: {case} / {solver}: {row[solver]['outcome']} "
                   f"{row[solver].get('key') or row[solver].get('message')}", flush=True)
         rows[case] = row

@@ -10,7 +10,9 @@ Protocol (instead of the published hot-MD + FIRE + long MD at every 0.001 of str
     of its Hessian at onset) with a small amplitude, plus a much smaller period-2L/n component so
     that period doubling is not suppressed by symmetry;
   * onset is found sharply where the lowest eigenvalue of the Hessian of the flat, homogeneously
-    compressed cell crosses zero (root of a smooth function of strain).
+    compressed cell crosses zero (root of a smooth function of strain);
+  * the model has no self-contact: every equilibrium's top row is checked, and a surface that
+    crosses itself (a fold closed past contact) stops the path with SurfaceSelfContact.
 
 Only configurations and counts come out of here; amplitudes, spectra and the onset fit are defined
 once in the comparison layer.
@@ -26,6 +28,49 @@ from .builders import Material, bilayer
 from .engine import DEFAULT_FORCE_TOLERANCE, Closing, LatticeError, LatticeSession, MinimizationFailed
 from .hessian import energy_and_forces, stiffness_matrix
 from .newton_min import newton_minimize
+
+
+class SurfaceSelfContact(RuntimeError):
+    """The top row of an equilibrium crosses itself (a fold closed through contact, which the
+    model does not have). ``last_good_strain``: the last strain whose equilibrium passed the check;
+    ``strain``: the one that did not; ``atoms``: 0-based ids of the two crossing top-row segments'
+    first atoms; ``where``: their current positions."""
+
+    def __init__(self, last_good_strain, strain, atoms, where):
+        (xa, ya), (xb, yb) = where
+        super().__init__(
+            f"the top surface touches itself between strain {last_good_strain:.4f} (last good) and "
+            f"{strain:.4f}: the top-row segment from atom id {atoms[0] + 1} at ({xa:.2f}, {ya:.2f}) "
+            f"crosses the one from atom id {atoms[1] + 1} at ({xb:.2f}, {yb:.2f}); the lattice "
+            "has no self-contact, so the path stops")
+        self.last_good_strain, self.strain = last_good_strain, strain
+        self.atoms, self.where = atoms, where
+
+
+def _orientation(p, q, r):
+    """Sign-carrying area of the triangle p q r (arrays of points, last axis x, y)."""
+    return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+
+
+def surface_crossing(x, y, period):
+    """First pair (i, j) of segments of the periodic polyline through (x, y) (points in surface
+    order, segment k from point k to k + 1, the last one closing onto point 0 shifted by `period`)
+    that properly cross, j possibly a periodic image (then j is its index in the cell); None if
+    there is none. Segments sharing an end point have a zero orientation there: not a crossing."""
+    p = np.column_stack([np.asarray(x, float), np.asarray(y, float)])
+    q = np.roll(p, -1, axis=0)
+    q[-1, 0] += period
+    n = len(p)
+    i, j = (a.ravel() for a in np.meshgrid(np.arange(n), np.arange(n), indexing="ij"))
+    for shift in (0.0, period, -period):
+        pick = i < j if shift == 0.0 else slice(None)
+        a, b, c, d = p[i[pick]], q[i[pick]], p[j[pick]] + [shift, 0.0], q[j[pick]] + [shift, 0.0]
+        cross = ((_orientation(a, b, c) * _orientation(a, b, d) < 0)
+                 & (_orientation(c, d, a) * _orientation(c, d, b) < 0))
+        if cross.any():
+            k = int(np.argmax(cross))
+            return int(i[pick][k]), int(j[pick][k])
+    return None
 
 
 class BilayerCompression(Closing):
@@ -64,7 +109,8 @@ class BilayerCompression(Closing):
         return self.L * (1.0 - (self.strain if strain is None else strain))
 
     def compress_to(self, strain, start=None):
-        """Shrink the periodic box to L (1 - strain) and minimise from `start` (n, 2 positions).
+        """Shrink the periodic box to L (1 - strain), minimise from `start` (n, 2 positions) and
+        check the equilibrium's surface: SurfaceSelfContact if the top row crosses itself.
 
         Default start: x scaled with the box, y scaled by the inverse ratio about the bottom (both
         layers are nearly incompressible). Without the y part the stiff film starts with a
@@ -76,6 +122,12 @@ class BilayerCompression(Closing):
         if start is None:
             ratio = (1.0 - strain) / (1.0 - self.strain)
             start = self.positions() * [ratio, 1.0 / ratio]
+        last_good = self.strain
+        stats = self._minimize_from(strain, start)
+        self.check_surface(last_good)
+        return stats
+
+    def _minimize_from(self, strain, start):
         self.change_box(strain)
         self.session.set_positions(start)
         self.force_evaluations += 1  # set_positions' evaluation
@@ -161,6 +213,20 @@ class BilayerCompression(Closing):
         """Top row (reference x, current x, current y), ordered along x."""
         x = self.positions()
         return self.lattice.positions[self.top, 0], x[self.top, 0], x[self.top, 1]
+
+    def check_surface(self, last_good_strain):
+        """SurfaceSelfContact if the top row of the current state crosses itself or a periodic
+        image of itself (`last_good_strain`: the last strain that passed, for the message)."""
+        _, x, y = self.surface()
+        box = self.box_length()
+        # LAMMPS wraps positions into the box: unwrap along the row (neighbours are ~1 apart)
+        dx = np.diff(x)
+        x = x[0] + np.concatenate([[0.0], np.cumsum(dx - box * np.round(dx / box))])
+        pair = surface_crossing(x, y, box)
+        if pair is not None:
+            atoms = tuple(int(self.top[k]) for k in pair)
+            raise SurfaceSelfContact(last_good_strain, self.strain, atoms,
+                                     tuple((float(x[k]), float(y[k])) for k in pair))
 
     # -- stability of the flat state -------------------------------------------------------
     def flat_state(self, strain):

@@ -93,3 +93,43 @@ def test_symmetric_seed_is_its_own_mirror_image():
         assert sym[j, 0] == pytest.approx(-sym[i, 0], abs=1e-14)
         assert sym[j, 1] == pytest.approx(sym[i, 1], abs=1e-14)
     assert np.abs(sym[:, 1]).max() > 0.5 * np.abs(mode[:, 1]).max()
+
+
+# -- self-contact: the path stops where the top row crosses itself ---------------------------------
+from lattice.wrinkle import SurfaceSelfContact, surface_crossing  # noqa: E402
+
+
+def test_surface_crossing_finds_a_fold_and_its_periodic_image_and_passes_a_smooth_wave():
+    x = np.arange(0.0, 40.0)
+    assert surface_crossing(x, 3.0 * np.sin(2 * np.pi * x / 40.0), 40.0) is None
+    # an overhang that does not close passes
+    s = np.arange(0.0, 40.0) / 40.0
+    assert surface_crossing(40 * s + 4.0 * np.sin(2 * np.pi * s), 5.0 * np.cos(2 * np.pi * s), 40.0) is None
+    # a fold: the surface runs back under itself; segment 12 (10, 1) -> (9, -1) crosses
+    # segment 9 (9, 0) -> (12, 1), nothing crosses before
+    xf, yf = x.copy(), np.zeros(40)
+    xf[10:14], yf[10:14] = [12.0, 11.0, 10.0, 9.0], [1.0, 2.0, 1.0, -1.0]
+    assert surface_crossing(xf, yf, 40.0) == (9, 12)
+    # across the seam: the last point reaches past the first one's periodic image
+    xs, ys = x.copy(), np.zeros(40)
+    xs[-1], ys[-1], ys[0], ys[1] = 41.5, 0.5, -0.5, 0.5
+    assert surface_crossing(xs, ys, 40.0) is not None
+
+
+def test_lattice_path_stops_with_the_crossing_atoms_when_the_surface_touches_itself():
+    with BilayerCompression(2.0, 40.0, 200.0, 4000.0, 2, 40, 6) as cell:
+        cell.compress_to(0.01)
+        cell.check_surface(0.0)  # a flat compressed surface passes
+        x_ref, x, y = cell.surface()
+        box = cell.box_length()
+        folded_x, folded_y = x.copy(), y.copy()
+        folded_x[10:14] = x[9] + np.array([3.0, 2.0, 1.0, 0.0]) * box / 40  # the fold above
+        folded_y[10:14] = y[10:14] + [1.0, 2.0, 1.0, -1.0]
+        folded_x[:3] += box  # as LAMMPS wraps them into the periodic box
+        cell.surface = lambda: (x_ref, folded_x, folded_y)
+        with pytest.raises(SurfaceSelfContact) as info:
+            cell.check_surface(0.005)
+    stop = info.value
+    assert (stop.last_good_strain, stop.strain) == (0.005, 0.01)
+    assert stop.atoms == (int(cell.top[9]), int(cell.top[12]))
+    assert f"atom id {cell.top[9] + 1}" in str(stop) and "between strain 0.0050 (last good) and 0.0100" in str(stop)
