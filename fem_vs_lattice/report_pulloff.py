@@ -7,14 +7,17 @@ from .report_tools import fmt, load_record, plt, rel, run_command, run_quick, sa
 #: small scene of the quick report: two wrinkles of the paper's h = 2 bilayer, a small cylinder
 QUICK = {"h": 2, "L": 84, "H": 16, "R": 20, "eps": 0.5, "strain": 0.08, "max_depth": 4.0,
          "min_step": 0.02, "force_deviation": 0.5}
-#: the cross-check scene both solvers run, reduced so that the lattice fits this machine: two
-#: wrinkles of the paper's h = 2 bilayer, one under a small cylinder. (The target of four wrinkles
-#: under the contact, e.g. L = 378, R = 1000, was out of reach of the lattice's CG in the time.)
-CROSSCHECK = {"h": 2, "L": 84, "H": 20, "R": 30, "eps": 0.5, "strain": 0.08, "max_depth": 4.5}
-#: the lattice's own step settings of the cross-check run
-CROSSCHECK_LATTICE = {}
+#: the cross-check scene both solvers run, reduced so that the lattice fits this machine: eight
+#: wrinkles of the paper's h = 2 bilayer at the paper's strain 0.1 on the lattice's reduced depth,
+#: under a cylinder wide enough to touch several of them
+CROSSCHECK = {"h": 2, "L": 337, "H": 30, "R": 1000, "eps": 0.5, "strain": 0.1, "max_depth": 10}
+#: the first, smaller cross-check (one wrinkle under a small cylinder), also the eps sweep's scene
+SMALL = {"h": 2, "L": 84, "H": 20, "R": 30, "eps": 0.5, "strain": 0.08, "max_depth": 4.5}
+#: the cross-check scenes, each {"fem": <run json>, "lattice": <run json>}: (label, data file, parameters)
+CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK),
+               ("small cross-check", "pulloff-crosscheck-small", SMALL))
 #: committed FEM runs at the paper's size (label, data file)
-PAPER_POINTS = (("FEM, Sec. 5.2 (h = 4, eps = 0.1, strain 0.1)", "pulloff-fem-sec52"),
+PAPER_POINTS = (("FEM, Sec. 5.2 (h = 4, eps = 0.1, strain 0.1)", "pulloff-paper-fem"),
                 ("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"))
 #: design curves (each file {"points": [run record, ...]}) and the parameter along each
 SWEEPS = (("pulloff-strain-sweep-fem", "strain",
@@ -26,24 +29,24 @@ SWEEPS = (("pulloff-strain-sweep-fem", "strain",
 def section(quick, where):
     failures = {}
     if quick:
-        records = {}
+        scenes = {"quick scene": {}}
         for s in ("lattice", "fem"):
             try:
-                records[s] = run_quick("pulloff", s, QUICK)
+                scenes["quick scene"][s] = run_quick("pulloff", s, QUICK)
             except Exception as exc:   # a solver that stops is reported with its message
                 failures[s] = f"{type(exc).__name__}: {exc}"
         commands = [run_command("pulloff", QUICK)]
         paper, sweeps, cross_sweep = {}, {}, None
     else:
-        cross = load_record("pulloff-crosscheck") or {}
-        records = {s: cross[s] for s in ("lattice", "fem") if s in cross}
-        commands = [run_command("pulloff", CROSSCHECK, "fem"),
-                    run_command("pulloff", {**CROSSCHECK, **CROSSCHECK_LATTICE}, "lattice")]
+        scenes = {label: {s: rec[s] for s in ("lattice", "fem") if s in rec}
+                  for label, name, _ in CROSSCHECKS if (rec := load_record(name))}
+        commands = [run_command("pulloff", params, s) for _, _, params in CROSSCHECKS
+                    for s in ("fem", "lattice")]
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
         sweeps = {name: (key, reading, rec["points"]) for name, key, reading in SWEEPS
                   if (rec := load_record(name))}
         cross_sweep = load_record("pulloff-crosscheck-eps-sweep")
-    return _section(records, paper, sweeps, where, commands, quick) + _cross_sweep(
+    return _section(scenes, paper, sweeps, where, commands) + _cross_sweep(
         cross_sweep, where) + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', QUICK, s)}): {m}\n" for s, m in failures.items())
 
@@ -74,8 +77,8 @@ def _cross_sweep(sweep, where):
              rel(by_eps[e]["lattice"]["pull_off_force"], by_eps[e]["fem"]["pull_off_force"])
              if len(by_eps[e]) == 2 else "-") for e in sorted(by_eps)]
     failures = [f"{s} at eps = {f['eps']}: {f['error']}" for s, d in sweep.items() for f in d["failures"]]
-    return ("\nCross-check scene over eps (`reports/data/pulloff-crosscheck-eps-sweep.json`; each "
-            f"point `{run_command('pulloff', {**CROSSCHECK, 'eps': 'E'})}`):\n\n"
+    return ("\nSmall cross-check scene over eps (`reports/data/pulloff-crosscheck-eps-sweep.json`; each "
+            f"point `{run_command('pulloff', {**SMALL, 'eps': 'E'})}`):\n\n"
             + table(["eps", "pull-off lattice", "FEM", "flat lattice", "FEM", "normalized lattice",
                      "FEM", "lattice vs FEM"], rows)
             + "".join(f"\n- stopped: {m}\n" for m in failures)
@@ -114,8 +117,10 @@ HEADER = ["run", "L x H, film", "R", "eps", "strain", "pull-off", "flat pull-off
           "max contacts", "contact jumps", "size", "wall (s)"]
 
 
-def _section(records, paper, sweeps, where, commands, quick=False):
+def _section(scenes, paper, sweeps, where, commands):
+    """``scenes``: {scene label: {solver: run record}} of the scenes both solvers ran."""
     text = "## Adhesion of a wrinkled surface (pull-off)\n\n"
+    records = {f"{s} ({label})": rec for label, by_solver in scenes.items() for s, rec in by_solver.items()}
     if not (records or paper or sweeps):
         return text + "No pull-off runs yet: " + "; ".join(f"`{c}`" for c in commands) + "\n"
     text += ("Each run: the bilayer compressed to `strain` (wrinkled) and the same bilayer at strain "
@@ -124,23 +129,23 @@ def _section(records, paper, sweeps, where, commands, quick=False):
              "runs with gap below the gap of most tensile traction (`fem_vs_lattice/contact.py`). "
              "Wall times measured with other jobs sharing the two cores. Commands: "
              + "; ".join(f"`{c}`" for c in commands) + "\n\n")
-    scene = "quick scene" if quick else "cross-check"
-    rows = [_row(f"{s} ({scene})", rec) for s, rec in records.items()]
+    rows = [_row(label, rec) for label, rec in records.items()]
     rows += [_row(label, rec) for label, rec in paper.items()]
     text += table(HEADER, rows)
-    if "lattice" in records and "fem" in records:
-        lat, fem = records["lattice"]["result"], records["fem"]["result"]
-        text += (f"\nLattice vs FEM: pull-off {rel(lat['pull_off_force'], fem['pull_off_force'])}, "
-                 f"flat {rel(lat['flat_pull_off_force'], fem['flat_pull_off_force'])}, normalized "
-                 f"{rel(lat['normalized_pull_off'], fem['normalized_pull_off'])} (target: 10 %).\n")
-    if records or paper:
-        fig, axes = plt.subplots(1, 1 + bool(paper), figsize=(6 + 5 * bool(paper), 4), squeeze=False)
-        for s, rec in records.items():
-            _curves(axes[0][0], s, rec["result"])
-        axes[0][0].set_title(scene if records else "")
-        for label, rec in paper.items():
-            _curves(axes[0][-1], label.split(" (")[0], rec["result"])
-        for ax in axes[0]:
+    for label, by_solver in scenes.items():
+        if "lattice" in by_solver and "fem" in by_solver:
+            lat, fem = by_solver["lattice"]["result"], by_solver["fem"]["result"]
+            text += (f"\nLattice vs FEM, {label}: pull-off {rel(lat['pull_off_force'], fem['pull_off_force'])}, "
+                     f"flat {rel(lat['flat_pull_off_force'], fem['flat_pull_off_force'])}, normalized "
+                     f"{rel(lat['normalized_pull_off'], fem['normalized_pull_off'])} (target: 10 %).\n")
+    panels = [(label, by_solver) for label, by_solver in scenes.items() if by_solver]
+    panels += [("FEM at the paper's size", {label.split(" (")[0]: rec}) for label, rec in paper.items()]
+    if panels:
+        fig, axes = plt.subplots(1, len(panels), figsize=(1 + 5 * len(panels), 4), squeeze=False)
+        for ax, (title, by_solver) in zip(axes[0], panels):
+            for s, rec in by_solver.items():
+                _curves(ax, s, rec["result"])
+            ax.set_title(title, fontsize=9)
             ax.set_xlabel("indenter depth (r0)")
             ax.set_ylabel("P (compressive > 0)")
             ax.legend(fontsize=7)
