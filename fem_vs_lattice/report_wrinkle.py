@@ -136,10 +136,13 @@ def _doubling_text(lat, fem, same_cell):
                      f"(ratio {r0:.2g} at {e0:.3f})")
     strains = [rec["result"]["period_doubling_strain"] for _, rec in doubled]
     e_first = min(strains)
-    text += " On the lattice's own cell (L = 337, H = 30) the FEM doubles late: " + "; ".join(parts) + "."
+    text += " On the lattice's own cell (L = 337, H = 30) the FEM doubles later: " + "; ".join(parts) + "."
     if len(doubled) == len(runs) > 1 and fem and fem["result"]["period_doubling_strain"] is not None:
-        text += (f" The seed's size moves the doubling by {max(strains) - min(strains):.3f}, the "
-                 f"depth (300 to 30) by {e_first - fem['result']['period_doubling_strain']:+.3f}: the "
+        step = doubled[0][1]["params"]["strain_step"]
+        moved = max(strains) - min(strains)
+        text += (" The seed's size " + (f"does not move the doubling (on steps of {step:g})"
+                                        if moved < 0.5 * step else f"moves the doubling by {moved:.3f}")
+                 + f", the depth (300 to 30) moves it by {e_first - fem['result']['period_doubling_strain']:+.3f}: the "
                  "shallow cell, not the seed, holds it back (the period-doubled wave, period "
                  f"{2 * lat['result']['wavelength_reference']:.0f}, reaches the fixed bottom).")
     ref = doubled[0][1]["result"]["amplitude_curve"]
