@@ -122,10 +122,12 @@ def _jkr_big_step(solver, step, max_depth=5.5):
     return key, counts, f"{len(out['jumps'])} jumps marked"
 
 
-#: the cell of the 30 % row: two wrinkles of the paper's bilayer, as deep as the period-doubled
-#: wave is long (84), so that the doubled pattern is not held back by the bottom (the FEM on
-#: the lattice's earlier depth 30 doubles only at 0.225 against 0.185 on the paper's depth)
-COMPRESS_30 = {"L": 84, "H": 84, "lattice_H": 84, "strain_max": 0.30, "strain_step": 0.01}
+#: the cell of the 30 % row: four wrinkles of the paper's bilayer, 84 deep (the period-doubled
+#: wave's length, so that the bottom does not hold the doubling back: the FEM on depth 30
+#: doubles only at 0.225, on 84 and 300 at 0.185). Measured with the FEM (scene, steps 0.01):
+#: on 84 x 84 (two wrinkles) the path doubles and reaches 0.295 without a fold; on 168 x 84 a
+#: doubled valley folds until the surface touches itself at 0.2768-0.2775
+COMPRESS_30 = {"L": 168, "H": 84, "lattice_H": 84, "strain_max": 0.30, "strain_step": 0.01}
 
 
 def _compress_30(solver):
@@ -228,8 +230,9 @@ CASES = (
     ("element inversion", "lattice: 4 x 4 block, one atom moved 3 down; FEM: 10 x 10 block, confined "
                           "(sides and top held in x), top prescribed 20 down in one step",
      {"fem": _invert_fem, "lattice": _invert_lattice}),
-    ("wrinkle compression 30 %", "wrinkle scene's path to 30 % (steps of 0.01 past onset) on an "
-                                 "84 x 84 cell (2 waves, as deep as the period-doubled wave is long)",
+    ("wrinkle compression 30 %", "wrinkle scene's path to 30 % (steps of 0.01 past onset) on a "
+                                 "168 x 84 cell (4 waves; the FEM folds into self-contact there, "
+                                 "not on 84 x 84 or 84 x 30)",
      {s: (lambda s=s: _compress_30(s)) for s in ("fem", "lattice")}),
     ("pulloff strain 0.3", "pulloff cross-check scene (84 x 20, h = 2, R = 30, eps = 0.5, travel "
                            "4.5) compressed to 30 % instead of 8 %: past period doubling, folds may form",
@@ -271,7 +274,7 @@ def _expired(signum, frame):
 #: solver still running after this long is recorded as such instead of holding up the rest
 TIME_LIMIT = 480
 #: cases that need longer: two paths (wrinkled and flat) of a pull-off, a compression path to 30 %
-CASE_TIME_LIMITS = {"wrinkle compression 30 %": 1800, "pulloff strain 0.3": 1500,
+CASE_TIME_LIMITS = {"wrinkle compression 30 %": 2400, "pulloff strain 0.3": 1500,
                     "pulloff eps=2": 1500, "pulloff R=200": 2400, "pulloff Gf/Gs=1e3": 1500}
 
 
