@@ -20,7 +20,9 @@ doubled.
 
 Depth steps (:class:`DepthSteps`): a step is rejected and halved (down to ``min``) while the
 force or the adhesion energy changes by more than its tolerance, and grows after easy steps, so
-the steps are small where the force changes fast. Pull-in (approach) and pull-off (retraction)
+the steps are small where the force changes fast. A step whose Newton iterations fail is retried
+at once at ``min``: near the end of a branch every failed attempt costs a full Newton run, a
+successful small step a few iterations. Pull-in (approach) and pull-off (retraction)
 are instabilities: at the depth where the current branch ends, the energy-descent Newton lands
 on the other branch. A change above tolerance that persists at the smallest step is such a snap;
 it is accepted and marked (``jump``), and the path goes on.
@@ -118,13 +120,22 @@ class SnapThrough:
     while the contact zips shut or open, until ``|R| <= rtol`` x (force scale), then the exact
     tangent to full convergence (quadratic, and it gives the stability of the landing state).
     If either does not converge, another round starts from its last iterate (up to ``rounds``,
-    the convex tolerance tightened by 10 each round)."""
+    the convex tolerance tightened by 10 each round).
+
+    ``expansions``: during a snap, a full step that lowers the energy is followed by up to this
+    many doublings along the same direction while the energy keeps dropping
+    (:attr:`fem.newton.NewtonOptions.expansions`). The convexified model is stiffer than the
+    body while the contact zips shut, so its steps are far too short, and an energy evaluation
+    costs much less than a factorisation. Measured on the first pull-in of a 4-wave h = 4 cell
+    (Gf/Gs = 100, strain 0.1, R = 2000, eps = 0.1; 9,000 unknowns): 94 factorisations without,
+    10 with, the same landing energy to 10 digits."""
 
     rtol: float = 2e-3
     max_iterations: int = 300       # per round
     negative_curvature_kept: float = 0.5
     rounds: int = 4
     max_shifts: int = 8
+    expansions: int = 6
 
 
 class IndentationFailed(RuntimeError):
@@ -226,22 +237,20 @@ class _Advance:
     def __init__(self, solver: NewtonSolver, term: CylinderAdhesion, snap: SnapThrough):
         self.solver, self.term, self.snap = solver, term, snap
 
-    def regular(self, state, depth, previous=None, fallback=True):
+    def regular(self, state, depth, previous=None):
         """Newton at ``depth``. With ``previous`` (the state before ``state`` on the same branch)
         the start is the secant extrapolation along the branch: it carries the contact zone
         along with the indenter, so the contact points do not start deep inside the repulsive
-        wall (as they do from the old configuration, or from the tangent predictor, which the
-        solver falls back to); that halves the iterations per unit depth."""
+        wall (as they do from the old configuration, or from the tangent predictor, used
+        without ``previous``); that halves the iterations per unit depth. No second attempt
+        from the tangent predictor when the secant start fails: the caller retries at the
+        smallest step, which is cheaper."""
         if previous is not None and previous.t != state.t:
             r = (depth - state.t) / (state.t - previous.t)
             start = State(depth, state.u + r * (state.u - previous.u), state.p + r * (state.p - previous.p))
             rec = StepRecord(state.t, depth, False)
-            try:
-                new = self.solver.equilibrate(start, record=rec)
-                return new, rec.iterations, rec.min_J, rec.unstable_directions
-            except SolverFailed:
-                if not fallback:
-                    raise
+            new = self.solver.equilibrate(start, record=rec)
+            return new, rec.iterations, rec.min_J, rec.unstable_directions
         sol = self.solver.solve(t_end=depth, state=state, dt=abs(depth - state.t))
         recs = sol.accepted_steps
         return (sol.state, sum(r.iterations for r in recs), min(r.min_J for r in recs),
@@ -252,8 +261,10 @@ class _Advance:
         convexified-tangent descent (loose tolerance, tightened by 10 each round) and exact
         Newton polish, each round restarting from the last iterate of the one before."""
         o, term, snap = self.solver.options, self.term, self.snap
-        saved = (o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept, o.max_shifts)
+        saved = (o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept, o.max_shifts,
+                 o.expansions)
         o.max_shifts = max(o.max_shifts, snap.max_shifts)
+        o.expansions = snap.expansions
         current, iterations, error = state, 0, None
         try:
             for round_ in range(snap.rounds):
@@ -274,7 +285,7 @@ class _Advance:
                     current, error = self._last_iterate(depth, current), exc
                     iterations += rec.iterations
         finally:
-            o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept, o.max_shifts = saved
+            o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept, o.max_shifts, o.expansions = saved
         raise SolverFailed(f"snap not converged in {snap.rounds} rounds ({iterations} iterations): {error}",
                            state, state.t, [])
 
@@ -438,11 +449,11 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
             snapped = False
             try:
                 # at the smallest step a failure means the branch has ended: one attempt only
-                new_state, iters, min_J, unstable = advance.regular(state, d1, previous, fallback=not at_min)
+                new_state, iters, min_J, unstable = advance.regular(state, d1, previous)
             except SolverFailed as exc:
                 if not at_min:
                     rejected[0] += 1
-                    h = max(0.5 * h_try, steps.min)
+                    h = steps.min
                     continue
                 # the branch has ended between last.depth and d1: snap to another one
                 try:

@@ -29,6 +29,9 @@ One Newton iteration at fixed ``t``:
    by 10 %: the Maratos effect of the stiff incompressibility valley); a trial
    with ``J <= 0`` at any quadrature point has ``E = +inf`` and is cut. Near convergence
    energy differences drown in round-off; there the residual norm must decrease instead.
+   With ``NewtonOptions.expansions`` an accepted full step is followed by doublings along the
+   arc while the energy keeps dropping (for models known to be too stiff, e.g. a snap's
+   convexified tangent).
 
 At convergence the inertia of the last factorisation tells whether the equilibrium is stable
 (recorded in :attr:`StepRecord.unstable_directions` unless ``record_stability=False``; on
@@ -138,6 +141,7 @@ class NewtonOptions:
     perturbation: float = 1e-2     # "perturb": amplitude along the lowest mode / smallest element size
     max_branch_switches: int = 3
     ordering: str = "nested_dissection"   # or a SuperLU permc_spec, e.g. "MMD_AT_PLUS_A"
+    expansions: int = 0            # doublings tried past an accepted full step while E drops
 
 
 @dataclass
@@ -602,6 +606,8 @@ class NewtonSolver:
                         if np.linalg.norm(R[:self.n_free_u]) < rnorm0:
                             return z_trial, state, alpha, p_hat_at(alpha, state)
                     elif E <= E0 + o.armijo * alpha * slope:
+                        if alpha == 1.0 and o.expansions:
+                            return self._expand(z, dz, dz_c, t, z_trial, state, E, p_hat_at)
                         return z_trial, state, alpha, p_hat_at(alpha, state)
                 # quadratic model of E along d (safeguarded); plain halving if inadmissible
                 if np.isfinite(E) and not roundoff:
@@ -613,6 +619,23 @@ class NewtonSolver:
             return None
         finally:
             self.timings["line_search"] += time.perf_counter() - tic
+
+    def _expand(self, z, dz, dz_c, t, z1, state1, E1, p_hat_at):
+        """Past an accepted full step, doublings a = 2, 4, ... along the same arc while the
+        energy keeps dropping (at most ``expansions``): a model that overestimates the
+        curvature (e.g. a convexified tangent while a contact zips shut) gives steps far too
+        short, and one more energy evaluation is much cheaper than one more factorisation.
+        Returns the lowest-energy point as (z, state, alpha, p_hat)."""
+        best = (z1, state1, 1.0, E1)
+        alpha = 1.0
+        for _ in range(self.options.expansions):
+            alpha *= 2.0
+            z_trial = z + alpha * dz + (alpha**2 * dz_c if dz_c is not None else 0.0)
+            state, E = self._trial(z_trial, t)
+            if state is None or not E < best[3]:
+                break
+            best = (z_trial, state, alpha, E)
+        return best[0], best[1], best[2], p_hat_at(best[2], best[1])
 
     def _leave_unstable(self, state, rec):
         """If ``state`` is an unstable equilibrium (a negative Hessian eigenvalue), push it along
