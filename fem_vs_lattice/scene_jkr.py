@@ -74,7 +74,7 @@ def run_lattice(p, **options):
                                                    f"force {s.get('force', 0):.3f}", flush=True))
     out = indent(p["G"], p["lam"], p["R"], p["eps"], p["sigma"], p["rc"], p["L"], p["H"],
                  initial_gap=p["initial_gap"], max_depth=p["max_depth"],
-                 force_tolerance=p["ftol"], **options)
+                 force_tolerance=p["ftol"], min_style=p["min_style"], **options)
     c = out["curve"]
     radii = []
     for surf, center in zip(out["surfaces"], c["indenter_center"]):
@@ -83,7 +83,7 @@ def run_lattice(p, **options):
         radii.append(contact_half_width(pts[:, 0], gap, edge, x_axis=out["x_axis"]))
     result = _summarise(p, c["depth"], c["force"], c["phase"], radii, out["jumps"])
     size = {"atoms": out["atoms"], "force_evaluations": out["force_evaluations_total"],
-            "accepted_steps": out["accepted_steps"]}
+            "accepted_steps": out["accepted_steps"], "relaxations": out["relaxations"]}
     return result, size, out
 
 
@@ -125,6 +125,9 @@ JKR = Scene(
         Parameter("max_depth", 9.0, "r0", "deepest indenter travel from the start", minimum=0),
         Parameter("ftol", 1e-5, "e/r0", "minimiser tolerance on the largest force component",
                   minimum=0, solvers=("lattice",)),
+        Parameter("min_style", "newton", "", "depth steps' minimiser: newton (Hessian of lattice "
+                  "and indenter pairs on LAMMPS forces, CG where it fails) or cg (CG, then FIRE)",
+                  kind=str, choices=("newton", "cg"), solvers=("lattice",)),
     ),
     result_keys=("pull_off_force", "pull_off_contact_radius", "gamma_predicted", "gamma_fit",
                  "curve"),

@@ -126,12 +126,12 @@ def _run_lattice(p):
         out = pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], p["R"],
                        p["eps"], p["sigma"], p["rc"], strain, initial_gap=p["initial_gap"],
                        max_depth=p["max_depth"], steps=steps, force_tolerance=p["ftol"],
-                       cache_dir=CACHE, progress=_printer(f"pulloff/lattice/{name}"))
+                       min_style=p["min_style"], cache_dir=CACHE, progress=_printer(f"pulloff/lattice/{name}"))
         c = out["curve"]
         runs[name] = dict(c, surfaces=out["surfaces"], centers=c["indenter_center"],
                           x_axis=out["x_axis"])
         size[name] = {k: out[k] for k in ("atoms", "force_evaluations", "accepted_steps",
-                                          "rejected_steps", "compression_from_cache",
+                                          "rejected_steps", "relaxations", "compression_from_cache",
                                           "compression_force_evaluations_when_computed",
                                           "critical_strain", "box_length", "wall_time_s")}
     runs.setdefault("wrinkled", runs["flat"])
@@ -196,6 +196,9 @@ PULLOFF = Scene(
                   "linear trend in one step", minimum=0, solvers=("lattice",)),
         Parameter("ftol", 1e-4, "e/r0", "minimiser tolerance on the largest force component "
                   "(indentation; the compression uses 1e-6)", minimum=0, solvers=("lattice",)),
+        Parameter("min_style", "newton", "", "depth steps' minimiser: newton (Hessian of lattice "
+                  "and indenter pairs on LAMMPS forces, CG where it fails) or cg (CG, then FIRE)",
+                  kind=str, choices=("newton", "cg"), solvers=("lattice",)),
     ),
     result_keys=("pull_off_force", "flat_pull_off_force", "normalized_pull_off", "force_jumps",
                  "curve"),

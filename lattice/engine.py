@@ -103,6 +103,9 @@ class LatticeSession(Closing):
         self.force_evaluations = 0
         self._fix_count = 0
         self._stress_compute = False
+        self._groups = {}                                   # name -> zero-based atom indices
+        self._held = np.zeros((lattice.n_atoms, 2), dtype=bool)  # dofs under `hold`
+        self._untracked_holds = []
         # one data file, written by rank 0 before any rank reaches read_data (the broadcast
         # waits for it); every rank must name a file that exists, rank 0 reads it
         data_path = None
@@ -149,10 +152,26 @@ class LatticeSession(Closing):
             except Exception as exc:  # LAMMPS raises a bare Exception with its message
                 raise LatticeError(f"LAMMPS failed on '{cmd}': {exc}") from exc
 
+    def evaluate(self):
+        """One force evaluation (`run 0`) at the current positions.
+
+        A `run` clears only the forces of the `atom_modify first` group when `neigh_modify
+        include` is set (LAMMPS's Verlet::force_clear; the minimisers clear all atoms), so the
+        bonded forces of the other atoms would pile up from one `run 0` to the next (seen: the
+        indentation block's forces away from the surface grew by the same 12 per `run 0` at fixed
+        positions). The energy is unaffected; the forces are cleared here first.
+        """
+        f = self.lmp.numpy.extract_atom("f")
+        if f is not None:
+            f[:] = 0.0
+        self.commands("run 0 post no")
+
     def define_group(self, name, atom_ids):
         ranges = _id_ranges(atom_ids)
         if not ranges:
             raise ValueError(f"group {name} would be empty")
+        members = np.asarray(atom_ids, dtype=np.int64) - 1
+        self._groups[name] = np.union1d(self._groups.get(name, members), members)
         for k in range(0, len(ranges), 500):
             self.commands(f"group {name} id " + " ".join(ranges[k:k + 500]))
 
@@ -168,7 +187,11 @@ class LatticeSession(Closing):
 
     def forces(self) -> np.ndarray:
         """(n, 2) forces ordered by atom id, after a fresh evaluation."""
-        self.commands("run 0 post no")
+        self.evaluate()
+        return self.last_forces()
+
+    def last_forces(self) -> np.ndarray:
+        """(n, 2) forces ordered by atom id at the last evaluation (no new one)."""
         n = self.lmp.get_natoms()
         return np.ctypeslib.as_array(self.lmp.gather_atoms("f", 1, 3)).reshape(n, 3)[:, :2].copy()
 
@@ -185,7 +208,7 @@ class LatticeSession(Closing):
         self.lmp.scatter_atoms("x", 1, 3, np.ctypeslib.as_ctypes(x.ravel()))
         image = np.full(n, 512 | (512 << 10) | (512 << 20), dtype=np.int32)  # all flags zero
         self.lmp.scatter_atoms("image", 0, 1, np.ctypeslib.as_ctypes(image))
-        self.commands("run 0 post no")
+        self.evaluate()
 
     def box(self):
         lo, hi, *_ = self.lmp.extract_box()
@@ -199,7 +222,20 @@ class LatticeSession(Closing):
         fx = "0.0" if x else "NULL"
         fy = "0.0" if y else "NULL"
         self.commands(f"fix {fid} {group} setforce {fx} {fy} 0.0")
+        if group in self._groups:
+            self._held[self._groups[group], 0] |= x
+            self._held[self._groups[group], 1] |= y
+        else:  # a group made by a raw LAMMPS command: its atoms are unknown here
+            self._untracked_holds.append(group)
         return fid
+
+    def free_dofs(self) -> np.ndarray:
+        """Indices into the (2n,) position vector (dof 2i + c: atom i, axis c) of the dofs that no
+        `hold` fixes: the unknowns of a minimisation done outside LAMMPS (newton_min)."""
+        if self._untracked_holds:
+            raise LatticeError(f"held groups {self._untracked_holds} were not defined through "
+                               f"define_group: their dofs are unknown")
+        return np.flatnonzero(~self._held.ravel())
 
     def held_force(self, fix_id) -> np.ndarray:
         """(fx, fy) exerted on the held group at the last force evaluation."""
@@ -220,13 +256,14 @@ class LatticeSession(Closing):
                           "compute fvl_stress_sum all reduce sum c_fvl_stress[2]")
             self._stress_compute = True
         # a thermo output that needs the per-atom virial makes LAMMPS tally it in this run 0
-        self.commands("thermo_style custom step pe fmax fnorm c_fvl_stress_sum", "run 0 post no",
-                      f"write_dump all custom {path} id type x y fx fy c_fvl_stress[1] "
+        self.commands("thermo_style custom step pe fmax fnorm c_fvl_stress_sum")
+        self.evaluate()
+        self.commands(f"write_dump all custom {path} id type x y fx fy c_fvl_stress[1] "
                       f"c_fvl_stress[2] c_fvl_stress[4] modify sort id append yes",
                       "thermo_style custom step pe fmax fnorm")
 
     def energy(self) -> float:
-        self.commands("run 0 post no")
+        self.evaluate()
         return float(self.lmp.get_thermo("pe"))
 
     # -- minimisation --------------------------------------------------------------------

@@ -26,9 +26,11 @@ centre is (L/2, H + initial_gap + R - d). The contact force is
 
 .. math::  P = f_y(\text{solid on indenter}),\qquad P > 0 \text{ compressive (paper Eq. 4)}.
 
-At every depth the energy is minimised by LAMMPS (CG, tolerance on the largest force component);
-a CG run that stalls is restarted, then finished by FIRE; no unconverged state is accepted. The
-depth path (start guesses extrapolated along the branch, adaptive steps, jumps) is
+At every depth the energy is minimised to a tolerance on the largest force component by
+`lattice.relax.IndenterRelaxation` (shared with `lattice.pulloff`): by default Newton with the
+Hessian of the full energy (lattice plus indenter pairs), LAMMPS's CG where Newton finds no
+minimum; or (``min_style="cg"``) CG restarted when it stalls, then FIRE. No unconverged state is
+accepted. The depth path (start guesses extrapolated along the branch, adaptive steps, jumps) is
 `lattice.depth_path.follow_depth_path`, shared with `lattice.pulloff`. On approach the pull-in
 is the jump that gains the most attraction, on retraction the pull-off is the jump that loses
 the most tension; the others are the lattice's contact edge snapping by one site ("trapping"),
@@ -50,7 +52,8 @@ import numpy as np
 
 from .builders import Lattice, Material, block, indenter_arc
 from .depth_path import DepthPathFailed, DepthSteps, follow_depth_path
-from .engine import Closing, LatticeSession, MinimizationFailed
+from .engine import Closing, LatticeSession
+from .relax import MIN_STYLES, IndenterRelaxation
 
 __all__ = ["DepthSteps", "IndentationFailed", "IndentationLattice", "indentation_lattice",
            "interacting_reach", "indenter_pair_commands", "IndentationSession", "indent"]
@@ -154,7 +157,10 @@ class IndentationSession(Closing):
     """One LAMMPS session with the block and the rigid indenter, moved by depth."""
 
     def __init__(self, G, lam, R, eps, sigma, rc, L, H, *, initial_gap=6.0, max_depth=12.0,
-                 force_tolerance=1e-6, neighbor_skin=1.0, registry_shift=0.0, workdir=None):
+                 force_tolerance=1e-6, neighbor_skin=1.0, registry_shift=0.0, min_style="cg",
+                 workdir=None):
+        if min_style not in MIN_STYLES:
+            raise ValueError(f"min_style must be one of {MIN_STYLES}, got {min_style!r}")
         self.G, self.lam = _positive("G", G), _positive("lam", lam)
         self.R = _positive("R", R)
         self.eps, self.sigma, self.rc = (_positive("eps", eps), _positive("sigma", sigma),
@@ -216,6 +222,9 @@ class IndentationSession(Closing):
         self.indenter0 = m.lattice.positions[m.indenter].copy()
         self._lowest = int(np.argmin(self.indenter0[:, 1]))
         self._extra_evaluations = 0   # run 0 after scattering positions, dumps
+        in_reach = np.setdiff1d(m.lattice.groups["interacting"], m.indenter)
+        self.relaxation = IndenterRelaxation(s, self.solid, in_reach, min_style=min_style,
+                                             cg_restarts=3)
 
     # -- state --------------------------------------------------------------------------
     @property
@@ -228,7 +237,8 @@ class IndentationSession(Closing):
     @property
     def force_evaluations(self):
         """All force evaluations so far: minimisers plus single evaluations."""
-        return self.session.force_evaluations + self._extra_evaluations
+        return (self.session.force_evaluations + self._extra_evaluations
+                + self.relaxation.evaluations)
 
     def set_positions(self, x):
         self.session.set_positions(x)
@@ -264,30 +274,10 @@ class IndentationSession(Closing):
     def move_indenter(self, dy):
         self.session.commands(f"displace_atoms indenter move 0.0 {dy:.17g} 0.0 units box")
 
-    def relax(self, max_restarts=3):
-        """Minimise to the force tolerance: CG, restarted if it stalls, finished by FIRE.
-        Returns (force evaluations, iterations, max force, minimiser used)."""
-        s = self.session
-        evals = iters = 0
-        used = "cg"
-        for attempt in range(max_restarts + 2):
-            fire = attempt == max_restarts + 1
-            if fire:
-                s.commands("min_style fire")
-                used = "cg+fire"
-            try:
-                stats = s.minimize(max_iterations=200000)
-                evals += stats.force_evaluations
-                iters += stats.iterations
-                return evals, iters, stats.max_force, used
-            except MinimizationFailed as exc:
-                evals += exc.stats.force_evaluations
-                iters += exc.stats.iterations
-                last = exc
-            finally:
-                if fire:
-                    s.commands("min_style cg")
-        raise last
+    def relax(self):
+        """Minimise to the force tolerance (`lattice.relax.IndenterRelaxation`). Returns (force
+        evaluations, iterations, max force, minimiser used)."""
+        return self.relaxation()
 
     # -- output -------------------------------------------------------------------------
     def write_dump(self, path):
@@ -303,7 +293,7 @@ class IndentationSession(Closing):
 def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *,
            initial_gap=6.0, max_depth=9.0, max_force=None, retract_to=None,
            steps: DepthSteps | None = None, force_tolerance=1e-6, neighbor_skin=1.0,
-           registry_shift=0.0, extrapolate=True, contact_half_width: Callable | None = None,
+           registry_shift=0.0, min_style="cg", extrapolate=True, contact_half_width: Callable | None = None,
            gap_function: Callable | None = None, equilibrium_gap: float | None = None,
            progress: Callable[[dict], None] | None = None, dump_path=None,
            keep_surfaces=True, workdir=None) -> dict:
@@ -317,7 +307,8 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
     step if all three are given. ``dump_path``: a LAMMPS dump (one frame each) at the start,
     before and after every jump, at the deepest point and at the most tensile retraction state.
     ``progress(dict)`` is called after every accepted step. ``registry_shift``: the indenter's
-    axis is at x = L/2 + registry_shift (0: the published registry).
+    axis is at x = L/2 + registry_shift (0: the published registry). ``min_style``: "newton" or
+    "cg" (`lattice.relax`).
 
     Returns a dict: ``curve`` (lists ``depth``, ``force``, ``phase``, ``jump``, ``step``,
     ``force_evaluations``, ``iterations``, ``minimizer``, ``max_residual``, ``contact_radius``,
@@ -328,6 +319,7 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
     ``pull_in_depth``, ``pull_in_force`` (just before the approach jump), ``max_force``,
     ``x_axis``, ``atoms``, ``solid_atoms``, ``indenter_atoms``, ``force_evaluations_total``,
     ``rejected_steps``, ``rejected_force_evaluations``, ``accepted_steps``, ``travel``,
+    ``relaxations`` (calls, Newton minima, CG and FIRE fallbacks),
     ``wall_time_s``, ``complete``, ``parameters``.
     Raises `IndentationFailed` (with the partial result) if a depth cannot be reached.
     """
@@ -344,7 +336,7 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
     ind = IndentationSession(G, lam, R, eps, sigma, rc, L, H, initial_gap=initial_gap,
                              max_depth=max_depth, force_tolerance=force_tolerance,
                              neighbor_skin=neighbor_skin, registry_shift=registry_shift,
-                             workdir=workdir)
+                             min_style=min_style, workdir=workdir)
     m = ind.model
     X_surface = m.lattice.positions[m.surface, 0]
     measure_a = (contact_half_width is not None and gap_function is not None
@@ -395,7 +387,8 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
                                            steps=asdict(steps),
                                            force_tolerance=force_tolerance,
                                            neighbor_skin=neighbor_skin,
-                                           registry_shift=registry_shift, extrapolate=extrapolate,
+                                           registry_shift=registry_shift, min_style=min_style,
+                                           extrapolate=extrapolate,
                                            reach=ind.reach, dump_path=dump_path))
 
     try:
@@ -451,6 +444,7 @@ def _result(curve, surfaces, path, snapshots, ind, tic, complete, message, keep_
     out["solid_atoms"] = ind.model.n_solid
     out["indenter_atoms"] = len(ind.model.indenter)
     out["force_evaluations_total"] = int(ind.force_evaluations)
+    out["relaxations"] = dict(ind.relaxation.counts)
     out["rejected_steps"] = sum(path.rejected.values())
     out["rejected_force_evaluations"] = sum(path.rejected_evaluations.values())
     out["accepted_steps"] = max(0, len(curve["depth"]) - 1)

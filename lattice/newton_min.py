@@ -98,12 +98,17 @@ def _factor(K):
 
 
 def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,
-                    max_backtracks=8, max_move=0.2):
+                    max_backtracks=8, max_move=0.2, extra_hessian=None):
     """Minimise the energy of `session` (a LatticeSession holding `lattice`) over the dofs `free`
     (indices into the (2n,) position vector; the others stay where they are) from its current
     positions. Returns NewtonStats; not ``converged`` (the session then holds the last accepted
     state) when no shift makes the Hessian positive definite, the backtracking finds no descent,
-    or the iterations run out."""
+    or the iterations run out.
+
+    ``extra_hessian(x) -> (sparse (2n, 2n) matrix, force evaluations it made)``: the Hessian of
+    the energy terms LAMMPS adds to the lattice's own (an indenter's pair interaction,
+    `lattice.relax.pair_hessian`); it must leave the session at x with its forces evaluated.
+    Its evaluations are counted in the stats."""
     lmp = session.lmp
     n = lattice.n_atoms
     evaluations = factorizations = bends = 0
@@ -126,7 +131,12 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     energy, r = evaluate(x)
     for iteration in range(max_iterations):
         fmax = float(np.abs(r).max())
-        K = stiffness_matrix(lattice, x, box_length)[free][:, free].tocsc()
+        K = stiffness_matrix(lattice, x, box_length)
+        if extra_hessian is not None:
+            K_extra, used = extra_hessian(x)
+            evaluations += used
+            K = K + K_extra
+        K = K.tocsr()[free][:, free].tocsc()
         lu, n_negative = _factor(K)
         factorizations += 1
         if n_negative != 0:

@@ -27,7 +27,9 @@ The depth path is `lattice.depth_path.follow_depth_path`, the one `lattice.inden
 the smallest step is a jump, start guesses extrapolated along the branch). A wrinkled surface
 detaches wrinkle by wrinkle: every detachment is such a jump. Contact segments, which wrinkle
 detached, and the normalised pull-off force are defined in the comparison layer; this module
-returns the surface rows and the raw curve.
+returns the surface rows and the raw curve. Every depth step is relaxed by
+`lattice.relax.IndenterRelaxation`, as in `lattice.indent` (Newton with the full Hessian by
+default, CG where it finds no minimum).
 """
 from __future__ import annotations
 
@@ -44,8 +46,9 @@ import numpy as np
 
 from .builders import Lattice, Material, bilayer, indenter_arc
 from .depth_path import DepthPathFailed, DepthSteps, follow_depth_path
-from .engine import Closing, LatticeSession, MinimizationFailed
+from .engine import Closing, LatticeSession
 from .indent import MIN_RADIUS, indenter_pair_commands, interacting_reach
+from .relax import MIN_STYLES, IndenterRelaxation
 from .wrinkle import BilayerCompression, seed_imperfection
 
 __all__ = ["CompressedBilayer", "compressed_bilayer", "PulloffSession", "PulloffFailed", "pull_off"]
@@ -157,7 +160,9 @@ class PulloffSession(Closing):
 
     def __init__(self, compressed: CompressedBilayer, Gs, lam_s, Gf, lam_f, h, L, H, R, eps,
                  sigma, rc, *, initial_gap=6.0, max_depth=12.0, force_tolerance=1e-6,
-                 neighbor_skin=1.0, workdir=None):
+                 neighbor_skin=1.0, min_style="cg", workdir=None):
+        if min_style not in MIN_STYLES:
+            raise ValueError(f"min_style must be one of {MIN_STYLES}, got {min_style!r}")
         for name, v in (("R", R), ("eps", eps), ("sigma", sigma), ("rc", rc),
                         ("initial_gap", initial_gap), ("max_depth", max_depth),
                         ("force_tolerance", force_tolerance), ("neighbor_skin", neighbor_skin)):
@@ -185,6 +190,13 @@ class PulloffSession(Closing):
         self.period = box
         self.top0 = float(x[self.surface, 1].max())
         self.reach = interacting_reach(rc, initial_gap, max_depth)
+        # the kept arc must fit the periodic cell with rc to spare (no solid atom may see both of
+        # its ends), i.e. at most box/2 - rc either side of the axis. A large cylinder pressed
+        # deep (R = 1000 to depth 10 in a cell 303 long) reaches that first; the check at every
+        # step (`depth_path`: the solid stays more than rc below the dropped part) then guards it
+        half = 0.5 * box - rc
+        if 0 < half < R:
+            self.reach = min(self.reach, R - math.sqrt(R * R - half * half))
         arc = indenter_arc(R, (self.x_axis, self.top0 + initial_gap + R), self.reach)
         self.arc_top = float(arc[:, 1].max() - arc[:, 1].min())
         width = float(arc[:, 0].max() - arc[:, 0].min())
@@ -228,6 +240,8 @@ class PulloffSession(Closing):
         self.indenter0 = arc.copy()
         self._lowest = int(np.argmin(arc[:, 1]))
         self.extra_evaluations = 0   # run 0 after scattering positions
+        self.relaxation = IndenterRelaxation(s, self.solid, near, min_style=min_style,
+                                             box_length=box)
 
     @property
     def atoms(self):
@@ -240,7 +254,8 @@ class PulloffSession(Closing):
 
     @property
     def force_evaluations(self):
-        return self.session.force_evaluations + self.extra_evaluations
+        return (self.session.force_evaluations + self.extra_evaluations
+                + self.relaxation.evaluations)
 
     def positions(self):
         return self.session.positions()
@@ -268,30 +283,9 @@ class PulloffSession(Closing):
         return d
 
     def relax(self):
-        """CG (restarted by the engine when it stalls), then FIRE if CG still misses the
-        tolerance. Returns (force evaluations, iterations, max force, minimiser); the count
-        includes the check of the current state (counted in extra_evaluations, not again)."""
-        s = self.session
-        # a state already in equilibrium is not handed to CG: from forces at round-off (2e-13,
-        # the flat reference bilayer, Gf = 200) its line search took steps that inverted an
-        # element within 16 iterations. (This check is the session's, not the depth path's:
-        # IndentationSession.relax keeps its own CG restarts, and its curves, as they are.)
-        self.extra_evaluations += 1
-        residual = float(np.abs(s.forces()).max())
-        if residual <= s.force_tolerance:
-            return 1, 0, residual, "none"
-        try:
-            st = s.minimize(max_iterations=200000)
-            return st.force_evaluations, st.iterations, st.max_force, "cg"
-        except MinimizationFailed as exc:
-            first = exc.stats
-        s.commands("min_style fire")
-        try:
-            st = s.minimize(max_iterations=200000)
-        finally:
-            s.commands("min_style cg")
-        return (first.force_evaluations + st.force_evaluations, first.iterations + st.iterations,
-                st.max_force, "cg+fire")
+        """Minimise to the force tolerance (`lattice.relax.IndenterRelaxation`). Returns (force
+        evaluations, iterations, max force, minimiser used)."""
+        return self.relaxation()
 
     def close(self):
         self.session.close()
@@ -300,11 +294,12 @@ class PulloffSession(Closing):
 def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=2000.0,
              eps=0.1, sigma=1.5, rc=6.0, strain=0.1, *, initial_gap=6.0, max_depth=12.0,
              steps: DepthSteps | None = None, force_tolerance=1e-6,
-             compression_tolerance=1e-6, neighbor_skin=1.0, cache_dir=None,
+             compression_tolerance=1e-6, neighbor_skin=1.0, min_style="cg", cache_dir=None,
              progress: Callable[[dict], None] | None = None, workdir=None) -> dict:
     """Compress (or load the cached compressed state), indent to ``max_depth``, retract until the
     indenter has pulled off (a retraction jump after which |P| < 5 % of the most tensile force,
-    or nothing left within rc).
+    or nothing left within rc). ``min_style``: the depth steps' minimiser, "newton" or "cg"
+    (`lattice.relax`).
 
     Returns a dict: ``curve`` (lists ``depth``, ``force`` (P > 0 compressive), ``phase``,
     ``jump``, ``step``, ``force_evaluations``, ``indenter_center``, ``wall_time_s``),
@@ -313,7 +308,8 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
     (most tensile retraction force, magnitude), ``x_axis``, ``box_length``, ``critical_strain``,
     ``atoms``, ``solid_atoms``, ``indenter_atoms``, ``force_evaluations`` (``compression``,
     ``approach``, ``retraction``), ``compression_from_cache``, ``accepted_steps`` and
-    ``rejected_steps`` (per phase), ``wall_time_s``, ``parameters``.
+    ``rejected_steps`` (per phase), ``relaxations`` (calls, Newton minima, CG and FIRE
+    fallbacks), ``wall_time_s``, ``parameters``.
     Raises `PulloffFailed` with the partial result if a depth cannot be reached.
     """
     tic = time.perf_counter()
@@ -326,7 +322,8 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
     parameters = dict(Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=h, L=L, H=H, R=R, eps=eps,
                       sigma=sigma, rc=rc, strain=strain, initial_gap=initial_gap,
                       max_depth=max_depth, steps=asdict(steps), force_tolerance=force_tolerance,
-                      compression_tolerance=compression_tolerance, neighbor_skin=neighbor_skin)
+                      compression_tolerance=compression_tolerance, neighbor_skin=neighbor_skin,
+                      min_style=min_style)
     curve = {k: [] for k in ("depth", "force", "phase", "jump", "step", "force_evaluations",
                              "indenter_center", "wall_time_s")}
     surfaces = []
@@ -334,7 +331,7 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
     with PulloffSession(compressed, Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc,
                         initial_gap=initial_gap, max_depth=max_depth,
                         force_tolerance=force_tolerance, neighbor_skin=neighbor_skin,
-                        workdir=workdir) as s:
+                        min_style=min_style, workdir=workdir) as s:
         X = s.reference[s.surface, 0]
 
         def result(path, complete, message=""):
@@ -351,6 +348,7 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
                     "compression_force_evaluations_when_computed": compressed.force_evaluations,
                     "compression_from_cache": compressed.from_cache,
                     "accepted_steps": dict(path.accepted), "rejected_steps": dict(path.rejected),
+                    "relaxations": dict(s.relaxation.counts),
                     "complete": complete, "message": message,
                     "wall_time_s": time.perf_counter() - tic, "parameters": parameters}
 

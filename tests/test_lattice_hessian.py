@@ -36,3 +36,39 @@ def test_stiffness_is_the_derivative_of_the_forces(perturbed):
         K_fd[:, k] = -(energy_and_forces(lat, x + d)[1] - energy_and_forces(lat, x - d)[1]).ravel() / (2 * h)
     assert np.abs(K - K_fd).max() < 1e-7 * np.abs(K).max()
     assert np.abs(K - K.T).max() < 1e-10 * np.abs(K).max()
+
+
+def test_lattice_plus_pair_hessian_is_the_derivative_of_lammps_forces_under_an_indenter():
+    """The Newton relaxation's full Hessian (lattice + indenter L-J blocks from LAMMPS force
+    differences) against central differences of LAMMPS's total forces, atom by atom, on a
+    perturbed block with the indenter 1.8 above the surface."""
+    from lattice.indent import IndentationSession
+    from lattice.relax import pair_hessian
+
+    with IndentationSession(2.0, 40.0, 10.0, 0.5, 1.5, 6.0, 40, 20, max_depth=6.0) as s:
+        s.move_indenter(-4.2)
+        x = s.positions()
+        x[s.solid] += 0.05 * np.random.default_rng(5).standard_normal((len(s.solid), 2))
+        ses = s.session
+        ses.set_positions(x)
+        in_reach = s.relaxation.in_reach
+        K_pair, evaluations = pair_hessian(ses, x, s.solid, in_reach)
+        assert evaluations == 5
+        assert np.array_equal(ses.positions(), x)   # left where it was
+        K = (stiffness_matrix(ses.lattice, x) + K_pair).toarray()
+        free = ses.free_dofs()
+        # the surface atoms nearest below the indenter's lowest particle
+        lowest = x[s.model.indenter[np.argmin(x[s.model.indenter, 1])]]
+        near = in_reach[np.argsort(np.hypot(*(x[in_reach] - lowest).T))[:3]]
+        assert np.abs(K_pair.diagonal()[2 * near + 1]).max() > 1.0   # the pairs matter here
+        h = 1e-6
+        for k in (2 * near[:, None] + np.arange(2)).ravel():
+            d = np.zeros(x.size)
+            d[k] = h
+            d = d.reshape(x.shape)
+            ses.set_positions(x + d)
+            plus = ses.last_forces().ravel()
+            ses.set_positions(x - d)
+            column = -(plus - ses.last_forces().ravel()) / (2 * h)
+            # one-sided pair differences: error ~ delta V''' (measured 1.2e-5 of the column)
+            assert np.abs(column[free] - K[free, k]).max() < 1e-4 * np.abs(K[free, k]).max()

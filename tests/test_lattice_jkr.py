@@ -79,6 +79,34 @@ def test_approach_jumps_to_contact_and_retraction_pulls_off_under_tension(tmp_pa
     assert len(out["surfaces"]) == len(out["curve"]["depth"])
 
 
+def test_forces_at_fixed_positions_are_the_same_at_every_evaluation(pressed):
+    # LAMMPS's `run` clears only the `atom_modify first` group's forces: the session clears the rest
+    first = pressed.session.forces()
+    assert np.abs(first).max() > 1.0
+    assert np.array_equal(pressed.session.forces(), first)
+
+
+def test_newton_and_cg_reach_the_same_pull_off_and_jumps_newton_with_far_fewer_evaluations():
+    runs = {ms: indent(G, LAM, 10.0, EPS, SIGMA, RC, 34, 14, max_depth=4.0, force_tolerance=1e-5,
+                       steps=DepthSteps(initial=0.5, min=0.05, max=0.5, max_force_change=3.0,
+                                        max_force_deviation=2.0),
+                       min_style=ms, keep_surfaces=False)
+            for ms in ("newton", "cg")}
+    newton, cg = runs["newton"], runs["cg"]
+    # measured: 10.903885 and 10.903887 (tolerance 1e-5 on the forces), jumps at the same depths
+    assert newton["pull_off_force"] == pytest.approx(cg["pull_off_force"], rel=1e-5)
+    assert newton["pull_off_force"] > 5.0
+    assert [j["kind"] for j in newton["jumps"]] == [j["kind"] for j in cg["jumps"]]
+    assert np.allclose([j["depth"] for j in newton["jumps"]], [j["depth"] for j in cg["jumps"]],
+                       atol=1e-5)
+    # the same equilibria all along (the same steps accepted)
+    assert newton["curve"]["depth"] == pytest.approx(cg["curve"]["depth"], abs=1e-5)
+    assert newton["curve"]["force"] == pytest.approx(cg["curve"]["force"], abs=1e-3)
+    # every step a Newton minimum (positive definite Hessian), in 1623 evaluations against 13537
+    assert newton["relaxations"]["cg_fallbacks"] == 0
+    assert newton["force_evaluations_total"] < 0.25 * cg["force_evaluations_total"]
+
+
 def test_bad_input_is_refused():
     with pytest.raises(ValueError, match="too small for the lattice"):
         IndentationSession(G, LAM, 1.5, EPS, SIGMA, RC, 60, 30)
@@ -94,6 +122,8 @@ def test_bad_input_is_refused():
         IndentationSession(G, LAM, 20.0, 0.0, SIGMA, RC, 60, 30)
     with pytest.raises(ValueError, match="min <= initial <= max"):
         indent(G, LAM, 20.0, EPS, SIGMA, RC, 60, 30, steps=DepthSteps(initial=1.0, max=0.5))
+    with pytest.raises(ValueError, match="min_style must be one of"):
+        IndentationSession(G, LAM, 20.0, EPS, SIGMA, RC, 60, 30, min_style="fire")
 
 
 class _HystereticContact:

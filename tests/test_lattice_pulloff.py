@@ -35,9 +35,10 @@ def cache(tmp_path_factory):
 @pytest.fixture(scope="module")
 def wrinkled(cache):
     # the start 2.5 above the crest is inside the pull-in range: the crest snaps into contact in
-    # the first relaxation (the slow creep of the approach, CG near a fold, is skipped)
+    # the first relaxation (the slow creep of the approach, CG near a fold, is skipped). Newton
+    # (lattice.relax): the stiff film costs CG ~1e5 force evaluations per step
     return pull_off(**WRINKLED, R=30.0, eps=EPS, sigma=SIGMA, rc=RC, strain=0.08, initial_gap=2.5,
-                    max_depth=2.0, cache_dir=cache, force_tolerance=1e-4)
+                    max_depth=2.0, cache_dir=cache, force_tolerance=1e-4, min_style="newton")
 
 
 def test_compressed_state_is_wrinkled_and_cached(wrinkled, cache):

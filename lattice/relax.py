@@ -1,0 +1,145 @@
+"""Energy minimisation of a lattice under a rigid adhesive indenter: the one relaxation of the depth
+steps of `lattice.indent` (a block) and `lattice.pulloff` (a periodic bilayer).
+
+``min_style="newton"``: Newton (`newton_min.newton_minimize`) with the Hessian of the full energy,
+the lattice's own (`hessian.stiffness_matrix`) plus the indenter's L-J pairs. Only indenter-solid
+pairs act (``pair_coeff 1 2``, `indent.indenter_pair_commands`) and the indenter is rigid and held,
+so the pair energy is a sum over solid atoms of a function of that atom's position alone: its
+Hessian in the solid's dofs is block diagonal, one 2x2 block per solid atom within reach. The
+blocks are taken from LAMMPS's own forces by finite differences (`pair_hessian`): the whole
+solid is translated by +-delta in x, then in y. A rigid translation leaves every spring and area
+term unchanged, so the force differences are the pair forces' alone, and the pair law is written
+once, in LAMMPS. That costs 4 force evaluations, plus 1 to come back, per Hessian (counted).
+Where Newton does not reach a minimum in its budget (a snap to another branch far from the
+start), LAMMPS's CG goes on from Newton's last state (as below).
+
+``min_style="cg"``: LAMMPS's CG (restarted by the engine while it stalls), restarted
+``cg_restarts`` more times, then finished by FIRE.
+
+Either way a state already in equilibrium is not handed to a minimiser: from forces at round-off
+(2e-13, the flat reference bilayer, Gf = 200) CG's line search took steps that inverted an
+element within 16 iterations. No unconverged state is returned: the last minimiser's
+`MinimizationFailed` propagates.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .engine import LatticeSession, MinimizationFailed
+from .newton_min import newton_minimize
+
+__all__ = ["MIN_STYLES", "PAIR_STEP", "NEWTON_ITERATIONS", "pair_hessian", "IndenterRelaxation"]
+
+#: minimisers of the depth steps
+MIN_STYLES = ("newton", "cg")
+
+#: translation of the solid for the pair Hessian's differences. The truncation error is
+#: ~ delta |V'''| (about 1e-4 of V'' near sigma); the round-off of the elastic forces, which
+#: cancel in the difference, is ~ 1e-13 / delta. Either only slows Newton, never moves a minimum.
+PAIR_STEP = 1e-5
+
+
+#: Newton's iteration budget per depth step. A smooth step takes 2-15; a wrinkle crest snapping
+#: into contact (R = 1000 on a 337 x 30 bilayer, Gf/Gs = 100) took 60, most of them after the snap:
+#: the stiff film's area terms are so nonlinear that the quadratic model holds only for moves of
+#: ~1e-3 (measured: the Hessian predicts the force change of a random 1e-3 move to 0.3 %, of a
+#: 1e-2 move to 2 %). LAMMPS's CG needed 5.5e4 force evaluations (110 s) for that step, Newton 400.
+NEWTON_ITERATIONS = 100
+
+
+def pair_hessian(session: LatticeSession, x, solid, in_reach, delta=PAIR_STEP):
+    """Sparse (2n, 2n) Hessian of the indenter-solid pair energy at positions x: 2x2 blocks on
+    the atoms ``in_reach`` (solid atoms that can meet the indenter), from LAMMPS forces with the
+    whole ``solid`` translated by +-delta along x and y. Returns (matrix, force evaluations = 5);
+    the session is left at x with its forces evaluated.
+
+    lj/cut's force jumps at rc (``pair_modify shift`` shifts the energy only), so a pair within
+    delta of rc puts jump / delta into a central difference (seen: -24 on a surface atom exactly
+    rc below an indenter particle, where the smooth law gives about -1e-2). Only one of the two
+    one-sided differences straddles the jump, and it is the larger: each entry is the one-sided
+    difference of smaller magnitude (error ~ delta |V'''|, about 1e-4 of V'' near sigma)."""
+    shifted = []
+    for axis in (0, 1):
+        for sign in (1.0, -1.0):
+            moved = x.copy()
+            moved[solid, axis] += sign * delta
+            session.set_positions(moved)
+            shifted.append(session.last_forces()[in_reach])
+    session.set_positions(x)
+    f0 = session.last_forces()[in_reach]
+    blocks = np.empty((len(in_reach), 2, 2))
+    for axis in (0, 1):
+        forward = -(shifted[2 * axis] - f0) / delta
+        backward = -(f0 - shifted[2 * axis + 1]) / delta
+        blocks[:, :, axis] = np.where(np.abs(forward) <= np.abs(backward), forward, backward)
+    blocks = 0.5 * (blocks + blocks.transpose(0, 2, 1))
+    dofs = 2 * np.asarray(in_reach)[:, None] + np.arange(2)
+    rows = np.repeat(dofs[:, :, None], 2, axis=2)
+    cols = np.repeat(dofs[:, None, :], 2, axis=1)
+    n = 2 * len(x)
+    return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(n, n)), 5
+
+
+class IndenterRelaxation:
+    """``relax()`` of an indentation session: ``self()`` -> (force evaluations, iterations, largest
+    residual force, minimiser used). ``evaluations``: the force evaluations made here outside
+    LAMMPS's minimiser (the equilibrium check, Newton's, the pair Hessians'), which the session's
+    own counter does not see; ``counts``: calls, Newton minima, CG fallbacks, FIRE fallbacks."""
+
+    def __init__(self, session: LatticeSession, solid, in_reach, *, min_style="newton",
+                 box_length=None, cg_restarts=0):
+        if min_style not in MIN_STYLES:
+            raise ValueError(f"min_style must be one of {MIN_STYLES}, got {min_style!r}")
+        self.session, self.min_style = session, min_style
+        self.solid, self.in_reach = np.asarray(solid), np.asarray(in_reach)
+        self.box_length, self.cg_restarts = box_length, int(cg_restarts)
+        self.free = session.free_dofs() if min_style == "newton" else None
+        self.evaluations = 0
+        self.counts = {"calls": 0, "newton": 0, "cg_fallbacks": 0, "fire_fallbacks": 0}
+
+    def _pair_hessian(self, x):
+        return pair_hessian(self.session, x, self.solid, self.in_reach)
+
+    def __call__(self):
+        s = self.session
+        self.counts["calls"] += 1
+        self.evaluations += 1
+        residual = float(np.abs(s.forces()).max())
+        if residual <= s.force_tolerance:
+            return 1, 0, residual, "none"
+        if self.min_style == "cg":
+            evals, iters, residual, used = self._lammps()
+            return 1 + evals, iters, residual, used
+        stats = newton_minimize(s, s.lattice, self.free, self.box_length, s.force_tolerance,
+                                max_iterations=NEWTON_ITERATIONS, extra_hessian=self._pair_hessian)
+        self.evaluations += stats.force_evaluations
+        if stats.converged:
+            self.counts["newton"] += 1
+            return 1 + stats.force_evaluations, stats.iterations, stats.max_force, "newton"
+        self.counts["cg_fallbacks"] += 1
+        evals, iters, residual, used = self._lammps()
+        return (1 + stats.force_evaluations + evals, stats.iterations + iters, residual,
+                "newton+" + used)
+
+    def _lammps(self):
+        """CG from the current state, restarted, then FIRE (LAMMPS counts these evaluations)."""
+        s = self.session
+        evals = iters = 0
+        for attempt in range(self.cg_restarts + 2):
+            fire = attempt == self.cg_restarts + 1
+            if fire:
+                self.counts["fire_fallbacks"] += 1
+                s.commands("min_style fire")
+            try:
+                st = s.minimize(max_iterations=200000)
+                return (evals + st.force_evaluations, iters + st.iterations, st.max_force,
+                        "cg+fire" if fire else "cg")
+            except MinimizationFailed as exc:
+                evals += exc.stats.force_evaluations
+                iters += exc.stats.iterations
+                if fire:
+                    raise
+            finally:
+                if fire:
+                    s.commands("min_style cg")
