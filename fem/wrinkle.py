@@ -536,6 +536,13 @@ def surface_self_intersects(x, y, period):
         if shift == 0.0:
             cross &= np.abs(np.arange(n)[:, None] - np.arange(n)[None, :]) > 1
             cross[0, n - 1] = cross[n - 1, 0] = False
+        # the closing segment and the image of the first share the point x[0] + period, which
+        # the shift reproduces only to round-off: their orientations are then +-1e-20 noise
+        # that can read as a crossing (a flat surface was stopped as "self-contact" that way)
+        elif shift > 0:
+            cross[n - 1, 0] = False
+        else:
+            cross[0, n - 1] = False
         if np.any(cross):
             return True
     return False

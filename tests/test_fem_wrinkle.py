@@ -205,6 +205,21 @@ def test_surface_self_intersection_is_detected_and_a_smooth_wave_passes():
     assert surface_self_intersects(xi, yi, 10.0)
 
 
+def test_a_flat_surface_is_no_self_contact_at_the_periodic_seam():
+    """The closing segment and the first segment's periodic image share the point x[0] + period
+    only to round-off. With x[0] a few 1e-6 off zero (the compressed cell's first top node) and
+    a nearly flat surface, that noise used to read as a crossing: the L = 378, H = 20 cell (h = 2,
+    9 waves) was stopped at strain 0.007, before onset. Measured with the old test: 19 false
+    alarms in these 200 flat surfaces."""
+    rng = np.random.default_rng(1)
+    period, n = 374.22, 100
+    for _ in range(200):
+        x = rng.uniform(1e-7, 1e-5) + np.arange(n) * period / n
+        y = 20.185 + 1e-3 * np.sin(2 * np.pi * 9 * x / period + rng.uniform(0, 2 * np.pi)) \
+            + 1e-5 * rng.standard_normal(n)
+        assert not surface_self_intersects(x, y, period)
+
+
 def test_surface_gap_is_the_neck_of_a_closing_fold():
     # flat surface: the nearest points more than `separation` apart (along it) are that far apart
     x = np.linspace(0.0, 10.0, 101)[:-1]
