@@ -47,6 +47,35 @@ class SurfaceSelfContact(RuntimeError):
         self.atoms, self.where = atoms, where
 
 
+class CompressionStopped(LatticeError):
+    """No equilibrium found at ``strain`` (Newton, CG and FIRE all failed; the session no longer
+    holds a valid state). ``last_good_strain`` and ``last_good_neck`` (surface_neck of the last
+    equilibrium: a fold closing shows as a narrow neck) say where the path stopped."""
+
+    def __init__(self, last_good_strain, strain, last_good_neck, cause):
+        super().__init__(
+            f"no equilibrium found at strain {strain:.4f} (last good {last_good_strain:.4f}, where "
+            f"the narrowest neck of the top surface is {last_good_neck:.3g} wide, distance between "
+            f"top-row atoms more than {NECK_SEPARATION} apart along the row): {cause}")
+        self.last_good_strain, self.strain, self.last_good_neck = last_good_strain, strain, last_good_neck
+
+
+#: atoms along the top row beyond which two surface atoms count as different parts of the surface
+#: (a quarter of the paper's wavelength): their distance is the neck of a closing fold
+NECK_SEPARATION = 10
+
+
+def surface_neck(x, y, period, separation=NECK_SEPARATION):
+    """Smallest distance between two points of the periodic row (x, y) (surface order, periodic
+    images included) more than `separation` points apart along the row."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    n = len(x)
+    k = np.abs(np.arange(n)[:, None] - np.arange(n)[None, :])
+    far = np.minimum(k, n - k) > separation
+    return min(float(np.hypot(x[:, None] - x[None, :] - shift, y[:, None] - y[None, :])[far].min())
+               for shift in (0.0, period, -period))
+
+
 def _orientation(p, q, r):
     """Sign-carrying area of the triangle p q r (arrays of points, last axis x, y)."""
     return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
@@ -122,8 +151,11 @@ class BilayerCompression(Closing):
         if start is None:
             ratio = (1.0 - strain) / (1.0 - self.strain)
             start = self.positions() * [ratio, 1.0 / ratio]
-        last_good = self.strain
-        stats = self._minimize_from(strain, start)
+        last_good, neck = self.strain, surface_neck(*self._unwrapped_surface())
+        try:
+            stats = self._minimize_from(strain, start)
+        except (LatticeError, MinimizationFailed) as exc:
+            raise CompressionStopped(last_good, strain, neck, exc) from exc
         self.check_surface(last_good)
         return stats
 
@@ -214,14 +246,18 @@ class BilayerCompression(Closing):
         x = self.positions()
         return self.lattice.positions[self.top, 0], x[self.top, 0], x[self.top, 1]
 
+    def _unwrapped_surface(self):
+        """Top row (current x, y, box length) with x continuous along the row: LAMMPS wraps
+        positions into the box, and neighbours are about one spacing apart."""
+        _, x, y = self.surface()
+        box = self.box_length()
+        dx = np.diff(x)
+        return x[0] + np.concatenate([[0.0], np.cumsum(dx - box * np.round(dx / box))]), y, box
+
     def check_surface(self, last_good_strain):
         """SurfaceSelfContact if the top row of the current state crosses itself or a periodic
         image of itself (`last_good_strain`: the last strain that passed, for the message)."""
-        _, x, y = self.surface()
-        box = self.box_length()
-        # LAMMPS wraps positions into the box: unwrap along the row (neighbours are ~1 apart)
-        dx = np.diff(x)
-        x = x[0] + np.concatenate([[0.0], np.cumsum(dx - box * np.round(dx / box))])
+        x, y, box = self._unwrapped_surface()
         pair = surface_crossing(x, y, box)
         if pair is not None:
             atoms = tuple(int(self.top[k]) for k in pair)

@@ -133,3 +133,29 @@ def test_lattice_path_stops_with_the_crossing_atoms_when_the_surface_touches_its
     assert (stop.last_good_strain, stop.strain) == (0.005, 0.01)
     assert stop.atoms == (int(cell.top[9]), int(cell.top[12]))
     assert f"atom id {cell.top[9] + 1}" in str(stop) and "between strain 0.0050 (last good) and 0.0100" in str(stop)
+
+
+def test_surface_neck_is_the_width_of_a_closing_fold():
+    from lattice.wrinkle import surface_neck
+    x = np.arange(40.0)
+    # a flat row: the nearest atoms more than 10 apart along it are 11 apart
+    assert surface_neck(x, 0 * x, 40.0) == pytest.approx(11.0)
+    # a slot 6 deep whose walls (atoms 10-16 and 24-30 along the row) stand 0.8 apart
+    xs = np.concatenate([np.arange(10.0), np.full(7, 10.0), np.linspace(10.1, 10.7, 7), np.full(7, 10.8),
+                         10.8 + np.arange(1.0, 10.0)])
+    ys = np.concatenate([np.zeros(10), -np.arange(7.0), np.full(7, -6.0), -np.arange(6.0, -1.0, -1.0),
+                         np.zeros(9)])
+    assert surface_neck(xs, ys, xs[-1] + 1.0) == pytest.approx(0.8)
+
+
+def test_lattice_path_that_finds_no_equilibrium_stops_with_its_strains_and_neck():
+    from lattice.wrinkle import CompressionStopped
+    with BilayerCompression(2.0, 40.0, 200.0, 4000.0, 2, 40, 6) as cell:
+        start = cell.positions() * [0.99, 1 / 0.99]
+        start[cell.top[5], 1] -= 3.0  # through its element: LAMMPS refuses the inverted area
+        with pytest.raises(CompressionStopped) as info:
+            cell.compress_to(0.01, start)
+    stop = info.value
+    assert (stop.last_good_strain, stop.strain) == (0.0, 0.01)
+    assert stop.last_good_neck == pytest.approx(11.0)  # the flat reference row
+    assert "no equilibrium found at strain 0.0100 (last good 0.0000" in str(stop) and "inverted" in str(stop)
