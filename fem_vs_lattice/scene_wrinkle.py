@@ -108,6 +108,7 @@ def _run_lattice(p):
         onset_evaluations = cell.onset_force_evaluations
         newton = dict(cell.newton_stats, fire_fallbacks=cell.fire_fallbacks) if cell.newton else None
         atoms = cell.atoms
+        substep_rescues = cell.substep_rescues
     result = {
         "critical_strain": e_c,
         "n_waves": n_waves,
@@ -117,6 +118,7 @@ def _run_lattice(p):
     }
     size = {"atoms": atoms, "lattice_H": H, "force_evaluations_onset": onset_evaluations,
             "force_evaluations_path": path_evaluations, "newton": newton,
+            "substep_rescues": substep_rescues,
             "force_evaluations_published_protocol_estimate": int(round(p["strain_max"] / 0.001)) * 30000}
     return result, size
 

@@ -127,6 +127,8 @@ class BilayerCompression(Closing):
         self.session.hold("bottom", x=False, y=True)
         self.strain = 0.0
         self.force_evaluations = 0
+        self.substep_rescues = 0  # increments halved after every minimiser failed
+        self._equilibrium = (0.0, self.lattice.positions)  # (strain, positions) of the last one
         top = self.lattice.groups["top"]
         self.top = top[np.argsort(self.lattice.positions[top, 0])]
 
@@ -137,7 +139,7 @@ class BilayerCompression(Closing):
     def box_length(self, strain=None):
         return self.L * (1.0 - (self.strain if strain is None else strain))
 
-    def compress_to(self, strain, start=None):
+    def compress_to(self, strain, start=None, substeps=2):
         """Shrink the periodic box to L (1 - strain), minimise from `start` (n, 2 positions) and
         check the equilibrium's surface: SurfaceSelfContact if the top row crosses itself.
 
@@ -145,18 +147,31 @@ class BilayerCompression(Closing):
         layers are nearly incompressible). Without the y part the stiff film starts with a
         volumetric error of lam_f * ln J and CG, slowed by the film/substrate stiffness contrast,
         may not recover within its iteration budget.
+
+        If every minimiser fails, the increment from the last equilibrium is halved, at most
+        `substeps` times over (a snap or a closing fold that defeats them over one increment may
+        be followed in shorter ones); then CompressionStopped.
         """
         if not 0 <= strain < 1:
             raise ValueError(f"compressive strain must be in [0, 1), got {strain}")
         if start is None:
             ratio = (1.0 - strain) / (1.0 - self.strain)
             start = self.positions() * [ratio, 1.0 / ratio]
-        last_good, neck = self.strain, surface_neck(*self._unwrapped_surface())
+        good_strain, good_x = self._equilibrium
         try:
             stats = self._minimize_from(strain, start)
         except (LatticeError, MinimizationFailed) as exc:
-            raise CompressionStopped(last_good, strain, neck, exc) from exc
-        self.check_surface(last_good)
+            if substeps == 0 or strain == good_strain:
+                neck = surface_neck(*self._unwrapped_surface(good_x, good_strain))
+                raise CompressionStopped(good_strain, strain, neck, exc) from exc
+            self.substep_rescues += 1
+            self.change_box(good_strain)
+            self.session.set_positions(good_x)
+            self.force_evaluations += 1
+            self.compress_to(0.5 * (good_strain + strain), substeps=substeps - 1)
+            return self.compress_to(strain, substeps=substeps - 1)
+        self.check_surface(good_strain)
+        self._equilibrium = (strain, self.positions())
         return stats
 
     def _minimize_from(self, strain, start):
@@ -233,6 +248,7 @@ class BilayerCompression(Closing):
         self.session.commands(f"change_box all x final 0.0 {self.L} units box")
         self.strain = 0.0
         self.session.set_positions(self.lattice.positions)
+        self._equilibrium = (0.0, self.lattice.positions)
 
     def positions(self):
         return self.session.positions()
@@ -246,11 +262,15 @@ class BilayerCompression(Closing):
         x = self.positions()
         return self.lattice.positions[self.top, 0], x[self.top, 0], x[self.top, 1]
 
-    def _unwrapped_surface(self):
-        """Top row (current x, y, box length) with x continuous along the row: LAMMPS wraps
-        positions into the box, and neighbours are about one spacing apart."""
-        _, x, y = self.surface()
-        box = self.box_length()
+    def _unwrapped_surface(self, positions=None, strain=None):
+        """Top row (current x, y, box length) of `positions` at `strain` (default: the session's)
+        with x continuous along the row: LAMMPS wraps positions into the box, and neighbours
+        are about one spacing apart."""
+        if positions is None:
+            _, x, y = self.surface()
+        else:
+            x, y = positions[self.top, 0], positions[self.top, 1]
+        box = self.box_length(strain)
         dx = np.diff(x)
         return x[0] + np.concatenate([[0.0], np.cumsum(dx - box * np.round(dx / box))]), y, box
 

@@ -148,14 +148,29 @@ def test_surface_neck_is_the_width_of_a_closing_fold():
     assert surface_neck(xs, ys, xs[-1] + 1.0) == pytest.approx(0.8)
 
 
+def _inverting_start(cell, strain):
+    """The affine start at `strain` with one top atom pushed through its element."""
+    start = cell.positions() * [1 - strain, 1 / (1 - strain)]
+    start[cell.top[5], 1] -= 3.0
+    return start
+
+
 def test_lattice_path_that_finds_no_equilibrium_stops_with_its_strains_and_neck():
     from lattice.wrinkle import CompressionStopped
     with BilayerCompression(2.0, 40.0, 200.0, 4000.0, 2, 40, 6) as cell:
-        start = cell.positions() * [0.99, 1 / 0.99]
-        start[cell.top[5], 1] -= 3.0  # through its element: LAMMPS refuses the inverted area
         with pytest.raises(CompressionStopped) as info:
-            cell.compress_to(0.01, start)
+            cell.compress_to(0.01, _inverting_start(cell, 0.01), substeps=0)
     stop = info.value
     assert (stop.last_good_strain, stop.strain) == (0.0, 0.01)
     assert stop.last_good_neck == pytest.approx(11.0)  # the flat reference row
     assert "no equilibrium found at strain 0.0100 (last good 0.0000" in str(stop) and "inverted" in str(stop)
+
+
+def test_a_failed_increment_is_followed_in_halves_to_the_same_equilibrium():
+    with BilayerCompression(2.0, 40.0, 200.0, 4000.0, 2, 40, 6) as cell:
+        cell.compress_to(0.01)
+        direct = cell.session.energy()
+        cell.reset()
+        cell.compress_to(0.01, _inverting_start(cell, 0.01))
+        assert cell.substep_rescues == 1 and cell.strain == 0.01
+        assert cell.session.energy() == pytest.approx(direct, rel=1e-8)
