@@ -11,7 +11,9 @@ Outcome of a run:
 Every case is small (reduced domains, named in its description) so the whole matrix takes
 minutes. Scene runs go through `cache.cached_run`; cases needing a knob a scene does not expose
 call the solver libraries. `python -m fem_vs_lattice.stability` writes reports/data/stability.json
-after every case (finished scene runs come from the cache). Wall times are measured on a 2-core
+after every case (finished scene runs come from the cache); `... stability CASE ...` reruns the
+named cases only, `... stability --solver lattice CASE ...` one solver's cells of them (the other
+solver's committed cells are kept). Wall times are measured on a 2-core
 machine shared with other jobs.
 """
 from __future__ import annotations
@@ -308,20 +310,26 @@ def run_case(fn, time_limit=TIME_LIMIT):
     return {"outcome": "converged", "key": key, "counts": counts, "note": note, "wall_time_s": wall}
 
 
-def build(only=None):
+def build(only=None, solvers=("fem", "lattice")):
     """Run the cases (all, or those named in `only`, whose rows then replace the ones already
-    in stability.json) and write the matrix after each."""
+    in stability.json) for `solvers` (a solver left out keeps its cell of the committed row) and
+    write the matrix after each."""
     path = os.path.join(REPORTS, "data", "stability.json")
     unknown = set(only or ()) - {c[0] for c in CASES}
     if unknown:
         raise SystemExit(f"unknown case(s) {sorted(unknown)}; allowed: {[c[0] for c in CASES]}")
     rows = {r["case"]: r for r in read_json(path)["rows"]} if only and os.path.exists(path) else {}
-    for case, description, solvers in CASES:
+    for case, description, runners in CASES:
         if only and case not in only:
             continue
-        row = {"case": case, "description": description}
-        for solver in ("fem", "lattice"):
-            row[solver] = run_case(solvers[solver], CASE_TIME_LIMITS.get(case, TIME_LIMIT))
+        old = rows.get(case, {})
+        row = {"case": case, "description": description,
+               **{s: old[s] for s in ("fem", "lattice") if s not in solvers and s in old}}
+        missing = [s for s in ("fem", "lattice") if s not in solvers and s not in row]
+        if missing:
+            raise SystemExit(f"case {case!r} has no {missing[0]} cell to keep: run it too")
+        for solver in solvers:
+            row[solver] = run_case(runners[solver], CASE_TIME_LIMITS.get(case, TIME_LIMIT))
             print(f"stability: {case} / {solver}: {row[solver]['outcome']} "
                   f"{row[solver].get('key') or row[solver].get('message')}", flush=True)
         rows[case] = row
@@ -338,5 +346,17 @@ def _write(path, rows):
     return data
 
 
+def main(argv):
+    """`python -m fem_vs_lattice.stability [--solver fem|lattice] [CASE ...]`"""
+    solvers = ("fem", "lattice")
+    if argv[:1] == ["--solver"]:
+        if len(argv) < 2 or argv[1] not in solvers:
+            raise SystemExit(f"--solver needs one of {list(solvers)}")
+        solvers, argv = (argv[1],), argv[2:]
+        if not argv:
+            raise SystemExit("--solver reruns named cases only: name them")
+    build(argv or None, solvers)
+
+
 if __name__ == "__main__":
-    build(sys.argv[1:] or None)
+    main(sys.argv[1:])

@@ -79,3 +79,20 @@ def test_committed_matrix_is_finite_and_violent_adhesion_pulls_off_harder():
             strong, base = rows["jkr eps=2"][solver], rows["jkr R=20"][solver]
             if strong["outcome"] == base["outcome"] == "converged":
                 assert strong["key"]["pull_off_force"] > base["key"]["pull_off_force"] > 0
+
+
+def test_rerunning_one_solver_keeps_the_other_solvers_committed_cell(tmp_path, monkeypatch):
+    from fem_vs_lattice import stability
+    from fem_vs_lattice.results import read_json, write_json
+
+    (tmp_path / "data").mkdir()
+    kept = {"outcome": "converged", "key": {"x": 1.0}, "counts": {}, "note": "", "wall_time_s": 1.0}
+    write_json(tmp_path / "data" / "stability.json",
+               {"rows": [{"case": "a", "description": "old", "fem": kept, "lattice": kept}]})
+    monkeypatch.setattr(stability, "REPORTS", str(tmp_path))
+    monkeypatch.setattr(stability, "CASES", (("a", "new", {"fem": lambda: 1 / 0,
+                                                           "lattice": lambda: ({"x": 2.0}, {}, "")}),))
+    stability.main(["--solver", "lattice", "a"])
+    row = read_json(tmp_path / "data" / "stability.json")["rows"][0]
+    assert row["fem"] == kept and row["description"] == "new"
+    assert row["lattice"]["outcome"] == "converged" and row["lattice"]["key"] == {"x": 2.0}
