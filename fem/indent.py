@@ -20,10 +20,7 @@ doubled.
 
 Depth steps (:class:`DepthSteps`): a step is rejected and halved (down to ``min``) while the
 force or the adhesion energy changes by more than its tolerance, and grows after easy steps, so
-the steps are small where the force changes fast. A step whose Newton iterations fail is halved,
-and the depth where it failed bounds the steps that follow (each goes at most half way there)
-until a step passes it: near the end of a branch a failed attempt costs a whole Newton run and a
-successful step a few iterations, so the steps must not grow back across the branch's end. Pull-in (approach) and pull-off (retraction)
+the steps are small where the force changes fast. Pull-in (approach) and pull-off (retraction)
 are instabilities: at the depth where the current branch ends, the energy-descent Newton lands
 on the other branch. A change above tolerance that persists at the smallest step is such a snap;
 it is accepted and marked (``jump``), and the path goes on.
@@ -168,15 +165,12 @@ class IndentationProblem:
 
 def default_newton_options():
     """Newton settings of a regular depth step: tight equilibrium (|R| <= 1e-9 of the force
-    scale), few iterations (a regular step needs 2-10; more means the branch has ended), no
-    Levenberg-Marquardt shift (an indefinite tangent, i.e. no descent direction, or a failed line
-    search ends the attempt at once: it means the step crossed the branch's end or was too
-    long, and the depth stepping halves it; a shifted iteration costs one more factorisation
-    and rarely rescues a regular step. Measured on the 84 x 20 cross-check cell: the seven
-    failed steps took 158 factorisations with one shift allowed, 22 without, the accepted
-    steps and the pull-off identical), no cuts inside the solver (the depth stepping of
-    :func:`indent` cuts instead). A snap (:class:`SnapThrough`) allows ``snap.max_shifts``."""
-    return NewtonOptions(rtol=1e-9, max_iterations=12, max_shifts=0, max_cuts=0, dt_initial=np.inf,
+    scale), few iterations (a regular step needs 2-10; more means the branch has ended), one
+    Levenberg-Marquardt shift at most (an indefinite tangent also means the branch has ended:
+    past a fold each shift is a factorisation, and a failing step should be cheap), no cuts
+    inside the solver (the depth stepping of :func:`indent` cuts instead). A snap
+    (:class:`SnapThrough`) allows ``snap.max_shifts``."""
+    return NewtonOptions(rtol=1e-9, max_iterations=12, max_shifts=1, max_cuts=0, dt_initial=np.inf,
                          dt_max=np.inf)
 
 
@@ -241,20 +235,22 @@ class _Advance:
     def __init__(self, solver: NewtonSolver, term: CylinderAdhesion, snap: SnapThrough):
         self.solver, self.term, self.snap = solver, term, snap
 
-    def regular(self, state, depth, previous=None):
+    def regular(self, state, depth, previous=None, fallback=True):
         """Newton at ``depth``. With ``previous`` (the state before ``state`` on the same branch)
         the start is the secant extrapolation along the branch: it carries the contact zone
         along with the indenter, so the contact points do not start deep inside the repulsive
-        wall (as they do from the old configuration, or from the tangent predictor, used
-        without ``previous``); that halves the iterations per unit depth. No second attempt
-        from the tangent predictor when the secant start fails: the caller retries at the
-        smallest step, which is cheaper."""
+        wall (as they do from the old configuration, or from the tangent predictor, which the
+        solver falls back to); that halves the iterations per unit depth."""
         if previous is not None and previous.t != state.t:
             r = (depth - state.t) / (state.t - previous.t)
             start = State(depth, state.u + r * (state.u - previous.u), state.p + r * (state.p - previous.p))
             rec = StepRecord(state.t, depth, False)
-            new = self.solver.equilibrate(start, record=rec)
-            return new, rec.iterations, rec.min_J, rec.unstable_directions
+            try:
+                new = self.solver.equilibrate(start, record=rec)
+                return new, rec.iterations, rec.min_J, rec.unstable_directions
+            except SolverFailed:
+                if not fallback:
+                    raise
         sol = self.solver.solve(t_end=depth, state=state, dt=abs(depth - state.t))
         recs = sol.accepted_steps
         return (sol.state, sum(r.iterations for r in recs), min(r.min_J for r in recs),
@@ -431,7 +427,6 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
 
     h = steps.initial
     previous = None               # the state before `state` on the same branch (secant predictor)
-    failed = None                 # depth where the last regular step failed (the branch may end there)
     refined = False               # the pull-off force minimum has been refined
     for phase, direction in (("approach", 1.0), ("retraction", -1.0)):
         while True:
@@ -449,27 +444,21 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
             if len(history) > steps.max_steps:
                 raise IndentationFailed(f"more than {steps.max_steps} depth steps", result(False, "max_steps"))
             h_try = min(h, abs(target - last.depth))
-            if failed is not None:
-                if direction * (failed - last.depth) <= 0:
-                    failed = None                  # passed it: it was no branch end
-                else:
-                    h_try = min(h_try, max(0.5 * abs(failed - last.depth), steps.min))
             d1 = last.depth + direction * h_try
             at_min = h_try <= steps.min * (1 + 1e-9) or not steps.adaptive
             snapped = False
             try:
                 # at the smallest step a failure means the branch has ended: one attempt only
-                new_state, iters, min_J, unstable = advance.regular(state, d1, previous)
+                new_state, iters, min_J, unstable = advance.regular(state, d1, previous, fallback=not at_min)
             except SolverFailed as exc:
                 if not at_min:
                     rejected[0] += 1
-                    failed = d1
                     h = max(0.5 * h_try, steps.min)
                     continue
                 # the branch has ended between last.depth and d1: snap to another one
                 try:
                     new_state, iters, min_J, unstable = advance.snap_through(state, d1)
-                    snapped, failed = True, None
+                    snapped = True
                 except SolverFailed as exc2:
                     raise IndentationFailed(
                         f"{phase}: no equilibrium at depth {d1:.6g} from depth {last.depth:.6g}: the "
@@ -523,7 +512,7 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
                 h = min(max(h, steps.min), steps.max)
         if phase == "approach":
             snapshot("deepest", state)
-            h, failed = steps.initial, None
+            h = steps.initial
     if best_pull_off is not None:
         snapshot("pull-off", best_pull_off[1])
     return result(True)
