@@ -152,7 +152,9 @@ def _scene_pulloff(solver, overrides):
     key = {"pull_off_force": r["pull_off_force"], "flat_pull_off_force": r["flat_pull_off_force"],
            "normalized_pull_off": r["normalized_pull_off"], "max_contacts": r["max_contacts"]}
     runs = [s[name] for name in ("wrinkled", "flat") if name in s]
-    counts = {k: sum(run[k] for run in runs) for k in ("force_evaluations", "newton_iterations")
+    # the lattice counts its force evaluations per stage (compression, approach, retraction)
+    total = lambda v: sum(v.values()) if isinstance(v, dict) else v
+    counts = {k: sum(total(run[k]) for run in runs) for k in ("force_evaluations", "newton_iterations")
               if all(k in run for run in runs)}
     counts.update({k: s[k] for k in ("atoms", "dofs") if k in s})
     note = f"{len(r['force_jumps'])} force jumps"
