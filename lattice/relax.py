@@ -16,6 +16,16 @@ start), LAMMPS's CG goes on from Newton's last state (as below).
 ``min_style="cg"``: LAMMPS's CG (restarted by the engine while it stalls), restarted
 ``cg_restarts`` more times, then finished by FIRE.
 
+Which to use (measured). Both reach the same minima on a smooth branch (forces within the
+tolerance). On the pull-off cross-check cell (84 x 20 bilayer, Gf/Gs = 100, R = 30) Newton needed
+4,666 force evaluations against CG's 808,196 and 102 s against 270 s, pull-off 12.489 against
+12.486. On a small soft block (JKR, 34 x 14) Newton needs 8x fewer evaluations but several
+times the wall time: a LAMMPS evaluation there costs less than the Python and SuperLU work of a
+Newton iteration. Where several minima exist at one depth (the lattice's contact edge snapping
+site by site, coarse depth steps), the two may land in different ones: Newton stays nearest the
+extrapolated start, CG's line search may step over a barrier (seen: 14.06 against 13.83 on a
+46 x 24 block with steps of 0.2).
+
 Either way a state already in equilibrium is not handed to a minimiser: from forces at round-off
 (2e-13, the flat reference bilayer, Gf = 200) CG's line search took steps that inverted an
 element within 16 iterations. No unconverged state is returned: the last minimiser's
