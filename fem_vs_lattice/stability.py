@@ -279,7 +279,7 @@ def _expired(signum, frame):
 TIME_LIMIT = 480
 #: cases that need longer: two paths (wrinkled and flat) of a pull-off, a compression path to 30 %
 CASE_TIME_LIMITS = {"wrinkle compression 30 %": 2400, "pulloff strain 0.3": 1500,
-                    "pulloff eps=2": 1500, "pulloff R=200": 2400, "pulloff Gf/Gs=1e3": 1500}
+                    "pulloff eps=2": 1500, "pulloff R=200": 1500, "pulloff Gf/Gs=1e3": 1500}
 
 
 def run_case(fn, time_limit=TIME_LIMIT):
