@@ -36,7 +36,7 @@ def section(quick, where):
             except Exception as exc:   # a solver that stops is reported with its message
                 failures[s] = f"{type(exc).__name__}: {exc}"
         commands = [run_command("pulloff", QUICK)]
-        paper, sweeps, cross_sweep = {}, {}, None
+        paper, sweeps = {}, {}
     else:
         scenes = {label: {s: rec[s] for s in ("lattice", "fem") if s in rec}
                   for label, name, _ in CROSSCHECKS if (rec := load_record(name))}
@@ -45,44 +45,70 @@ def section(quick, where):
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
         sweeps = {name: (key, reading, rec["points"]) for name, key, reading in SWEEPS
                   if (rec := load_record(name))}
-        cross_sweep = load_record("pulloff-crosscheck-eps-sweep")
-    return _section(scenes, paper, sweeps, where, commands) + _cross_sweep(
-        cross_sweep, where) + "".join(
+    return _section(scenes, paper, sweeps, where, commands) + ("" if quick else _small_sweeps(where)) + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', QUICK, s)}): {m}\n" for s, m in failures.items())
 
 
-def _cross_sweep(sweep, where):
-    """The cross-check scene over eps, both solvers (file {solver: {"points", "failures"}})."""
-    if not sweep:
-        return ""
-    by_eps = {}
-    for solver, data in sweep.items():
-        for rec in data["points"]:
-            by_eps.setdefault(rec["params"]["eps"], {})[solver] = rec["result"]
+#: sweeps of the small cross-check scene by both solvers: (key, title, files); a file is either
+#: {solver: {"points", "failures"}} or one per solver, as `fem-vs-lattice sweep` writes it
+SMALL_SWEEPS = (("eps", "over eps", ("pulloff-crosscheck-eps-sweep",)),
+                ("strain", "over strain (the Fig. 5c analog at this size)",
+                 ("pulloff-small-strain-sweep-fem", "pulloff-small-strain-sweep-lattice")))
+
+
+def _small_sweeps(where):
+    text = ""
+    for key, title, names in SMALL_SWEEPS:
+        points, failures = {}, []
+        for name in names:
+            data = load_record(name)
+            if not data:
+                continue
+            if "points" in data:           # one solver, from `fem-vs-lattice sweep`
+                runs = [r for r in data["points"] if "result" in r]
+                points.setdefault(data["solver"], []).extend(runs)
+                failures += [f"{data['solver']} at {r['overrides']}: {r['error']}"
+                             for r in data["points"] if "error" in r]
+            else:
+                for solver, d in data.items():
+                    points.setdefault(solver, []).extend(d["points"])
+                    failures += [f"{solver} at {key} = {f[key]}: {f['error']}" for f in d["failures"]]
+        if points:
+            files = ", ".join(f"`reports/data/{n}.json`" for n in names)
+            text += _two_solver_sweep(key, title, points, failures, where, files)
+    return text
+
+
+def _two_solver_sweep(key, title, points, failures, where, files):
+    """The small cross-check scene over ``key``, both solvers: table and figure."""
+    by_value = {}
+    for solver, runs in points.items():
+        for rec in runs:
+            by_value.setdefault(rec["params"][key], {})[solver] = rec["result"]
     fig, ax = plt.subplots(figsize=(5, 3.5))
-    for solver in sweep:
-        eps = sorted(e for e in by_eps if solver in by_eps[e])
-        ax.plot(eps, [by_eps[e][solver]["normalized_pull_off"] for e in eps], "o-", label=solver)
+    for solver in points:
+        xs = sorted(v for v in by_value if solver in by_value[v])
+        ax.plot(xs, [by_value[v][solver]["normalized_pull_off"] for v in xs], "o-", label=solver)
     ax.axhline(1.0, color="k", lw=0.5)
-    ax.set_xlabel("eps")
+    ax.set_xlabel(key)
     ax.set_ylabel("normalized pull-off")
     ax.legend(fontsize=8)
-    save(fig, where, "pulloff-crosscheck-eps.png")
+    figure = f"pulloff-small-{key}.png"
+    save(fig, where, figure)
 
-    def cell(e, solver, key):
-        r = by_eps[e].get(solver)
-        return f"{r[key]:.3f}" if r else "-"
-    rows = [(e, *(cell(e, s, k) for k in ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")
+    def cell(v, solver, k):
+        r = by_value[v].get(solver)
+        return f"{r[k]:.3f}" if r else "-"
+    rows = [(v, *(cell(v, s, k) for k in ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")
                   for s in ("lattice", "fem")),
-             rel(by_eps[e]["lattice"]["pull_off_force"], by_eps[e]["fem"]["pull_off_force"])
-             if len(by_eps[e]) == 2 else "-") for e in sorted(by_eps)]
-    failures = [f"{s} at eps = {f['eps']}: {f['error']}" for s, d in sweep.items() for f in d["failures"]]
-    return ("\nSmall cross-check scene over eps (`reports/data/pulloff-crosscheck-eps-sweep.json`; each "
-            f"point `{run_command('pulloff', {**SMALL, 'eps': 'E'})}`):\n\n"
-            + table(["eps", "pull-off lattice", "FEM", "flat lattice", "FEM", "normalized lattice",
+             rel(by_value[v]["lattice"]["pull_off_force"], by_value[v]["fem"]["pull_off_force"])
+             if len(by_value[v]) == 2 else "-") for v in sorted(by_value)]
+    return (f"\nSmall cross-check scene {title} ({files}; each point "
+            f"`{run_command('pulloff', {**SMALL, key: key[0].upper()})}`):\n\n"
+            + table([key, "pull-off lattice", "FEM", "flat lattice", "FEM", "normalized lattice",
                      "FEM", "lattice vs FEM"], rows)
             + "".join(f"\n- stopped: {m}\n" for m in failures)
-            + "\n![normalized pull-off over eps, cross-check scene](pulloff-crosscheck-eps.png)\n")
+            + f"\n![normalized pull-off {title}, small cross-check scene]({figure})\n")
 
 
 def _size(rec):
