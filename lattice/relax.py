@@ -18,8 +18,8 @@ start), LAMMPS's CG goes on from Newton's last state (as below).
 
 Which to use (measured). Both reach the same minima on a smooth branch (forces within the
 tolerance). On the pull-off cross-check cell (84 x 20 bilayer, Gf/Gs = 100, R = 30) Newton needed
-4,666 force evaluations against CG's 808,196 and 102 s against 270 s, pull-off 12.489 against
-12.486. On a small soft block (JKR, 34 x 14) Newton needs 8x fewer evaluations but several
+4,718 force evaluations against CG's 808,196 and 76 s against 270 s, pull-off 12.489 against
+12.486, jumps at the same depths (within the 0.01 step). On a small soft block (JKR, 34 x 14) Newton needs 8x fewer evaluations but several
 times the wall time: a LAMMPS evaluation there costs less than the Python and SuperLU work of a
 Newton iteration. Where several minima exist at one depth (the lattice's contact edge snapping
 site by site, coarse depth steps), the two may land in different ones: Newton stays nearest the
