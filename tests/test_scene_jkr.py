@@ -6,7 +6,9 @@ import pytest
 from fem_vs_lattice.adhesion import _fixed_registry_profile
 from fem_vs_lattice.references import (jkr_force, neo_hookean_energy_density, plane_strain_modulus,
                                        tabor_parameter)
+from fem_vs_lattice.registry import get_scene
 from fem_vs_lattice.scene_jkr import branch_gamma_fits
+from fem_vs_lattice.scenes import SceneError
 from lattice.indent import IndentationSession
 
 G, LAM, EPS, SIGMA, RC = 2.0, 40.0, 0.5, 1.5, 6.0
@@ -106,3 +108,9 @@ def test_sawtooth_reports_the_tooth_height_at_the_snaps():
     # the snap's rise is the tooth (1) plus the smooth curve's change over one step (< 0.06)
     assert t["force_rise"] == pytest.approx(1.0, abs=0.06)
     assert t["snaps"] == 20
+
+
+def test_the_lattice_minimiser_is_a_choice_newton_by_default():
+    assert get_scene("jkr").resolve("lattice")["min_style"] == "newton"
+    with pytest.raises(SceneError, match=r"min_style must be one of \['newton', 'cg'\]"):
+        get_scene("jkr").run("lattice", {"min_style": "fire"})

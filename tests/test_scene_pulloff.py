@@ -48,3 +48,9 @@ def test_a_jump_that_loses_a_contact_names_the_wrinkle_that_detached():
     assert (j["detached"], j["detached_x"], j["attached"]) == (0, -45.0, None)
     assert j["size"] == pytest.approx(8.0)
     assert (j["n_contacts_before"], j["n_contacts_after"], j["depth"]) == (3, 2, 2.8)
+
+
+def test_the_lattice_minimiser_is_a_choice_newton_by_default():
+    assert get_scene("pulloff").resolve("lattice")["min_style"] == "newton"
+    with pytest.raises(SceneError, match=r"min_style must be one of \['newton', 'cg'\]"):
+        get_scene("pulloff").run("lattice", {"min_style": "fire"})
