@@ -20,7 +20,9 @@ doubled.
 
 Depth steps (:class:`DepthSteps`): a step is rejected and halved (down to ``min``) while the
 force or the adhesion energy changes by more than its tolerance, and grows after easy steps, so
-the steps are small where the force changes fast. Pull-in (approach) and pull-off (retraction)
+the steps are small where the force changes fast. A step that can still be halved gets a
+quick Newton attempt (no shift, no second start), the smallest step a thorough one
+(:meth:`_Advance.regular`). Pull-in (approach) and pull-off (retraction)
 are instabilities: at the depth where the current branch ends, the energy-descent Newton lands
 on the other branch. A change above tolerance that persists at the smallest step is such a snap;
 it is accepted and marked (``jump``), and the path goes on.
@@ -235,23 +237,38 @@ class _Advance:
     def __init__(self, solver: NewtonSolver, term: CylinderAdhesion, snap: SnapThrough):
         self.solver, self.term, self.snap = solver, term, snap
 
-    def regular(self, state, depth, previous=None, fallback=True):
+    def regular(self, state, depth, previous=None, thorough=True):
         """Newton at ``depth``. With ``previous`` (the state before ``state`` on the same branch)
         the start is the secant extrapolation along the branch: it carries the contact zone
         along with the indenter, so the contact points do not start deep inside the repulsive
-        wall (as they do from the old configuration, or from the tangent predictor, which the
-        solver falls back to); that halves the iterations per unit depth."""
-        if previous is not None and previous.t != state.t:
-            r = (depth - state.t) / (state.t - previous.t)
-            start = State(depth, state.u + r * (state.u - previous.u), state.p + r * (state.p - previous.p))
-            rec = StepRecord(state.t, depth, False)
-            try:
-                new = self.solver.equilibrate(start, record=rec)
-                return new, rec.iterations, rec.min_J, rec.unstable_directions
-            except SolverFailed:
-                if not fallback:
-                    raise
-        sol = self.solver.solve(t_end=depth, state=state, dt=abs(depth - state.t))
+        wall (as they do from the old configuration, or from the tangent predictor); that
+        halves the iterations per unit depth.
+
+        ``thorough=False`` (a step the caller can still halve): the secant start only and no
+        Levenberg-Marquardt shift, so that a step across the end of a branch fails after a few
+        factorisations instead of two whole Newton runs of shifted iterations (45
+        factorisations each on the 4-wave h = 4 cell at R = 2000). ``thorough=True`` (the
+        smallest step, before a snap is tried): the solver's shifts, and the tangent predictor
+        if the secant start fails: where the branch bends sharply (a neighbouring crest drawn up
+        before it snaps in) the secant start fails and the tangent predictor converges."""
+        o = self.solver.options
+        saved = o.max_shifts
+        if not thorough:
+            o.max_shifts = 0
+        try:
+            if previous is not None and previous.t != state.t:
+                r = (depth - state.t) / (state.t - previous.t)
+                start = State(depth, state.u + r * (state.u - previous.u), state.p + r * (state.p - previous.p))
+                rec = StepRecord(state.t, depth, False)
+                try:
+                    new = self.solver.equilibrate(start, record=rec)
+                    return new, rec.iterations, rec.min_J, rec.unstable_directions
+                except SolverFailed:
+                    if not thorough:
+                        raise
+            sol = self.solver.solve(t_end=depth, state=state, dt=abs(depth - state.t))
+        finally:
+            o.max_shifts = saved
         recs = sol.accepted_steps
         return (sol.state, sum(r.iterations for r in recs), min(r.min_J for r in recs),
                 recs[-1].unstable_directions)
@@ -448,8 +465,9 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
             at_min = h_try <= steps.min * (1 + 1e-9) or not steps.adaptive
             snapped = False
             try:
-                # at the smallest step a failure means the branch has ended: one attempt only
-                new_state, iters, min_J, unstable = advance.regular(state, d1, previous, fallback=not at_min)
+                # a step that can still be halved fails fast; the smallest one tries hard, since
+                # its failure means the branch has ended
+                new_state, iters, min_J, unstable = advance.regular(state, d1, previous, thorough=at_min)
             except SolverFailed as exc:
                 if not at_min:
                     rejected[0] += 1
