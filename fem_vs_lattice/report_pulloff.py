@@ -9,13 +9,18 @@ QUICK = {"h": 2, "L": 84, "H": 16, "R": 20, "eps": 0.5, "strain": 0.08, "max_dep
          "min_step": 0.02, "force_deviation": 0.5}
 #: the cross-check scene both solvers run, reduced so that the lattice fits this machine: eight
 #: wrinkles of the paper's h = 2 bilayer at the paper's strain 0.1 on the lattice's reduced depth,
-#: under a cylinder wide enough to touch several of them
-CROSSCHECK = {"h": 2, "L": 337, "H": 30, "R": 1000, "eps": 0.5, "strain": 0.1, "max_depth": 10}
-#: the first, smaller cross-check (one wrinkle under a small cylinder), also the eps sweep's scene
+#: under a cylinder wide enough to touch four of them. Travel 6.2: the FEM found no equilibrium
+#: at depth 6.54 when sent to 10 (snap not converged: residual 1.2e-4 against 6.9e-5).
+CROSSCHECK = {"h": 2, "L": 337, "H": 30, "R": 1000, "eps": 0.5, "strain": 0.1, "max_depth": 6.2}
+#: the lattice's own depth-step settings of that run (coarser than its defaults, which spent
+#: their time at the smallest step through each crest's snap)
+CROSSCHECK_LATTICE = {"force_deviation": 0.4, "force_change": 4.0, "min_step": 0.02}
+#: the first, smaller cross-check (one wrinkle under a small cylinder), also the sweeps' scene
 SMALL = {"h": 2, "L": 84, "H": 20, "R": 30, "eps": 0.5, "strain": 0.08, "max_depth": 4.5}
-#: the cross-check scenes, each {"fem": <run json>, "lattice": <run json>}: (label, data file, parameters)
-CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK),
-               ("small cross-check", "pulloff-crosscheck-small", SMALL))
+#: the cross-check scenes, each {"fem": <run json>, "lattice": <run json>}: (label, data file,
+#: parameters, the lattice's own settings)
+CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK, CROSSCHECK_LATTICE),
+               ("small cross-check", "pulloff-crosscheck-small", SMALL, {}))
 #: committed FEM runs at the paper's size (label, data file)
 PAPER_POINTS = (("FEM, Sec. 5.2 (h = 4, eps = 0.1, strain 0.1)", "pulloff-paper-fem"),
                 ("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"))
@@ -39,9 +44,10 @@ def section(quick, where):
         paper, sweeps = {}, {}
     else:
         scenes = {label: {s: rec[s] for s in ("lattice", "fem") if s in rec}
-                  for label, name, _ in CROSSCHECKS if (rec := load_record(name))}
-        commands = [run_command("pulloff", params, s) for _, _, params in CROSSCHECKS
-                    for s in ("fem", "lattice")]
+                  for label, name, _, _ in CROSSCHECKS if (rec := load_record(name))}
+        commands = [c for _, _, params, own in CROSSCHECKS
+                    for c in (run_command("pulloff", params, "fem"),
+                              run_command("pulloff", {**params, **own}, "lattice"))]
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
         sweeps = {name: (key, reading, rec["points"]) for name, key, reading in SWEEPS
                   if (rec := load_record(name))}

@@ -21,6 +21,7 @@ import os
 
 import numpy as np
 
+from . import artefacts
 from .adhesion import gap_to_cylinder, lattice_adhesion_law
 from .contact import contact_edge_gap, contact_segments
 from .references import wrinkle_wavelength
@@ -126,7 +127,8 @@ def _run_lattice(p):
         out = pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], p["R"],
                        p["eps"], p["sigma"], p["rc"], strain, initial_gap=p["initial_gap"],
                        max_depth=p["max_depth"], steps=steps, force_tolerance=p["ftol"],
-                       min_style=p["min_style"], cache_dir=CACHE, progress=_printer(f"pulloff/lattice/{name}"))
+                       min_style=p["min_style"], cache_dir=CACHE, progress=_printer(f"pulloff/lattice/{name}"),
+                       dump_path=artefacts.path(f"pulloff-lattice-{name}.dump"))
         c = out["curve"]
         runs[name] = dict(c, surfaces=out["surfaces"], centers=c["indenter_center"],
                           x_axis=out["x_axis"])
@@ -144,6 +146,7 @@ def _run_fem(p):
 
     check_parameters(p)
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
+    folder = artefacts.folder()
     # the seed's wave count; the compression then picks the pattern it reaches
     n_waves = max(1, int(round(p["L"] / wrinkle_wavelength(p["h"], p["Gs"], p["Gf"]))))
     runs, size = {}, {}
@@ -152,7 +155,8 @@ def _run_fem(p):
                                 p["R"], law, strain, n_waves=n_waves,
                                 initial_gap=p["initial_gap"], max_depth=p["max_depth"],
                                 gap_function=gap_to_cylinder, contact_edge_gap=contact_edge_gap(law),
-                                cache_dir=CACHE + "-fem", progress=_printer(f"pulloff/fem/{name}"))
+                                cache_dir=CACHE + "-fem", progress=_printer(f"pulloff/fem/{name}"),
+                                vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"))
         c = out["curve"]
         y0 = out["wrinkle_state"]["surface_top"] + p["initial_gap"] + p["R"]
         runs[name] = dict(c, surfaces=out["surfaces"], x_axis=out["x_axis"],

@@ -19,6 +19,7 @@ descending to another branch: it is accepted and marked as a jump.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -26,7 +27,7 @@ import numpy as np
 
 from .engine import MinimizationFailed
 
-__all__ = ["DepthSteps", "PathStep", "DepthPath", "DepthPathFailed", "follow_depth_path"]
+__all__ = ["DepthSteps", "PathStep", "DepthPath", "DepthPathFailed", "DumpSnapshots", "follow_depth_path"]
 
 PHASES = ("approach", "retraction")
 
@@ -122,6 +123,29 @@ def _detached(path):
         return False
     most_tensile = min(path.force[i] for i in idx)
     return abs(path.force[idx[-1]]) < 0.05 * abs(most_tensile)
+
+
+class DumpSnapshots:
+    """The ``snapshot`` callback of :func:`follow_depth_path` that appends a frame of the session's
+    state to the LAMMPS text dump ``path`` (``session.write_dump``: one counted force evaluation)
+    and lists each frame's ``label`` and ``depth`` in ``frames``; a state passed as ``x`` is
+    written and the session's own state put back. An existing file at ``path`` is replaced."""
+
+    def __init__(self, session, path):
+        self.session, self.path, self.frames = session, os.fspath(path), []
+        if os.path.exists(self.path):
+            os.remove(self.path)  # frames are appended
+
+    def __call__(self, label, x=None):
+        s = self.session
+        keep = None
+        if x is not None:
+            keep = s.positions()
+            s.set_positions(x)
+        s.write_dump(self.path)
+        self.frames.append(dict(label=label, depth=s.depth(s.positions())))
+        if keep is not None:
+            s.set_positions(keep)
 
 
 def follow_depth_path(session, steps: DepthSteps, *, max_depth, record: Callable[[PathStep], None],

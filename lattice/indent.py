@@ -43,7 +43,6 @@ every step, and evaluates the caller's ``contact_half_width`` with the caller's 
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import asdict, dataclass
 from typing import Callable
@@ -51,7 +50,7 @@ from typing import Callable
 import numpy as np
 
 from .builders import Lattice, Material, block, indenter_arc
-from .depth_path import DepthPathFailed, DepthSteps, follow_depth_path
+from .depth_path import DepthPathFailed, DepthSteps, DumpSnapshots, follow_depth_path
 from .engine import Closing, LatticeSession
 from .relax import MIN_STYLES, IndenterRelaxation
 
@@ -328,11 +327,6 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
     steps.check()
     if retract_to is not None and not (math.isfinite(retract_to) and retract_to < max_depth):
         raise ValueError(f"retract_to must be a finite depth below max_depth, got {retract_to!r}")
-    if dump_path is not None:
-        dump_path = os.fspath(dump_path)
-        if os.path.exists(dump_path):
-            os.remove(dump_path)  # frames are appended
-
     ind = IndentationSession(G, lam, R, eps, sigma, rc, L, H, initial_gap=initial_gap,
                              max_depth=max_depth, force_tolerance=force_tolerance,
                              neighbor_skin=neighbor_skin, registry_shift=registry_shift,
@@ -345,16 +339,7 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
                              "iterations", "minimizer", "max_residual", "contact_radius",
                              "indenter_center", "wall_time_s")}
     surfaces = []
-    snapshots = []
-
-    def snapshot(label, x=None):
-        if x is not None:
-            keep = ind.positions()
-            ind.set_positions(x)
-        ind.write_dump(dump_path)
-        snapshots.append(dict(label=label, depth=ind.depth()))
-        if x is not None:
-            ind.set_positions(keep)
+    snapshot = None if dump_path is None else DumpSnapshots(ind, dump_path)
 
     def record(s):
         center = ind.center(s.depth)
@@ -380,7 +365,7 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
                           wall_time_s=time.perf_counter() - tic))
 
     def result(path, complete, message=""):
-        return _result(curve, surfaces, path, snapshots, ind, tic, complete, message,
+        return _result(curve, surfaces, path, snapshot.frames if snapshot else [], ind, tic, complete, message,
                        keep_surfaces, dict(G=G, lam=lam, R=R, eps=eps, sigma=sigma, rc=rc, L=L, H=H,
                                            initial_gap=initial_gap, max_depth=max_depth,
                                            max_force=max_force, retract_to=retract_to,
@@ -389,12 +374,12 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
                                            neighbor_skin=neighbor_skin,
                                            registry_shift=registry_shift, min_style=min_style,
                                            extrapolate=extrapolate,
-                                           reach=ind.reach, dump_path=dump_path))
+                                           reach=ind.reach, dump_path=snapshot and snapshot.path))
 
     try:
         path = follow_depth_path(ind, steps, max_depth=max_depth, max_force=max_force,
                                  retract_to=retract_to, extrapolate=extrapolate, record=record,
-                                 snapshot=None if dump_path is None else snapshot)
+                                 snapshot=snapshot)
         return result(path, True)
     except DepthPathFailed as exc:
         raise IndentationFailed(str(exc), result(exc.path, False, exc.reason)) from None

@@ -45,7 +45,7 @@ from typing import Callable
 import numpy as np
 
 from .builders import Lattice, Material, bilayer, indenter_arc
-from .depth_path import DepthPathFailed, DepthSteps, follow_depth_path
+from .depth_path import DepthPathFailed, DepthSteps, DumpSnapshots, follow_depth_path
 from .engine import Closing, LatticeSession
 from .indent import MIN_RADIUS, indenter_pair_commands, interacting_reach
 from .relax import MIN_STYLES, IndenterRelaxation
@@ -264,6 +264,12 @@ class PulloffSession(Closing):
         self.session.set_positions(x)
         self.extra_evaluations += 1
 
+    def write_dump(self, path):
+        """Append a frame of the current state to a LAMMPS text dump (`LatticeSession.write_dump`);
+        one force evaluation."""
+        self.session.write_dump(path)
+        self.extra_evaluations += 1
+
     def depth(self, x):
         return float(self.indenter0[self._lowest, 1] - x[self.indenter[self._lowest], 1])
 
@@ -295,7 +301,7 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
              eps=0.1, sigma=1.5, rc=6.0, strain=0.1, *, initial_gap=6.0, max_depth=12.0,
              steps: DepthSteps | None = None, force_tolerance=1e-6,
              compression_tolerance=1e-6, neighbor_skin=1.0, min_style="cg", cache_dir=None,
-             progress: Callable[[dict], None] | None = None, workdir=None) -> dict:
+             progress: Callable[[dict], None] | None = None, workdir=None, dump_path=None) -> dict:
     """Compress (or load the cached compressed state), indent to ``max_depth``, retract until the
     indenter has pulled off (a retraction jump after which |P| < 5 % of the most tensile force,
     or nothing left within rc). ``min_style``: the depth steps' minimiser, "newton" or "cg"
@@ -310,6 +316,9 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
     ``approach``, ``retraction``), ``compression_from_cache``, ``accepted_steps`` and
     ``rejected_steps`` (per phase), ``relaxations`` (calls, Newton minima, CG and FIRE
     fallbacks), ``wall_time_s``, ``parameters``.
+    ``dump_path``: a LAMMPS text dump (``LatticeSession.write_dump``, with the per-atom virial),
+    one frame at the start, before and after every jump, at the deepest point and at the most
+    tensile retraction state; ``snapshots`` lists their ``label`` and ``depth``.
     Raises `PulloffFailed` with the partial result if a depth cannot be reached.
     """
     tic = time.perf_counter()
@@ -333,6 +342,7 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
                         force_tolerance=force_tolerance, neighbor_skin=neighbor_skin,
                         min_style=min_style, workdir=workdir) as s:
         X = s.reference[s.surface, 0]
+        snapshot = None if dump_path is None else DumpSnapshots(s, dump_path)
 
         def result(path, complete, message=""):
             retraction = [f for f, p in zip(curve["force"], curve["phase"]) if p == "retraction"]
@@ -349,6 +359,7 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
                     "compression_from_cache": compressed.from_cache,
                     "accepted_steps": dict(path.accepted), "rejected_steps": dict(path.rejected),
                     "relaxations": dict(s.relaxation.counts),
+                    "snapshots": list(snapshot.frames) if snapshot else [],
                     "complete": complete, "message": message,
                     "wall_time_s": time.perf_counter() - tic, "parameters": parameters}
 
@@ -366,6 +377,7 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
                      wall_time_s=time.perf_counter() - tic))
 
         try:
-            return result(follow_depth_path(s, steps, max_depth=max_depth, record=record), True)
+            return result(follow_depth_path(s, steps, max_depth=max_depth, record=record,
+                                             snapshot=snapshot), True)
         except DepthPathFailed as exc:
             raise PulloffFailed(str(exc), result(exc.path, False, exc.reason)) from None

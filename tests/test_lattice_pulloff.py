@@ -34,11 +34,27 @@ def cache(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def wrinkled(cache):
-    # the start 2.5 above the crest is inside the pull-in range: the crest snaps into contact in
+    # a dump is written along (the artefacts of `run --artefacts`); the start 2.5 above the crest is inside the pull-in range: the crest snaps into contact in
     # the first relaxation (the slow creep of the approach, CG near a fold, is skipped). Newton
     # (lattice.relax): the stiff film costs CG ~1e5 force evaluations per step
     return pull_off(**WRINKLED, R=30.0, eps=EPS, sigma=SIGMA, rc=RC, strain=0.08, initial_gap=2.5,
-                    max_depth=2.0, cache_dir=cache, force_tolerance=1e-4, min_style="newton")
+                    max_depth=2.0, cache_dir=cache, force_tolerance=1e-4, min_style="newton",
+                    dump_path=cache / "wrinkled.dump")
+
+
+def test_dump_frames_are_the_path_states(wrinkled, cache):
+    """One frame per snapshot (start, before/after each jump, deepest, most tensile), each with
+    every atom, and the most tensile frame at the pull-off depth."""
+    text = (cache / "wrinkled.dump").read_text().split("\n")
+    starts = [i for i, line in enumerate(text) if line.startswith("ITEM: TIMESTEP")]
+    frames = wrinkled["snapshots"]
+    assert len(starts) == len(frames) == 3 + 2 * len(wrinkled["jumps"])
+    assert all(int(text[i + 3]) == wrinkled["atoms"] for i in starts)
+    labels = [f["label"] for f in frames]
+    assert labels[0] == "start" and labels[-1] == "most-tensile" and "deepest" in labels
+    retraction = [i for i, p in enumerate(wrinkled["curve"]["phase"]) if p == "retraction"]
+    k = min(retraction, key=lambda i: wrinkled["curve"]["force"][i])
+    assert frames[-1]["depth"] == pytest.approx(wrinkled["curve"]["depth"][k], abs=1e-9)
 
 
 def test_compressed_state_is_wrinkled_and_cached(wrinkled, cache):
