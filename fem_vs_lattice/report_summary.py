@@ -130,8 +130,10 @@ def _pulloff_rows(records):
     for (strain, eps, h, R, Gf, Gs, domain), by_solver in sorted(groups.items()):
         lat, fem = by_solver.get("lattice"), by_solver.get("fem")
         files = ", ".join(s for s, _ in filter(None, (lat, fem)))
-        paper = (PAPER_PULLOFF.get(("strain", strain)) if eps == 0.1 else None) or \
-            (PAPER_PULLOFF.get(("eps", eps)) if strain == 0.1 else None)
+        # the paper's readings are of its own scene (h = 4, R = 2000, Sec. 5.2), not of reduced ones
+        paper_scene = h == 4 and R == 2000
+        paper = paper_scene and ((PAPER_PULLOFF.get(("strain", strain)) if eps == 0.1 else None) or
+                                 (PAPER_PULLOFF.get(("eps", eps)) if strain == 0.1 else None))
         label = f"pull-off: strain {strain:g}, eps {eps:g}, h {h:g}, Gf/Gs {Gf / Gs:g}, R {R:g}, {domain}"
         for what, key, paper_value in (("pull-off force", "pull_off_force", None),
                                        ("normalized pull-off", "normalized_pull_off", paper)):
