@@ -110,7 +110,6 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     `lattice.relax.pair_hessian`); it must leave the session at x with its forces evaluated.
     Its evaluations are counted in the stats."""
     lmp = session.lmp
-    n = lattice.n_atoms
     evaluations = factorizations = bends = 0
 
     def evaluate(x):
@@ -120,8 +119,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             session.set_positions(x)
         except LatticeError:  # an element inverted: no energy there
             return np.inf, None
-        f = np.ctypeslib.as_array(lmp.gather_atoms("f", 1, 3)).reshape(n, 3)[:, :2]
-        return float(lmp.get_thermo("pe")), f.ravel()[free].copy()
+        return float(lmp.get_thermo("pe")), session.last_forces().ravel()[free]
 
     def stats(converged, iteration, fmax):
         return NewtonStats(converged, iteration, evaluations, factorizations, fmax, bends)
