@@ -115,6 +115,41 @@ def _paths(p):
     return (("wrinkled", p["strain"]), ("flat", 0.0)) if p["strain"] > 0 else (("flat", 0.0),)
 
 
+def _plain(obj):
+    """JSON-ready copy of a solver's raw path (numpy arrays and scalars to lists and numbers)."""
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in obj]
+    return obj.item() if isinstance(obj, np.generic) else obj
+
+
+def _cached_path(solver, p, name, strain, compute):
+    """(raw path, size) of one path, computed by ``compute()`` or taken from the path cache.
+
+    A path depends on the parameters with the cell's ``strain`` replaced by the path's own, so
+    the flat reference (strain 0) of every point of a strain sweep is the same path, computed
+    once; and a point interrupted between its two paths keeps the one it finished. Keyed like
+    the run cache (parameters and the solver's code version), in its folder. A run that writes
+    artefacts (``--artefacts``) recomputes its paths, because the files come from the solver."""
+    from .cache import run_key, runs_folder  # here: the cache module imports the scene registry
+    from .results import read_json, write_json
+
+    key_params = dict(p, strain=strain)
+    file = os.path.join(runs_folder(), "pulloff-paths",
+                        f"{solver}-{name}-{run_key('pulloff-path', solver, key_params)}.json")
+    if artefacts.folder() is None and os.path.exists(file):
+        try:
+            record = read_json(file)
+            if record["params"] == key_params:
+                return record["run"], dict(record["size"], path_from_cache=True)
+        except (OSError, ValueError, KeyError):  # unreadable: computed again and replaced
+            pass
+    run, size = _plain(compute())
+    write_json(file, {"solver": solver, "params": key_params, "run": run, "size": size})
+    return run, dict(size, path_from_cache=False)
+
+
 def _run_lattice(p):
     from lattice.indent import DepthSteps
     from lattice.pulloff import pull_off
@@ -122,20 +157,23 @@ def _run_lattice(p):
     check_parameters(p)
     steps = DepthSteps(initial=p["depth_step"], min=p["min_step"], max=p["max_step"],
                        max_force_change=p["force_change"], max_force_deviation=p["force_deviation"])
-    runs, size = {}, {}
-    for name, strain in _paths(p):
+
+    def path(name, strain):
         out = pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], p["R"],
                        p["eps"], p["sigma"], p["rc"], strain, initial_gap=p["initial_gap"],
                        max_depth=p["max_depth"], steps=steps, force_tolerance=p["ftol"],
                        min_style=p["min_style"], cache_dir=CACHE, progress=_printer(f"pulloff/lattice/{name}"),
                        dump_path=artefacts.path(f"pulloff-lattice-{name}.dump"))
         c = out["curve"]
-        runs[name] = dict(c, surfaces=out["surfaces"], centers=c["indenter_center"],
-                          x_axis=out["x_axis"])
-        size[name] = {k: out[k] for k in ("atoms", "force_evaluations", "accepted_steps",
-                                          "rejected_steps", "relaxations", "compression_from_cache",
-                                          "compression_force_evaluations_when_computed",
-                                          "critical_strain", "box_length", "wall_time_s")}
+        run = dict(c, surfaces=out["surfaces"], centers=c["indenter_center"], x_axis=out["x_axis"])
+        return run, {k: out[k] for k in ("atoms", "force_evaluations", "accepted_steps",
+                                         "rejected_steps", "relaxations", "compression_from_cache",
+                                         "compression_force_evaluations_when_computed",
+                                         "critical_strain", "box_length", "wall_time_s")}
+
+    runs, size = {}, {}
+    for name, strain in _paths(p):
+        runs[name], size[name] = _cached_path("lattice", p, name, strain, lambda: path(name, strain))
     runs.setdefault("wrinkled", runs["flat"])
     size["atoms"] = size["flat"]["atoms"]
     return _summarise(p, runs["wrinkled"], runs["flat"]), size
@@ -149,8 +187,8 @@ def _run_fem(p):
     folder = artefacts.folder()
     # the seed's wave count; the compression then picks the pattern it reaches
     n_waves = max(1, int(round(p["L"] / wrinkle_wavelength(p["h"], p["Gs"], p["Gf"]))))
-    runs, size = {}, {}
-    for name, strain in _paths(p):
+
+    def path(name, strain):
         out = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"],
                                 p["R"], law, strain, n_waves=n_waves,
                                 initial_gap=p["initial_gap"], max_depth=p["max_depth"],
@@ -159,9 +197,13 @@ def _run_fem(p):
                                 vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"))
         c = out["curve"]
         y0 = out["wrinkle_state"]["surface_top"] + p["initial_gap"] + p["R"]
-        runs[name] = dict(c, surfaces=out["surfaces"], x_axis=out["x_axis"],
-                          centers=[(out["x_axis"], y0 - d) for d in c["depth"]])
-        size[name] = dict(out["sizes"], wall_time_s=out["wall_time_s"], n_waves=n_waves)
+        run = dict(c, surfaces=out["surfaces"], x_axis=out["x_axis"],
+                   centers=[(out["x_axis"], y0 - d) for d in c["depth"]])
+        return run, dict(out["sizes"], wall_time_s=out["wall_time_s"], n_waves=n_waves)
+
+    runs, size = {}, {}
+    for name, strain in _paths(p):
+        runs[name], size[name] = _cached_path("fem", p, name, strain, lambda: path(name, strain))
     runs.setdefault("wrinkled", runs["flat"])
     size["dofs"] = size["flat"]["dofs"]
     return _summarise(p, runs["wrinkled"], runs["flat"]), size

@@ -54,3 +54,28 @@ def test_the_lattice_minimiser_is_a_choice_newton_by_default():
     assert get_scene("pulloff").resolve("lattice")["min_style"] == "newton"
     with pytest.raises(SceneError, match=r"min_style must be one of \['newton', 'cg'\]"):
         get_scene("pulloff").run("lattice", {"min_style": "fire"})
+
+
+def test_the_flat_path_is_computed_once_for_every_strain_of_a_sweep(tmp_path, monkeypatch):
+    from fem_vs_lattice import scene_pulloff
+
+    monkeypatch.setenv("FEM_VS_LATTICE_RUNS", str(tmp_path))
+    calls = []
+
+    def compute(tag):
+        def run():
+            calls.append(tag)
+            return {"force": np.array([0.0, -1.5]), "jump": [np.bool_(False), True]}, {"atoms": 7}
+        return run
+
+    for strain in (0.05, 0.1):
+        p = get_scene("pulloff").resolve("lattice", {"strain": strain})
+        run, size = scene_pulloff._cached_path("lattice", p, "flat", 0.0, compute("flat"))
+        assert run == {"force": [0.0, -1.5], "jump": [False, True]}  # plain JSON values
+        wrinkled = scene_pulloff._cached_path("lattice", p, "wrinkled", strain, compute(strain))
+        assert wrinkled[0]["force"] == [0.0, -1.5]
+    assert calls == ["flat", 0.05, 0.1]   # the second point's flat path came from the cache
+    assert size == {"atoms": 7, "path_from_cache": True}
+    p = get_scene("pulloff").resolve("lattice", {"strain": 0.1, "eps": 0.25})  # another flat path
+    scene_pulloff._cached_path("lattice", p, "flat", 0.0, compute("flat eps 0.25"))
+    assert calls[-1] == "flat eps 0.25"
