@@ -2,7 +2,12 @@
 scene run by both solvers, the FEM at the paper's size and the FEM design curves."""
 from __future__ import annotations
 
+import numpy as np
+
+from .report_summary import paper_pulloff_reading
 from .report_tools import fmt, load_record, plt, rel, run_command, run_quick, save, table
+
+SNAPSHOTS = "python -m fem_vs_lattice.benchmarks.pulloff_snapshots"
 
 #: small scene of the quick report: two wrinkles of the paper's h = 2 bilayer, a small cylinder
 QUICK = {"h": 2, "L": 84, "H": 16, "R": 20, "eps": 0.5, "strain": 0.08, "max_depth": 4.0,
@@ -49,9 +54,9 @@ def section(quick, where):
                     for c in (run_command("pulloff", params, "fem"),
                               run_command("pulloff", {**params, **own}, "lattice"))]
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
-        sweeps = {name: (key, reading, rec["points"]) for name, key, reading in SWEEPS
+        sweeps = {name: (key, reading, rec) for name, key, reading in SWEEPS
                   if (rec := load_record(name))}
-    return _section(scenes, paper, sweeps, where, commands) + ("" if quick else _small_sweeps(where)) + "".join(
+    return _section(scenes, paper, sweeps, where, commands) + ("" if quick else _small_sweeps(where) + _snapshots(where)) + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', QUICK, s)}): {m}\n" for s, m in failures.items())
 
 
@@ -192,20 +197,67 @@ def _section(scenes, paper, sweeps, where, commands):
                              [(j["phase"], f"{j['depth_before']:.3f}", f"{j['depth']:.3f}",
                                f"{j['size']:+.3f}", j["n_contacts_before"], j["n_contacts_after"],
                                fmt(j["detached_x"]), fmt(j["attached_x"])) for j in jumps]))
-    for name, (key, reading, points) in sweeps.items():
-        pts = sorted(points, key=lambda rec: rec["params"][key])
+    for name, (key, reading, data) in sweeps.items():
+        pts = sorted((r for r in data["points"] if "result" in r), key=lambda rec: rec["params"][key])
         xs = [rec["params"][key] for rec in pts]
         ys = [rec["result"]["normalized_pull_off"] for rec in pts]
         fig, ax = plt.subplots(figsize=(5, 3.5))
         ax.plot(xs, ys, "o-")
         ax.axhline(1.0, color="k", lw=0.5)
         ax.set_xlabel(key)
-        ax.set_ylabel("normalized pull-off")
+        ax.set_ylabel("normalized pull-off (FEM)")
         save(fig, where, f"{name}.png")
-        text += (f"\nDesign curve `{name}` ({reading}):\n\n"
-                 + table([key, "pull-off", "flat", "normalized"],
+        missing = [f"{key} = {p[key]}" for p in data.get("not_run", [])]
+        missing += [f"{r['overrides']}: {r['error']}" for r in data["points"] if "error" in r]
+        text += (f"\nDesign curve `reports/data/{name}.json` ({reading}; "
+                 f"{data.get('command', 'fem-vs-lattice sweep')}):\n\n"
+                 + table([key, "pull-off", "flat", "normalized", "max contacts", "paper's reading",
+                          "wall (s)"],
                          [(x, f"{rec['result']['pull_off_force']:.3f}",
-                           f"{rec['result']['flat_pull_off_force']:.3f}", f"{y:.3f}")
+                           f"{rec['result']['flat_pull_off_force']:.3f}", f"{y:.3f}",
+                           rec["result"]["max_contacts"],
+                           paper_pulloff_reading(key, x, y) or "-", f"{rec['wall_time_s']:.0f}")
                           for x, y, rec in zip(xs, ys, pts)])
+                 + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
                  + f"\n![{key} sweep]({name}.png)\n")
     return text
+
+
+def _snapshots(where):
+    data = load_record("pulloff-snapshots")
+    if not data:
+        return ""
+    states = data["states"]
+    values = np.concatenate([e["sigma_yy"] for e in states.values()])
+    lim = float(np.percentile(np.abs(values), 99))
+    fig, axes = plt.subplots(2, 2, figsize=(12, 5), sharex=True, sharey=True)
+    for i, name in enumerate(("wrinkled", "flat")):
+        for j, solver in enumerate(("lattice", "fem")):
+            e, ax, p = states[f"{solver}/{name}"], axes[i, j], data[f"{solver}_params"]
+            sc = ax.scatter(e["x"], e["y"], c=e["sigma_yy"], s=5 if solver == "lattice" else 3,
+                            cmap="RdBu_r", vmin=-lim, vmax=lim)
+            x = np.linspace(min(e["x"]), max(e["x"]), 300)
+            ax.plot(x, e["indenter_center_y"] - np.sqrt(p["R"] ** 2 - x * x), "k-", lw=0.6)
+            ax.set_title(f"{solver}, {name}: pull-off {e['pull_off_force']:.3f} at depth "
+                         f"{e['pull_off_depth']:.3f}", fontsize=9)
+            ax.set_aspect("equal")
+            ax.set_ylim(-data["depth_shown"], 3.0)
+    fig.colorbar(sc, ax=axes.ravel().tolist(), label="sigma_yy")
+    for ax in axes[-1]:
+        ax.set_xlabel("x - indenter axis")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y - H")
+    save(fig, where, "pulloff-snapshots.png")
+    p = data["lattice_params"]
+    same = [(k, e["pull_off_force"], e["committed_pull_off_force"]) for k, e in states.items()]
+    return (f"\n### sigma_yy at pull-off (paper Fig. 5c, 6e-f analogs; small cross-check scene, "
+            f"{p['L']} x {p['H']}, h = {p['h']}, R = {p['R']:g}, eps = {p['eps']:g}, strain "
+            f"{p['strain']:g})\n\n"
+            "The most tensile state on retraction of the wrinkled and the flat path. Lattice: "
+            "LAMMPS `compute stress/atom` over the atom's reference area; FEM: element-averaged "
+            "Cauchy sigma_yy at the deformed centroids. Tension positive, in the units of G; the "
+            "line is the indenter. The runs that wrote these states (LAMMPS dumps and VTU in "
+            f"artefacts/pulloff-snapshots/, `{SNAPSHOTS}`, data `reports/data/pulloff-snapshots.json`) "
+            "reproduce the committed small cross-check: "
+            + "; ".join(f"{k} pull-off {a:.4f} (committed {b:.4f})" for k, a, b in same)
+            + ".\n\n![sigma_yy at pull-off](pulloff-snapshots.png)\n")

@@ -16,16 +16,36 @@ from .references import (jkr_pull_off_contact_radius, jkr_pull_off_force, wrinkl
 from .report_tools import PAPER, REPORTS, fmt, rel, table
 from .results import read_json
 
-#: the paper's reading of its design curves (Sec. 5.2-5.3): qualitative, no numbers given
+#: the paper's reading of its design curves (Sec. 5.2-5.3; qualitative, no numbers given): the
+#: normalized pull-off (wrinkled / flat) at a point, as above, below or about 1
 PAPER_PULLOFF = {
-    ("strain", 0.05): "> 1 (enhanced)",
-    ("strain", 0.1): "< 1 (weakened)",
-    ("strain", 0.15): "< 1, plateau",
-    ("strain", 0.2): "< 1, plateau",
-    ("eps", 0.25): "< 1 (weakened)",
-    ("eps", 0.5): "about 1 (crossover)",
-    ("eps", 1.0): "> 1 (enhanced)",
+    ("strain", 0.05): ("above", "enhanced"),
+    ("strain", 0.1): ("below", "weakened"),
+    ("strain", 0.15): ("below", "plateau"),
+    ("strain", 0.2): ("below", "plateau"),
+    ("eps", 0.25): ("below", "weakened"),
+    ("eps", 0.5): ("about", "crossover"),
+    ("eps", 1.0): ("above", "enhanced"),
 }
+_RELATION_TEXT = {"above": "> 1", "below": "< 1", "about": "about 1"}
+#: how near 1 counts as "about 1" (the paper gives no number; this is our reading of its figure)
+ABOUT_ONE = 0.1
+
+
+def paper_pulloff_reading(key, value, normalized=None):
+    """The paper's reading at ``key`` (strain or eps) = ``value`` of its h = 4 design curves (the
+    other parameter at its Sec. 5.2 value), with whether ``normalized`` agrees; None if the paper
+    says nothing there."""
+    entry = PAPER_PULLOFF.get((key, value))
+    if entry is None:
+        return None
+    relation, word = entry
+    text = f"{_RELATION_TEXT[relation]} ({word})"
+    if normalized is None:
+        return text
+    holds = {"above": normalized > 1.0, "below": normalized < 1.0,
+             "about": abs(normalized - 1.0) <= ABOUT_ONE}[relation]
+    return f"{text}: {'agrees' if holds else 'DISAGREES'} ({normalized:.3f})"
 
 
 def _is_record(data):
@@ -132,8 +152,9 @@ def _pulloff_rows(records):
         files = ", ".join(s for s, _ in filter(None, (lat, fem)))
         # the paper's readings are of its own scene (h = 4, R = 2000, Sec. 5.2), not of reduced ones
         paper_scene = h == 4 and R == 2000
-        paper = paper_scene and ((PAPER_PULLOFF.get(("strain", strain)) if eps == 0.1 else None) or
-                                 (PAPER_PULLOFF.get(("eps", eps)) if strain == 0.1 else None))
+        fv = fem[1]["result"]["normalized_pull_off"] if fem else None
+        paper = paper_scene and ((paper_pulloff_reading("strain", strain, fv) if eps == 0.1 else None)
+                                 or (paper_pulloff_reading("eps", eps, fv) if strain == 0.1 else None))
         label = f"pull-off: strain {strain:g}, eps {eps:g}, h {h:g}, Gf/Gs {Gf / Gs:g}, R {R:g}, {domain}"
         for what, key, paper_value in (("pull-off force", "pull_off_force", None),
                                        ("normalized pull-off", "normalized_pull_off", paper)):
