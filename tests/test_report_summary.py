@@ -32,3 +32,14 @@ def test_lattice_and_fem_are_paired_only_on_the_same_domain():
     paper_domain = rows["JKR R = 200, 1000 x 800: pull-off force"]
     assert paper_domain[1] == "-" and paper_domain[5] == "-"
     assert float(paper_domain[3]) == float(f"{jkr_pull_off_force(2.0, 200.0, 1.68):.4g}")
+
+
+def test_the_papers_design_curve_readings_are_checked_against_the_number():
+    from fem_vs_lattice.report_summary import paper_pulloff_reading
+
+    assert paper_pulloff_reading("strain", 0.05, 1.12) == "> 1 (enhanced): agrees (1.120)"
+    assert paper_pulloff_reading("strain", 0.1, 1.05) == "< 1 (weakened): DISAGREES (1.050)"
+    assert paper_pulloff_reading("eps", 0.5, 0.93).endswith("agrees (0.930)")
+    assert paper_pulloff_reading("eps", 0.5, 0.85).startswith("about 1 (crossover): DISAGREES")
+    assert paper_pulloff_reading("eps", 0.75, 0.9) is None      # the paper reads nothing there
+    assert paper_pulloff_reading("strain", 0.2) == "< 1 (plateau)"
