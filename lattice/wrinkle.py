@@ -92,7 +92,11 @@ def surface_crossing(x, y, period):
     n = len(p)
     i, j = (a.ravel() for a in np.meshgrid(np.arange(n), np.arange(n), indexing="ij"))
     for shift in (0.0, period, -period):
-        pick = i < j if shift == 0.0 else slice(None)
+        # the closing segment and the image of the first share the point x[0] + period, which the
+        # shift reproduces only to round-off: their orientations there are noise that can read as
+        # a crossing (a flat cell was stopped as "self-contact" at strain 0.025 that way)
+        seam = (i == n - 1) & (j == 0) if shift > 0 else (i == 0) & (j == n - 1)
+        pick = i < j if shift == 0.0 else ~seam
         a, b, c, d = p[i[pick]], q[i[pick]], p[j[pick]] + [shift, 0.0], q[j[pick]] + [shift, 0.0]
         cross = ((_orientation(a, b, c) * _orientation(a, b, d) < 0)
                  & (_orientation(c, d, a) * _orientation(c, d, b) < 0))

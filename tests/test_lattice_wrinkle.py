@@ -174,3 +174,14 @@ def test_a_failed_increment_is_followed_in_halves_to_the_same_equilibrium():
         cell.compress_to(0.01, _inverting_start(cell, 0.01))
         assert cell.substep_rescues == 1 and cell.strain == 0.01
         assert cell.session.energy() == pytest.approx(direct, rel=1e-8)
+
+
+def test_a_flat_row_is_not_read_as_crossing_itself_at_the_periodic_seam():
+    """The closing segment and the first one's image share a point only to round-off: 59 of these
+    200 flat rows were stopped as self-contact before (as the 84 x 20 cell at strain 0.025)."""
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        n, spacing = 84, 1.0 - rng.uniform(0.0, 0.3)
+        x = np.arange(n) * spacing + rng.normal(0.0, 1e-13, n)
+        x[0] = rng.choice([-1.0, 1.0]) * abs(rng.normal(0.0, 1e-15))
+        assert surface_crossing(x, 20.46 + rng.normal(0.0, 1e-13, n), n * spacing) is None
