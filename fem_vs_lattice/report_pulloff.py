@@ -2,6 +2,8 @@
 scene run by both solvers, the FEM at the paper's size and the FEM design curves."""
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from .report_summary import paper_pulloff_reading
@@ -230,7 +232,9 @@ def _snapshots(where):
     states = data["states"]
     values = np.concatenate([e["sigma_yy"] for e in states.values()])
     lim = float(np.percentile(np.abs(values), 99))
-    fig, axes = plt.subplots(2, 2, figsize=(12, 5), sharex=True, sharey=True)
+    fig, axes = plt.subplots(2, 2, figsize=(12, 5.5), sharex=True, sharey=True)
+    top = max(max(max(e["y"]), e["indenter_center_y"] - data[f"{k.split('/')[0]}_params"]["R"])
+              for k, e in states.items()) + 1.0
     for i, name in enumerate(("wrinkled", "flat")):
         for j, solver in enumerate(("lattice", "fem")):
             e, ax, p = states[f"{solver}/{name}"], axes[i, j], data[f"{solver}_params"]
@@ -241,13 +245,15 @@ def _snapshots(where):
             ax.set_title(f"{solver}, {name}: pull-off {e['pull_off_force']:.3f} at depth "
                          f"{e['pull_off_depth']:.3f}", fontsize=9)
             ax.set_aspect("equal")
-            ax.set_ylim(-data["depth_shown"], 3.0)
-    fig.colorbar(sc, ax=axes.ravel().tolist(), label="sigma_yy")
+            ax.set_ylim(-data["depth_shown"], top)
     for ax in axes[-1]:
         ax.set_xlabel("x - indenter axis")
     for ax in axes[:, 0]:
         ax.set_ylabel("y - H")
-    save(fig, where, "pulloff-snapshots.png")
+    fig.tight_layout(rect=(0, 0, 0.92, 1))
+    fig.colorbar(sc, cax=fig.add_axes((0.93, 0.15, 0.015, 0.7)), label="sigma_yy")
+    fig.savefig(os.path.join(where, "pulloff-snapshots.png"), dpi=120)
+    plt.close(fig)
     p = data["lattice_params"]
     same = [(k, e["pull_off_force"], e["committed_pull_off_force"]) for k, e in states.items()]
     return (f"\n### sigma_yy at pull-off (paper Fig. 5c, 6e-f analogs; small cross-check scene, "
@@ -256,7 +262,19 @@ def _snapshots(where):
             "The most tensile state on retraction of the wrinkled and the flat path. Lattice: "
             "LAMMPS `compute stress/atom` over the atom's reference area; FEM: element-averaged "
             "Cauchy sigma_yy at the deformed centroids. Tension positive, in the units of G; the "
-            "line is the indenter. The runs that wrote these states (LAMMPS dumps and VTU in "
+            "line is the indenter. "
+            + "Largest tension shown: " + "; ".join(f"{k} {max(e['sigma_yy']):.2f}" for k, e in states.items())
+            + ". The lattice's largest tension is "
+            + " and ".join(f"{max(states['lattice/' + n]['sigma_yy']) / max(states['fem/' + n]['sigma_yy']):.1f}x"
+                           f" the FEM's ({n})" for n in ("wrinkled", "flat"))
+            + ", at the top row. Two "
+            "reasons, not separated here: LAMMPS gives each surface atom half of every L-J pair's "
+            "r_ij f_ij, whose lever arm is the gap (about 1.7) and not a length inside the solid, "
+            "over the atom's reference area (1/2 on the top row); and the FEM's value is an average "
+            "over a surface element, one film layer thick. Below the top row the two fields have "
+            "the same sign pattern: tension under the crest in contact, compression along the "
+            "flanks, where sigma_yy picks up the film's compressive stress along the sloping "
+            "surface. The runs that wrote these states (LAMMPS dumps and VTU in "
             f"artefacts/pulloff-snapshots/, `{SNAPSHOTS}`, data `reports/data/pulloff-snapshots.json`) "
             "reproduce the committed small cross-check: "
             + "; ".join(f"{k} pull-off {a:.4f} (committed {b:.4f})" for k, a, b in same)

@@ -69,9 +69,12 @@ def fem_pull_off_state(vtu_folder):
     return centroid[:, 0], centroid[:, 1], np.asarray(mesh.cell_data["sigma_yy"][0])
 
 
-def _entry(x, y, s, x_axis, H, half_width):
-    keep = (y >= H - DEPTH) & (np.abs(x - x_axis) <= half_width)
-    return {"x": np.round(x[keep] - x_axis, 3).tolist(), "y": np.round(y[keep] - H, 3).tolist(),
+def _entry(x, y, s, x_axis, H, period):
+    """Points within DEPTH of the top, x relative to the indenter axis in one period centred on
+    it (the FEM's cell does not start half a period before its axis)."""
+    x = np.mod(x - x_axis + 0.5 * period, period) - 0.5 * period
+    keep = y >= H - DEPTH
+    return {"x": np.round(x[keep], 3).tolist(), "y": np.round(y[keep] - H, 3).tolist(),
             "sigma_yy": np.round(s[keep], 4).tolist()}
 
 
@@ -92,14 +95,14 @@ def main():
             else:
                 x, y, s = fem_pull_off_state(os.path.join(FOLDER, f"pulloff-fem-{name}"))
             x_axis = r["x_axis"] if name == "wrinkled" else r["flat"]["x_axis"]
-            half = 0.5 * p["L"] * (1.0 - (p["strain"] if name == "wrinkled" else 0.0))
+            period = p["L"] * (1.0 - (p["strain"] if name == "wrinkled" else 0.0))
             force = r["pull_off_force"] if name == "wrinkled" else r["flat_pull_off_force"]
             committed = source[solver]["result"]
             depth = r["pull_off_depth"] if name == "wrinkled" else r["flat"]["pull_off_depth"]
             # the indenter's lowest point starts initial_gap above the highest surface point
             top = max(r["start_surface"]["y"]) if name == "wrinkled" else p["H"]
             out["states"][f"{solver}/{name}"] = dict(
-                _entry(x, y, s, x_axis, p["H"], half), pull_off_force=force,
+                _entry(x, y, s, x_axis, p["H"], period), pull_off_force=force,
                 committed_pull_off_force=(committed["pull_off_force"] if name == "wrinkled"
                                           else committed["flat_pull_off_force"]),
                 pull_off_depth=depth,
