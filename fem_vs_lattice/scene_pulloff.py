@@ -124,18 +124,20 @@ def _plain(obj):
     return obj.item() if isinstance(obj, np.generic) else obj
 
 
-def _cached_path(solver, p, name, strain, compute):
+def _cached_path(solver, p, name, strain, compute, settings=None):
     """(raw path, size) of one path, computed by ``compute()`` or taken from the path cache.
 
     A path depends on the parameters with the cell's ``strain`` replaced by the path's own, so
     the flat reference (strain 0) of every point of a strain sweep is the same path, computed
     once; and a point interrupted between its two paths keeps the one it finished. Keyed like
     the run cache (parameters and the solver's code version), in its folder. A run that writes
-    artefacts (``--artefacts``) recomputes its paths, because the files come from the solver."""
+    artefacts (``--artefacts``) recomputes its paths, because the files come from the solver.
+    ``settings``: solver settings that are not scene parameters (e.g. the FEM mesh of a ladder
+    rung), part of the key."""
     from .cache import run_key, runs_folder  # here: the cache module imports the scene registry
     from .results import read_json, write_json
 
-    key_params = dict(p, strain=strain)
+    key_params = dict(p, strain=strain, **({"settings": settings} if settings else {}))
     file = os.path.join(runs_folder(), "pulloff-paths",
                         f"{solver}-{name}-{run_key('pulloff-path', solver, key_params)}.json")
     if artefacts.folder() is None and os.path.exists(file):
@@ -179,7 +181,9 @@ def _run_lattice(p):
     return _summarise(p, runs["wrinkled"], runs["flat"]), size
 
 
-def _run_fem(p):
+def run_fem(p, wrinkle_mesh=None):
+    """The FEM's (result, size) for the resolved parameters ``p``; ``wrinkle_mesh``: options of
+    the FEM's cell mesh (:mod:`fem.pulloff`; default its own), for the error ladder."""
     from fem.pulloff import wrinkled_pull_off
 
     check_parameters(p)
@@ -193,7 +197,8 @@ def _run_fem(p):
                                 p["R"], law, strain, n_waves=n_waves,
                                 initial_gap=p["initial_gap"], max_depth=p["max_depth"],
                                 gap_function=gap_to_cylinder, contact_edge_gap=contact_edge_gap(law),
-                                cache_dir=CACHE + "-fem", progress=_printer(f"pulloff/fem/{name}"),
+                                wrinkle_mesh=wrinkle_mesh, cache_dir=CACHE + "-fem",
+                                progress=_printer(f"pulloff/fem/{name}"),
                                 vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"))
         c = out["curve"]
         y0 = out["wrinkle_state"]["surface_top"] + p["initial_gap"] + p["R"]
@@ -203,7 +208,8 @@ def _run_fem(p):
 
     runs, size = {}, {}
     for name, strain in _paths(p):
-        runs[name], size[name] = _cached_path("fem", p, name, strain, lambda: path(name, strain))
+        runs[name], size[name] = _cached_path("fem", p, name, strain, lambda: path(name, strain),
+                                              settings=wrinkle_mesh and {"wrinkle_mesh": wrinkle_mesh})
     runs.setdefault("wrinkled", runs["flat"])
     size["dofs"] = size["flat"]["dofs"]
     return _summarise(p, runs["wrinkled"], runs["flat"]), size
@@ -248,5 +254,5 @@ PULLOFF = Scene(
     ),
     result_keys=("pull_off_force", "flat_pull_off_force", "normalized_pull_off", "force_jumps",
                  "curve"),
-    runners={"lattice": _run_lattice, "fem": _run_fem},
+    runners={"lattice": _run_lattice, "fem": run_fem},
 )
