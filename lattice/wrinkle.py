@@ -306,12 +306,19 @@ class BilayerCompression(Closing):
         fixed[0] = True
         free = np.flatnonzero(~fixed)
         length = 10 * (1.0 - strain)
-        # round-off of the energy and forces: both are sums over elements of terms of size
-        # (G + lam) A0, so their floor grows with the stiffest modulus and the column's size (the
-        # energy itself is a small difference of such terms near the reference state)
+        # round-off of the energy: a sum over elements of terms of size (G + lam) A0, so its
+        # floor grows with the stiffest modulus and the column's size (the energy itself is a
+        # small difference of such terms near the reference state). Round-off of a force: terms
+        # modulus x (difference of two positions), the positions up to the column's height, so
+        # about eps x modulus x height; measured (plain Newton on this column, iterations 3-10,
+        # strain 0.01, lam_f = 4e3, 4e4, 4e5, H = 10 to 3000): the largest residual is 0.5 to
+        # 0.93 of that (lam_f = 4e4, H = 3000: 7e-9 to 2e-8, above a fixed 1e-8). The test asks
+        # for 1e-8 or four times that round-off, whichever is larger (a floor in proportion to
+        # the modulus alone falls below the round-off of columns deeper than about 5000).
         modulus = max(m.G + m.lam for m in column.materials)
         energy_noise = 1e-14 * modulus * column.n_atoms
-        force_floor = max(1e-8, 1e-12 * modulus)  # seen: 1e-11 to 2e-9 at lam = 4000 with depth
+        height = float(np.abs(ref).max())
+        force_floor = max(1e-8, 4.0 * np.finfo(float).eps * modulus * height)
         for iteration in range(50):
             energy, f = energy_and_forces(column, x, length)
             residual = f.ravel()[free]

@@ -176,6 +176,25 @@ def test_a_failed_increment_is_followed_in_halves_to_the_same_equilibrium():
         assert cell.session.energy() == pytest.approx(direct, rel=1e-8)
 
 
+# -- the flat state's Newton on a column -----------------------------------------------------------
+from lattice.hessian import energy_and_forces  # noqa: E402
+
+
+def test_flat_state_of_a_40_row_cell_is_an_equilibrium_of_the_whole_cell():
+    # the ladder's rung L = 42, H = 40 stopped here (max residual 9e-7 after 50 iterations) when
+    # the energy test refused the exact Newton steps by round-off of the energy
+    strain = 0.0002908145741024809
+    with BilayerCompression(2.0, 40.0, 200.0, 4000.0, 2, 42, 40) as cell:
+        x = cell.flat_state(strain)
+        _, f = energy_and_forces(cell.lattice, x, cell.box_length(strain))
+        free = cell._free_dofs()
+    assert np.abs(f.ravel()[free]).max() < 1e-8
+    # homogeneous in x: every row is straight, compressed by the strain
+    rows = np.round(cell.lattice.positions[:, 1]).astype(int)
+    assert np.ptp(x[rows == 40, 1]) < 1e-12
+    assert x[1, 0] - x[0, 0] == pytest.approx(1.0 - strain, rel=1e-12)
+
+
 def test_a_flat_row_is_not_read_as_crossing_itself_at_the_periodic_seam():
     """The closing segment and the first one's image share a point only to round-off: 59 of these
     200 flat rows were stopped as self-contact before (as the 84 x 20 cell at strain 0.025)."""
