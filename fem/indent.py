@@ -171,15 +171,26 @@ def default_newton_options():
     Levenberg-Marquardt shift at most (an indefinite tangent also means the branch has ended:
     past a fold each shift is a factorisation, and a failing step should be cheap), no cuts
     inside the solver (the depth stepping of :func:`indent` cuts instead). A snap
-    (:class:`SnapThrough`) allows ``snap.max_shifts``."""
+    (:class:`SnapThrough`) allows ``snap.max_shifts``.
+
+    SuperLU's minimum-degree ordering of A^T + A, not the geometric nested dissection: these
+    meshes put most unknowns in a few fine rows under the indenter, and the dissection, cutting
+    the bounding box across its longer (vertical) side at the unknowns' median height, cuts
+    along those rows (R = 4000: the median is 2.5 below the surface, the first separator a whole
+    fine row of 1,000 unknowns, and the next cuts go down row by row). Entries of the
+    factors of the first tangent (paper domain 1000 x 800 unless named, default mesh), nested
+    dissection against minimum degree: R = 20 on 46 x 24 3.0e5 / 3.4e4; R = 50 on 100 x 50
+    7.0e5 / 9.4e4; R = 200 1.1e6 / 4.8e5; R = 400 1.8e6 / 6.3e5; R = 4000 (fine zone over the
+    whole top, 13,885 unknowns) 1.5e8 / 1.4e6, one factorisation 228 s against 0.14 s."""
     return NewtonOptions(rtol=1e-9, max_iterations=12, max_shifts=1, max_cuts=0, dt_initial=np.inf,
-                         dt_max=np.inf)
+                         dt_max=np.inf, ordering="MMD_AT_PLUS_A")
 
 
 def indentation_problem(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, symmetric=True,
-                        mesh: IndentationMesh | None = None, formulation="mixed",
+                        mesh: IndentationMesh | None = None, formulation="mixed", degree=2,
                         newton_options: NewtonOptions | None = None, gap_function=None):
-    """Build the discretised indentation problem (see the module docstring)."""
+    """Build the discretised indentation problem (see the module docstring). ``formulation``,
+    ``degree``: of the block's :class:`~fem.solid.Solid` (P1 is displacement-only)."""
     mesh = mesh or IndentationMesh()
     for name, value in (("G", G), ("lam", lam), ("R", R), ("L", L), ("H", H), ("initial_gap", initial_gap)):
         if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0):
@@ -195,7 +206,7 @@ def indentation_problem(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, s
     body = graded_rectangle(width, H, surface_size=surface_size, contact_zone=contact,
                             contact_size=contact_size, growth=mesh.growth,
                             bulk_size=max(bulk_size, surface_size))
-    solid = Solid(body, NeoHookean(G, lam), formulation=formulation)
+    solid = Solid(body, NeoHookean(G, lam), formulation=formulation, degree=degree)
     c = Constraints(solid.n_u)
     bottom = solid.boundary_nodes("bottom")
     sides = np.setdiff1d(np.concatenate([solid.boundary_nodes("left"), solid.boundary_nodes("right")]), bottom)
@@ -320,7 +331,7 @@ class _Advance:
 def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0, max_force=None,
            retract_to=None, symmetric=True, mesh: IndentationMesh | None = None,
            steps: DepthSteps | None = None, snap: SnapThrough | None = None, formulation="mixed",
-           newton_options: NewtonOptions | None = None, contact_half_width: Callable | None = None,
+           degree=2, newton_options: NewtonOptions | None = None, contact_half_width: Callable | None = None,
            contact_edge_gap=None, gap_function=None, progress: Callable[[dict], None] | None = None, vtu_dir=None,
            keep_surfaces=True):
     """Indent the homogeneous block to ``max_depth`` (or until the force reaches ``max_force``),
@@ -342,11 +353,12 @@ def indent(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, max_depth=12.0
     steps, snap = steps or DepthSteps(), snap or SnapThrough()
     path_tolerances(steps, law, G, R, max_depth)           # bad input fails before the mesh is built
     problem = indentation_problem(G, lam, R, law, L, H, initial_gap=initial_gap, symmetric=symmetric,
-                                  mesh=mesh, formulation=formulation, newton_options=newton_options,
+                                  mesh=mesh, formulation=formulation, degree=degree,
+                                  newton_options=newton_options,
                                   gap_function=gap_function)
     parameters = dict(G=G, lam=lam, R=R, L=L, H=H, initial_gap=initial_gap, max_depth=max_depth,
                       max_force=max_force, retract_to=retract_to, symmetric=symmetric,
-                      formulation=formulation, mesh=asdict(mesh or IndentationMesh()))
+                      formulation=formulation, degree=degree, mesh=asdict(mesh or IndentationMesh()))
     start = problem.solver.equilibrate(problem.solver.initial_state(0.0))
     return follow_indentation(problem, law, start, max_depth=max_depth, max_force=max_force,
                               retract_to=retract_to, steps=steps, snap=snap,

@@ -192,10 +192,11 @@ def bilayer_cell_mesh(L, H, h, n_x, *, film_layers=2, growth=1.25, bulk_size=40.
                     material_id=body.material_id, periodic=True)
 
 
-def bilayer_solid(Gs, lam_s, Gf, lam_f, h, L, H, n_x, **mesh_options):
-    """Mixed Taylor-Hood :class:`~fem.solid.Solid` of the bilayer cell (see bilayer_cell_mesh)."""
+def bilayer_solid(Gs, lam_s, Gf, lam_f, h, L, H, n_x, formulation="mixed", degree=2, **mesh_options):
+    """:class:`~fem.solid.Solid` of the bilayer cell (see bilayer_cell_mesh): mixed Taylor-Hood
+    by default; ``formulation``, ``degree`` as in Solid (P1 is displacement-only)."""
     body = bilayer_cell_mesh(L, H, h, n_x, **mesh_options)
-    return Solid(body, _materials(Gs, lam_s, Gf, lam_f))
+    return Solid(body, _materials(Gs, lam_s, Gf, lam_f), formulation=formulation, degree=degree)
 
 
 def _periodic_constraints(solid):
@@ -277,9 +278,11 @@ class FlatCellStability:
 
     ``lowest_eigenvalue(strain)``, ``unstable_directions(strain)`` (inertia), ``critical_strain()``
     (root of the lowest eigenvalue) and ``mode(strain)`` (its eigenvector over the half cell).
+    ``formulation``, ``degree``: of the cell's Solid (the displacement formulation has no
+    pressure unknowns: the Schur complement below is the tangent itself).
     """
 
-    def __init__(self, Gs, lam_s, Gf, lam_f, h, H, Lc, **mesh_options):
+    def __init__(self, Gs, lam_s, Gf, lam_f, h, H, Lc, formulation="mixed", degree=2, **mesh_options):
         v = _check_bilayer(Gs, lam_s, Gf, lam_f, h, H)
         self.Lc = _positive("Lc", Lc)
         opts = _mesh_options(mesh_options)
@@ -289,7 +292,7 @@ class FlatCellStability:
         self.cells_per_wavelength = 2 * n_x
         del opts["cells_per_wavelength"], opts["max_aspect"]
         self.solid = bilayer_solid(v["Gs"], v["lam_s"], v["Gf"], v["lam_f"], v["h"], self.Lc / 2,
-                                   v["H"], n_x, **opts)
+                                   v["H"], n_x, formulation=formulation, degree=degree, **opts)
         self.T, self.n_red_u = self._antiperiodic_map()
         self.n_red_p = self.T.shape[1] - self.n_red_u
         self.evaluations = 0
@@ -421,12 +424,13 @@ def _critical_mode(cell: FlatCellStability, strain):
 
 
 def neutral_stability_curve(Gs, lam_s, Gf, lam_f, h, H, wavelengths, *, wavelength_rtol=1e-3,
-                            refine=True, **mesh_options):
+                            refine=True, formulation="mixed", degree=2, **mesh_options):
     """Neutral-stability curve eps_c(Lc) of the flat bilayer and its minimum (the onset).
 
     For each reference cell length Lc in ``wavelengths`` (a cell of exactly one wavelength) the
     critical strain (:meth:`FlatCellStability.critical_strain`); then the minimum, refined by a
     bounded Brent search in Lc between the neighbours of the lowest point (to ``wavelength_rtol``).
+    ``formulation``, ``degree``: of every cell's Solid (see FlatCellStability).
 
     Returns dict: the minimum (the onset) as ``critical_strain``, ``wavelength_reference``
     (argmin) and ``wavelength`` (deformed period, reference * (1 - critical_strain)); the curve as
@@ -450,7 +454,8 @@ def neutral_stability_curve(Gs, lam_s, Gf, lam_f, h, H, wavelengths, *, waveleng
 
     def eps_c(Lc, guess=None):
         nonlocal evaluations
-        cell = FlatCellStability(Gs, lam_s, Gf, lam_f, h, H, Lc, **mesh_options)
+        cell = FlatCellStability(Gs, lam_s, Gf, lam_f, h, H, Lc, formulation=formulation,
+                                 degree=degree, **mesh_options)
         e = cell.critical_strain(guess)
         evaluations += cell.evaluations
         cells[float(Lc)] = (cell, e)

@@ -10,9 +10,11 @@ Scenes (small, so the whole ladder is a few tens of CPU-minutes):
     domain (a rung on another domain is compared with the finest FEM on that domain).
 
 Knobs: what each scene exposes goes through `cache.cached_run` with scene overrides (lattice
-ftol, domain L x H); the others (FEM mesh size near the surface / contact, formulation, depth-
-step tolerance; lattice depth steps; wrinkle cell and bisection tolerance) call the solver
-libraries directly, cached here by the same key scheme. A finished rung is reused whatever code
+ftol, domain L x H, minimiser); the others (FEM mesh size near the surface / contact, element
+order and formulation, depth-step tolerance; lattice depth steps; wrinkle cell and bisection
+tolerance) call the solver libraries directly, cached here by the same key scheme. Element order:
+P2 (the solvers' default, mixed Taylor-Hood or displacement) against P1 (displacement only) on
+the same meshes. A finished rung is reused whatever code
 version made it (see `_finished`): the ladder's records span the edits made meanwhile. The lattice wrinkle onset is the root
 of the flat state's Hessian inertia (Newton on a column, no minimiser): its knobs are the cell
 (L, H) and the bisection tolerance; ftol and strain steps do not enter it.
@@ -57,6 +59,16 @@ WRINKLE_RUNGS = (
     ("fem", "library", dict(cells_per_wavelength=48, film_layers=3, growth=1.2, bulk_size=20.0)),
     ("fem", "library", dict(cells_per_wavelength=64, film_layers=4, growth=1.15, bulk_size=20.0,
                             reference=True)),
+    # element order at fixed mesh: the default mesh in P2 and P1 displacement elements (against
+    # the default P2 mixed), the reference mesh and two finer ones in P1
+    ("fem", "library", dict(formulation="displacement", degree=2)),
+    ("fem", "library", dict(formulation="displacement", degree=1)),
+    ("fem", "library", dict(cells_per_wavelength=64, film_layers=4, growth=1.15, bulk_size=20.0,
+                            formulation="displacement", degree=1)),
+    ("fem", "library", dict(cells_per_wavelength=128, film_layers=8, growth=1.1, bulk_size=20.0,
+                            formulation="displacement", degree=1)),
+    ("fem", "library", dict(cells_per_wavelength=256, film_layers=16, growth=1.1, bulk_size=20.0,
+                            formulation="displacement", degree=1)),
     ("lattice", "library", dict(L=42, H=10, xtol=1e-4)),
     ("lattice", "library", dict(L=42, H=20, xtol=1e-4)),
     ("lattice", "library", dict(L=42, H=30, xtol=1e-4)),
@@ -78,16 +90,21 @@ JKR_RUNGS = (
     ("fem", "library", dict(contact_size=1.0, growth=1.4)),
     ("fem", "library", dict(contact_size=0.5, growth=1.25)),
     ("fem", "library", dict(contact_size=0.5, growth=1.25, formulation="displacement")),
+    # element order at fixed mesh: P1 against the P2 displacement rung above, and finer ones
+    ("fem", "library", dict(contact_size=0.5, growth=1.25, formulation="displacement", degree=1)),
+    ("fem", "library", dict(contact_size=0.25, growth=1.2, formulation="displacement", degree=1)),
+    ("fem", "library", dict(contact_size=0.125, growth=1.15, formulation="displacement", degree=1)),
     ("fem", "library", dict(contact_size=0.25, growth=1.2, max_force_change=0.5, reference=True)),
     ("fem", "library", dict(L=200, H=100, contact_size=0.5, growth=1.25, reference=True)),
     ("fem", "library", dict(L=140, H=70, contact_size=0.5, growth=1.25, reference=True)),
-    ("lattice", "scene", dict(ftol=1e-3)),
-    ("lattice", "scene", dict(ftol=1e-4)),
-    ("lattice", "scene", dict(ftol=1e-5)),
-    ("lattice", "scene", dict(ftol=1e-6)),
+    # the lattice rungs relax the depth steps by CG (the library's default; the scene's is newton)
+    ("lattice", "scene", dict(ftol=1e-3, min_style="cg")),
+    ("lattice", "scene", dict(ftol=1e-4, min_style="cg")),
+    ("lattice", "scene", dict(ftol=1e-5, min_style="cg")),
+    ("lattice", "scene", dict(ftol=1e-6, min_style="cg")),
     ("lattice", "library", dict(ftol=1e-5, step_initial=0.5, step_max=1.0, max_force_deviation=0.5)),
     ("lattice", "library", dict(ftol=1e-5, fine_max=0.02)),
-    ("lattice", "scene", dict(L=140, H=70, ftol=1e-5)),
+    ("lattice", "scene", dict(L=140, H=70, ftol=1e-5, min_style="cg")),
 )
 
 RUNGS = {"wrinkle": WRINKLE_RUNGS, "jkr": JKR_RUNGS}
@@ -101,7 +118,9 @@ def _wrinkle_fem(k):
     H = k.get("H", WRINKLE_FEM_H)
     guess = wrinkle_wavelength(WRINKLE["h"], WRINKLE["Gs"], WRINKLE["Gf"])
     # the scene's scan of cell lengths (fem_vs_lattice.scene_wrinkle)
-    out = neutral_stability_curve(*WRINKLE.values(), H, np.linspace(0.6, 1.6, 9) * guess, **mesh)
+    out = neutral_stability_curve(*WRINKLE.values(), H, np.linspace(0.6, 1.6, 9) * guess,
+                                  formulation=k.get("formulation", "mixed"), degree=k.get("degree", 2),
+                                  **mesh)
     return ({"critical_strain": out["critical_strain"], "wavelength": out["wavelength"]},
             {"dofs": out["dofs"], "cells_per_wavelength": out["cells_per_wavelength"],
              "evaluations": out["evaluations"], "H": H})
@@ -129,7 +148,8 @@ def _jkr_fem(k):
     steps = DepthSteps(max_force_change=k.get("max_force_change"))
     out = indent(JKR["G"], JKR["lam"], JKR["R"], law, k.get("L", JKR["L"]), k.get("H", JKR["H"]),
                  initial_gap=JKR["initial_gap"], max_depth=JKR["max_depth"], mesh=mesh,
-                 steps=steps, formulation=k.get("formulation", "mixed"), keep_surfaces=False)
+                 steps=steps, formulation=k.get("formulation", "mixed"), degree=k.get("degree", 2),
+                 keep_surfaces=False)
     return ({"pull_off_force": out["pull_off_force"]},
             {"dofs": out["mesh"]["n_unknowns"], "newton_iterations": out["newton_iterations_total"],
              "accepted_steps": out["accepted_steps"]})
@@ -160,6 +180,16 @@ def _jkr_overrides(knobs):
     return {**base, **knobs}
 
 
+def _same_scene_params(record, params):
+    """A scene record made with `params`. A jkr / pulloff record from before the scenes' lattice
+    parameter min_style (commit adee3e0) relaxed its depth steps by CG, the only minimiser then:
+    it is matched as min_style="cg"."""
+    made = record.get("params")
+    if made is not None and "min_style" in params and "min_style" not in made:
+        made = {**made, "min_style": "cg"}
+    return made == params and "result" in record
+
+
 def _finished(prefix, same):
     """The newest record in the runs folder named `prefix`-* for which `same(record)` holds.
 
@@ -182,7 +212,7 @@ def run_rung(scene, solver, route, knobs):
     knobs = {k: v for k, v in knobs.items() if k != "reference"}
     if route == "scene":
         params = get_scene(scene).resolve(solver, _jkr_overrides(knobs))
-        rec = (_finished(f"{scene}-{solver}", lambda r: r.get("params") == params and "result" in r)
+        rec = (_finished(f"{scene}-{solver}", lambda r: _same_scene_params(r, params))
                or cached_run(scene, solver, params))
         return rec["result"], rec["size"], rec["wall_time_s"]
     fixed = WRINKLE if scene == "wrinkle" else JKR
@@ -233,8 +263,14 @@ def cheapest(points, key):
 
 
 def label(solver, route, knobs):
-    text = ", ".join(f"{k}={v}" for k, v in knobs.items() if k != "reference")
-    return f"{solver} {'scene ' if route == 'scene' else ''}{text or 'default'}"
+    """The rung's name: solver, route, and for the FEM the element (order and formulation, the
+    libraries' default P2 mixed when the knobs do not say), then the other knobs."""
+    element = ""
+    if solver == "fem":
+        element = f"P{knobs.get('degree', 2)} {knobs.get('formulation', 'mixed')}, "
+    hidden = ("reference", "degree", "formulation") if solver == "fem" else ("reference",)
+    text = ", ".join(f"{k}={v}" for k, v in knobs.items() if k not in hidden)
+    return f"{solver} {'scene ' if route == 'scene' else ''}{element}{text or 'default'}"
 
 
 def build(scene):

@@ -155,3 +155,18 @@ def test_half_model_equals_the_full_model(small_cycle):
                   contact_half_width=contact_half_width, contact_edge_gap=edge, gap_function=gap_to_cylinder)
     assert full["pull_off_force"] == pytest.approx(small_cycle["pull_off_force"], rel=2e-3)
     assert full["pull_in_depth"] == pytest.approx(small_cycle["pull_in_depth"], abs=0.03)
+
+
+def test_p1_elements_pull_off_harder_than_p2_on_the_same_mesh(small_cycle):
+    """Element order (the ladder's rungs): linear displacement elements are stiffer than the
+    Taylor-Hood P2/P1 pair on the same mesh (volumetric locking at lam = 20 G), and
+    the pull-off force grows with the stiffness (Eq. 5: x E*^(1/3)). Measured on this mesh: P1
+    6.0 % above P2 at contact size 1 (ladder-jkr.json, against the converged P2: 3.6 % at
+    contact size 0.5, 1.9 % at 0.125)."""
+    p1 = indent(SMALL["G"], SMALL["lam"], SMALL["R"], LAW, SMALL["L"], SMALL["H"], max_depth=4.5,
+                mesh=IndentationMesh(contact_zone=25.0, surface_size=5.0),
+                steps=DepthSteps(max_force_change=3.0), formulation="displacement", degree=1,
+                gap_function=gap_to_cylinder, keep_surfaces=False)
+    assert p1["parameters"]["degree"] == 1 and p1["complete"]
+    assert p1["mesh"]["n_unknowns"] < 0.5 * small_cycle["mesh"]["n_unknowns"]
+    assert 1.03 < p1["pull_off_force"] / small_cycle["pull_off_force"] < 1.09

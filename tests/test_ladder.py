@@ -66,3 +66,29 @@ def test_committed_ladders_are_consistent():
                 for t, best in by_t.items():
                     if best is not None:
                         assert best["error"] <= float(t.rstrip("%")) / 100
+
+
+def test_fem_rungs_name_their_element():
+    assert ladder.label("fem", "library", {}) == "fem P2 mixed, default"
+    assert (ladder.label("fem", "library", dict(contact_size=0.5, formulation="displacement", degree=1))
+            == "fem P1 displacement, contact_size=0.5")
+    assert ladder.label("lattice", "scene", dict(ftol=1e-5, min_style="cg")) == "lattice scene ftol=1e-05, min_style=cg"
+
+
+def test_p1_onset_rung_is_far_too_stiff_on_the_default_mesh(runs):
+    """Element order at fixed mesh (32 intervals per wavelength, 2 through the film): P2 elements
+    bend the two-row film within 0.6 % of Eq. 3, linear ones lock in bending and more than double
+    the onset strain (measured 0.05129 against 0.02400)."""
+    p2, s2, _ = ladder.run_rung("wrinkle", "fem", "library", dict(formulation="displacement", degree=2))
+    p1, s1, _ = ladder.run_rung("wrinkle", "fem", "library", dict(formulation="displacement", degree=1))
+    assert p2["critical_strain"] == pytest.approx(EQ3, rel=0.01)
+    assert 2.0 < p1["critical_strain"] / p2["critical_strain"] < 2.3
+    assert s1["dofs"] < s2["dofs"] / 3
+
+
+def test_a_jkr_record_from_before_min_style_is_the_cg_run():
+    made = {"R": 50.0, "ftol": 1e-5}
+    record = {"params": made, "result": {}}
+    assert ladder._same_scene_params(record, {**made, "min_style": "cg"})
+    assert not ladder._same_scene_params(record, {**made, "min_style": "newton"})
+    assert not ladder._same_scene_params({"params": made}, {**made, "min_style": "cg"})  # unfinished
