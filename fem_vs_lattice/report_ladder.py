@@ -11,7 +11,8 @@ from .report_tools import load_record, plt, save, table
 
 SCENES = (("wrinkle", "Wrinkle onset strain (paper parameters, Gf/Gs = 100)"),
           ("jkr", "JKR pull-off force (R = 50, 100 x 50 block, eps = 0.5)"))
-MARKERS = {"fem": ("o", "tab:blue"), "lattice": ("s", "tab:red")}
+#: one series per solver, the FEM's split by element order (the ladder's P1 rungs)
+MARKERS = {"fem P2": ("o", "tab:blue"), "fem P1": ("^", "tab:cyan"), "lattice": ("s", "tab:red")}
 #: errors below this are drawn at it
 FLOOR = 1e-5
 
@@ -19,6 +20,12 @@ FLOOR = 1e-5
 def _size(p):
     s = p.get("size", {})
     return f"{s['atoms']} atoms" if "atoms" in s else (f"{s['dofs']} dofs" if "dofs" in s else "-")
+
+
+def _series(p):
+    if p["solver"] != "fem":
+        return p["solver"]
+    return f"fem P{p['knobs'].get('degree', 2)}"
 
 
 def _pct(v):
@@ -30,12 +37,13 @@ def _figure(data, where, name):
     refs = ((f"{data['closed_form']['name']} ({data['closed_form']['value']:.4g})", "error_closed_form"),
             ("converged FEM (same domain)", "error_fem"))
     for ax, (title, key) in zip(axes, refs):
-        for solver, (marker, color) in MARKERS.items():
+        for series, (marker, color) in MARKERS.items():
             # the reference rung is not drawn against itself
-            pts = [p for p in data["points"] if p["solver"] == solver and p.get(key) is not None
+            pts = [p for p in data["points"] if _series(p) == series and p.get(key) is not None
                    and not (key == "error_fem" and p["reference"])]
-            ax.loglog([p["wall_time_s"] for p in pts], [max(p[key], FLOOR) for p in pts], marker,
-                      color=color, ls="none", label=solver)
+            if pts:
+                ax.loglog([p["wall_time_s"] for p in pts], [max(p[key], FLOOR) for p in pts], marker,
+                          color=color, ls="none", label=series)
         for t in THRESHOLDS:
             ax.axhline(t, color="0.7", lw=0.7, ls="--")
         ax.xaxis.set_minor_formatter(plt.NullFormatter())
@@ -92,7 +100,9 @@ def _scene(scene, title, where):
 def section(quick, where):
     return ("## Error against run time\n\n"
             "Each rung is one run of a solver at one resolution; its error is against the closed "
-            "form and against the finest FEM rung on the same domain. Wall times were measured on "
+            "form and against the finest FEM rung on the same domain. FEM rungs name their element "
+            "(P2 mixed Taylor-Hood, the solvers' default, or P2 / P1 displacement elements on the "
+            "same meshes: the cost and error of the element order). Wall times were measured on "
             "two cores shared with other jobs (inflated, noisy). Read from the committed "
             "`reports/data/ladder-*.json` in both the full and the quick report.\n\n"
             + "".join(_scene(s, t, where) for s, t in SCENES))
