@@ -89,12 +89,24 @@ def _scene_jkr(solver, overrides):
     return key, {**counts, "wall_time_s": rec["wall_time_s"]}, ""
 
 
+#: the R = 4000 row: the jkr scene on its own (the paper's) domain with a travel of 4. The
+#: scene's 9 takes the contact to about 2.7 x Eq. 6's pull-off half-width (measured 2.75 at R =
+#: 200, 2.68 at 400, jkr-fem*.json): at the step sizes below, an estimated 400 depth steps at
+#: R = 4000, over an hour here. The
+#: pull-off force (the most tensile state on retraction, at about Eq. 6's half-width) needs only
+#: a contact that has grown past that half-width on approach: the force at depth 2.07, -73.4
+#: against Eq. 5's -78.2, was already past its most tensile value (a killed travel-9 run). With
+#: travel 4 the contact reached 225, 1.75 x Eq. 6's 129 (the key's max_contact_radius)
+JKR_R4000 = {"R": 4000.0, "max_depth": 4.0}
+
+
 def _scene_jkr_full_domain_fem(overrides):
     rec = cached_run("jkr", "fem", overrides)
     r, s = rec["result"], rec["size"]
     key = {"pull_off_force": r["pull_off_force"], "pull_off_contact_radius": r["pull_off_contact_radius"],
            "eq5_pull_off_force": r["eq5_pull_off_force"],
-           "eq6_pull_off_contact_radius": r["eq6_pull_off_contact_radius"]}
+           "eq6_pull_off_contact_radius": r["eq6_pull_off_contact_radius"],
+           "max_contact_radius": max(r["curve"]["contact_radius"])}
     return key, {"newton_iterations": s["newton_iterations"], "dofs": s["dofs"],
                  "wall_time_s": rec["wall_time_s"]}, ""
 
@@ -254,8 +266,9 @@ CASES = (
                           "h = 2, R = 30, eps = 0.5, strain 0.08, travel 4.5",
      {s: (lambda s=s: _scene_pulloff(s, {"Gf": 2000.0, "lam_f": 40000.0, "L": 87}))
       for s in ("fem", "lattice")}),
-    ("jkr R=4000", "jkr R=4000 on the paper's 1000 x 800 domain (FEM); lattice not run",
-     {"fem": lambda: _scene_jkr_full_domain_fem({"R": 4000.0}),
+    ("jkr R=4000", "jkr R=4000 on the paper's 1000 x 800 domain (FEM), travel 4 instead of the "
+                   "scene's 9; lattice not run",
+     {"fem": lambda: _scene_jkr_full_domain_fem(JKR_R4000),
       "lattice": "not run: a lattice block holding the R=4000 contact (L >= 550) is > 5e4 atoms; "
                  "the R=200 lattice run on 200 x 100 (2e4 atoms) took 41 min here"}),
 )
@@ -277,9 +290,14 @@ def _expired(signum, frame):
 #: wall-time limit of one solver on one case (s): the matrix is a set of small cases, and a
 #: solver still running after this long is recorded as such instead of holding up the rest
 TIME_LIMIT = 480
-#: cases that need longer: two paths (wrinkled and flat) of a pull-off, a compression path to 30 %
+#: cases that need longer: two paths (wrinkled and flat) of a pull-off, a compression path to 30 %;
+#: the R = 4000 indentation (JKR_R4000): after the jump to contact its depth steps are 0.02-0.08
+#: (the contact edge moves fast with depth), each about 8 s on its 13,885 unknowns (measured,
+#: shared cores: 29 accepted steps to depth 2.07 in the first 240 s; the whole run at travel 4,
+#: 1,404 s and 2,381 Newton iterations)
 CASE_TIME_LIMITS = {"wrinkle compression 30 %": 2400, "pulloff strain 0.3": 1500,
-                    "pulloff eps=2": 1500, "pulloff R=200": 1500, "pulloff Gf/Gs=1e3": 1500}
+                    "pulloff eps=2": 1500, "pulloff R=200": 1500, "pulloff Gf/Gs=1e3": 1500,
+                    "jkr R=4000": 3600}
 
 
 def run_case(fn, time_limit=TIME_LIMIT):

@@ -96,3 +96,24 @@ def test_rerunning_one_solver_keeps_the_other_solvers_committed_cell(tmp_path, m
     row = read_json(tmp_path / "data" / "stability.json")["rows"][0]
     assert row["fem"] == kept and row["description"] == "new"
     assert row["lattice"]["outcome"] == "converged" and row["lattice"]["key"] == {"x": 2.0}
+
+
+def test_committed_r4000_row_pulls_off_near_eq5_after_the_contact_outgrew_eq6():
+    """The R = 4000 FEM cell (paper domain, travel 4): the contact grew past Eq. 6's pull-off
+    half-width on approach, so the most tensile force on retraction is the JKR pull-off. Measured
+    (fem_vs_lattice.stability --solver fem "jkr R=4000"): 79.82 against Eq. 5's 78.22 (+2.0 %),
+    at a half-width 139.7 against Eq. 6's 128.8 (+8.4 %), largest contact 225.4."""
+    import os
+
+    from fem_vs_lattice.report_tools import REPORTS
+    from fem_vs_lattice.results import read_json
+
+    path = os.path.join(REPORTS, "data", "stability.json")
+    if not os.path.exists(path):
+        pytest.skip("no committed stability matrix")
+    cell = {r["case"]: r for r in read_json(path)["rows"]}["jkr R=4000"]["fem"]
+    assert cell["outcome"] == "converged"
+    k = cell["key"]
+    assert k["max_contact_radius"] > 1.5 * k["eq6_pull_off_contact_radius"]
+    assert k["pull_off_force"] == pytest.approx(k["eq5_pull_off_force"], rel=0.03)
+    assert k["pull_off_contact_radius"] == pytest.approx(k["eq6_pull_off_contact_radius"], rel=0.10)
