@@ -1,6 +1,6 @@
 """Error against run time (issue #7 item 1): ladders of resolutions of both solvers on the
-`wrinkle` onset and on `jkr` pull-off, each run's error against the closed form and against the
-converged FEM, with its wall time and size.
+`wrinkle` onset, on `jkr` pull-off and on `pulloff` (wrinkled), each run's error against the
+closed form (where there is one) and against the converged FEM, with its wall time and size.
 
 Scenes (small, so the whole ladder is a few tens of CPU-minutes):
   * wrinkle onset at the paper's parameters (Gf/Gs = 100, h = 2; FEM body depth H = 300): the
@@ -8,6 +8,8 @@ Scenes (small, so the whole ladder is a few tens of CPU-minutes):
   * jkr at R = 50 on a 100 x 50 block (eps = 0.5, indenter 6 above, travel 4.5): the pull-off
     force. References: Eq. 5 with the predicted gamma, and the finest FEM rung on the same
     domain (a rung on another domain is compared with the finest FEM on that domain).
+  * pulloff on the small cross-check scene (84 x 20, h = 2, R = 30, eps = 0.5, strain 0.08,
+    travel 4.5): the wrinkled pull-off force. No closed form: reference the finest FEM rung.
 
 Knobs: what each scene exposes goes through `cache.cached_run` with scene overrides (lattice
 ftol, domain L x H, minimiser); the others (FEM mesh size near the surface / contact, element
@@ -45,6 +47,9 @@ WRINKLE = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2)
 WRINKLE_FEM_H = 300
 JKR = dict(G=2.0, lam=40.0, R=50.0, eps=0.5, sigma=1.5, rc=6.0, L=100, H=50, initial_gap=6.0,
            max_depth=4.5)
+#: the small pull-off cross-check scene (one wrinkle of the paper's h = 2 bilayer in contact)
+PULLOFF = dict(h=2, L=84, H=20, R=30.0, eps=0.5, strain=0.08, max_depth=4.5)
+FIXED = {"wrinkle": WRINKLE, "jkr": JKR, "pulloff": PULLOFF}
 
 # Rungs: (solver, route, knobs). route "scene": knobs are scene overrides (cached_run);
 # "library": knobs of the direct solver call below. The rung marked reference=True is the
@@ -107,7 +112,25 @@ JKR_RUNGS = (
     ("lattice", "scene", dict(L=140, H=70, ftol=1e-5, min_style="cg")),
 )
 
-RUNGS = {"wrinkle": WRINKLE_RUNGS, "jkr": JKR_RUNGS}
+# FEM knobs: the cell mesh of fem.pulloff (film_layers rows through the film, top elements
+# max_aspect film rows long, rows growing by growth with depth); the scene's default is
+# film_layers=2, max_aspect=1.4, growth=1.25. Lattice knobs: the scene's minimiser tolerance,
+# minimiser and depth-step controls.
+PULLOFF_RUNGS = (
+    ("fem", "library", dict(film_layers=2, max_aspect=3.0, growth=1.5)),
+    ("fem", "library", dict(film_layers=2, max_aspect=2.0, growth=1.4)),
+    ("fem", "scene", dict()),                                     # the scene's default mesh
+    ("fem", "library", dict(film_layers=3, max_aspect=1.4, growth=1.2)),
+    ("fem", "library", dict(film_layers=4, max_aspect=1.4, growth=1.15, reference=True)),
+    ("lattice", "scene", dict(ftol=1e-3)),
+    ("lattice", "scene", dict()),                                 # ftol 1e-4, Newton
+    ("lattice", "scene", dict(ftol=1e-5)),
+    ("lattice", "scene", dict(min_style="cg")),
+    ("lattice", "scene", dict(min_step=0.02, force_deviation=0.5)),
+    ("lattice", "scene", dict(force_deviation=0.02)),
+)
+
+RUNGS = {"wrinkle": WRINKLE_RUNGS, "jkr": JKR_RUNGS, "pulloff": PULLOFF_RUNGS}
 
 
 # ---------------------------------------------------------------------------------- one rung
@@ -170,13 +193,25 @@ def _jkr_lattice(k):
              "accepted_steps": out["accepted_steps"]})
 
 
+def _pulloff_fem(k):
+    from .scene_pulloff import run_fem
+
+    mesh = {m: k[m] for m in ("film_layers", "max_aspect", "growth", "bulk_size") if m in k}
+    result, size = run_fem(get_scene("pulloff").resolve("fem", PULLOFF), wrinkle_mesh=mesh)
+    return ({q: result[q] for q in ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")},
+            {"dofs": size["dofs"], "newton_iterations": sum(size[n]["newton_iterations"]
+                                                            for n in ("wrinkled", "flat"))})
+
+
 LIBRARY = {("wrinkle", "fem"): _wrinkle_fem, ("wrinkle", "lattice"): _wrinkle_lattice,
-           ("jkr", "fem"): _jkr_fem, ("jkr", "lattice"): _jkr_lattice}
+           ("jkr", "fem"): _jkr_fem, ("jkr", "lattice"): _jkr_lattice,
+           ("pulloff", "fem"): _pulloff_fem}
 
 
-def _jkr_overrides(knobs):
-    """Scene overrides of a jkr rung (only jkr rungs use the scene route)."""
-    base = {"R": JKR["R"], "L": JKR["L"], "H": JKR["H"], "max_depth": JKR["max_depth"]}
+def _scene_overrides(scene, knobs):
+    """Scene overrides of a rung on the scene route (jkr and pulloff rungs)."""
+    base = ({"R": JKR["R"], "L": JKR["L"], "H": JKR["H"], "max_depth": JKR["max_depth"]}
+            if scene == "jkr" else PULLOFF)
     return {**base, **knobs}
 
 
@@ -211,11 +246,11 @@ def run_rung(scene, solver, route, knobs):
     """(result, size, wall_time_s) of one rung, from a finished record when there is one."""
     knobs = {k: v for k, v in knobs.items() if k != "reference"}
     if route == "scene":
-        params = get_scene(scene).resolve(solver, _jkr_overrides(knobs))
+        params = get_scene(scene).resolve(solver, _scene_overrides(scene, knobs))
         rec = (_finished(f"{scene}-{solver}", lambda r: _same_scene_params(r, params))
                or cached_run(scene, solver, params))
         return rec["result"], rec["size"], rec["wall_time_s"]
-    fixed = WRINKLE if scene == "wrinkle" else JKR
+    fixed = FIXED[scene]
     rec = _finished(f"ladder-{scene}-{solver}",
                     lambda r: r.get("knobs") == knobs and r.get("fixed") == fixed and "result" in r)
     if rec is None:
@@ -235,12 +270,16 @@ def _value(scene, result):
 
 
 def _domain(scene, knobs):
-    if scene == "jkr":
-        return (knobs.get("L", JKR["L"]), knobs.get("H", JKR["H"]))
+    if scene in ("jkr", "pulloff"):
+        return (knobs.get("L", FIXED[scene]["L"]), knobs.get("H", FIXED[scene]["H"]))
     return None      # the onset of a half space: one reference for every wrinkle rung
 
 
 def closed_form(scene):
+    """(name, value) of the scene's closed form; (None, None) for the pull-off of a wrinkled
+    surface, which has none: its rungs are measured against the converged FEM only."""
+    if scene == "pulloff":
+        return None, None
     if scene == "wrinkle":
         return "Eq. 3", wrinkle_onset_strain(WRINKLE["Gs"], WRINKLE["Gf"])
     from .adhesion import lattice_adhesion_law
@@ -300,7 +339,7 @@ def _write(scene, name, exact, done):
     for p in done:
         if "value" not in p:
             continue
-        p["error_closed_form"] = abs(p["value"] / exact - 1)
+        p["error_closed_form"] = None if exact is None else abs(p["value"] / exact - 1)
         ref = fem_ref.get(_domain(scene, p["knobs"]))
         p["error_fem"] = None if ref is None else abs(p["value"] / ref - 1)
     ok = [p for p in done if "value" in p]
@@ -308,8 +347,8 @@ def _write(scene, name, exact, done):
         "scene": scene,
         "command": COMMAND + f" {scene}",
         "quantity": "critical_strain" if scene == "wrinkle" else "pull_off_force",
-        "fixed": {**WRINKLE, "H_fem": WRINKLE_FEM_H} if scene == "wrinkle" else JKR,
-        "closed_form": {"name": name, "value": exact},
+        "fixed": {**WRINKLE, "H_fem": WRINKLE_FEM_H} if scene == "wrinkle" else FIXED[scene],
+        "closed_form": None if exact is None else {"name": name, "value": exact},
         "fem_converged": [{"domain": list(d) if d else None, "value": v} for d, v in fem_ref.items()],
         "points": done,
         "cheapest_closed_form": cheapest(ok, "error_closed_form"),

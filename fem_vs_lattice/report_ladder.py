@@ -10,7 +10,9 @@ from .ladder import COMMAND, THRESHOLDS
 from .report_tools import load_record, plt, save, table
 
 SCENES = (("wrinkle", "Wrinkle onset strain (paper parameters, Gf/Gs = 100)"),
-          ("jkr", "JKR pull-off force (R = 50, 100 x 50 block, eps = 0.5)"))
+          ("jkr", "JKR pull-off force (R = 50, 100 x 50 block, eps = 0.5)"),
+          ("pulloff", "Pull-off force of a wrinkled surface (small cross-check scene: 84 x 20, "
+                      "h = 2, R = 30, eps = 0.5, strain 0.08)"))
 #: one series per solver, the FEM's split by element order (the ladder's P1 rungs)
 MARKERS = {"fem P2": ("o", "tab:blue"), "fem P1": ("^", "tab:cyan"), "lattice": ("s", "tab:red")}
 #: errors below this are drawn at it
@@ -32,10 +34,18 @@ def _pct(v):
     return "-" if v is None else f"{v:.2%}"
 
 
+def _references(data):
+    """(title, error key) of each reference the scene has: its closed form, if any, and the
+    converged FEM."""
+    cf = data["closed_form"]
+    return (((f"{cf['name']} ({cf['value']:.4g})", "error_closed_form"),) if cf else ()) + (
+        ("converged FEM (same domain)", "error_fem"),)
+
+
 def _figure(data, where, name):
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
-    refs = ((f"{data['closed_form']['name']} ({data['closed_form']['value']:.4g})", "error_closed_form"),
-            ("converged FEM (same domain)", "error_fem"))
+    refs = _references(data)
+    fig, axes = plt.subplots(1, len(refs), figsize=(1 + 5 * len(refs), 4), sharey=True, squeeze=False)
+    axes = axes[0]
     for ax, (title, key) in zip(axes, refs):
         for series, (marker, color) in MARKERS.items():
             # the reference rung is not drawn against itself
@@ -56,7 +66,9 @@ def _figure(data, where, name):
 
 def _cheapest_rows(data):
     rows = []
-    for key, ref in (("cheapest_closed_form", data["closed_form"]["name"]), ("cheapest_fem", "converged FEM")):
+    refs = ((("cheapest_closed_form", data["closed_form"]["name"]),) if data["closed_form"] else ()) + (
+        ("cheapest_fem", "converged FEM"),)
+    for key, ref in refs:
         for solver in ("fem", "lattice"):
             cells = []
             for t in THRESHOLDS:
@@ -82,15 +94,18 @@ def _scene(scene, title, where):
             rows.append((p["label"], "-", f"failed: {p['failed']}", "-", "-", "-"))
     refs = "; ".join(f"domain {r['domain']}: {r['value']:.6g}" if r["domain"] else f"{r['value']:.6g}"
                      for r in data["fem_converged"])
-    gaps = [p["error_closed_form"] for p in data["points"] if p["reference"] and "value" in p]
+    cf = data["closed_form"]
+    gaps = [p["error_closed_form"] for p in data["points"] if p["reference"] and "value" in p and cf]
     if gaps:
         refs += (f" (itself {', '.join(f'{g:.2%}' for g in gaps)} from "
                  f"{data['closed_form']['name']}: a rung closer than that to the closed form is "
                  f"closer by cancellation of its discretisation error, not by being better resolved)")
+    closed = (f"Closed form: {cf['name']} = {cf['value']:.6g}; " if cf else
+              "No closed form (the pull-off of a wrinkled surface has none): errors are against the "
+              "converged FEM only; ")
     return (f"### {title}\n\n"
-            f"Closed form: {data['closed_form']['name']} = {data['closed_form']['value']:.6g}; "
-            f"converged FEM (the rung marked reference): {refs}. Command: `{data['command']}`.\n\n"
-            + table(["rung", "size", data["quantity"], f"error vs {data['closed_form']['name']}",
+            f"{closed}converged FEM (the rung marked reference): {refs}. Command: `{data['command']}`.\n\n"
+            + table(["rung", "size", data["quantity"], f"error vs {cf['name'] if cf else 'closed form'}",
                      "error vs converged FEM", "wall (s)"], rows)
             + "\nCheapest run reaching each error (wall time):\n\n"
             + table(["reference", "solver"] + [f"<= {t:.0%}" for t in THRESHOLDS], _cheapest_rows(data))

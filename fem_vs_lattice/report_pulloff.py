@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 
+from .ladder import PULLOFF as SMALL  # the first, smaller cross-check, also the sweeps' and the ladder's scene
 from .report_summary import paper_pulloff_reading
 from .report_tools import fmt, load_record, plt, rel, run_command, run_quick, save, table
 
@@ -22,8 +23,6 @@ CROSSCHECK = {"h": 2, "L": 337, "H": 30, "R": 1000, "eps": 0.5, "strain": 0.1, "
 #: the lattice's own depth-step settings of that run (coarser than its defaults, which spent
 #: their time at the smallest step through each crest's snap)
 CROSSCHECK_LATTICE = {"force_deviation": 0.4, "force_change": 4.0, "min_step": 0.02}
-#: the first, smaller cross-check (one wrinkle under a small cylinder), also the sweeps' scene
-SMALL = {"h": 2, "L": 84, "H": 20, "R": 30, "eps": 0.5, "strain": 0.08, "max_depth": 4.5}
 #: the cross-check scenes, each {"fem": <run json>, "lattice": <run json>}: (label, data file,
 #: parameters, the lattice's own settings)
 CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK, CROSSCHECK_LATTICE),

@@ -60,7 +60,10 @@ def test_committed_ladders_are_consistent():
         data = read_json(path)
         pts = [p for p in data["points"] if "value" in p]
         for p in pts:
-            assert p["error_closed_form"] == pytest.approx(abs(p["value"] / data["closed_form"]["value"] - 1))
+            if data["closed_form"] is None:            # pull-off: the converged FEM only
+                assert p["error_closed_form"] is None
+            else:
+                assert p["error_closed_form"] == pytest.approx(abs(p["value"] / data["closed_form"]["value"] - 1))
         for key in ("cheapest_closed_form", "cheapest_fem"):
             for solver, by_t in data[key].items():
                 for t, best in by_t.items():
