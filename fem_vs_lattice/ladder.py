@@ -107,6 +107,7 @@ JKR_RUNGS = (
     ("lattice", "scene", dict(ftol=1e-4, min_style="cg")),
     ("lattice", "scene", dict(ftol=1e-5, min_style="cg")),
     ("lattice", "scene", dict(ftol=1e-6, min_style="cg")),
+    ("lattice", "scene", dict(ftol=1e-4)),                        # the scene's default: Newton
     ("lattice", "library", dict(ftol=1e-5, step_initial=0.5, step_max=1.0, max_force_deviation=0.5)),
     ("lattice", "library", dict(ftol=1e-5, fine_max=0.02)),
     ("lattice", "scene", dict(L=140, H=70, ftol=1e-5, min_style="cg")),
