@@ -113,13 +113,14 @@ JKR_RUNGS = (
     ("lattice", "scene", dict(L=140, H=70, ftol=1e-5, min_style="cg")),
 )
 
-# FEM knobs: the cell mesh of fem.pulloff (film_layers rows through the film, top elements
-# max_aspect film rows long, rows growing by growth with depth); the scene's default is
-# film_layers=2, max_aspect=1.4, growth=1.25. Lattice knobs: the scene's minimiser tolerance,
+# FEM knobs: the cell mesh of fem.pulloff (cells_per_wavelength x intervals per wrinkle, else
+# the fewest that keep top elements within max_aspect film rows, but at least 32; film_layers
+# rows through the film; rows growing by growth with depth); the scene's default is 32 per
+# wavelength, film_layers=2, growth=1.25. Lattice knobs: the scene's minimiser tolerance,
 # minimiser and depth-step controls.
 PULLOFF_RUNGS = (
-    ("fem", "library", dict(film_layers=2, max_aspect=3.0, growth=1.5)),
-    ("fem", "library", dict(film_layers=2, max_aspect=2.0, growth=1.4)),
+    ("fem", "library", dict(cells_per_wavelength=12, film_layers=2, growth=1.5)),
+    ("fem", "library", dict(cells_per_wavelength=16, film_layers=2, growth=1.4)),
     ("fem", "scene", dict()),                                     # the scene's default mesh
     ("fem", "library", dict(film_layers=3, max_aspect=1.4, growth=1.2)),
     ("fem", "library", dict(film_layers=4, max_aspect=1.4, growth=1.15, reference=True)),
@@ -197,7 +198,8 @@ def _jkr_lattice(k):
 def _pulloff_fem(k):
     from .scene_pulloff import run_fem
 
-    mesh = {m: k[m] for m in ("film_layers", "max_aspect", "growth", "bulk_size") if m in k}
+    mesh = {m: k[m] for m in ("cells_per_wavelength", "film_layers", "max_aspect", "growth",
+                              "bulk_size") if m in k}
     result, size = run_fem(get_scene("pulloff").resolve("fem", PULLOFF), wrinkle_mesh=mesh)
     return ({q: result[q] for q in ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")},
             {"dofs": size["dofs"], "newton_iterations": sum(size[n]["newton_iterations"]
