@@ -53,7 +53,9 @@ def _is_record(data):
 
 
 def committed_records(data_dir=None):
-    """Every run record in the data folder, with the file it came from: (file stem, record)."""
+    """Every run record in the data folder, with the file it came from: (file stem, record).
+    A file is a record, a sweep {"points": [...]}, a cross-check {solver: record} or a sweep per
+    solver {solver: {"points": [...]}}."""
     out = []
     for path in sorted(glob.glob(os.path.join(data_dir or os.path.join(REPORTS, "data"), "*.json"))):
         stem = os.path.splitext(os.path.basename(path))[0]
@@ -65,7 +67,11 @@ def committed_records(data_dir=None):
         elif isinstance(data.get("points"), list):
             out.extend((f"{stem}[{i}]", r) for i, r in enumerate(data["points"]) if _is_record(r))
         else:
-            out.extend((f"{stem}:{k}", r) for k, r in data.items() if _is_record(r))
+            for k, r in data.items():
+                if _is_record(r):
+                    out.append((f"{stem}:{k}", r))
+                elif isinstance(r, dict) and isinstance(r.get("points"), list):  # {solver: sweep}
+                    out.extend((f"{stem}:{k}[{i}]", p) for i, p in enumerate(r["points"]) if _is_record(p))
     return out
 
 

@@ -18,8 +18,10 @@ def test_records_of_every_file_kind_are_found(tmp_path):
                                                     "lattice": _jkr("lattice", 50.0, 100, 50, 1.1)}))
     (tmp_path / "sweep.json").write_text(json.dumps({"points": [_jkr("fem", 400.0, 200, 100, 3.0)]}))
     (tmp_path / "other.json").write_text(json.dumps({"rows": [1, 2], "case": {"scene": "jkr"}}))
+    (tmp_path / "per_solver.json").write_text(json.dumps({"fem": {"points": [_jkr("fem", 30.0, 84, 20, 2.0)],
+                                                                  "failures": []}}))
     stems = [s for s, _ in committed_records(tmp_path)]
-    assert stems == ["one", "pair:fem", "pair:lattice", "sweep[0]"]
+    assert stems == ["one", "pair:fem", "pair:lattice", "per_solver:fem[0]", "sweep[0]"]
 
 
 def test_lattice_and_fem_are_paired_only_on_the_same_domain():
