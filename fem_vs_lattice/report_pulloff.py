@@ -220,6 +220,7 @@ def _section(scenes, paper, sweeps, where, commands):
                            paper_pulloff_reading(key, x, y) or "-", f"{rec['wall_time_s']:.0f}")
                           for x, y, rec in zip(xs, ys, pts)])
                  + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
+                 + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
                  + f"\n![{key} sweep]({name}.png)\n")
     return text
 
