@@ -138,6 +138,25 @@ def _contact_jumps(r):
     return [j for j in r["force_jumps"] if j["detached"] is not None or j["attached"] is not None]
 
 
+def _matched_jumps(label, lat, fem):
+    """The two solvers' contact jumps side by side: the k-th jump that raised the number of
+    wrinkles in contact on approach (lowered it on retraction) of one solver against the other's
+    k-th; only where both have the same count."""
+    rows = []
+    for phase, sign in (("approach", 1), ("retraction", -1)):
+        a, b = ([j for j in r["force_jumps"] if j["phase"] == phase
+                 and sign * (j["n_contacts_after"] - j["n_contacts_before"]) > 0] for r in (lat, fem))
+        if a and len(a) == len(b):
+            rows += [(phase, k + 1, f"{x['depth']:.3f}", f"{y['depth']:.3f}", f"{x['depth'] - y['depth']:+.3f}",
+                      f"{x['size']:+.2f}", f"{y['size']:+.2f}") for k, (x, y) in enumerate(zip(a, b))]
+    if not rows:
+        return ""
+    return (f"\nForce jumps in which a wrinkle came into or out of contact, {label}, matched in order "
+            "(the target: at matching depths):\n\n"
+            + table(["phase", "k-th", "lattice depth", "FEM depth", "lattice - FEM", "lattice size",
+                     "FEM size"], rows))
+
+
 def _curves(ax, label, r):
     for name, c in (("wrinkled", r["curve"]), ("flat", r["flat"]["curve"])):
         ax.plot(c["depth"], c["force"], ".-", ms=2, lw=0.8, label=f"{label}, {name}")
@@ -176,6 +195,7 @@ def _section(scenes, paper, sweeps, where, commands):
             text += (f"\nLattice vs FEM, {label}: pull-off {rel(lat['pull_off_force'], fem['pull_off_force'])}, "
                      f"flat {rel(lat['flat_pull_off_force'], fem['flat_pull_off_force'])}, normalized "
                      f"{rel(lat['normalized_pull_off'], fem['normalized_pull_off'])} (target: 10 %).\n")
+            text += _matched_jumps(label, lat, fem)
     panels = [(label, by_solver) for label, by_solver in scenes.items() if by_solver]
     panels += [("FEM at the paper's size", {label.split(" (")[0]: rec}) for label, rec in paper.items()]
     if panels:
