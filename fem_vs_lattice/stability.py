@@ -28,6 +28,7 @@ import numpy as np
 
 from .cache import cached_run
 from .registry import get_scene
+from .scene_jkr import pull_off_index
 from .references import jkr_pull_off_force, wrinkle_onset_strain, wrinkle_wavelength
 from .report_tools import REPORTS
 from .results import read_json, write_json
@@ -82,8 +83,11 @@ def _wrinkle_onset_lattice(Gs, lam_s, Gf, lam_f, h, L, H):
 def _scene_jkr(solver, overrides):
     rec = cached_run("jkr", solver, {**JKR_SMALL, **overrides})
     r, s = rec["result"], rec["size"]
+    # the depth of the most tensile state: negative when the surface follows the indenter above
+    # its start (a neck), as the lattice does at eps = 2
+    i = pull_off_index(r["curve"]["force"], r["curve"]["phase"])
     key = {"pull_off_force": r["pull_off_force"], "pull_off_contact_radius": r["pull_off_contact_radius"],
-           "eq5_pull_off_force": r["eq5_pull_off_force"]}
+           "pull_off_depth": r["curve"]["depth"][i], "eq5_pull_off_force": r["eq5_pull_off_force"]}
     counts = {k: s[k] for k in ("force_evaluations", "newton_iterations", "accepted_steps", "atoms", "dofs")
               if k in s}
     return key, {**counts, "wall_time_s": rec["wall_time_s"]}, ""
