@@ -8,7 +8,7 @@ import numpy as np
 
 from .ladder import PULLOFF as SMALL  # the first, smaller cross-check, also the sweeps' and the ladder's scene
 from .report_summary import paper_pulloff_reading
-from .report_tools import fmt, load_record, plt, rel, run_command, run_quick, save, table
+from .report_tools import PAPER, fmt, load_record, plt, rel, run_command, run_quick, save, table
 
 SNAPSHOTS = "python -m fem_vs_lattice.benchmarks.pulloff_snapshots"
 
@@ -138,6 +138,13 @@ def _contact_jumps(r):
     return [j for j in r["force_jumps"] if j["detached"] is not None or j["attached"] is not None]
 
 
+def max_contact_half_width(r):
+    """Half the largest extent (outer edge to outer edge) of the contact segments along the path
+    of result ``r``, or None if nothing touched."""
+    spans = [max(b for _, b in segs) - min(a for a, _ in segs) for segs in r["curve"]["contacts"] if segs]
+    return 0.5 * max(spans) if spans else None
+
+
 def _matched_jumps(label, lat, fem):
     """The two solvers' contact jumps side by side: the k-th jump that raised the number of
     wrinkles in contact on approach (lowered it on retraction) of one solver against the other's
@@ -232,13 +239,20 @@ def _section(scenes, paper, sweeps, where, commands):
         missing += [f"{r['overrides']}: {r['error']}" for r in data["points"] if "error" in r]
         text += (f"\nDesign curve `reports/data/{name}.json` ({reading}; "
                  f"{data.get('command', 'fem-vs-lattice sweep')}):\n\n"
-                 + table([key, "pull-off", "flat", "normalized", "max contacts", "paper's reading",
-                          "wall (s)"],
+                 + table([key, "pull-off", "flat", "normalized", "max contacts",
+                          "max contact half-width", "paper's reading", "wall (s)"],
                          [(x, f"{rec['result']['pull_off_force']:.3f}",
                            f"{rec['result']['flat_pull_off_force']:.3f}", f"{y:.3f}",
-                           rec["result"]["max_contacts"],
+                           rec["result"]["max_contacts"], fmt(max_contact_half_width(rec["result"])),
                            paper_pulloff_reading(key, x, y) or "-", f"{rec['wall_time_s']:.0f}")
                           for x, y, rec in zip(xs, ys, pts)])
+                 + (f"\nMax contact half-width: half the largest span of the contact segments "
+                    f"along the path (travel {pts[0]['params']['max_depth']:g}). The paper reports a "
+                    f"maximum contact radius around {PAPER['pulloff_max_contact_radius']:g} for its "
+                    "Sec. 5.1 scene (h = 2, strain 0.15), more than twice these runs'. If its Sec. "
+                    "5.2-5.3 runs indented as deep, they pressed more wrinkles into contact than "
+                    "these; where the paper's reading is not reproduced, that difference of "
+                    "protocol is the first candidate (not tested here).\n" if pts else "")
                  + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
                  + f"\n![{key} sweep]({name}.png)\n")

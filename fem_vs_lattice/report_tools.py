@@ -13,7 +13,9 @@ from .registry import get_scene  # noqa: E402
 from .results import read_json  # noqa: E402
 
 REPORTS = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reports"))
-PAPER = {"wrinkle_strain": 0.024, "wrinkle_wavelength": 41.11, "gamma_fit": 1.76}
+PAPER = {"wrinkle_strain": 0.024, "wrinkle_wavelength": 41.11, "gamma_fit": 1.76,
+         # Sec. 5.1 (R = 2000, h = 2, strain 0.15): "the maximum contact radius is around 400"
+         "pulloff_max_contact_radius": 400.0}
 
 
 def rel(a, b):
