@@ -76,14 +76,18 @@ def lattice_state(case, label, dump_path):
     return x, y, sigma_yy, indenter
 
 
-def fem_state(case, name):
-    path = next(f for f in case["snapshots"] if f"-{name}-" in os.path.basename(f))
+def vtu_sigma_yy(path):
+    """x, y of the deformed element centroids and the element sigma_yy of a `fem.export` VTU."""
     mesh = meshio.read(path)
     cells = mesh.cells_dict.get("triangle6", mesh.cells_dict.get("triangle"))[:, :3]
     xy = mesh.points[:, :2] + mesh.point_data["displacement"][:, :2]
     centroid = xy[cells].mean(axis=1)
-    sigma_yy = np.asarray(mesh.cell_data["sigma_yy"][0])
-    x, y = centroid[:, 0], centroid[:, 1]
+    return centroid[:, 0], centroid[:, 1], np.asarray(mesh.cell_data["sigma_yy"][0])
+
+
+def fem_state(case, name):
+    path = next(f for f in case["snapshots"] if f"-{name}-" in os.path.basename(f))
+    x, y, sigma_yy = vtu_sigma_yy(path)
     # the half model (x >= x_axis = 0) is mirrored about its axis
     x, y, sigma_yy = np.concatenate([x, -x]), np.concatenate([y, y]), np.concatenate([sigma_yy] * 2)
     return x, y, sigma_yy

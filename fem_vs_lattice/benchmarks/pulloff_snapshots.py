@@ -22,7 +22,6 @@ from __future__ import annotations
 import glob
 import os
 
-import meshio
 import numpy as np
 
 from lattice.engine import NKTV2P_METAL
@@ -31,7 +30,7 @@ from lattice.builders import Material, bilayer
 from .. import artefacts
 from ..registry import get_scene
 from ..results import read_json, write_json
-from .jkr_snapshots import read_dump_frame
+from .jkr_snapshots import read_dump_frame, vtu_sigma_yy
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 OUT = os.path.join(ROOT, "reports", "data", "pulloff-snapshots.json")
@@ -62,11 +61,7 @@ def fem_pull_off_state(vtu_folder):
     path = next(iter(sorted(glob.glob(os.path.join(vtu_folder, "*-pull-off-*.vtu")))), None)
     if path is None:
         raise FileNotFoundError(f"no *-pull-off-*.vtu in {vtu_folder}")
-    mesh = meshio.read(path)
-    cells = mesh.cells_dict.get("triangle6", mesh.cells_dict.get("triangle"))[:, :3]
-    xy = mesh.points[:, :2] + mesh.point_data["displacement"][:, :2]
-    centroid = xy[cells].mean(axis=1)
-    return centroid[:, 0], centroid[:, 1], np.asarray(mesh.cell_data["sigma_yy"][0])
+    return vtu_sigma_yy(path)
 
 
 def _entry(x, y, s, x_axis, H, period):
@@ -94,18 +89,16 @@ def main():
                 x, y, s = lattice_pull_off_state(os.path.join(FOLDER, f"pulloff-lattice-{name}.dump"), p)
             else:
                 x, y, s = fem_pull_off_state(os.path.join(FOLDER, f"pulloff-fem-{name}"))
-            x_axis = r["x_axis"] if name == "wrinkled" else r["flat"]["x_axis"]
-            period = p["L"] * (1.0 - (p["strain"] if name == "wrinkled" else 0.0))
-            force = r["pull_off_force"] if name == "wrinkled" else r["flat_pull_off_force"]
-            committed = source[solver]["result"]
-            depth = r["pull_off_depth"] if name == "wrinkled" else r["flat"]["pull_off_depth"]
+            wrinkled = name == "wrinkled"
+            # the result holds the wrinkled path's measures at its top level, the flat's under "flat"
+            path, committed = (r, source[solver]["result"]) if wrinkled else (r["flat"], source[solver]["result"]["flat"])
+            period = p["L"] * (1.0 - (p["strain"] if wrinkled else 0.0))
+            depth = path["pull_off_depth"]
             # the indenter's lowest point starts initial_gap above the highest surface point
-            top = max(r["start_surface"]["y"]) if name == "wrinkled" else p["H"]
+            top = max(r["start_surface"]["y"]) if wrinkled else p["H"]
             out["states"][f"{solver}/{name}"] = dict(
-                _entry(x, y, s, x_axis, p["H"], period), pull_off_force=force,
-                committed_pull_off_force=(committed["pull_off_force"] if name == "wrinkled"
-                                          else committed["flat_pull_off_force"]),
-                pull_off_depth=depth,
+                _entry(x, y, s, path["x_axis"], p["H"], period), pull_off_force=path["pull_off_force"],
+                committed_pull_off_force=committed["pull_off_force"], pull_off_depth=depth,
                 indenter_center_y=top - p["H"] + p["initial_gap"] + p["R"] - depth)
         print(f"{solver}: pull-off {r['pull_off_force']:.4f}, flat {r['flat_pull_off_force']:.4f}", flush=True)
     write_json(OUT, out)
