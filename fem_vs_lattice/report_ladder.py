@@ -35,18 +35,19 @@ def _pct(v):
 
 
 def _references(data):
-    """(title, error key) of each reference the scene has: its closed form, if any, and the
-    converged FEM."""
+    """(name, figure title, error key, cheapest-run key) of each reference the scene has: its
+    closed form, if any, and the converged FEM."""
     cf = data["closed_form"]
-    return (((f"{cf['name']} ({cf['value']:.4g})", "error_closed_form"),) if cf else ()) + (
-        ("converged FEM (same domain)", "error_fem"),)
+    return (((cf["name"], f"{cf['name']} ({cf['value']:.4g})", "error_closed_form",
+              "cheapest_closed_form"),) if cf else ()) + (
+        ("converged FEM", "converged FEM (same domain)", "error_fem", "cheapest_fem"),)
 
 
 def _figure(data, where, name):
     refs = _references(data)
     fig, axes = plt.subplots(1, len(refs), figsize=(1 + 5 * len(refs), 4), sharey=True, squeeze=False)
     axes = axes[0]
-    for ax, (title, key) in zip(axes, refs):
+    for ax, (_, title, key, _) in zip(axes, refs):
         for series, (marker, color) in MARKERS.items():
             # the reference rung is not drawn against itself
             pts = [p for p in data["points"] if _series(p) == series and p.get(key) is not None
@@ -66,9 +67,7 @@ def _figure(data, where, name):
 
 def _cheapest_rows(data):
     rows = []
-    refs = ((("cheapest_closed_form", data["closed_form"]["name"]),) if data["closed_form"] else ()) + (
-        ("cheapest_fem", "converged FEM"),)
-    for key, ref in refs:
+    for ref, _, _, key in _references(data):
         for solver in ("fem", "lattice"):
             cells = []
             for t in THRESHOLDS:
