@@ -23,10 +23,14 @@ CROSSCHECK = {"h": 2, "L": 337, "H": 30, "R": 1000, "eps": 0.5, "strain": 0.1, "
 #: the lattice's own depth-step settings of that run (coarser than its defaults, which spent
 #: their time at the smallest step through each crest's snap)
 CROSSCHECK_LATTICE = {"force_deviation": 0.4, "force_change": 4.0, "min_step": 0.02}
+#: the FEM's own setting of the cross-check scenes: 32 intervals per wavelength, finer than the
+#: scene's default (16, set for the paper's R = 2000) for their smaller cylinders
+CROSSCHECK_FEM = {"cells_per_wavelength": 32}
 #: the cross-check scenes, each {"fem": <run json>, "lattice": <run json>}: (label, data file,
-#: parameters, the lattice's own settings)
-CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK, CROSSCHECK_LATTICE),
-               ("small cross-check", "pulloff-crosscheck-small", SMALL, {}))
+#: parameters, {solver: its own settings})
+CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK,
+                {"fem": CROSSCHECK_FEM, "lattice": CROSSCHECK_LATTICE}),
+               ("small cross-check", "pulloff-crosscheck-small", SMALL, {"fem": CROSSCHECK_FEM, "lattice": {}}))
 #: committed FEM runs at the paper's size (label, data file)
 PAPER_POINTS = (("FEM, Sec. 5.2 (h = 4, eps = 0.1, strain 0.1)", "pulloff-paper-fem"),
                 ("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"))
@@ -51,9 +55,8 @@ def section(quick, where):
     else:
         scenes = {label: {s: rec[s] for s in ("lattice", "fem") if s in rec}
                   for label, name, _, _ in CROSSCHECKS if (rec := load_record(name))}
-        commands = [c for _, _, params, own in CROSSCHECKS
-                    for c in (run_command("pulloff", params, "fem"),
-                              run_command("pulloff", {**params, **own}, "lattice"))]
+        commands = [run_command("pulloff", {**params, **own[s]}, s)
+                    for _, _, params, own in CROSSCHECKS for s in ("fem", "lattice")]
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
         sweeps = {name: (key, reading, rec) for name, key, reading in SWEEPS
                   if (rec := load_record(name))}
@@ -116,7 +119,8 @@ def _two_solver_sweep(key, title, points, failures, where, files):
              rel(by_value[v]["lattice"]["pull_off_force"], by_value[v]["fem"]["pull_off_force"])
              if len(by_value[v]) == 2 else "-") for v in sorted(by_value)]
     return (f"\nSmall cross-check scene {title} ({files}; each point "
-            f"`{run_command('pulloff', {**SMALL, key: key[0].upper()})}`):\n\n"
+            f"`{run_command('pulloff', {**SMALL, key: key[0].upper()})}`, the FEM's with "
+            f"`{' '.join(f'--set {k}={v}' for k, v in CROSSCHECK_FEM.items())}`):\n\n"
             + table([key, "pull-off lattice", "FEM", "flat lattice", "FEM", "normalized lattice",
                      "FEM", "lattice vs FEM"], rows)
             + "".join(f"\n- stopped: {m}\n" for m in failures)

@@ -183,7 +183,8 @@ def _run_lattice(p):
 
 def run_fem(p, wrinkle_mesh=None):
     """The FEM's (result, size) for the resolved parameters ``p``; ``wrinkle_mesh``: options of
-    the FEM's cell mesh (:mod:`fem.pulloff`; default its own), for the error ladder."""
+    the FEM's cell mesh (:mod:`fem.pulloff`) over the scene's ``cells_per_wavelength``, for the
+    error ladder."""
     from fem.pulloff import wrinkled_pull_off
 
     check_parameters(p)
@@ -192,12 +193,14 @@ def run_fem(p, wrinkle_mesh=None):
     # the seed's wave count; the compression then picks the pattern it reaches
     n_waves = max(1, int(round(p["L"] / wrinkle_wavelength(p["h"], p["Gs"], p["Gf"]))))
 
+    mesh = {"cells_per_wavelength": p["cells_per_wavelength"], **(wrinkle_mesh or {})}
+
     def path(name, strain):
         out = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"],
                                 p["R"], law, strain, n_waves=n_waves,
                                 initial_gap=p["initial_gap"], max_depth=p["max_depth"],
                                 gap_function=gap_to_cylinder, contact_edge_gap=contact_edge_gap(law),
-                                wrinkle_mesh=wrinkle_mesh, cache_dir=CACHE + "-fem",
+                                wrinkle_mesh=mesh, cache_dir=CACHE + "-fem",
                                 progress=_printer(f"pulloff/fem/{name}"),
                                 vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"))
         c = out["curve"]
@@ -237,6 +240,12 @@ PULLOFF = Scene(
         Parameter("strain", 0.1, "", "compressive strain of the wrinkled cell (0 = flat)"),
         Parameter("initial_gap", 6.0, "r0", "start gap above the highest surface point", minimum=0),
         Parameter("max_depth", 12.0, "r0", "deepest indenter travel from the start", minimum=0),
+        Parameter("cells_per_wavelength", 16, "", "FEM cell mesh: x intervals per wrinkle "
+                  "wavelength along the whole top (P2, two element rows through the film). At the "
+                  "paper's size 16 moves the pull-off by 0.1 % or less against 32 at half the "
+                  "unknowns (reports/data/pulloff-paper-mesh.json); a small cylinder (R = 30, "
+                  "contact a few units wide) and a stiffer film need more: the cross-check scenes "
+                  "use 32, Gf/Gs = 1000 64", kind=int, minimum=3, solvers=("fem",)),
         Parameter("depth_step", 0.25, "r0", "first depth step (adaptive after)", minimum=0,
                   solvers=("lattice",)),
         Parameter("min_step", 0.01, "r0", "smallest depth step (a jump below it)", minimum=0,

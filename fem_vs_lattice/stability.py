@@ -38,8 +38,10 @@ COMMAND = "python -m fem_vs_lattice.stability"
 #: the small JKR scene of the matrix (the quick report's): R = 20 on a 46 x 24 block
 JKR_SMALL = {"R": 20.0, "L": 46, "H": 24, "max_depth": 3.0}
 #: the pull-off cross-check scene (issue #6; report_pulloff.CROSSCHECK): two wrinkles of 42 on
-#: an 84 x 20 cell, R = 30; the pull-off rows change one parameter each
-PULLOFF_SMALL = {"h": 2, "L": 84, "H": 20, "R": 30.0, "eps": 0.5, "strain": 0.08, "max_depth": 4.5}
+#: an 84 x 20 cell, R = 30; the pull-off rows change one parameter each. The FEM's mesh is the
+#: cross-check scenes' 32 intervals per wavelength (the solver reads only its own parameters).
+PULLOFF_SMALL = {"h": 2, "L": 84, "H": 20, "R": 30.0, "eps": 0.5, "strain": 0.08, "max_depth": 4.5,
+                 "cells_per_wavelength": 32}
 
 
 def _documented_errors():
@@ -163,7 +165,7 @@ def _compress_30(solver):
 
 
 def _scene_pulloff(solver, overrides):
-    rec = cached_run("pulloff", solver, {**PULLOFF_SMALL, **overrides})
+    rec = cached_run("pulloff", solver, get_scene("pulloff").overrides_for(solver, {**PULLOFF_SMALL, **overrides}))
     r, s = rec["result"], rec["size"]
     key = {"pull_off_force": r["pull_off_force"], "flat_pull_off_force": r["flat_pull_off_force"],
            "normalized_pull_off": r["normalized_pull_off"], "max_contacts": r["max_contacts"]}
@@ -268,7 +270,8 @@ CASES = (
                           "(one onset wavelength of Eq. 3, 87.1; on this 20-deep cell one wave is "
                           "also the FEM's lowest mode, 0.00757 against 0.00882 for two), H = 20, "
                           "h = 2, R = 30, eps = 0.5, strain 0.08, travel 4.5",
-     {s: (lambda s=s: _scene_pulloff(s, {"Gf": 2000.0, "lam_f": 40000.0, "L": 87}))
+     {s: (lambda s=s: _scene_pulloff(s, {"Gf": 2000.0, "lam_f": 40000.0, "L": 87,
+                                         "cells_per_wavelength": 64}))
       for s in ("fem", "lattice")}),
     ("jkr R=4000", "jkr R=4000 on the paper's 1000 x 800 domain (FEM), travel 4 instead of the "
                    "scene's 9; lattice not run",

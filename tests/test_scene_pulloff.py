@@ -79,3 +79,27 @@ def test_the_flat_path_is_computed_once_for_every_strain_of_a_sweep(tmp_path, mo
     p = get_scene("pulloff").resolve("lattice", {"strain": 0.1, "eps": 0.25})  # another flat path
     scene_pulloff._cached_path("lattice", p, "flat", 0.0, compute("flat eps 0.25"))
     assert calls[-1] == "flat eps 0.25"
+
+
+def test_the_fem_cell_mesh_is_a_scene_parameter_checked_before_any_work(monkeypatch):
+    from fem import pulloff
+    from fem_vs_lattice import scene_pulloff
+
+    with pytest.raises(ValueError, match="cells_per_wavelength must be an even integer >= 4, got 15"):
+        get_scene("pulloff").run("fem", {"cells_per_wavelength": 15})
+    with pytest.raises(SceneError, match="read by the fem solver only"):
+        get_scene("pulloff").run("lattice", {"cells_per_wavelength": 16})
+    meshes = []
+
+    def stop(*args, wrinkle_mesh, **kwargs):
+        meshes.append(wrinkle_mesh)
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(pulloff, "wrinkled_pull_off", stop)
+    monkeypatch.setattr(scene_pulloff, "_cached_path", lambda solver, p, name, strain, compute, settings=None: compute())
+    p = get_scene("pulloff").resolve("fem")
+    for mesh in (None, {"cells_per_wavelength": 12, "film_layers": 3}):
+        with pytest.raises(RuntimeError, match="stop here"):
+            scene_pulloff.run_fem(p, wrinkle_mesh=mesh)
+    # the paper-size default, then a ladder rung's mesh over it
+    assert meshes == [{"cells_per_wavelength": 16}, {"cells_per_wavelength": 12, "film_layers": 3}]

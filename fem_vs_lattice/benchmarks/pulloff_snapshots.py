@@ -29,6 +29,7 @@ from lattice.builders import Material, bilayer
 
 from .. import artefacts
 from ..registry import get_scene
+from ..report_pulloff import CROSSCHECK_FEM
 from ..results import read_json, write_json
 from .jkr_snapshots import read_dump_frame, vtu_sigma_yy
 
@@ -79,7 +80,8 @@ def main():
            "states": {}}
     scene = get_scene("pulloff")
     for solver in ("lattice", "fem"):
-        overrides = scene.overrides_for(solver, source[solver]["params"])
+        # a record from before the scene's FEM mesh parameter was made on the cross-check mesh
+        overrides = scene.overrides_for(solver, {**CROSSCHECK_FEM, **source[solver]["params"]})
         with artefacts.writing_to(FOLDER):
             record = scene.run(solver, overrides)
         p, r = record["params"], record["result"]
