@@ -104,6 +104,7 @@ def _cmd_sweep(args, argv):
         varied[key.strip()] = [v.strip() for v in values.split(",")]
     out = run_sweep(args.scene, args.solver, grid(parse_assignments(args.set), varied),
                     jobs=args.jobs)
+    out["command"] = " ".join(["fem-vs-lattice", *argv])   # what made the file, to rerun it
     if args.json:
         write_json(args.json, out)
         print(f"sweep written to {args.json}", file=sys.stderr)

@@ -58,7 +58,10 @@ def test_sweep_writes_every_point_and_its_exit_code_tells_a_failure(tmp_path, ru
     code = main(["sweep", "uniaxial", "--solver", "fem", "--set", "L=4", "--vary", "stretch=1.1,0.9",
                  "--vary", "lam=40,400", "--json", str(out)])
     assert code == SWEEP_POINT_FAILED
-    points = read_json(out)["points"]
+    data = read_json(out)
+    assert data["command"] == (f"fem-vs-lattice sweep uniaxial --solver fem --set L=4 --vary stretch=1.1,0.9 "
+                               f"--vary lam=40,400 --json {out}")   # the file says how to remake it
+    points = data["points"]
     assert [p["overrides"] for p in points] == [
         {"L": "4", "stretch": s, "lam": lam} for s in ("1.1", "0.9") for lam in ("40", "400")]
     for p in points:
