@@ -181,10 +181,12 @@ def _run_lattice(p):
     return _summarise(p, runs["wrinkled"], runs["flat"]), size
 
 
-def run_fem(p, wrinkle_mesh=None):
+def run_fem(p, wrinkle_mesh=None, depth_steps=None):
     """The FEM's (result, size) for the resolved parameters ``p``; ``wrinkle_mesh``: options of
     the FEM's cell mesh (:mod:`fem.pulloff`) over the scene's ``cells_per_wavelength``, for the
-    error ladder."""
+    error ladder; ``depth_steps``: fields of :class:`fem.indent.DepthSteps` (default its own),
+    for studies that must step coarser than the scene (a deep travel)."""
+    from fem.indent import DepthSteps
     from fem.pulloff import wrinkled_pull_off
 
     check_parameters(p)
@@ -200,7 +202,8 @@ def run_fem(p, wrinkle_mesh=None):
                                 p["R"], law, strain, n_waves=n_waves,
                                 initial_gap=p["initial_gap"], max_depth=p["max_depth"],
                                 gap_function=gap_to_cylinder, contact_edge_gap=contact_edge_gap(law),
-                                wrinkle_mesh=mesh, cache_dir=CACHE + "-fem",
+                                wrinkle_mesh=mesh, steps=DepthSteps(**(depth_steps or {})),
+                                cache_dir=CACHE + "-fem",
                                 progress=_printer(f"pulloff/fem/{name}"),
                                 vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"))
         c = out["curve"]
@@ -209,10 +212,11 @@ def run_fem(p, wrinkle_mesh=None):
                    centers=[(out["x_axis"], y0 - d) for d in c["depth"]])
         return run, dict(out["sizes"], wall_time_s=out["wall_time_s"], n_waves=n_waves)
 
+    settings = {k: v for k, v in (("wrinkle_mesh", wrinkle_mesh), ("depth_steps", depth_steps)) if v}
     runs, size = {}, {}
     for name, strain in _paths(p):
         runs[name], size[name] = _cached_path("fem", p, name, strain, lambda: path(name, strain),
-                                              settings=wrinkle_mesh and {"wrinkle_mesh": wrinkle_mesh})
+                                              settings=settings)
     runs.setdefault("wrinkled", runs["flat"])
     size["dofs"] = size["flat"]["dofs"]
     return _summarise(p, runs["wrinkled"], runs["flat"]), size

@@ -1,0 +1,68 @@
+"""Does the FEM's normalized pull-off at the paper's size depend on how deep the cylinder went?
+
+The paper reads its Fig. 5c as enhanced adhesion at 5 % strain (normalized pull-off above 1); the
+scene's default travel (12 from 6 above the crest, contact half-width about 160) gives 0.68 there.
+The paper reports a maximum contact radius around 400 in its Sec. 5.1 scene, so it may have
+pressed deeper and put more wrinkles in contact. This runs the scene `pulloff` at its defaults
+(h = 4, eps = 0.1, R = 2000, L = 2022, H = 1000) at `STRAIN` for each travel in `TRAVELS`, every
+path with the same coarser depth steps `STEPS` (the default's force step, 0.2 (G gamma^2 R)^(1/3)
+= 1.53 here, would take about 200 steps per path into a 20-deep indentation); jumps are still
+marked at that force (`jump_force`).
+
+    python -m fem_vs_lattice.benchmarks.pulloff_travel
+
+writes reports/data/pulloff-paper-travel.json: per travel the pull-off, flat pull-off,
+normalized pull-off, contacts, the largest contact half-width, the deepest compressive force,
+Newton iterations and wall time. The two paths of a travel are cached (scene_pulloff's path
+cache), so an interrupted run resumes.
+"""
+from __future__ import annotations
+
+import os
+import time
+
+from ..registry import get_scene
+from ..report_pulloff import max_contact_half_width
+from ..results import write_json
+from ..scene_pulloff import run_fem
+
+ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+OUT = os.path.join(ROOT, "reports", "data", "pulloff-paper-travel.json")
+COMMAND = "python -m fem_vs_lattice.benchmarks.pulloff_travel"
+STRAIN = 0.05
+TRAVELS = (12.0, 26.0)
+#: fields of fem.indent.DepthSteps: force steps 5 (the pull-off forces here are 14-21), energy
+#: steps 4 (12 gamma: about six units of new contact per edge), jumps marked at the default's 1.53
+STEPS = {"max_force_change": 5.0, "max_energy_change": 4.0, "jump_force": 1.53}
+
+
+def main():
+    scene = get_scene("pulloff")
+    rows = []
+    for travel in TRAVELS:
+        p = scene.resolve("fem", {"strain": STRAIN, "max_depth": travel})
+        tic = time.perf_counter()
+        result, size = run_fem(p, depth_steps=STEPS)
+        approach = [f for f, ph in zip(result["curve"]["force"], result["curve"]["phase"]) if ph == "approach"]
+        rows.append({"travel": travel, "params": p,
+                     "pull_off_force": result["pull_off_force"],
+                     "flat_pull_off_force": result["flat_pull_off_force"],
+                     "normalized_pull_off": result["normalized_pull_off"],
+                     "max_contacts": result["max_contacts"],
+                     "max_contact_half_width": max_contact_half_width(result),
+                     "flat_max_contact_half_width": max_contact_half_width(result["flat"]),
+                     "max_compressive_force": max(approach),
+                     "contact_jumps": sum(j["detached"] is not None or j["attached"] is not None
+                                          for j in result["force_jumps"]),
+                     "newton_iterations": {k: size[k]["newton_iterations"] for k in ("wrinkled", "flat")},
+                     "dofs": size["dofs"],
+                     "paths_from_cache": {k: size[k]["path_from_cache"] for k in ("wrinkled", "flat")},
+                     "wall_time_s": time.perf_counter() - tic})
+        print(f"travel {travel:g}: normalized {result['normalized_pull_off']:.4f} "
+              f"(pull-off {result['pull_off_force']:.4f}, flat {result['flat_pull_off_force']:.4f})",
+              flush=True)
+        write_json(OUT, {"command": COMMAND, "strain": STRAIN, "depth_steps": STEPS, "travels": rows})
+
+
+if __name__ == "__main__":
+    main()
