@@ -32,8 +32,7 @@ CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK,
                 {"fem": CROSSCHECK_FEM, "lattice": CROSSCHECK_LATTICE}),
                ("small cross-check", "pulloff-crosscheck-small", SMALL, {"fem": CROSSCHECK_FEM, "lattice": {}}))
 #: committed FEM runs at the paper's size (label, data file)
-PAPER_POINTS = (("FEM, Sec. 5.2 (h = 4, eps = 0.1, strain 0.1)", "pulloff-paper-fem"),
-                ("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"))
+PAPER_POINTS = (("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"),)
 #: design curves (each file {"points": [run record, ...]}) and the parameter along each
 SWEEPS = (("pulloff-strain-sweep-fem", "strain",
            "paper (Fig. 5c): enhanced at 5 %, weakened at 10 %, plateau above 10 %"),
@@ -60,7 +59,9 @@ def section(quick, where):
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
         sweeps = {name: (key, reading, rec) for name, key, reading in SWEEPS
                   if (rec := load_record(name))}
-    return _section(scenes, paper, sweeps, where, commands) + ("" if quick else _small_sweeps(where) + _snapshots(where)) + "".join(
+    full = "" if quick else (_paper_curves(sweeps, where) + _mesh_check() + _travel()
+                             + _small_sweeps(where) + _snapshots(where))
+    return _section(scenes, paper, sweeps, where, commands) + full + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', QUICK, s)}): {m}\n" for s, m in failures.items())
 
 
@@ -255,12 +256,85 @@ def _section(scenes, paper, sweeps, where, commands):
                     f"maximum contact radius around {PAPER['pulloff_max_contact_radius']:g} for its "
                     "Sec. 5.1 scene (h = 2, strain 0.15), more than twice these runs'. If its Sec. "
                     "5.2-5.3 runs indented as deep, they pressed more wrinkles into contact than "
-                    "these; where the paper's reading is not reproduced, that difference of "
-                    "protocol is the first candidate (not tested here).\n" if pts else "")
+                    "these; the travel study below tests that at 5 % strain.\n" if pts else "")
                  + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
                  + f"\n![{key} sweep]({name}.png)\n")
     return text
+
+
+def _sweep_point(sweeps, name, **params):
+    """The run record of design-curve file ``name`` with these parameter values, or None."""
+    data = sweeps.get(name, (None, None, {"points": []}))[2]
+    return next((r for r in data["points"] if "result" in r
+                 and all(r["params"][k] == v for k, v in params.items())), None)
+
+
+def _paper_curves(sweeps, where):
+    """Force-depth curves at the paper's size from the design-curve files: the Fig. 5b analog
+    (strain 0.05 and 0.1 at eps 0.1, with the flat bilayer) and the Fig. 6b-c analogs (eps 0.25
+    and 1.0 at strain 0.1)."""
+    panels = [("Fig. 5b analog: eps 0.1", [(f"strain {e:g}", _sweep_point(sweeps, "pulloff-strain-sweep-fem", strain=e))
+                                           for e in (0.05, 0.1)]),
+              ("Fig. 6b analog: strain 0.1, eps 0.25", [("", _sweep_point(sweeps, "pulloff-eps-sweep-fem", eps=0.25))]),
+              ("Fig. 6c analog: strain 0.1, eps 1.0", [("", _sweep_point(sweeps, "pulloff-eps-sweep-fem", eps=1.0))])]
+    panels = [(title, [(label, rec) for label, rec in runs if rec]) for title, runs in panels]
+    panels = [(title, runs) for title, runs in panels if runs]
+    if not panels:
+        return ""
+    fig, axes = plt.subplots(1, len(panels), figsize=(1 + 5 * len(panels), 4), squeeze=False)
+    for ax, (title, runs) in zip(axes[0], panels):
+        for k, (label, rec) in enumerate(runs):
+            c = rec["result"]["curve"]
+            ax.plot(c["depth"], c["force"], ".-", ms=2, lw=0.8, label=f"wrinkled {label}".strip())
+            if k == len(runs) - 1:        # one flat reference per panel (the same for every strain)
+                f = rec["result"]["flat"]["curve"]
+                ax.plot(f["depth"], f["force"], ".-", ms=2, lw=0.8, color="k", label="flat")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("indenter depth (r0)")
+        ax.set_ylabel("P (compressive > 0)")
+        ax.legend(fontsize=7)
+    save(fig, where, "pulloff-paper-curves.png")
+    return ("\n### Force-depth at the paper's size (FEM)\n\nFrom the design-curve files above "
+            "(h = 4, R = 2000, L = 2022, H = 1000); depth 0 is 6 above the highest crest.\n\n"
+            "![force-depth at the paper's size](pulloff-paper-curves.png)\n")
+
+
+def _mesh_check():
+    data = load_record("pulloff-paper-mesh")
+    if not data or not data["rows"]:
+        return ""
+    rows = []
+    for r in data["rows"]:
+        a, b = r["cells_per_wavelength_32"], r["cells_per_wavelength_16"]
+        rows.append((r["strain"], r["eps"], *(f"{b[k]:.4f} ({rel(b[k], a[k])})" for k in
+                                             ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")),
+                     f"{a['contact_jumps']} / {b['contact_jumps']}", f"{a['wall_time_s']:.0f} / {b['wall_time_s']:.0f}"))
+    worst = max(abs(r["cells_per_wavelength_16"]["normalized_pull_off"] / r["cells_per_wavelength_32"]["normalized_pull_off"] - 1)
+                for r in data["rows"])
+    return ("\n### Mesh check at the paper's size (`reports/data/pulloff-paper-mesh.json`)\n\n"
+            f"{data['what']}. 16-mesh value (its difference from the 32 mesh); 32 mesh: "
+            f"{data['command_32']}; 16 mesh: {data['command_16']}. Largest difference of the "
+            f"normalized pull-off: {worst:.2%}. Wall times with other jobs sharing the two cores "
+            "(the 32-mesh points ran two at a time, some with their flat path from the cache).\n\n"
+            + table(["strain", "eps", "pull-off", "flat", "normalized", "contact jumps 32 / 16",
+                     "wall (s) 32 / 16"], rows))
+
+
+def _travel():
+    data = load_record("pulloff-paper-travel")
+    if not data:
+        return ""
+    rows = [(t["travel"], f"{t['pull_off_force']:.4f}", f"{t['flat_pull_off_force']:.4f}",
+             f"{t['normalized_pull_off']:.4f}", t["max_contacts"], fmt(t["max_contact_half_width"]),
+             fmt(t["flat_max_contact_half_width"]), f"{t['max_compressive_force']:.1f}", t["contact_jumps"],
+             f"{t['wall_time_s']:.0f}") for t in data["travels"]]
+    return ("\n### Travel study at 5 % strain (`reports/data/pulloff-paper-travel.json`)\n\n"
+            f"Does the paper-size pull-off depend on how deep the cylinder went? Scene defaults at "
+            f"strain {data['strain']:g}, depth steps {data['depth_steps']} for every path "
+            f"(`{data['command']}`).\n\n"
+            + table(["travel", "pull-off", "flat", "normalized", "max contacts", "max contact half-width",
+                     "flat's", "deepest compressive force", "contact jumps", "wall (s)"], rows))
 
 
 def _snapshots(where):
