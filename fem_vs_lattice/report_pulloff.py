@@ -8,13 +8,14 @@ import numpy as np
 
 from .ladder import PULLOFF as SMALL  # the first, smaller cross-check, also the sweeps' and the ladder's scene
 from .report_summary import paper_pulloff_reading
+from .registry import get_scene
 from .report_tools import PAPER, fmt, load_record, plt, rel, run_command, run_quick, save, table
 
 SNAPSHOTS = "python -m fem_vs_lattice.benchmarks.pulloff_snapshots"
 
 #: small scene of the quick report: two wrinkles of the paper's h = 2 bilayer, a small cylinder
 QUICK = {"h": 2, "L": 84, "H": 16, "R": 20, "eps": 0.5, "strain": 0.08, "max_depth": 4.0,
-         "min_step": 0.02, "force_deviation": 0.5}
+         "min_step": 0.02, "force_deviation": 0.5, "cells_per_wavelength": 32}
 #: the cross-check scene both solvers run, reduced so that the lattice fits this machine: eight
 #: wrinkles of the paper's h = 2 bilayer at the paper's strain 0.1 on the lattice's reduced depth,
 #: under a cylinder wide enough to touch four of them. Travel 6.2: the FEM found no equilibrium
@@ -49,7 +50,7 @@ def section(quick, where):
                 scenes["quick scene"][s] = run_quick("pulloff", s, QUICK)
             except Exception as exc:   # a solver that stops is reported with its message
                 failures[s] = f"{type(exc).__name__}: {exc}"
-        commands = [run_command("pulloff", QUICK)]
+        commands = [run_command("pulloff", get_scene("pulloff").overrides_for(s, QUICK), s) for s in ("fem", "lattice")]
         paper, sweeps = {}, {}
     else:
         scenes = {label: {s: rec[s] for s in ("lattice", "fem") if s in rec}
@@ -62,7 +63,8 @@ def section(quick, where):
     full = "" if quick else (_paper_curves(sweeps, where) + _mesh_check() + _travel()
                              + _small_sweeps(where) + _snapshots(where))
     return _section(scenes, paper, sweeps, where, commands) + full + "".join(
-        f"\n**{s} run failed** ({run_command('pulloff', QUICK, s)}): {m}\n" for s, m in failures.items())
+        f"\n**{s} run failed** ({run_command('pulloff', get_scene('pulloff').overrides_for(s, QUICK), s)}): {m}\n"
+        for s, m in failures.items())
 
 
 #: sweeps of the small cross-check scene by both solvers: (key, title, files); a file is either
