@@ -75,28 +75,31 @@ def record_path(scene_name, solver, params) -> str:
     return os.path.join(runs_folder(), f"{scene_name}-{solver}-{run_key(scene_name, solver, params)}.json")
 
 
-def _cached(path, scene_name, solver, params):
-    """The record at `path` if it is a whole record of this run, else None."""
-    if not os.path.exists(path):
-        return None
-    try:
-        record = read_json(path)
-    except (OSError, ValueError):  # e.g. cut short by a writer that was not atomic
-        return None
-    same = (isinstance(record, dict) and record.get("scene") == scene_name
-            and record.get("solver") == solver and record.get("params") == params
-            and record.get("code_version") == code_version(solver) and "result" in record)
-    return record if same else None
+def cached(path, is_current, compute, reuse=True):
+    """(record, from_cache): the JSON record at `path` if it can be read and `is_current(record)`
+    holds (and `reuse`), else `compute()`'s record, written there atomically."""
+    if reuse and os.path.exists(path):
+        try:
+            record = read_json(path)
+        except (OSError, ValueError):  # e.g. cut short by a writer that was not atomic
+            record = None
+        if isinstance(record, dict) and is_current(record):
+            return record, True
+    record = compute()
+    write_json(path, record)
+    return record, False
 
 
 def cached_run(scene_name, solver, overrides=None, refresh=False) -> dict:
     """The run record for these parameters: from the cache if present, else run and store."""
     scene = get_scene(scene_name)
     params = scene.resolve(solver, overrides)
-    path = record_path(scene_name, solver, params)
-    record = None if refresh else _cached(path, scene_name, solver, params)
-    if record is None:
-        record = scene.run(solver, params)
-        record["code_version"] = code_version(solver)
-        write_json(path, record)
-    return record
+
+    def is_current(record):
+        return (record.get("scene") == scene_name and record.get("solver") == solver
+                and record.get("params") == params and record.get("code_version") == code_version(solver)
+                and "result" in record)
+
+    def run():
+        return {**scene.run(solver, params), "code_version": code_version(solver)}
+    return cached(record_path(scene_name, solver, params), is_current, run, reuse=not refresh)[0]

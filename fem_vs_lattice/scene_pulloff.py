@@ -134,22 +134,18 @@ def _cached_path(solver, p, name, strain, compute, settings=None):
     artefacts (``--artefacts``) recomputes its paths, because the files come from the solver.
     ``settings``: solver settings that are not scene parameters (e.g. the FEM mesh of a ladder
     rung), part of the key."""
-    from .cache import run_key, runs_folder  # here: the cache module imports the scene registry
-    from .results import read_json, write_json
+    from .cache import cached, run_key, runs_folder  # here: the cache module imports the scene registry
 
     key_params = dict(p, strain=strain, **({"settings": settings} if settings else {}))
     file = os.path.join(runs_folder(), "pulloff-paths",
                         f"{solver}-{name}-{run_key('pulloff-path', solver, key_params)}.json")
-    if artefacts.folder() is None and os.path.exists(file):
-        try:
-            record = read_json(file)
-            if record["params"] == key_params:
-                return record["run"], dict(record["size"], path_from_cache=True)
-        except (OSError, ValueError, KeyError):  # unreadable: computed again and replaced
-            pass
-    run, size = _plain(compute())
-    write_json(file, {"solver": solver, "params": key_params, "run": run, "size": size})
-    return run, dict(size, path_from_cache=False)
+
+    def run():
+        path, size = _plain(compute())
+        return {"solver": solver, "params": key_params, "run": path, "size": size}
+    record, hit = cached(file, lambda r: r.get("params") == key_params and "run" in r and "size" in r,
+                         run, reuse=artefacts.folder() is None)
+    return record["run"], dict(record["size"], path_from_cache=hit)
 
 
 def _run_lattice(p):
