@@ -91,6 +91,7 @@ WRINKLE_RUNGS = (
 JKR_RUNGS = (
     ("fem", "library", dict(contact_size=2.0, growth=1.5, max_force_change=3.0)),
     ("fem", "library", dict(contact_size=1.0, growth=1.4, max_force_change=3.0)),
+    ("fem", "scene", dict()),                                     # the scene's default, 16
     ("fem", "scene", dict(cells_per_wavelength=32)),              # the cross-check scenes' mesh/steps
     ("fem", "library", dict(contact_size=1.0, growth=1.4)),
     ("fem", "library", dict(contact_size=0.5, growth=1.25)),
@@ -122,6 +123,7 @@ JKR_RUNGS = (
 PULLOFF_RUNGS = (
     ("fem", "library", dict(cells_per_wavelength=12, film_layers=2, growth=1.5)),
     ("fem", "library", dict(cells_per_wavelength=16, film_layers=2, growth=1.4)),
+    ("fem", "scene", dict()),                                     # the scene's default, 16
     ("fem", "scene", dict(cells_per_wavelength=32)),              # the cross-check scenes' mesh
     ("fem", "library", dict(film_layers=3, max_aspect=1.4, growth=1.2)),
     ("fem", "library", dict(film_layers=4, max_aspect=1.4, growth=1.15, reference=True)),
