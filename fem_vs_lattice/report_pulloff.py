@@ -258,7 +258,10 @@ def _section(scenes, paper, sweeps, where, commands):
                     f"maximum contact radius around {PAPER['pulloff_max_contact_radius']:g} for its "
                     "Sec. 5.1 scene (h = 2, strain 0.15), more than twice these runs'. If its Sec. "
                     "5.2-5.3 runs indented as deep, they pressed more wrinkles into contact than "
-                    "these; the travel study below tests that at 5 % strain.\n" if pts else "")
+                    "these; where the paper's reading is not reproduced, that difference of "
+                    "protocol is the first candidate (the study that tests it at 5 % strain, "
+                    "`python -m fem_vs_lattice.benchmarks.pulloff_travel`, has not been run to the "
+                    "end yet).\n" if pts else "")
                  + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
                  + f"\n![{key} sweep]({name}.png)\n")
