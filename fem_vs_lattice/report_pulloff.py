@@ -34,11 +34,14 @@ CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK,
                ("small cross-check", "pulloff-crosscheck-small", SMALL, {"fem": CROSSCHECK_FEM, "lattice": {}}))
 #: committed FEM runs at the paper's size (label, data file)
 PAPER_POINTS = (("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"),)
-#: design curves (each file {"points": [run record, ...]}) and the parameter along each
+#: design curves (each file {"points": [run record, ...]}): file, the parameter along it, the
+#: paper's reading and the issue's points (issue #6: Fig. 5c and Fig. 6d)
 SWEEPS = (("pulloff-strain-sweep-fem", "strain",
-           "paper (Fig. 5c): enhanced at 5 %, weakened at 10 %, plateau above 10 %"),
+           "paper (Fig. 5c): enhanced at 5 %, weakened at 10 %, plateau above 10 %",
+           (0, 0.025, 0.05, 0.075, 0.1, 0.15, 0.2)),
           ("pulloff-eps-sweep-fem", "eps",
-           "paper (Fig. 6d): weakened for small eps, enhanced for large eps, crossover near 0.5"))
+           "paper (Fig. 6d): weakened for small eps, enhanced for large eps, crossover near 0.5",
+           (0.1, 0.25, 0.5, 0.75, 1.0)))
 
 
 def section(quick, where):
@@ -58,7 +61,7 @@ def section(quick, where):
         commands = [run_command("pulloff", {**params, **own[s]}, s)
                     for _, _, params, own in CROSSCHECKS for s in ("fem", "lattice")]
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
-        sweeps = {name: (key, reading, rec) for name, key, reading in SWEEPS
+        sweeps = {name: (key, reading, values, rec) for name, key, reading, values in SWEEPS
                   if (rec := load_record(name))}
     full = "" if quick else (_paper_curves(sweeps, where) + _mesh_check() + _travel()
                              + _small_sweeps(where) + _snapshots(where))
@@ -232,7 +235,7 @@ def _section(scenes, paper, sweeps, where, commands):
                              [(j["phase"], f"{j['depth_before']:.3f}", f"{j['depth']:.3f}",
                                f"{j['size']:+.3f}", j["n_contacts_before"], j["n_contacts_after"],
                                fmt(j["detached_x"]), fmt(j["attached_x"])) for j in jumps]))
-    for name, (key, reading, data) in sweeps.items():
+    for name, (key, reading, values, data) in sweeps.items():
         pts = sorted((r for r in data["points"] if "result" in r), key=lambda rec: rec["params"][key])
         xs = [rec["params"][key] for rec in pts]
         ys = [rec["result"]["normalized_pull_off"] for rec in pts]
@@ -242,7 +245,7 @@ def _section(scenes, paper, sweeps, where, commands):
         ax.set_xlabel(key)
         ax.set_ylabel("normalized pull-off (FEM)")
         save(fig, where, f"{name}.png")
-        missing = [f"{key} = {p[key]}" for p in data.get("not_run", [])]
+        missing = [f"{key} = {v:g}" for v in values if v not in xs]
         missing += [f"{r['overrides']}: {r['error']}" for r in data["points"] if "error" in r]
         text += (f"\nDesign curve `reports/data/{name}.json` ({reading}; "
                  f"{data.get('command', 'fem-vs-lattice sweep')}):\n\n"
@@ -270,7 +273,7 @@ def _section(scenes, paper, sweeps, where, commands):
 
 def _sweep_point(sweeps, name, **params):
     """The run record of design-curve file ``name`` with these parameter values, or None."""
-    data = sweeps.get(name, (None, None, {"points": []}))[2]
+    data = sweeps.get(name, (None, None, None, {"points": []}))[3]
     return next((r for r in data["points"] if "result" in r
                  and all(r["params"][k] == v for k, v in params.items())), None)
 
