@@ -568,12 +568,19 @@ def _refine_minimum(advance, steps3, states3, measure):
 
 
 def _detached(history):
-    """Pulled off: a jump on retraction, after which |P| is below 5 % of the most tensile force."""
+    """Pulled off: a jump on retraction, after which |P| is below 5 % of the most tensile force
+    and the adhesion energy below 5 % of its largest magnitude along the path. The energy test
+    is there for a wrinkled surface: after one wrinkle lets go, the force of the wrinkles still
+    attached can pass through zero on its way to tension (paper size, strain 0.075, eps 0.1:
+    P = 0.06 after the jump from 5 to 3 wrinkles in contact, the adhesion energy still 56 % of
+    its largest; after a true pull-off it is at most 0.5 % in every paper-size run)."""
     retraction = [s for s in history if s.phase == "retraction"]
     if not any(s.jump for s in retraction):
         return False
     most_tensile = min(s.force for s in retraction)
-    return abs(retraction[-1].force) < 0.05 * abs(most_tensile)
+    largest_energy = max(abs(s.adhesion_energy) for s in history)
+    return (abs(retraction[-1].force) < 0.05 * abs(most_tensile)
+            and abs(retraction[-1].adhesion_energy) < 0.05 * largest_energy)
 
 
 def _result(history, jumps, problem, solver, tic, rejected, snapshots, complete, message,

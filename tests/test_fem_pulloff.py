@@ -98,3 +98,18 @@ def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
         assert (curve["phase"][i], curve["depth"][i], curve["force"][i]) == (j["phase"], j["depth"], j["force_after"])
         assert abs(j["force_after"] - j["force_before"]) > 1.0   # a jump in force, listed with its size
     assert r["pull_off_force"] == pytest.approx(-min(curve["force"]), rel=1e-12)
+
+
+def test_a_force_through_zero_with_wrinkles_still_attached_is_not_a_pull_off():
+    from types import SimpleNamespace as S
+
+    from fem.indent import _detached
+
+    def step(phase, force, energy, jump=False):
+        return S(phase=phase, force=force, adhesion_energy=energy, jump=jump)
+    # the paper-size strain 0.075 path: a wrinkle lets go at -2.83, the others still hold on
+    history = [step("approach", 0.0, 0.0), step("approach", 28.0, -20.9), step("retraction", -2.83, -19.0),
+               step("retraction", 5.57, -12.5, jump=True), step("retraction", 0.056, -11.7)]
+    assert not _detached(history)
+    history += [step("retraction", -9.0, -8.0), step("retraction", -0.1, -0.004, jump=True)]
+    assert _detached(history)
