@@ -242,8 +242,9 @@ PULLOFF = Scene(
         Parameter("max_depth", 12.0, "r0", "deepest indenter travel from the start", minimum=0),
         Parameter("cells_per_wavelength", 16, "", "FEM cell mesh: x intervals per wrinkle "
                   "wavelength along the whole top (P2, two element rows through the film). At the "
-                  "paper's size 16 moves the pull-off by 0.1 % or less against 32 at half the "
-                  "unknowns (reports/data/pulloff-paper-mesh.json); a small cylinder (R = 30, "
+                  "paper's size 16 moves the normalized pull-off by 0.2 % or less against 32 at "
+                  "eps 0.1-0.25 and by 0.55 % at eps 0.5, at half the unknowns "
+                  "(reports/data/pulloff-paper-mesh.json); a small cylinder (R = 30, "
                   "contact a few units wide) and a stiffer film need more: the cross-check scenes "
                   "use 32, Gf/Gs = 1000 64", kind=int, minimum=3, solvers=("fem",)),
         Parameter("depth_step", 0.25, "r0", "first depth step (adaptive after)", minimum=0,
