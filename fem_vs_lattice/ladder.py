@@ -91,8 +91,7 @@ WRINKLE_RUNGS = (
 JKR_RUNGS = (
     ("fem", "library", dict(contact_size=2.0, growth=1.5, max_force_change=3.0)),
     ("fem", "library", dict(contact_size=1.0, growth=1.4, max_force_change=3.0)),
-    ("fem", "scene", dict()),                                     # the scene's default, 16
-    ("fem", "scene", dict(cells_per_wavelength=32)),              # the cross-check scenes' mesh/steps
+    ("fem", "scene", dict()),                                     # the scene's default mesh/steps
     ("fem", "library", dict(contact_size=1.0, growth=1.4)),
     ("fem", "library", dict(contact_size=0.5, growth=1.25)),
     ("fem", "library", dict(contact_size=0.5, growth=1.25, formulation="displacement")),
@@ -116,10 +115,10 @@ JKR_RUNGS = (
 
 # FEM knobs: the cell mesh of fem.pulloff (cells_per_wavelength x intervals per wrinkle, else
 # the fewest that keep top elements within max_aspect film rows, but at least 32; film_layers
-# rows through the film; rows growing by growth with depth); the scene rung is the cross-check
-# scenes' 32 per wavelength (the scene's default is 16, set for the paper's R = 2000),
-# film_layers=2, growth=1.25. Lattice knobs: the scene's minimiser tolerance, minimiser and
-# depth-step controls.
+# rows through the film; rows growing by growth with depth); the two scene rungs are the
+# scene's default 16 per wavelength (set for the paper's R = 2000) and the cross-check scenes'
+# 32, both with film_layers=2, growth=1.25. Lattice knobs: the scene's minimiser tolerance,
+# minimiser and depth-step controls.
 PULLOFF_RUNGS = (
     ("fem", "library", dict(cells_per_wavelength=12, film_layers=2, growth=1.5)),
     ("fem", "library", dict(cells_per_wavelength=16, film_layers=2, growth=1.4)),

@@ -95,3 +95,14 @@ def test_a_jkr_record_from_before_min_style_is_the_cg_run():
     assert ladder._same_scene_params(record, {**made, "min_style": "cg"})
     assert not ladder._same_scene_params(record, {**made, "min_style": "newton"})
     assert not ladder._same_scene_params({"params": made}, {**made, "min_style": "cg"})  # unfinished
+
+
+def test_every_scene_rung_names_only_parameters_its_scene_and_solver_read():
+    from fem_vs_lattice.registry import get_scene
+
+    for scene, rungs in ladder.RUNGS.items():
+        for solver, route, knobs in rungs:
+            if route == "scene":    # a wrong name would stop the ladder at this rung
+                knobs = {k: v for k, v in knobs.items() if k != "reference"}
+                params = get_scene(scene).resolve(solver, ladder._scene_overrides(scene, knobs))
+                assert all(params[k] == v for k, v in knobs.items())
