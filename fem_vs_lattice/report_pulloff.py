@@ -46,6 +46,7 @@ SWEEPS = (("pulloff-strain-sweep-fem", "strain",
 
 def section(quick, where):
     failures = {}
+    quick_overrides = {s: get_scene("pulloff").overrides_for(s, QUICK) for s in ("fem", "lattice")}
     if quick:
         scenes = {"quick scene": {}}
         for s in ("lattice", "fem"):
@@ -53,7 +54,7 @@ def section(quick, where):
                 scenes["quick scene"][s] = run_quick("pulloff", s, QUICK)
             except Exception as exc:   # a solver that stops is reported with its message
                 failures[s] = f"{type(exc).__name__}: {exc}"
-        commands = [run_command("pulloff", get_scene("pulloff").overrides_for(s, QUICK), s) for s in ("fem", "lattice")]
+        commands = [run_command("pulloff", o, s) for s, o in quick_overrides.items()]
         paper, sweeps = {}, {}
     else:
         scenes = {label: {s: rec[s] for s in ("lattice", "fem") if s in rec}
@@ -66,8 +67,7 @@ def section(quick, where):
     full = "" if quick else (_paper_curves(sweeps, where) + _mesh_check() + _travel()
                              + _small_sweeps(where) + _snapshots(where))
     return _section(scenes, paper, sweeps, where, commands) + full + "".join(
-        f"\n**{s} run failed** ({run_command('pulloff', get_scene('pulloff').overrides_for(s, QUICK), s)}): {m}\n"
-        for s, m in failures.items())
+        f"\n**{s} run failed** ({run_command('pulloff', quick_overrides[s], s)}): {m}\n" for s, m in failures.items())
 
 
 #: sweeps of the small cross-check scene by both solvers: (key, title, files); a file is either
@@ -142,7 +142,7 @@ def _size(rec):
     return f"{s['dofs']} dofs, {iters} Newton iterations"
 
 
-def _contact_jumps(r):
+def contact_jumps(r):
     """Jumps where a wrinkle came into or out of contact (the others: the lattice's contact edge
     snapping by a site, steep stretches the smallest step did not resolve)."""
     return [j for j in r["force_jumps"] if j["detached"] is not None or j["attached"] is not None]
@@ -183,7 +183,7 @@ def _row(label, rec):
     r, p = rec["result"], rec["params"]
     return (label, f"{p['L']} x {p['H']}, h = {p['h']}", p["R"], p["eps"], p["strain"],
             f"{r['pull_off_force']:.3f}", f"{r['flat_pull_off_force']:.3f}",
-            f"{r['normalized_pull_off']:.3f}", r["max_contacts"], len(_contact_jumps(r)),
+            f"{r['normalized_pull_off']:.3f}", r["max_contacts"], len(contact_jumps(r)),
             _size(rec), f"{rec['wall_time_s']:.0f}")
 
 
@@ -227,7 +227,7 @@ def _section(scenes, paper, sweeps, where, commands):
         save(fig, where, "pulloff-curves.png")
         text += "\n![force-depth, flat and wrinkled](pulloff-curves.png)\n"
     for label, rec in list(records.items()) + list(paper.items()):
-        jumps = _contact_jumps(rec["result"])
+        jumps = contact_jumps(rec["result"])
         if jumps:
             text += (f"\nContact jumps, {label} (x of the wrinkle relative to the indenter axis):\n\n"
                      + table(["phase", "depth before", "depth after", "size", "contacts before",
@@ -273,8 +273,8 @@ def _section(scenes, paper, sweeps, where, commands):
 
 def _sweep_point(sweeps, name, **params):
     """The run record of design-curve file ``name`` with these parameter values, or None."""
-    data = sweeps.get(name, (None, None, None, {"points": []}))[3]
-    return next((r for r in data["points"] if "result" in r
+    points = sweeps[name][3]["points"] if name in sweeps else []
+    return next((r for r in points if "result" in r
                  and all(r["params"][k] == v for k, v in params.items())), None)
 
 

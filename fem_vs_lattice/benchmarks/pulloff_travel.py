@@ -22,7 +22,7 @@ import os
 import time
 
 from ..registry import get_scene
-from ..report_pulloff import max_contact_half_width
+from ..report_pulloff import contact_jumps, max_contact_half_width
 from ..results import write_json
 from ..scene_pulloff import run_fem
 
@@ -52,8 +52,7 @@ def main():
                      "max_contact_half_width": max_contact_half_width(result),
                      "flat_max_contact_half_width": max_contact_half_width(result["flat"]),
                      "max_compressive_force": max(approach),
-                     "contact_jumps": sum(j["detached"] is not None or j["attached"] is not None
-                                          for j in result["force_jumps"]),
+                     "contact_jumps": len(contact_jumps(result)),
                      "newton_iterations": {k: size[k]["newton_iterations"] for k in ("wrinkled", "flat")},
                      "dofs": size["dofs"],
                      "paths_from_cache": {k: size[k]["path_from_cache"] for k in ("wrinkled", "flat")},
