@@ -580,6 +580,10 @@ def _wave_content(solid, u, top, n):
     return power[n - 1] / power.sum()
 
 
+#: mode counts tried in turn for the seed's n-wave mode (each a Lanczos solve)
+MODE_SEARCH = (6, 16, 40)
+
+
 def _imperfection(Gs, lam_s, Gf, lam_f, h, L, H, n_waves, mesh, seed_mode, seed_amplitude,
                   subharmonic_fraction, subharmonic_phase):
     """Flat L-cell solid, its n-wave critical strain and the geometric imperfection (n_nodes, 2)."""
@@ -595,14 +599,23 @@ def _imperfection(Gs, lam_s, Gf, lam_f, h, L, H, n_waves, mesh, seed_mode, seed_
         info["critical_strain_n_waves"] = e_n
         c = _periodic_constraints(solid)
         solver = NewtonSolver(solid, c)
-        strain = e_n * (1 + 1e-3)         # just past the n-wave crossing: its pair is the lowest
+        strain = e_n * (1 + 1e-3)         # just past the n-wave crossing
         u = flat_displacement(solid, strain, h)
-        omega, modes = solver.lowest_modes(State(strain, u, solid.pressure_for(u)), k=6)
-        content = [_wave_content(solid, modes[:, j], top, n_waves) for j in range(modes.shape[1])]
-        j = int(np.argmax(content))
-        if content[j] < 0.9:
-            raise RuntimeError(f"no {n_waves}-wave mode among the lowest modes of the flat L-cell "
-                               f"(best wave content {content[j]:.2f})")
+        state = State(strain, u, solid.pressure_for(u))
+        # The n-wave pair is the lowest only when n is the cell's critical count. On a long cell
+        # the neighbours cross within a fraction of a per cent (paper Sec. 5.1, h = 2, L = 2022:
+        # 48 and 49 waves before the 50 the seed asks for, 7e-4 apart), so they come first and
+        # the search widens until the pair is among the modes.
+        for k in MODE_SEARCH:
+            omega, modes = solver.lowest_modes(state, k=k)
+            content = [_wave_content(solid, modes[:, j], top, n_waves) for j in range(modes.shape[1])]
+            j = int(np.argmax(content))
+            if content[j] >= 0.9:
+                break
+        else:
+            raise RuntimeError(f"no {n_waves}-wave mode among the {MODE_SEARCH[-1]} lowest modes of "
+                               f"the flat L-cell at strain {strain:.6g} (best wave content "
+                               f"{content[j]:.2f}): seed a wave count nearer the critical one")
         mode = modes[:, j]
         info["seed_mode_eigenvalue"] = float(omega[j])
         info["seed_mode_wave_content"] = float(content[j])
@@ -725,6 +738,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
               "seed_amplitude": seed_amplitude, "subharmonic_fraction": float(subharmonic_fraction),
               "critical_strain_n_waves": info.get("critical_strain_n_waves"),
               "seed_mode_eigenvalue": info.get("seed_mode_eigenvalue"),
+              "seed_mode_wave_content": info.get("seed_mode_wave_content"),
               "vtu_files": [], "wall_time_s": None, "solver": solver, "final_state": None}
     vtu_at = set()
     if vtu_dir is not None and len(vtu_strains):

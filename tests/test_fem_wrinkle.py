@@ -251,6 +251,16 @@ def test_compression_wrinkles_the_surface_with_the_seeded_wave_count_past_onset(
     assert len(r["x_reference"]) == len(r["surface_y"][0]) and r["dofs"] > 0
 
 
+def test_a_seed_off_the_critical_wave_count_is_found_beyond_the_six_lowest_modes():
+    # eight onset wavelengths with six waves seeded: at the 6-wave crossing the 7- to 10-wave
+    # pairs are further past theirs and come first (the case of the paper's Sec. 5.1 cell, where
+    # 48 and 49 waves come before the 50 seeded); the seed is still the 6-wave mode
+    L = 337.0
+    r = compress_bilayer(**PAPER, L=L, n_waves=6, strains=[0.005], cells_per_wavelength=16)
+    assert r["seed_mode_wave_content"] >= 0.9
+    assert dominant_wave_count(r["x_reference"], r["surface_y"][0], L) == 6
+
+
 @pytest.mark.slow
 def test_paper_path_wrinkles_doubles_its_period_then_folds_into_self_contact(tmp_path):
     # the paper's cell (L = 337, 8 wrinkles) compressed towards 30 %: onset, period doubling near
