@@ -64,7 +64,7 @@ def section(quick, where):
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
         sweeps = {name: (key, reading, values, rec) for name, key, reading, values in SWEEPS
                   if (rec := load_record(name))}
-    full = "" if quick else (_paper_curves(sweeps, where) + _mesh_check() + _travel()
+    full = "" if quick else (_sec51(paper) + _paper_curves(sweeps, where) + _mesh_check() + _travel()
                              + _small_sweeps(where) + _snapshots(where))
     return _section(scenes, paper, sweeps, where, commands) + full + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', quick_overrides[s], s)}): {m}\n" for s, m in failures.items())
@@ -269,6 +269,48 @@ def _section(scenes, paper, sweeps, where, commands):
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
                  + f"\n![{key} sweep]({name}.png)\n")
     return text
+
+
+def sec51_reading(r):
+    """The paper's four statements on its Sec. 5.1 run (h = 2, eps = 0.5, strain 0.15), each as
+    (statement, what result ``r`` shows, holds: True / False)."""
+    retraction = [j for j in contact_jumps(r) if j["phase"] == "retraction"]
+    one_by_one = [j for j in retraction if j["n_contacts_before"] - j["n_contacts_after"] == 1]
+    approach = [-j["size"] for j in r["force_jumps"] if j["phase"] == "approach"]
+    flat_approach = [-j["size"] for j in r["flat"]["force_jumps"] if j["phase"] == "approach"]
+    # smooth: no jump of the flat curve but the contact's first snap and its pull-off
+    flat_inner = [j for j in r["flat"]["force_jumps"]
+                  if not (j["phase"] == "approach" and j["n_contacts_before"] == 0)
+                  and not (j["phase"] == "retraction" and j["n_contacts_after"] == 0)]
+    pull_in, flat_pull_in = max(approach, default=0.0), max(flat_approach, default=0.0)
+    width = max_contact_half_width(r)
+    sizes = ", ".join(f"{j['size']:+.2f}" for j in retraction[:12])
+    return [("individual wrinkles detach one by one; the force jumps",
+             f"{len(retraction)} detachment jumps on retraction, {len(one_by_one)} of them one "
+             f"wrinkle at a time (sizes {sizes}{', ...' if len(retraction) > 12 else ''})",
+             len(retraction) >= 2 and len(one_by_one) >= 0.5 * len(retraction)),
+            ("pull-in is largely suppressed",
+             f"largest tensile jump on approach {pull_in:.3g}, flat bilayer's {flat_pull_in:.3g}",
+             pull_in < 0.5 * flat_pull_in),
+            ("the flat surface's curve is smooth",
+             f"{len(flat_inner)} flat-curve jumps besides its first contact and its pull-off",
+             not flat_inner),
+            (f"max contact radius about {PAPER['pulloff_max_contact_radius']:g}",
+             f"max contact half-width {fmt(width)} (deepest indentation {max(r['curve']['depth']):.3g})",
+             width is not None and abs(width / PAPER["pulloff_max_contact_radius"] - 1) <= 0.25)]
+
+
+def _sec51(paper):
+    rec = next((rec for label, rec in paper.items() if "5.1" in label), None)
+    if rec is None:
+        return ""
+    rows = [(claim, shown, "agrees" if holds else "DISAGREES") for claim, shown, holds in sec51_reading(rec["result"])]
+    return ("\n### The paper's Sec. 5.1 run (FEM, `reports/data/pulloff-fem-sec51.json`)\n\n"
+            f"{run_command('pulloff', {k: rec['params'][k] for k in ('h', 'eps', 'strain')}, 'fem')}. "
+            "Pull-in suppressed: the largest approach jump under half the flat bilayer's; one by one: "
+            "at least two detachment jumps, at least half of them of one wrinkle; contact radius: "
+            "within 25 % of the paper's.\n\n"
+            + table(["paper (Sec. 5.1)", "this run", "reading"], rows))
 
 
 def _sweep_point(sweeps, name, **params):

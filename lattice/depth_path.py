@@ -4,7 +4,7 @@ block) and `lattice.pulloff.pull_off` (a periodic bilayer): the two differ only 
 
 A session offers: ``positions()``, ``set_positions(x)``, ``relax()`` -> (force evaluations,
 iterations, largest residual force, minimiser name), ``contact_force()`` (P, > 0 compressive),
-``depth(x)``, index arrays ``indenter`` and ``solid``, ``solid_difference(a, b)`` (the solid's
+``adhesion_energy()`` (the indenter-solid energy at the last evaluation), ``depth(x)``, index arrays ``indenter`` and ``solid``, ``solid_difference(a, b)`` (the solid's
 displacement from state b to state a; a periodic session unwraps x), and for the check of the
 dropped part of the arc ``indenter0`` (initial indenter positions), ``arc_top`` and ``rc``.
 
@@ -81,6 +81,7 @@ class PathStep:
     x: np.ndarray
     depth: float
     force: float
+    adhesion_energy: float
     phase: str
     jump: bool
     step: float
@@ -92,11 +93,12 @@ class PathStep:
 
 @dataclass
 class DepthPath:
-    """The path so far: per accepted step depth, force, phase, jump; the jumps (phase, depth and
-    force before/after, index of the state after the jump); counts per phase."""
+    """The path so far: per accepted step depth, force, adhesion energy, phase, jump; the jumps
+    (phase, depth and force before/after, index of the state after the jump); counts per phase."""
 
     depth: list = field(default_factory=list)
     force: list = field(default_factory=list)
+    adhesion_energy: list = field(default_factory=list)
     phase: list = field(default_factory=list)
     jump: list = field(default_factory=list)
     jumps: list = field(default_factory=list)
@@ -117,12 +119,17 @@ class DepthPathFailed(RuntimeError):
 
 
 def _detached(path):
-    """Pulled off: a jump on retraction, after which |P| is below 5 % of the most tensile force."""
+    """Pulled off: a jump on retraction, after which |P| is below 5 % of the most tensile force
+    and the adhesion energy below 5 % of its largest magnitude along the path. The energy test
+    is the FEM's (`fem.indent`): on a wrinkled surface the force of the wrinkles still attached
+    after one lets go can pass through zero on its way to tension."""
     idx = [i for i, p in enumerate(path.phase) if p == "retraction"]
     if not any(path.jump[i] for i in idx):
         return False
     most_tensile = min(path.force[i] for i in idx)
-    return abs(path.force[idx[-1]]) < 0.05 * abs(most_tensile)
+    largest_energy = max(abs(e) for e in path.adhesion_energy)
+    return (abs(path.force[idx[-1]]) < 0.05 * abs(most_tensile)
+            and abs(path.adhesion_energy[idx[-1]]) < 0.05 * largest_energy)
 
 
 class DumpSnapshots:
@@ -152,8 +159,9 @@ def follow_depth_path(session, steps: DepthSteps, *, max_depth, record: Callable
                       max_force=None, retract_to=None, extrapolate=True,
                       snapshot: Callable | None = None) -> DepthPath:
     """Relax the start, indent to ``max_depth`` (or until P comes back up to ``max_force``), then
-    retract until the indenter has pulled off (a jump on retraction after which |P| is below 5 %
-    of the most tensile force, or nothing left within the cutoff), or to depth ``retract_to``.
+    retract until the indenter has pulled off (a jump on retraction after which |P| and the
+    adhesion energy are below 5 % of their most tensile and largest values, or nothing left within
+    the cutoff), or to depth ``retract_to``.
 
     ``record(PathStep)`` is called for every accepted state (the start included).
     ``snapshot(label, x=None)``, if given, is called at the start, before (with the state before)
@@ -165,7 +173,7 @@ def follow_depth_path(session, steps: DepthSteps, *, max_depth, record: Callable
     path = DepthPath()
     lowest0 = float(session.indenter0[:, 1].min())
 
-    def accept(x, force, phase, jump, h, evals, iters, residual, used):
+    def accept(x, force, energy, phase, jump, h, evals, iters, residual, used):
         depth = session.depth(x)
         # the dropped part of the arc must stay out of range of the solid
         if float(x[session.solid, 1].max()) > lowest0 - depth + session.arc_top - session.rc:
@@ -173,15 +181,17 @@ def follow_depth_path(session, steps: DepthSteps, *, max_depth, record: Callable
                 f"the solid rose to within rc of the dropped part of the indenter arc at depth "
                 f"{depth:.4g}; increase max_depth (the kept reach grows with it)",
                 "arc truncated", path)
-        for name, value in (("depth", depth), ("force", force), ("phase", phase), ("jump", jump)):
+        for name, value in (("depth", depth), ("force", force), ("adhesion_energy", energy),
+                            ("phase", phase), ("jump", jump)):
             getattr(path, name).append(value)
-        record(PathStep(x, depth, force, phase, bool(jump), float(h), int(evals), int(iters), used,
-                        float(residual)))
+        record(PathStep(x, depth, force, energy, phase, bool(jump), float(h), int(evals), int(iters),
+                        used, float(residual)))
 
     evals, iters, residual, used = session.relax()
     path.evaluations["approach"] += evals
     x = session.positions()
-    accept(x, session.contact_force(), "approach", False, 0.0, evals, iters, residual, used)
+    accept(x, session.contact_force(), session.adhesion_energy(), "approach", False, 0.0, evals,
+           iters, residual, used)
     if snapshot is not None:
         snapshot("start")
     history = [x]                        # equilibria of the current branch, for the start guess
@@ -230,7 +240,8 @@ def follow_depth_path(session, steps: DepthSteps, *, max_depth, record: Callable
                                       str(exc), path) from None
             evals += 1  # the evaluation after scattering the start guess
             path.evaluations[phase] += evals
-            new_force = session.contact_force()
+            # read now: a snapshot evaluates another state before the step is accepted
+            new_force, new_energy = session.contact_force(), session.adhesion_energy()
             change = abs(new_force - force) / steps.max_force_change
             if steps.max_force_deviation is not None and len(branch) >= 2:
                 (d0, f0), (d1, f1) = branch[-2], branch[-1]
@@ -257,7 +268,7 @@ def follow_depth_path(session, steps: DepthSteps, *, max_depth, record: Callable
                 history, branch = [x], [(d_reached, new_force)]
             else:
                 history, branch = [history[-1], x], [branch[-1], (d_reached, new_force)]
-            accept(x, new_force, phase, jump, h_try, evals, iters, residual, used)
+            accept(x, new_force, new_energy, phase, jump, h_try, evals, iters, residual, used)
             if phase == "retraction" and (best is None or new_force < best[0]):
                 best = (new_force, x)
             if change < 0.5 or not steps.adaptive:

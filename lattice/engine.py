@@ -243,6 +243,14 @@ class LatticeSession(Closing):
         return np.array([self.lmp.extract_fix(fix_id, LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, k)
                          for k in (0, 1)])
 
+    def pair_energy(self) -> float:
+        """The pair styles' energy (LAMMPS's ``evdwl``) at the last force evaluation, without a
+        new one; LAMMPS refuses if that evaluation did not tally energy."""
+        try:
+            return float(self.lmp.get_thermo("evdwl"))
+        except Exception as exc:
+            raise LatticeError(f"LAMMPS could not report the pair energy: {exc}") from exc
+
     def write_dump(self, path):
         """Append a frame (id type x y fx fy sxx syy sxy) of the current state to a LAMMPS text
         dump at `path` (OVITO and ParaView read it); one force evaluation.

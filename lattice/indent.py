@@ -266,6 +266,10 @@ class IndentationSession(Closing):
     def arc_top(self):
         return self.model.arc_top
 
+    def adhesion_energy(self):
+        """The indenter-solid LJ energy at the last force evaluation (the only pair acting)."""
+        return self.session.pair_energy()
+
     def solid_difference(self, a, b):
         """The solid's displacement from state b to state a (the block is not periodic)."""
         return a[self.solid] - b[self.solid]
@@ -297,8 +301,9 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
            progress: Callable[[dict], None] | None = None, dump_path=None,
            keep_surfaces=True, workdir=None) -> dict:
     """Indent to ``max_depth`` (or until P comes back up to ``max_force``), then retract until the
-    indenter has pulled off (a jump on retraction after which |P| is below 5 % of the most
-    tensile force, or nothing left within the cutoff), or to depth ``retract_to`` if given; on a
+    indenter has pulled off (`lattice.depth_path.follow_depth_path`: a jump on retraction after
+    which |P| and the adhesion energy are below 5 % of their extremes, or nothing left within the
+    cutoff), or to depth ``retract_to`` if given; on a
     stiff (small) domain the surface may follow the indenter above its starting height.
 
     ``contact_half_width(x, gap, equilibrium_gap, x_axis)``, ``gap_function(points, center, R)
@@ -335,7 +340,7 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
     X_surface = m.lattice.positions[m.surface, 0]
     measure_a = (contact_half_width is not None and gap_function is not None
                  and equilibrium_gap is not None)
-    curve = {k: [] for k in ("depth", "force", "phase", "jump", "step", "force_evaluations",
+    curve = {k: [] for k in ("depth", "force", "adhesion_energy", "phase", "jump", "step", "force_evaluations",
                              "iterations", "minimizer", "max_residual", "contact_radius",
                              "indenter_center", "wall_time_s")}
     surfaces = []
@@ -348,7 +353,8 @@ def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *
         if measure_a:
             gap = np.asarray(gap_function(xs, center, ind.R)[0])
             a = float(contact_half_width(xs[:, 0], gap, equilibrium_gap, m.x_axis))
-        for key, value in (("depth", s.depth), ("force", s.force), ("phase", s.phase),
+        for key, value in (("depth", s.depth), ("force", s.force),
+                           ("adhesion_energy", s.adhesion_energy), ("phase", s.phase),
                            ("jump", s.jump), ("step", s.step),
                            ("force_evaluations", s.force_evaluations),
                            ("iterations", s.iterations), ("minimizer", s.minimizer),

@@ -280,6 +280,10 @@ class PulloffSession(Closing):
         """P: the y force the solid exerts on the indenter at the last evaluation (> 0 pushes up)."""
         return float(self.session.held_force(self.indenter_fix)[1])
 
+    def adhesion_energy(self):
+        """The indenter-solid LJ energy at the last force evaluation (the only pair acting)."""
+        return self.session.pair_energy()
+
     def solid_difference(self, a, b):
         """The solid's displacement from state b to state a: set_positions wraps x into the
         periodic cell, so an atom may have been wrapped in between (the block of lattice.indent
@@ -303,8 +307,8 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
              compression_tolerance=1e-6, neighbor_skin=1.0, min_style="cg", cache_dir=None,
              progress: Callable[[dict], None] | None = None, workdir=None, dump_path=None) -> dict:
     """Compress (or load the cached compressed state), indent to ``max_depth``, retract until the
-    indenter has pulled off (a retraction jump after which |P| < 5 % of the most tensile force,
-    or nothing left within rc). ``min_style``: the depth steps' minimiser, "newton" or "cg"
+    indenter has pulled off (`lattice.depth_path.follow_depth_path`: a retraction jump after
+    which |P| and the adhesion energy are below 5 % of their extremes, or nothing left within rc). ``min_style``: the depth steps' minimiser, "newton" or "cg"
     (`lattice.relax`).
 
     Returns a dict: ``curve`` (lists ``depth``, ``force`` (P > 0 compressive), ``phase``,
@@ -333,8 +337,8 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
                       max_depth=max_depth, steps=asdict(steps), force_tolerance=force_tolerance,
                       compression_tolerance=compression_tolerance, neighbor_skin=neighbor_skin,
                       min_style=min_style)
-    curve = {k: [] for k in ("depth", "force", "phase", "jump", "step", "force_evaluations",
-                             "indenter_center", "wall_time_s")}
+    curve = {k: [] for k in ("depth", "force", "adhesion_energy", "phase", "jump", "step",
+                             "force_evaluations", "indenter_center", "wall_time_s")}
     surfaces = []
 
     with PulloffSession(compressed, Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc,
@@ -364,7 +368,8 @@ def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=
                     "wall_time_s": time.perf_counter() - tic, "parameters": parameters}
 
         def record(step):
-            for key, value in (("depth", step.depth), ("force", step.force), ("phase", step.phase),
+            for key, value in (("depth", step.depth), ("force", step.force),
+                               ("adhesion_energy", step.adhesion_energy), ("phase", step.phase),
                                ("jump", step.jump), ("step", step.step),
                                ("force_evaluations", step.force_evaluations),
                                ("indenter_center", [float(c) for c in s.center(step.depth)]),

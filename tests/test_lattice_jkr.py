@@ -39,6 +39,19 @@ def test_the_indenter_force_is_the_sum_of_the_pair_forces(pressed):
     assert np.allclose(s.force(), expected, rtol=1e-10, atol=1e-12)
 
 
+def test_the_adhesion_energy_is_the_sum_of_the_shifted_pair_energies(pressed):
+    # the path's pull-off test reads it (lattice.depth_path): lj/cut with pair_modify shift
+    s = pressed
+    s.set_positions(s.positions())        # an evaluation at these positions
+    x = s.positions()
+    d = x[s.model.indenter][:, None, :] - x[s.solid][None, :, :]
+    r = np.hypot(d[..., 0], d[..., 1])
+    lj = lambda r: 4.0 * EPS * ((SIGMA / r) ** 12 - (SIGMA / r) ** 6)
+    expected = float(np.sum(np.where(r < RC, lj(np.minimum(r, RC)) - lj(RC), 0.0)))
+    assert abs(expected) > 1.0
+    assert s.adhesion_energy() == pytest.approx(expected, rel=1e-10)
+
+
 def test_newtons_third_law_the_solid_feels_minus_the_indenter_force(pressed):
     s = pressed
     s.session.define_group("solid", s.solid + 1)
@@ -158,8 +171,37 @@ class _HystereticContact:
         d = self.depth(self.x)
         return 10.0 * (d - 2.0) + 0.1 if self.x[0, 1] > 0.5 else -0.1 * d
 
+    def adhesion_energy(self):
+        return -10.0 if self.x[0, 1] > 0.5 else -0.05 * self.depth(self.x)
+
     def solid_difference(self, a, b):
         return a[self.solid] - b[self.solid]
+
+
+class _TwoWrinkles(_HystereticContact):
+    """The stand-in with two wrinkles (the solid atom's height 0, 1 or 2 is the number attached):
+    both snap on at d >= 1.5; on retraction one lets go below d = 1, the other below d = 0.3.
+    With one attached P = 20 (d - 1): just after the first release the force is near zero,
+    though a wrinkle still adheres (energy -5 of the -10 of two), and it turns more tensile
+    (-14 at d = 0.3) than with both (-9.9 at d = 1)."""
+
+    def relax(self):
+        d, n = self.depth(self.x), round(self.x[0, 1])
+        if n == 0:
+            n = 2 if d >= 1.5 else 0
+        elif n == 2 and d < 1.0:
+            n = 1
+        if n == 1 and d < 0.3:
+            n = 0
+        self.x[0, 1] = float(n)
+        return 1, 0, 0.0, "exact"
+
+    def contact_force(self):
+        d, n = self.depth(self.x), round(self.x[0, 1])
+        return {2: 10.0 * (d - 2.0) + 0.1, 1: 20.0 * (d - 1.0), 0: -0.1 * d}[n]
+
+    def adhesion_energy(self):
+        return {2: -10.0, 1: -5.0, 0: -0.05 * self.depth(self.x)}[round(self.x[0, 1])]
 
 
 def test_depth_path_marks_pull_in_and_pull_off_jumps_at_the_smallest_step():
@@ -180,3 +222,19 @@ def test_depth_path_marks_pull_in_and_pull_off_jumps_at_the_smallest_step():
     assert max(path.depth) == pytest.approx(3.0) and path.depth[-1] == pull_off["depth"]
     assert path.rejected["approach"] > 0 and path.rejected["retraction"] > 0
     assert min(path.force) == pytest.approx(10.0 * (0.5 - 2.0) + 0.1, abs=10 * steps.min)
+
+
+def test_depth_path_goes_on_while_a_wrinkle_still_adheres_after_the_force_passes_zero():
+    # the force-only test stopped right after the first release (|P| = 0.2 < 5 % of 9.9) and
+    # gave pull-off 9.9; the adhesion energy (still half its largest) keeps the path going
+    from lattice.depth_path import follow_depth_path
+
+    steps = DepthSteps(initial=0.25, min=0.01, max=0.5, max_force_change=2.0)
+    path = follow_depth_path(_TwoWrinkles(), steps, max_depth=3.0, record=lambda s: None)
+    releases = [j for j in path.jumps if j["phase"] == "retraction"]
+    assert len(releases) == 2
+    assert releases[0]["depth"] < 1.0 <= releases[0]["depth_before"]
+    assert releases[1]["depth"] < 0.3 <= releases[1]["depth_before"]
+    assert path.depth[-1] == releases[1]["depth"]
+    assert -min(path.force) == pytest.approx(14.0, abs=20 * steps.min)
+    assert abs(path.adhesion_energy[-1]) < 0.05 * 10.0

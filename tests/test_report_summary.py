@@ -45,3 +45,29 @@ def test_the_papers_design_curve_readings_are_checked_against_the_number():
     assert paper_pulloff_reading("eps", 0.5, 0.85).startswith("about 1 (crossover): DISAGREES")
     assert paper_pulloff_reading("eps", 0.75, 0.9) is None      # the paper reads nothing there
     assert paper_pulloff_reading("strain", 0.2) == "< 1 (plateau)"
+
+
+def _jump(phase, before, after, size):
+    return {"phase": phase, "n_contacts_before": before, "n_contacts_after": after, "size": size,
+            "detached": 0 if after < before else None, "attached": 0 if after > before else None}
+
+
+def test_the_papers_section_5_1_statements_are_read_off_a_result():
+    from fem_vs_lattice.report_pulloff import sec51_reading
+
+    wrinkled = [_jump("approach", 0, 1, -2.0), _jump("approach", 1, 3, -3.0),
+                _jump("retraction", 3, 2, 5.0), _jump("retraction", 2, 1, 6.0), _jump("retraction", 1, 0, 7.0)]
+    flat = [_jump("approach", 0, 1, -40.0), _jump("retraction", 1, 0, 30.0)]
+    r = {"force_jumps": wrinkled, "flat": {"force_jumps": flat},
+         "curve": {"depth": [0.0, 10.0, 3.0], "contacts": [[], [(-390.0, 410.0)], [(-100.0, 90.0)]]}}
+    one_by_one, pull_in, smooth, radius = sec51_reading(r)
+    assert one_by_one[2] and "3 detachment jumps" in one_by_one[1] and "3 of them" in one_by_one[1]
+    assert pull_in[2] and "3, flat bilayer's 40" in pull_in[1]
+    assert smooth[2] and radius[2] and "400" in radius[1]
+    # a flat curve with a jump between its first contact and its pull-off is not smooth; a
+    # contact 150 wide is not the paper's 400; a pull-in as large as the flat one is not suppressed
+    flat.insert(1, _jump("retraction", 1, 1, 4.0))
+    r["curve"]["contacts"][1] = [(-150.0, 150.0)]
+    wrinkled[1]["size"] = -40.0
+    _, pull_in, smooth, radius = sec51_reading(r)
+    assert not smooth[2] and not radius[2] and not pull_in[2]
