@@ -7,7 +7,7 @@ import os
 import numpy as np
 
 from .ladder import PULLOFF as SMALL  # the first, smaller cross-check, also the sweeps' and the ladder's scene
-from .report_summary import paper_pulloff_reading
+from .report_summary import paper_crossover_reading, paper_pulloff_reading
 from .registry import get_scene
 from .report_tools import PAPER, fmt, load_record, plt, rel, run_command, run_quick, save, table
 
@@ -265,10 +265,18 @@ def _section(scenes, paper, sweeps, where, commands):
                     "protocol is the first candidate (the study that tests it at 5 % strain, "
                     "`python -m fem_vs_lattice.benchmarks.pulloff_travel`, has not been run to the "
                     "end yet).\n" if pts else "")
+                 + _crossover(key, xs, ys)
                  + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
                  + f"\n![{key} sweep]({name}.png)\n")
     return text
+
+
+def _crossover(key, xs, ys):
+    if key != "eps" or len(xs) < 2:
+        return ""
+    shown, holds = paper_crossover_reading(xs, ys)
+    return f"\nCrossover: {shown}: {'-' if holds is None else 'agrees' if holds else 'DISAGREES'}.\n"
 
 
 def sec51_reading(r):
@@ -402,7 +410,8 @@ def _snapshots(where):
             e, ax, p = states[f"{solver}/{name}"], axes[i, j], data[f"{solver}_params"]
             sc = ax.scatter(e["x"], e["y"], c=e["sigma_yy"], s=5 if solver == "lattice" else 3,
                             cmap="RdBu_r", vmin=-lim, vmax=lim)
-            x = np.linspace(min(e["x"]), max(e["x"]), 300)
+            # the indenter's arc, where it exists over the shown part of the cell (R may be smaller)
+            x = np.linspace(max(min(e["x"]), -p["R"]), min(max(e["x"]), p["R"]), 300)
             ax.plot(x, e["indenter_center_y"] - np.sqrt(p["R"] ** 2 - x * x), "k-", lw=0.6)
             ax.set_title(f"{solver}, {name}: pull-off {e['pull_off_force']:.3f} at depth "
                          f"{e['pull_off_depth']:.3f}", fontsize=9)

@@ -30,6 +30,31 @@ PAPER_PULLOFF = {
 _RELATION_TEXT = {"above": "> 1", "below": "< 1", "about": "about 1"}
 #: how near 1 counts as "about 1" (the paper gives no number; this is our reading of its figure)
 ABOUT_ONE = 0.1
+#: the paper's "critical eps of about 0.5" (Sec. 5.3) between weakening and enhancing, read as: the
+#: crossover lies nearer 0.5 than its neighbours on the paper's eps grid, 0.25 and 0.75
+PAPER_CROSSOVER_EPS = (0.5, 0.375, 0.625)
+
+
+def crossover(xs, ys, level=1.0):
+    """The first x at which the piecewise-linear curve through the points (xs ascending) reaches
+    ``level`` from below or above; None if it stays on one side."""
+    for i, (x0, y0) in enumerate(zip(xs, ys)):
+        if y0 == level:
+            return x0
+        if i + 1 < len(xs) and (y0 - level) * (ys[i + 1] - level) < 0:
+            return x0 + (level - y0) * (xs[i + 1] - x0) / (ys[i + 1] - y0)
+    return None
+
+
+def paper_crossover_reading(xs, ys):
+    """The design curve over eps (xs ascending, ys normalized pull-off) against the paper's
+    critical eps: (what the curve shows, holds: True / False / None when it does not cross 1)."""
+    paper, low, high = PAPER_CROSSOVER_EPS
+    x = crossover(xs, ys)
+    if x is None:
+        return f"no crossover of 1 over eps {xs[0]:g} to {xs[-1]:g} (paper: about {paper:g})", None
+    return (f"normalized pull-off crosses 1 at eps = {x:.3f} (linear between points; paper: about "
+            f"{paper:g}, read as {low:g} to {high:g})", low <= x <= high)
 
 
 def paper_pulloff_reading(key, value, normalized=None):

@@ -47,6 +47,19 @@ def test_the_papers_design_curve_readings_are_checked_against_the_number():
     assert paper_pulloff_reading("strain", 0.2) == "< 1 (plateau)"
 
 
+def test_the_eps_crossover_is_interpolated_and_read_against_the_papers_critical_eps():
+    from fem_vs_lattice.report_summary import crossover, paper_crossover_reading
+
+    assert crossover([0.1, 0.25, 0.5], [0.5, 0.75, 1.25]) == 0.375
+    assert abs(crossover([0.1, 0.5], [1.2, 0.8]) - 0.3) < 1e-12   # from above, too
+    assert crossover([0.1, 0.5, 1.0], [0.5, 1.0, 1.4]) == 0.5     # a point on the level
+    assert crossover([0.1, 0.5], [0.5, 0.9]) is None
+    shown, holds = paper_crossover_reading([0.1, 0.25, 0.5], [0.529, 0.757, 1.116])
+    assert holds and "eps = 0.419" in shown
+    assert paper_crossover_reading([0.1, 0.25], [0.9, 1.1])[1] is False     # crosses at 0.175
+    assert paper_crossover_reading([0.1, 0.25], [0.5, 0.6])[1] is None
+
+
 def _jump(phase, before, after, size):
     return {"phase": phase, "n_contacts_before": before, "n_contacts_after": after, "size": size,
             "detached": 0 if after < before else None, "attached": 0 if after > before else None}
