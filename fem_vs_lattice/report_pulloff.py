@@ -262,9 +262,7 @@ def _section(scenes, paper, sweeps, where, commands):
                     "Sec. 5.1 scene (h = 2, strain 0.15), more than twice these runs'. If its Sec. "
                     "5.2-5.3 runs indented as deep, they pressed more wrinkles into contact than "
                     "these; where the paper's reading is not reproduced, that difference of "
-                    "protocol is the first candidate (the study that tests it at 5 % strain, "
-                    "`python -m fem_vs_lattice.benchmarks.pulloff_travel`, has not been run to the "
-                    "end yet).\n" if pts else "")
+                    f"protocol is the first candidate ({_travel_status()}).\n" if pts else "")
                  + _crossover(key, xs, ys)
                  + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
@@ -377,6 +375,20 @@ def _mesh_check():
             "(the 32-mesh points ran two at a time, some with their flat path from the cache).\n\n"
             + table(["strain", "eps", "pull-off", "flat", "normalized", "contact jumps 32 / 16",
                      "wall (s) 32 / 16"], rows))
+
+
+def _travel_status():
+    """One clause on the travel study: where it is, and what it found if it ran."""
+    data = load_record("pulloff-paper-travel")
+    if not data or not data["travels"]:
+        return ("the study that tests it at 5 % strain, `python -m fem_vs_lattice.benchmarks."
+                "pulloff_travel`, has not been run to the end yet")
+    deepest = max(data["travels"], key=lambda t: t["travel"])
+    reading = paper_pulloff_reading("strain", data["strain"], deepest["normalized_pull_off"])
+    return (f"tested at strain {data['strain']:g} in the travel study below: at travel "
+            f"{deepest['travel']:g}, max contact half-width {fmt(deepest['max_contact_half_width'])}, "
+            f"the paper's reading {reading}" if reading else
+            f"tested at strain {data['strain']:g} in the travel study below")
 
 
 def _travel():
