@@ -218,11 +218,16 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
     return _summarise(p, runs["wrinkled"], runs["flat"]), size
 
 
+#: progress fields printed per accepted step: where the path is, and what each step cost (a long
+#: run at the smallest depth step is told apart from one stuck in a snap)
+_SHOWN = ("stage", "phase", "message", "strain", "depth", "force", "jump", "step",
+          "newton_iterations", "force_evaluations", "wall_time_s")
+
+
 def _printer(tag):
     def show(info):
         shown = " ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
-                         for k, v in info.items() if k in ("stage", "phase", "message", "strain",
-                                                            "depth", "force", "jump"))
+                         for k, v in info.items() if k in _SHOWN)
         print(f"{tag}: {shown}", flush=True)
     return show
 
