@@ -64,7 +64,7 @@ def section(quick, where):
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
         sweeps = {name: (key, reading, values, rec) for name, key, reading, values in SWEEPS
                   if (rec := load_record(name))}
-    full = "" if quick else (_sec51(paper) + _paper_curves(sweeps, where) + _mesh_check() + _travel()
+    full = "" if quick else (_sec51(paper) + _paper_curves(sweeps, where) + _mesh_check() + _travel(sweeps)
                              + _small_sweeps(where) + _snapshots(where))
     return _section(scenes, paper, sweeps, where, commands) + full + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', quick_overrides[s], s)}): {m}\n" for s, m in failures.items())
@@ -383,28 +383,48 @@ def _travel_status():
     if not data or not data["travels"]:
         return ("the study that tests it at 5 % strain, `python -m fem_vs_lattice.benchmarks."
                 "pulloff_travel`, has not been run to the end yet")
-    deepest = max(data["travels"], key=lambda t: t["travel"])
-    reading = paper_pulloff_reading("strain", data["strain"], deepest["normalized_pull_off"])
-    return (f"tested at strain {data['strain']:g} in the travel study below: at travel "
-            f"{deepest['travel']:g}, max contact half-width {fmt(deepest['max_contact_half_width'])}, "
-            f"the paper's reading {reading}" if reading else
-            f"tested at strain {data['strain']:g} in the travel study below")
+    deepest = max(t["travel"] for t in data["travels"])
+    found = [f"strain {t['strain']:g}: {paper_pulloff_reading('strain', t['strain'], t['normalized_pull_off']) or fmt(t['normalized_pull_off'])}"
+             for t in data["travels"] if t["travel"] == deepest]
+    return (f"tested in the travel study below: at travel {deepest:g} the paper's readings are, "
+            + "; ".join(found))
 
 
-def _travel():
+def _travel(sweeps):
     data = load_record("pulloff-paper-travel")
     if not data:
         return ""
-    rows = [(t["travel"], f"{t['pull_off_force']:.4f}", f"{t['flat_pull_off_force']:.4f}",
-             f"{t['normalized_pull_off']:.4f}", t["max_contacts"], fmt(t["max_contact_half_width"]),
-             fmt(t["flat_max_contact_half_width"]), f"{t['max_compressive_force']:.1f}", t["contact_jumps"],
+    rows = [(t["strain"], t["travel"], f"{t['pull_off_force']:.4f}", f"{t['flat_pull_off_force']:.4f}",
+             f"{t['normalized_pull_off']:.4f}",
+             paper_pulloff_reading("strain", t["strain"], t["normalized_pull_off"]) or "-",
+             t["max_contacts"], fmt(t["max_contact_half_width"]), fmt(t["flat_max_contact_half_width"]),
+             f"{t['max_compressive_force']:.1f}", t["contact_jumps"],
+             f"{t['newton_iterations']['wrinkled']} / {t['newton_iterations']['flat']}",
              f"{t['wall_time_s']:.0f}") for t in data["travels"]]
-    return ("\n### Travel study at 5 % strain (`reports/data/pulloff-paper-travel.json`)\n\n"
-            f"Does the paper-size pull-off depend on how deep the cylinder went? Scene defaults at "
-            f"strain {data['strain']:g}, depth steps {data['depth_steps']} for every path "
-            f"(`{data['command']}`).\n\n"
-            + table(["travel", "pull-off", "flat", "normalized", "max contacts", "max contact half-width",
-                     "flat's", "deepest compressive force", "contact jumps", "wall (s)"], rows))
+    flats = [t["flat_pull_off_force"] for t in data["travels"]]
+    spread = (max(flats) - min(flats)) / max(flats)
+    text = (f"\nFlat pull-off over every case: {min(flats):.4f} to {max(flats):.4f} ("
+            + ("within 0.1 %: it does not depend on how deep the cylinder went" if spread < 1e-3 else
+               f"a spread of {spread:.1%} with the travel")
+            + "); the wrinkled one, normalized, by strain and travel: "
+            + "; ".join(f"strain {e:g}: " + ", ".join(f"{t['normalized_pull_off']:.3f} at travel {t['travel']:g}"
+                                                      for t in data["travels"] if t["strain"] == e)
+                        for e in sorted({t["strain"] for t in data["travels"]})) + ".")
+    for t in data["travels"]:      # the coarser steps against the design curve's default ones
+        point = _sweep_point(sweeps, "pulloff-strain-sweep-fem", strain=t["strain"], max_depth=t["travel"])
+        if point:
+            v = point["result"]["normalized_pull_off"]
+            text += (f" Steps: at strain {t['strain']:g}, travel {t['travel']:g} these steps give "
+                     f"{t['normalized_pull_off']:.4f}, the design curve's default steps {v:.4f} "
+                     f"({rel(t['normalized_pull_off'], v)}).")
+    return ("\n### Travel study: how deep the cylinder went (`reports/data/pulloff-paper-travel.json`)\n\n"
+            "Does the paper-size pull-off depend on the travel? Scene defaults at each strain and travel, "
+            f"depth steps {data['depth_steps']} for every path (`{data['command']}`"
+            + (f"; {data['assembled']}" if data.get("assembled") else "") + "). Wall times with other "
+            "jobs sharing the two cores.\n\n"
+            + table(["strain", "travel", "pull-off", "flat", "normalized", "paper's reading", "max contacts",
+                     "max contact half-width", "flat's", "deepest compressive force", "contact jumps",
+                     "Newton iterations wrinkled / flat", "wall (s)"], rows) + text + "\n")
 
 
 def _snapshots(where):

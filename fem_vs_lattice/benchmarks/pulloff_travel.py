@@ -4,17 +4,18 @@ The paper reads its Fig. 5c as enhanced adhesion at 5 % strain (normalized pull-
 scene's default travel (12 from 6 above the crest, contact half-width about 160) gives 0.68 there.
 The paper reports a maximum contact radius around 400 in its Sec. 5.1 scene, so it may have
 pressed deeper and put more wrinkles in contact. This runs the scene `pulloff` at its defaults
-(h = 4, eps = 0.1, R = 2000, L = 2022, H = 1000) at `STRAIN` for each travel in `TRAVELS`, every
+(h = 4, eps = 0.1, R = 2000, L = 2022, H = 1000) for each (strain, travel) of `CASES`, every
 path with the same coarser depth steps `STEPS` (the default's force step, 0.2 (G gamma^2 R)^(1/3)
 = 1.53 here, would take about 200 steps per path into a 20-deep indentation); jumps are still
-marked at that force (`jump_force`).
+marked at that force (`jump_force`). The travel-12 case at 5 % checks those steps against the
+design curve's point (default steps, same travel).
 
     python -m fem_vs_lattice.benchmarks.pulloff_travel
 
-writes reports/data/pulloff-paper-travel.json: per travel the pull-off, flat pull-off,
-normalized pull-off, contacts, the largest contact half-width, the deepest compressive force,
-Newton iterations and wall time. The two paths of a travel are cached (scene_pulloff's path
-cache), so an interrupted run resumes.
+writes reports/data/pulloff-paper-travel.json: per case the strain, travel, pull-off, flat
+pull-off, normalized pull-off, contacts, the largest contact half-width, the deepest compressive
+force, Newton iterations and wall time. Every path is cached (scene_pulloff's path cache; the
+flat path of a travel is shared by its strains), so an interrupted run resumes.
 """
 from __future__ import annotations
 
@@ -29,8 +30,9 @@ from ..scene_pulloff import run_fem
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 OUT = os.path.join(ROOT, "reports", "data", "pulloff-paper-travel.json")
 COMMAND = "python -m fem_vs_lattice.benchmarks.pulloff_travel"
-STRAIN = 0.05
-TRAVELS = (12.0, 26.0)
+#: (strain, travel): the paper's enhanced point (5 %) at the scene's travel and twice as deep,
+#: and its weakened point (10 %) twice as deep
+CASES = ((0.05, 12.0), (0.05, 26.0), (0.1, 26.0))
 #: fields of fem.indent.DepthSteps: force steps 5 (the pull-off forces here are 14-21), energy
 #: steps 4 (12 gamma: about six units of new contact per edge), jumps marked at the default's 1.53
 STEPS = {"max_force_change": 5.0, "max_energy_change": 4.0, "jump_force": 1.53}
@@ -39,12 +41,12 @@ STEPS = {"max_force_change": 5.0, "max_energy_change": 4.0, "jump_force": 1.53}
 def main():
     scene = get_scene("pulloff")
     rows = []
-    for travel in TRAVELS:
-        p = scene.resolve("fem", {"strain": STRAIN, "max_depth": travel})
+    for strain, travel in CASES:
+        p = scene.resolve("fem", {"strain": strain, "max_depth": travel})
         tic = time.perf_counter()
         result, size = run_fem(p, depth_steps=STEPS)
         approach = [f for f, ph in zip(result["curve"]["force"], result["curve"]["phase"]) if ph == "approach"]
-        rows.append({"travel": travel, "params": p,
+        rows.append({"strain": strain, "travel": travel, "params": p,
                      "pull_off_force": result["pull_off_force"],
                      "flat_pull_off_force": result["flat_pull_off_force"],
                      "normalized_pull_off": result["normalized_pull_off"],
@@ -57,10 +59,10 @@ def main():
                      "dofs": size["dofs"],
                      "paths_from_cache": {k: size[k]["path_from_cache"] for k in ("wrinkled", "flat")},
                      "wall_time_s": time.perf_counter() - tic})
-        print(f"travel {travel:g}: normalized {result['normalized_pull_off']:.4f} "
+        print(f"strain {strain:g}, travel {travel:g}: normalized {result['normalized_pull_off']:.4f} "
               f"(pull-off {result['pull_off_force']:.4f}, flat {result['flat_pull_off_force']:.4f})",
               flush=True)
-        write_json(OUT, {"command": COMMAND, "strain": STRAIN, "depth_steps": STEPS, "travels": rows})
+        write_json(OUT, {"command": COMMAND, "depth_steps": STEPS, "travels": rows})
 
 
 if __name__ == "__main__":
