@@ -73,3 +73,17 @@ def contact_segments(x, gap, edge_gap) -> list:
         return float(x[i] + s * (x[j] - x[i]))
 
     return [[crossing(a, a - 1), crossing(b, b + 1)] for a, b in zip(starts, ends)]
+
+
+# readings of a pull-off result (its force jumps and contact segments), for the report and studies
+def contact_jumps(r):
+    """Jumps where a wrinkle came into or out of contact (the others: the lattice's contact edge
+    snapping by a site, steep stretches the smallest step did not resolve)."""
+    return [j for j in r["force_jumps"] if j["detached"] is not None or j["attached"] is not None]
+
+
+def max_contact_half_width(r):
+    """Half the largest extent (outer edge to outer edge) of the contact segments along the path
+    of result ``r``, or None if nothing touched."""
+    spans = [max(b for _, b in segs) - min(a for a, _ in segs) for segs in r["curve"]["contacts"] if segs]
+    return 0.5 * max(spans) if spans else None

@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 
+from .contact import contact_jumps, max_contact_half_width
 from .ladder import PULLOFF as SMALL  # the first, smaller cross-check, also the sweeps' and the ladder's scene
 from .report_summary import paper_crossover_reading, paper_pulloff_reading
 from .registry import get_scene
@@ -140,19 +141,6 @@ def _size(rec):
         return f"{s['atoms']} atoms, {evals} force evaluations"
     iters = sum(s[k]["newton_iterations"] for k in ("wrinkled", "flat") if k in s)
     return f"{s['dofs']} dofs, {iters} Newton iterations"
-
-
-def contact_jumps(r):
-    """Jumps where a wrinkle came into or out of contact (the others: the lattice's contact edge
-    snapping by a site, steep stretches the smallest step did not resolve)."""
-    return [j for j in r["force_jumps"] if j["detached"] is not None or j["attached"] is not None]
-
-
-def max_contact_half_width(r):
-    """Half the largest extent (outer edge to outer edge) of the contact segments along the path
-    of result ``r``, or None if nothing touched."""
-    spans = [max(b for _, b in segs) - min(a for a, _ in segs) for segs in r["curve"]["contacts"] if segs]
-    return 0.5 * max(spans) if spans else None
 
 
 def _matched_jumps(label, lat, fem):

@@ -23,7 +23,7 @@ import os
 import time
 
 from ..registry import get_scene
-from ..report_pulloff import contact_jumps, max_contact_half_width
+from ..contact import contact_jumps, max_contact_half_width
 from ..results import write_json
 from ..scene_pulloff import run_fem
 
