@@ -56,7 +56,7 @@ def section(quick, where):
             except Exception as exc:   # a solver that stops is reported with its message
                 failures[s] = f"{type(exc).__name__}: {exc}"
         commands = [run_command("pulloff", o, s) for s, o in quick_overrides.items()]
-        paper, sweeps = {}, {}
+        paper, sweeps, travel = {}, {}, None
     else:
         scenes = {label: {s: rec[s] for s in ("lattice", "fem") if s in rec}
                   for label, name, _, _ in CROSSCHECKS if (rec := load_record(name))}
@@ -65,9 +65,10 @@ def section(quick, where):
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
         sweeps = {name: (key, reading, values, rec) for name, key, reading, values in SWEEPS
                   if (rec := load_record(name))}
-    full = "" if quick else (_sec51(paper) + _paper_curves(sweeps, where) + _mesh_check() + _travel(sweeps)
-                             + _small_sweeps(where) + _snapshots(where))
-    return _section(scenes, paper, sweeps, where, commands) + full + "".join(
+        travel = load_record("pulloff-paper-travel")
+    full = "" if quick else (_sec51(paper) + _paper_curves(sweeps, where) + _mesh_check()
+                             + _travel(travel, sweeps) + _small_sweeps(where) + _snapshots(where))
+    return _section(scenes, paper, sweeps, travel, where, commands) + full + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', quick_overrides[s], s)}): {m}\n" for s, m in failures.items())
 
 
@@ -179,8 +180,9 @@ HEADER = ["run", "L x H, film", "R", "eps", "strain", "pull-off", "flat pull-off
           "max contacts", "contact jumps", "size", "wall (s)"]
 
 
-def _section(scenes, paper, sweeps, where, commands):
-    """``scenes``: {scene label: {solver: run record}} of the scenes both solvers ran."""
+def _section(scenes, paper, sweeps, travel, where, commands):
+    """``scenes``: {scene label: {solver: run record}} of the scenes both solvers ran; ``travel``:
+    the travel study's data file, or None."""
     text = "## Adhesion of a wrinkled surface (pull-off)\n\n"
     records = {f"{s} ({label})": rec for label, by_solver in scenes.items() for s, rec in by_solver.items()}
     if not (records or paper or sweeps):
@@ -250,7 +252,7 @@ def _section(scenes, paper, sweeps, where, commands):
                     "Sec. 5.1 scene (h = 2, strain 0.15), more than twice these runs'. If its Sec. "
                     "5.2-5.3 runs indented as deep, they pressed more wrinkles into contact than "
                     "these; where the paper's reading is not reproduced, that difference of "
-                    f"protocol is the first candidate ({_travel_status()}).\n" if pts else "")
+                    f"protocol is the first candidate ({_travel_status(travel)}).\n" if pts else "")
                  + _crossover(key, xs, ys)
                  + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
@@ -365,9 +367,9 @@ def _mesh_check():
                      "wall (s) 32 / 16"], rows))
 
 
-def _travel_status():
-    """One clause on the travel study: where it is, and what it found if it ran."""
-    data = load_record("pulloff-paper-travel")
+def _travel_status(data):
+    """One clause on the travel study (its data file ``data``, or None): where it is, and what it
+    found if it ran."""
     if not data or not data["travels"]:
         return ("the study that tests it at 5 % strain, `python -m fem_vs_lattice.benchmarks."
                 "pulloff_travel`, has not been run to the end yet")
@@ -378,8 +380,7 @@ def _travel_status():
             + "; ".join(found))
 
 
-def _travel(sweeps):
-    data = load_record("pulloff-paper-travel")
+def _travel(data, sweeps):
     if not data:
         return ""
     rows = [(t["strain"], t["travel"], f"{t['pull_off_force']:.4f}", f"{t['flat_pull_off_force']:.4f}",

@@ -86,7 +86,7 @@ def test_the_papers_section_5_1_statements_are_read_off_a_result():
     assert not smooth[2] and not radius[2] and not pull_in[2]
 
 
-def test_the_travel_study_is_read_per_strain_at_its_deepest_travel(monkeypatch):
+def test_the_travel_study_is_read_per_strain_at_its_deepest_travel():
     from fem_vs_lattice import report_pulloff
 
     def case(strain, travel, normalized, flat):
@@ -97,11 +97,10 @@ def test_the_travel_study_is_read_per_strain_at_its_deepest_travel(monkeypatch):
                 "newton_iterations": {"wrinkled": 1, "flat": 1}, "wall_time_s": 1.0}
     data = {"command": "c", "depth_steps": {}, "travels": [case(0.05, 12, 0.7, 20.0), case(0.05, 26, 1.5, 20.0),
                                                           case(0.1, 26, 0.8, 20.01)]}
-    monkeypatch.setattr(report_pulloff, "load_record", lambda name: data)
-    status = report_pulloff._travel_status()
+    status = report_pulloff._travel_status(data)
     assert "at travel 26" in status and "strain 0.05: > 1 (enhanced): agrees (1.500)" in status
     assert "strain 0.1: < 1 (weakened): agrees (0.800)" in status and "0.700" not in status
-    text = report_pulloff._travel({})
+    text = report_pulloff._travel(data, {})
     assert "within 0.1 %" in text and "strain 0.05: 0.700 at travel 12, 1.500 at travel 26" in text
     data["travels"][2]["flat_pull_off_force"] = 21.0      # a flat pull-off that moved with the travel
-    assert "a spread of 4.8% with the travel" in report_pulloff._travel({})
+    assert "a spread of 4.8% with the travel" in report_pulloff._travel(data, {})
