@@ -49,6 +49,9 @@ JKR = dict(G=2.0, lam=40.0, R=50.0, eps=0.5, sigma=1.5, rc=6.0, L=100, H=50, ini
            max_depth=4.5)
 #: the small pull-off cross-check scene (one wrinkle of the paper's h = 2 bilayer in contact)
 PULLOFF = dict(h=2, L=84, H=20, R=30.0, eps=0.5, strain=0.08, max_depth=4.5)
+#: the FEM's own setting of the pull-off cross-check scenes: 32 intervals per wavelength, finer
+#: than the scene's default (16, set for the paper's R = 2000) for their smaller cylinders
+CROSSCHECK_FEM = {"cells_per_wavelength": 32}
 FIXED = {"wrinkle": WRINKLE, "jkr": JKR, "pulloff": PULLOFF}
 
 # Rungs: (solver, route, knobs). route "scene": knobs are scene overrides (cached_run);
@@ -123,7 +126,7 @@ PULLOFF_RUNGS = (
     ("fem", "library", dict(cells_per_wavelength=12, film_layers=2, growth=1.5)),
     ("fem", "library", dict(cells_per_wavelength=16, film_layers=2, growth=1.4)),
     ("fem", "scene", dict()),                                     # the scene's default, 16
-    ("fem", "scene", dict(cells_per_wavelength=32)),              # the cross-check scenes' mesh
+    ("fem", "scene", dict(CROSSCHECK_FEM)),                       # the cross-check scenes' mesh
     ("fem", "library", dict(film_layers=3, max_aspect=1.4, growth=1.2)),
     ("fem", "library", dict(film_layers=4, max_aspect=1.4, growth=1.15, reference=True)),
     ("lattice", "scene", dict(ftol=1e-3)),

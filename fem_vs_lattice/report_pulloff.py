@@ -7,7 +7,7 @@ import os
 import numpy as np
 
 from .contact import contact_jumps, max_contact_half_width
-from .ladder import PULLOFF as SMALL  # the first, smaller cross-check, also the sweeps' and the ladder's scene
+from .ladder import CROSSCHECK_FEM, PULLOFF as SMALL  # the first, smaller cross-check, also the sweeps' and the ladder's scene
 from .report_summary import paper_crossover_reading, paper_pulloff_reading
 from .registry import get_scene
 from .report_tools import PAPER, fmt, load_record, plt, rel, run_command, run_quick, save, table
@@ -25,9 +25,6 @@ CROSSCHECK = {"h": 2, "L": 337, "H": 30, "R": 1000, "eps": 0.5, "strain": 0.1, "
 #: the lattice's own depth-step settings of that run (coarser than its defaults, which spent
 #: their time at the smallest step through each crest's snap)
 CROSSCHECK_LATTICE = {"force_deviation": 0.4, "force_change": 4.0, "min_step": 0.02}
-#: the FEM's own setting of the cross-check scenes: 32 intervals per wavelength, finer than the
-#: scene's default (16, set for the paper's R = 2000) for their smaller cylinders
-CROSSCHECK_FEM = {"cells_per_wavelength": 32}
 #: the cross-check scenes, each {"fem": <run json>, "lattice": <run json>}: (label, data file,
 #: parameters, {solver: its own settings})
 CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK,

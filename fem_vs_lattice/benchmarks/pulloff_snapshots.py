@@ -28,8 +28,8 @@ from lattice.engine import NKTV2P_METAL
 from lattice.builders import Material, bilayer
 
 from .. import artefacts
+from ..ladder import CROSSCHECK_FEM
 from ..registry import get_scene
-from ..report_pulloff import CROSSCHECK_FEM
 from ..results import read_json, write_json
 from .jkr_snapshots import read_dump_frame, vtu_sigma_yy
 
