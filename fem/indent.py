@@ -37,6 +37,7 @@ surface (current x and gap of the surface nodes) at every step, and evaluates
 """
 from __future__ import annotations
 
+import json
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -48,6 +49,7 @@ import numpy as np
 from .adhesion_term import CylinderAdhesion
 from .constraints import Constraints
 from .export import write_vtu
+from .files import read_pickle, write_pickle
 from .material import NeoHookean
 from .mesh import graded_rectangle
 from .newton import NewtonOptions, NewtonSolver, SolverFailed, State, StepRecord
@@ -92,7 +94,14 @@ class DepthSteps:
     [1/2, ``grow``] times the last step and [``min``, ``max``]. Defaults:
     ``max_force_change = 0.2 F0`` with the force scale ``F0 = (G gamma^2 R)^(1/3)`` of an
     adhesive cylinder (7 % of the JKR pull-off force), ``max_energy_change = 4 gamma`` (about
-    two length units of adhered surface per contact edge).
+    two length units of adhered surface per contact edge) per contact segment: with a contact
+    edge gap given, the limit of a step is multiplied by the number of contact segments (runs
+    of surface points with a gap below it) at both of its ends, the smaller count. Without that,
+    a surface touching in n places would step n times shorter than one contact needs (paper's
+    Sec. 5.1 cell, about 20 wrinkles in contact: depth steps of 0.02 to 0.08 on retraction). In
+    exchange, a step across which the number of contact segments changes is rejected down to
+    ``min``: one wrinkle snapping in or letting go among twenty changes the energy and force too
+    little to be caught by the scaled limits, and must still be located and marked.
 
     ``jump_force`` (default ``max_force_change``): a step of size ``min`` (or a snap) whose force
     departs from the branch's linear trend by more than this is marked as a jump.
@@ -238,6 +247,7 @@ class _Step:
     min_J: float
     unstable_directions: int | None
     contact_radius: float | None
+    contact_segments: int
     surface: dict = field(repr=False)
 
 
@@ -389,13 +399,20 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
                        retract_to=None, steps: DepthSteps | None = None, snap: SnapThrough | None = None,
                        contact_half_width: Callable | None = None, contact_edge_gap=None,
                        progress: Callable[[dict], None] | None = None, vtu_dir=None, keep_surfaces=True,
-                       parameters=None, tic=None):
+                       parameters=None, tic=None, checkpoint=None, checkpoint_every=300.0):
     """The indentation path of any :class:`IndentationProblem` (the homogeneous block of
     :func:`indent`, the wrinkled bilayer of :mod:`fem.pulloff`) from the equilibrium ``start``
     (load parameter = depth): approach to ``max_depth`` / ``max_force``, then retraction past
     pull-off (or to ``retract_to``), with the adaptive depth steps, snaps and jump marking of the
     module docstring. ``parameters`` (dict) is returned with the resolved step settings added;
     ``tic`` is the wall-clock start to count from (default: now).
+
+    ``checkpoint`` (a file name): the path so far is saved there (pickle, written atomically)
+    every ``checkpoint_every`` seconds of wall time and at the end of the approach, and removed
+    when the path is complete; if the file exists at the start, the path resumes from it. The
+    caller keys the name by everything that decides the path; a file whose step settings,
+    unknowns or start state differ from this call's is refused (ValueError). ``wall_time_s``
+    and ``timings`` of a resumed path add up its runs; ``resumed`` lists where each run resumed.
 
     Returns a dict: ``curve`` (lists per accepted step: ``depth``, ``force``,
     ``adhesion_energy``, ``min_gap``, ``contact_radius`` (None without a definition), ``phase``
@@ -408,7 +425,7 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
     ``max_force``, ``max_contact_radius``, ``refined_zone_exceeded``, ``x_axis``, ``min_J``,
     ``unstable_steps``, ``mesh`` (n_elements, n_unknowns, contact_zone, min_surface_facet),
     ``accepted_steps``, ``rejected_steps``, ``newton_iterations_total``, ``timings``,
-    ``snapshots``, ``wall_time_s``, ``complete``, ``message``, ``parameters``.
+    ``snapshots``, ``wall_time_s``, ``complete``, ``message``, ``parameters``, ``resumed``.
     Raises :class:`IndentationFailed` (with the partial result) if a depth cannot be reached.
     """
     tic = time.perf_counter() if tic is None else tic
@@ -436,10 +453,12 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
         a = None
         if contact_half_width is not None:
             a = float(contact_half_width(surf["x"][:, 0], surf["gap"], contact_edge_gap, problem.x_axis))
+        segments = _count_runs(surf["gap"] < contact_edge_gap) if contact_edge_gap is not None else 1
         return _Step(depth=float(state.t), force=k * float(term.indenter_force(state.u, state.t)[1]),
                      adhesion_energy=k * term.energy(state.u, state.t), min_gap=float(surf["gap"].min()),
                      phase=phase, jump=False, snap=snapped, newton_iterations=int(iterations),
                      min_J=float(min_J), unstable_directions=unstable, contact_radius=a,
+                     contact_segments=segments,
                      surface={"X": surf["X"], "x": surf["x"][:, 0], "y": surf["x"][:, 1], "gap": surf["gap"]})
 
     parameters = {**(parameters or {}), "max_depth": max_depth, "max_force": max_force,
@@ -449,15 +468,39 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
     snapshot("start", state)
     jumps, rejected = [], [0]
     best_pull_off = None          # (force, state): most tensile on retraction
-
-    def result(complete, message=""):
-        return _result(history, jumps, problem, solver, tic, rejected[0], snapshots, complete,
-                       message, keep_surfaces, parameters)
-
     h = steps.initial
     previous = None               # the state before `state` on the same branch (secant predictor)
     refined = False               # the pull-off force minimum has been refined
-    for phase, direction in (("approach", 1.0), ("retraction", -1.0)):
+    first_phase, resumed = 0, []
+    saved = _read_checkpoint(checkpoint, parameters, solver, start)
+    if saved is not None:
+        history, jumps, rejected = saved["history"], saved["jumps"], [saved["rejected"]]
+        best_pull_off, h, previous, state = saved["best_pull_off"], saved["h"], saved["previous"], saved["state"]
+        refined, first_phase = saved["refined"], saved["phase_index"]
+        snapshots[:] = saved["snapshots"]
+        resumed = saved["resumed"] + [dict(phase=history[-1].phase, depth=history[-1].depth,
+                                           wall_time_s=saved["wall_time_s"])]
+        tic -= saved["wall_time_s"]
+        for name, seconds in saved["timings"].items():
+            solver.timings[name] += seconds
+    last_save = [time.perf_counter()]
+
+    def save(phase_index):
+        write_pickle(checkpoint, dict(
+            parameters=parameters, n_unknowns=solver.n_unknowns, start_u=start.u, phase_index=phase_index,
+            history=history, jumps=jumps, rejected=rejected[0], best_pull_off=best_pull_off, h=h,
+            previous=previous, state=state, refined=refined, snapshots=snapshots, resumed=resumed,
+            wall_time_s=time.perf_counter() - tic, timings=dict(solver.timings)))
+        last_save[0] = time.perf_counter()
+
+    def result(complete, message=""):
+        out = _result(history, jumps, problem, solver, tic, rejected[0], snapshots, complete,
+                      message, keep_surfaces, parameters)
+        return dict(out, resumed=resumed)
+
+    for phase_index, (phase, direction) in enumerate((("approach", 1.0), ("retraction", -1.0))):
+        if phase_index < first_phase:
+            continue
         while True:
             last = history[-1]
             if phase == "approach":
@@ -495,12 +538,16 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
                         f"regular step failed ({exc}) and so did the snap to another branch ({exc2})",
                         result(False, str(exc2))) from None
             step = measure(new_state, phase, iters, min_J, unstable, snapped)
+            segments = max(1, min(step.contact_segments, last.contact_segments))
             change = max(abs(step.force - last.force) / dP_max,
-                         abs(step.adhesion_energy - last.adhesion_energy) / dE_max,
+                         abs(step.adhesion_energy - last.adhesion_energy) / (dE_max * segments),
                          abs(step.min_gap - last.min_gap) / steps.max_gap_change)
-            if steps.adaptive and change > 1.0 and not at_min:
+            # a contact segment that appears or goes (a wrinkle snaps in or lets go) is located to
+            # the smallest step, however small the change it makes among many others
+            regrouped = step.contact_segments != last.contact_segments
+            if steps.adaptive and (change > 1.0 or regrouped) and not at_min:
                 rejected[0] += 1
-                h = max(h_try * max(0.125, min(0.5, 0.7 / change)), steps.min)
+                h = max(h_try * max(0.125, min(0.5, 0.7 / max(change, 1.0))), steps.min)
                 continue
             # a jump: the force leaves the branch's trend (linear extrapolation from the last two
             # steps on it; the plain change after a jump) at the smallest step, or a snap
@@ -540,12 +587,45 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
                 # the change grows about linearly with the step: aim at 70 % of the tolerance
                 h = float(np.clip(h_try * 0.7 / max(change, 1e-6), 0.5 * h_try, steps.grow * h_try))
                 h = min(max(h, steps.min), steps.max)
+            if checkpoint is not None and time.perf_counter() - last_save[0] >= checkpoint_every:
+                save(phase_index)
         if phase == "approach":
             snapshot("deepest", state)
             h = steps.initial
+            if checkpoint is not None:
+                save(phase_index + 1)
     if best_pull_off is not None:
         snapshot("pull-off", best_pull_off[1])
-    return result(True)
+    out = result(True)
+    if checkpoint is not None and Path(checkpoint).exists():
+        Path(checkpoint).unlink()
+    return out
+
+
+def _count_runs(mask):
+    """Number of maximal runs of True in a boolean sequence."""
+    mask = np.asarray(mask, dtype=bool)
+    return int(mask[0]) + int(np.count_nonzero(mask[1:] & ~mask[:-1])) if mask.size else 0
+
+
+def _read_checkpoint(checkpoint, parameters, solver, start):
+    """The saved path of :func:`follow_indentation` if ``checkpoint`` names a file, after
+    checking that it belongs to this call; None if there is none."""
+    if checkpoint is None or not Path(checkpoint).exists():
+        return None
+    saved = read_pickle(checkpoint)
+    scale = max(float(np.abs(start.u).max()), 1.0)
+
+    def text(settings):            # compared as text: NaN == NaN (gamma of a law without one)
+        return json.dumps(settings, sort_keys=True, default=repr)
+
+    if text(saved["parameters"]) != text(parameters) or saved["n_unknowns"] != solver.n_unknowns:
+        raise ValueError(f"checkpoint {checkpoint} is of another path (its step settings or unknowns "
+                         f"differ from this call's): delete it or pass another file")
+    if saved["start_u"].shape != start.u.shape or np.abs(saved["start_u"] - start.u).max() > 1e-8 * scale:
+        raise ValueError(f"checkpoint {checkpoint} starts from another state than this call: delete it "
+                         f"or pass another file")
+    return saved
 
 
 def _refine_minimum(advance, steps3, states3, measure):

@@ -45,8 +45,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import os
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,6 +54,7 @@ import numpy as np
 
 from .adhesion_term import CylinderAdhesion
 from .constraints import Constraints
+from .files import write_atomic
 from .indent import (DepthSteps, IndentationFailed, IndentationProblem, SnapThrough, default_newton_options,
                      follow_indentation, path_tolerances)
 from .newton import NewtonOptions, NewtonSolver, State
@@ -134,16 +133,7 @@ def _cache_key(params):
 
 
 def _write_npz_atomic(path: Path, **arrays):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    write_atomic(path, lambda f: np.savez(f, **arrays))
 
 
 def wrinkled_state(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, n_waves, seed_amplitude=1e-3,
@@ -237,7 +227,8 @@ def wrinkled_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves,
                       snap: SnapThrough | None = None, gap_function=None, contact_half_width=None,
                       contact_edge_gap=None, seed_amplitude=1e-3, wrinkle_mesh: dict | None = None,
                       n_quadrature=8, options: NewtonOptions | None = None, cache_dir=None,
-                      progress: Callable[[dict], None] | None = None, vtu_dir=None, keep_surfaces=True):
+                      progress: Callable[[dict], None] | None = None, vtu_dir=None, keep_surfaces=True,
+                      checkpoint=None, checkpoint_every=300.0):
     """Compress the bilayer to ``strain``, indent the cylinder to ``max_depth`` (or to the
     compressive force ``max_force``), retract past pull-off (module docstring).
 
@@ -248,7 +239,8 @@ def wrinkled_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves,
     (default force scale from ``Gs``). ``options``: Newton settings of the depth steps (default
     :func:`newton_options`). ``progress(dict)``: after each compression output strain
     (``phase`` "compression") and each accepted depth step. ``vtu_dir``: snapshots as in
-    :func:`fem.indent.indent`.
+    :func:`fem.indent.indent`. ``checkpoint``, ``checkpoint_every``: file to save the depth path in
+    (every that many seconds) and to resume it from (:func:`fem.indent.follow_indentation`).
 
     Returns a dict, everything of :func:`fem.indent.follow_indentation` (among them ``curve``
     with per-step ``depth``, ``force`` (P > 0 compressive), ``phase`` 'approach' / 'retraction',
@@ -307,7 +299,8 @@ def wrinkled_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves,
         out = follow_indentation(problem, law, start, max_depth=max_depth, max_force=max_force, steps=steps,
                                  snap=snap, contact_half_width=contact_half_width,
                                  contact_edge_gap=contact_edge_gap, progress=progress, vtu_dir=vtu_dir,
-                                 keep_surfaces=keep_surfaces, parameters=parameters, tic=tic)
+                                 keep_surfaces=keep_surfaces, parameters=parameters, tic=tic,
+                                 checkpoint=checkpoint, checkpoint_every=checkpoint_every)
     except IndentationFailed as exc:
         exc.result.update(wrinkle_state=wrinkle)
         raise

@@ -124,6 +124,19 @@ def _plain(obj):
     return obj.item() if isinstance(obj, np.generic) else obj
 
 
+def _path_key(p, strain, settings):
+    return dict(p, strain=strain, **({"settings": settings} if settings else {}))
+
+
+def _path_file(solver, p, name, strain, settings=None, suffix=".json"):
+    """File of one path in the path cache (`_cached_path`); ``suffix`` ".checkpoint" names the
+    FEM's record of the path so far, from which an interrupted path resumes."""
+    from .cache import run_key, runs_folder  # here: the cache module imports the scene registry
+
+    key = run_key("pulloff-path", solver, _path_key(p, strain, settings))
+    return os.path.join(runs_folder(), "pulloff-paths", f"{solver}-{name}-{key}{suffix}")
+
+
 def _cached_path(solver, p, name, strain, compute, settings=None):
     """(raw path, size) of one path, computed by ``compute()`` or taken from the path cache.
 
@@ -134,11 +147,10 @@ def _cached_path(solver, p, name, strain, compute, settings=None):
     artefacts (``--artefacts``) recomputes its paths, because the files come from the solver.
     ``settings``: solver settings that are not scene parameters (e.g. the FEM mesh of a ladder
     rung), part of the key."""
-    from .cache import cached, run_key, runs_folder  # here: the cache module imports the scene registry
+    from .cache import cached
 
-    key_params = dict(p, strain=strain, **({"settings": settings} if settings else {}))
-    file = os.path.join(runs_folder(), "pulloff-paths",
-                        f"{solver}-{name}-{run_key('pulloff-path', solver, key_params)}.json")
+    key_params = _path_key(p, strain, settings)
+    file = _path_file(solver, p, name, strain, settings)
 
     def run():
         path, size = _plain(compute())
@@ -201,12 +213,16 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
                                 wrinkle_mesh=mesh, steps=DepthSteps(**(depth_steps or {})),
                                 cache_dir=CACHE + "-fem",
                                 progress=_printer(f"pulloff/fem/{name}"),
-                                vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"))
+                                vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"),
+                                # a path that writes artefacts is run whole (see _cached_path)
+                                checkpoint=None if folder else _path_file("fem", p, name, strain, settings,
+                                                                          suffix=".checkpoint"))
         c = out["curve"]
         y0 = out["wrinkle_state"]["surface_top"] + p["initial_gap"] + p["R"]
         run = dict(c, surfaces=out["surfaces"], x_axis=out["x_axis"],
                    centers=[(out["x_axis"], y0 - d) for d in c["depth"]])
-        return run, dict(out["sizes"], wall_time_s=out["wall_time_s"], n_waves=n_waves)
+        return run, dict(out["sizes"], wall_time_s=out["wall_time_s"], n_waves=n_waves,
+                         resumed=out["resumed"])
 
     settings = {k: v for k, v in (("wrinkle_mesh", wrinkle_mesh), ("depth_steps", depth_steps)) if v}
     runs, size = {}, {}

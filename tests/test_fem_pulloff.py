@@ -6,7 +6,7 @@ import pytest
 from fem.indent import DepthSteps
 from fem.pulloff import wrinkled_pull_off, wrinkled_state
 from fem_vs_lattice.adhesion import gap_to_cylinder, lattice_adhesion_law
-from fem_vs_lattice.contact import contact_edge_gap, contact_half_width
+from fem_vs_lattice.contact import contact_edge_gap, contact_half_width, contact_segments
 from fem_vs_lattice.references import jkr_pull_off_contact_radius, jkr_pull_off_force
 from fem_vs_lattice.surface import surface_amplitude
 
@@ -21,12 +21,7 @@ HOMOGENEOUS = dict(Gs=2.0, lam_s=40.0, Gf=2.0, lam_f=40.0, h=2.0, L=100.0, H=50.
 @pytest.fixture(scope="module")
 def flat_cycle(tmp_path_factory):
     cache = tmp_path_factory.mktemp("pulloff-cache")
-    p = HOMOGENEOUS
-    r = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 50.0, LAW, 0.0,
-                          n_waves=2, max_depth=4.5, steps=DepthSteps(max_force_change=3.0),
-                          gap_function=gap_to_cylinder, contact_half_width=contact_half_width,
-                          contact_edge_gap=EDGE, cache_dir=cache)
-    return r, cache
+    return _homogeneous_cycle(cache), cache
 
 
 def test_flat_homogeneous_bilayer_pulls_off_as_the_jkr_cylinder(flat_cycle):
@@ -80,9 +75,11 @@ WRINKLED = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=162.0, H=80
 def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
     """The crests under the indenter snap in and let go one at a time: more than one jump on
     retraction, each listed with the force before and after (its size), the path stays
-    admissible. Measured on this case (7,757 unknowns, 101 steps): approach jumps at depths
-    2.55, 5.85, 6.98; retraction jumps at 4.02 (-33.1 -> -17.7), 2.27 (-13.3 -> -8.8) and -0.41
-    (-14.6 -> 0.0, the last crest); pull-off force 33.76 at depth 4.20."""
+    admissible. Measured on this case (7,757 unknowns; 118 accepted and 61 rejected steps, 836
+    Newton iterations): approach jumps at depths 2.55, 5.06, 5.86, 6.98; retraction jumps at
+    4.02 (-33.1 -> -17.7), 2.27 (-13.2 -> -8.8) and -0.41 (-14.6 -> 0.0, the last crest);
+    pull-off force 33.76 at depth 4.20. The jump at 5.06 (-1.0 -> -4.8, a crest snapping in)
+    was missed before the contact-segment rule of fem.indent.DepthSteps."""
     p = WRINKLED
     r = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 200.0, LAW, 0.1,
                           n_waves=4, max_depth=8.0, gap_function=gap_to_cylinder,
@@ -91,6 +88,9 @@ def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
     assert surface_amplitude(r["wrinkle_state"]["surface_y"]) > 1.0          # wrinkled (h = 2)
     retraction = [j for j in r["jumps"] if j["phase"] == "retraction"]
     assert len(retraction) >= 2
+    # every crest that comes into contact snaps in: one approach jump each
+    touching = max(len(contact_segments(s["x"], s["gap"], EDGE)) for s in r["surfaces"])
+    assert len([j for j in r["jumps"] if j["phase"] == "approach"]) == touching
     curve = r["curve"]
     marked = [i for i, jump in enumerate(curve["jump"]) if jump]
     assert len(marked) == len(r["jumps"])
@@ -113,3 +113,64 @@ def test_a_force_through_zero_with_wrinkles_still_attached_is_not_a_pull_off():
     assert not _detached(history)
     history += [step("retraction", -9.0, -8.0), step("retraction", -0.1, -0.004, jump=True)]
     assert _detached(history)
+
+
+class _Interrupted(Exception):
+    pass
+
+
+def _homogeneous_cycle(cache, **options):
+    p = HOMOGENEOUS
+    return wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 50.0, LAW, 0.0,
+                             n_waves=2, max_depth=4.5, steps=DepthSteps(max_force_change=3.0),
+                             gap_function=gap_to_cylinder, contact_half_width=contact_half_width,
+                             contact_edge_gap=EDGE, cache_dir=cache, **options)
+
+
+@pytest.mark.parametrize("stop_at", [0.3, 0.7])   # during the approach, during the retraction
+def test_an_interrupted_depth_path_resumes_from_its_checkpoint_to_the_same_curve(flat_cycle, tmp_path, stop_at):
+    """A run stopped after some depth steps (here by its progress callback; in use by a killed
+    process) leaves its checkpoint: saved after every step (checkpoint_every = 0), so it holds
+    all but the step it stopped in. The next call resumes there and gives the uninterrupted
+    run's curve: the same depth steps and jumps, forces to round-off (the resumed solver
+    refactorises where the first reused a factorisation), and removes the file."""
+    r, cache = flat_cycle
+    file = tmp_path / "path.checkpoint"
+    stop = int(stop_at * len(r["curve"]["depth"]))
+    depths = []
+
+    def progress(info):
+        if "depth" in info:
+            depths.append(info["depth"])
+            if len(depths) == stop:
+                raise _Interrupted
+
+    with pytest.raises(_Interrupted):
+        _homogeneous_cycle(cache, progress=progress, checkpoint=file, checkpoint_every=0.0)
+    assert file.exists()
+    again = _homogeneous_cycle(cache, checkpoint=file)
+    assert [s["depth"] for s in again["resumed"]] == [depths[-2]]
+    assert again["complete"] and not file.exists()
+    assert again["curve"]["depth"] == pytest.approx(r["curve"]["depth"], abs=1e-9)
+    assert again["curve"]["force"] == pytest.approx(r["curve"]["force"], rel=1e-6, abs=1e-6)
+    assert [j["depth"] for j in again["jumps"]] == pytest.approx([j["depth"] for j in r["jumps"]], abs=1e-9)
+    assert again["accepted_steps"] == r["accepted_steps"] and again["rejected_steps"] == r["rejected_steps"]
+
+
+def test_a_checkpoint_of_another_path_is_refused(flat_cycle, tmp_path):
+    """Other depth steps than the saved path's: a clear error, not a resumed wrong path."""
+    _, cache = flat_cycle
+    file = tmp_path / "path.checkpoint"
+
+    def stop(info):
+        if info.get("phase") == "retraction":
+            raise _Interrupted
+
+    with pytest.raises(_Interrupted):
+        _homogeneous_cycle(cache, progress=stop, checkpoint=file)    # saved at the end of the approach
+    p = HOMOGENEOUS
+    with pytest.raises(ValueError, match="is of another path"):
+        wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 50.0, LAW, 0.0,
+                          n_waves=2, max_depth=4.5, steps=DepthSteps(max_force_change=2.0),
+                          gap_function=gap_to_cylinder, contact_edge_gap=EDGE, cache_dir=cache,
+                          checkpoint=file)
