@@ -79,7 +79,8 @@ def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
     Newton iterations): approach jumps at depths 2.55, 5.06, 5.86, 6.98; retraction jumps at
     4.02 (-33.1 -> -17.7), 2.27 (-13.2 -> -8.8) and -0.41 (-14.6 -> 0.0, the last crest);
     pull-off force 33.76 at depth 4.20. The jump at 5.06 (-1.0 -> -4.8, a crest snapping in)
-    was missed before the contact-segment rule of fem.indent.DepthSteps."""
+    was not in the list measured before the contact-segment rule of fem.indent.DepthSteps
+    (101 steps; approach jumps at 2.55, 5.85, 6.98; the same retraction jumps and pull-off)."""
     p = WRINKLED
     r = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 200.0, LAW, 0.1,
                           n_waves=4, max_depth=8.0, gap_function=gap_to_cylinder,
