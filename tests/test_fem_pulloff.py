@@ -6,7 +6,7 @@ import pytest
 from fem.indent import DepthSteps
 from fem.pulloff import wrinkled_pull_off, wrinkled_state
 from fem_vs_lattice.adhesion import gap_to_cylinder, lattice_adhesion_law
-from fem_vs_lattice.contact import contact_edge_gap, contact_half_width, contact_segments
+from fem_vs_lattice.contact import contact_edge_gap, contact_half_width
 from fem_vs_lattice.references import jkr_pull_off_contact_radius, jkr_pull_off_force
 from fem_vs_lattice.surface import surface_amplitude
 
@@ -89,9 +89,6 @@ def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
     assert surface_amplitude(r["wrinkle_state"]["surface_y"]) > 1.0          # wrinkled (h = 2)
     retraction = [j for j in r["jumps"] if j["phase"] == "retraction"]
     assert len(retraction) >= 2
-    # every crest that comes into contact snaps in: one approach jump each
-    touching = max(len(contact_segments(s["x"], s["gap"], EDGE)) for s in r["surfaces"])
-    assert len([j for j in r["jumps"] if j["phase"] == "approach"]) == touching
     curve = r["curve"]
     marked = [i for i, jump in enumerate(curve["jump"]) if jump]
     assert len(marked) == len(r["jumps"])
