@@ -99,8 +99,9 @@ class DepthSteps:
     of surface points with a gap below it) at both of its ends, the smaller count. Without that,
     a surface touching in n places would step n times shorter than one contact needs. (On the
     paper's Sec. 5.1 cell, 6 to 9 segments, the retraction's steps of 0.02 are not set by these
-    limits: there the accepted steps change force and energy by 1 to 5 % of them, and the
-    larger steps are rejected because their quick Newton attempt fails.) In exchange, a step across which the number of contact segments changes is rejected down to
+    limits: there the accepted steps change force and energy by at most 6 % of them (69 % where
+    a segment lets go), and the larger steps are rejected because their quick Newton attempt
+    fails.) In exchange, a step across which the number of contact segments changes is rejected down to
     ``min``: one wrinkle snapping in or letting go among twenty changes the energy and force too
     little to be caught by the scaled limits, and must still be located and marked.
 
