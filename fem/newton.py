@@ -224,8 +224,7 @@ def _stalled(residuals, energies, window):
     Seen where the compressed bilayer passes period doubling with too large a load step (h = 4,
     5 waves, 9,270 unknowns, strain 0.18 to 0.19): shifted steps along a soft mode, |R| flat at
     1e-5 to 1e-4 of its start for up to 100 iterations, while a smaller step converges in 5 to
-    15. A snap
-    (a long descent to another branch) keeps lowering the energy and is not cut."""
+    15. A snap (a long descent to another branch) keeps lowering the energy and is not cut."""
     if window <= 0 or len(residuals) <= window:
         return False
     descent = energies[0] - energies[-1]
@@ -501,10 +500,6 @@ class NewtonSolver:
             energies.append(E)
             if not np.isfinite(rnorm):
                 raise _StepFailed("non-finite residual")
-            if rnorm > o.rtol * scale + self.atol and _stalled(residuals, energies, o.stall_window):
-                raise _StepFailed(f"stalled: |R| = {rnorm:.3e} and E fell by less than 10 % and 1e-3 of "
-                                  f"its descent so far over the last {o.stall_window} iterations "
-                                  f"(iteration {it})")
             if rnorm <= o.rtol * scale + self.atol:
                 rec.min_J = self.solid.min_jacobian(state.u)
                 # stability from the last factorisation (at the previous iterate), when asked for
@@ -515,6 +510,10 @@ class NewtonSolver:
                 # the tangent predictor of the next step reuses it (None: factorise afresh)
                 self._lu_converged = lu if it > 0 else None
                 return state
+            if _stalled(residuals, energies, o.stall_window):
+                raise _StepFailed(f"stalled: |R| = {rnorm:.3e} and E fell by less than 10 % and 1e-3 of "
+                                  f"its descent so far over the last {o.stall_window} iterations "
+                                  f"(iteration {it})")
             if it == o.max_iterations:
                 break
             noise = 1e-11 * (self.solid.energy_magnitude(state.u, state.p) + abs(E))
