@@ -257,41 +257,60 @@ class _Advance:
     """Equilibrium at a new depth from a converged state: a regular Newton step (tangent
     predictor), or, if allowed, a snap to another branch (:class:`SnapThrough`)."""
 
-    def __init__(self, solver: NewtonSolver, term: CylinderAdhesion, snap: SnapThrough):
+    def __init__(self, solver: NewtonSolver, term: CylinderAdhesion, snap: SnapThrough, secant_first=True):
         self.solver, self.term, self.snap = solver, term, snap
+        self.secant_first = secant_first
 
     def regular(self, state, depth, previous=None, thorough=True):
-        """Newton at ``depth``. With ``previous`` (the state before ``state`` on the same branch)
-        the start is the secant extrapolation along the branch: it carries the contact zone
-        along with the indenter, so the contact points do not start deep inside the repulsive
-        wall (as they do from the old configuration, or from the tangent predictor); that
-        halves the iterations per unit depth.
+        """Newton at ``depth`` from one of two starts, the one that converged last time first
+        (:attr:`secant_first`), the other if it fails:
 
-        ``thorough=False`` (a step the caller can still halve): the secant start only and no
-        Levenberg-Marquardt shift, so that a step across the end of a branch fails after a few
-        factorisations instead of two whole Newton runs of shifted iterations (45
-        factorisations each on the 4-wave h = 4 cell at R = 2000). ``thorough=True`` (the
-        smallest step, before a snap is tried): the solver's shifts, and the tangent predictor
-        if the secant start fails: where the branch bends sharply (a neighbouring crest drawn up
-        before it snaps in) the secant start fails and the tangent predictor converges."""
+        - the secant extrapolation along the branch (needs ``previous``, the state before
+          ``state`` on the same branch): it carries the contact zone along with the indenter, so
+          the contact points do not start deep inside the repulsive wall (as they do from the
+          old configuration); that halves the iterations per unit depth of a JKR indentation.
+        - the tangent predictor: where the branch bends sharply (a neighbouring crest drawn up
+          before it snaps in) the secant start fails and this one converges. On the retraction
+          of the paper's Sec. 5.1 cell (6 contact segments, depth 5.44) the secant start failed
+          at steps of 0.02 and 0.04 (|R| still 1e6 after 12 iterations) where the tangent one
+          converged in 8 iterations; with the secant start always first, that retraction ran
+          at the smallest step.
+
+        ``thorough=False`` (a step the caller can still halve): no Levenberg-Marquardt shift, so
+        that a step across the end of a branch fails after a few factorisations instead of whole
+        Newton runs of shifted iterations (45 factorisations each on the 4-wave h = 4 cell at
+        R = 2000). ``thorough=True`` (the smallest step, before a snap is tried): the solver's
+        shifts."""
         o = self.solver.options
         saved = o.max_shifts
         if not thorough:
             o.max_shifts = 0
+        starts = ["tangent"]
+        if previous is not None and previous.t != state.t:
+            starts = ["secant", "tangent"] if self.secant_first else ["tangent", "secant"]
         try:
-            if previous is not None and previous.t != state.t:
-                r = (depth - state.t) / (state.t - previous.t)
-                start = State(depth, state.u + r * (state.u - previous.u), state.p + r * (state.p - previous.p))
-                rec = StepRecord(state.t, depth, False)
+            for k, start in enumerate(starts):
                 try:
-                    new = self.solver.equilibrate(start, record=rec)
-                    return new, rec.iterations, rec.min_J, rec.unstable_directions
+                    out = self._secant(state, depth, previous) if start == "secant" else self._tangent(state, depth)
                 except SolverFailed:
-                    if not thorough:
+                    if k == len(starts) - 1:
                         raise
-            sol = self.solver.solve(t_end=depth, state=state, dt=abs(depth - state.t))
+                    continue
+                if len(starts) == 2:
+                    self.secant_first = start == "secant"
+                return out
         finally:
             o.max_shifts = saved
+
+    def _secant(self, state, depth, previous):
+        r = (depth - state.t) / (state.t - previous.t)
+        start = State(depth, state.u + r * (state.u - previous.u), state.p + r * (state.p - previous.p))
+        rec = StepRecord(state.t, depth, False)
+        new = self.solver.equilibrate(start, record=rec)
+        return new, rec.iterations, rec.min_J, rec.unstable_directions
+
+    def _tangent(self, state, depth):
+        sol = self.solver.solve(t_end=depth, state=state, dt=abs(depth - state.t))
         recs = sol.accepted_steps
         return (sol.state, sum(r.iterations for r in recs), min(r.min_J for r in recs),
                 recs[-1].unstable_directions)
@@ -479,6 +498,7 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
         history, jumps, rejected = saved["history"], saved["jumps"], [saved["rejected"]]
         best_pull_off, h, previous, state = saved["best_pull_off"], saved["h"], saved["previous"], saved["state"]
         refined, first_phase = saved["refined"], saved["phase_index"]
+        advance.secant_first = saved.get("secant_first", True)    # absent in files of before it was kept
         snapshots[:] = saved["snapshots"]
         resumed = saved["resumed"] + [dict(phase=history[-1].phase, depth=history[-1].depth,
                                            wall_time_s=saved["wall_time_s"])]
@@ -492,6 +512,7 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
             parameters=parameters, n_unknowns=solver.n_unknowns, start_u=start.u, phase_index=phase_index,
             history=history, jumps=jumps, rejected=rejected[0], best_pull_off=best_pull_off, h=h,
             previous=previous, state=state, refined=refined, snapshots=snapshots, resumed=resumed,
+            secant_first=advance.secant_first,
             wall_time_s=time.perf_counter() - tic, timings=dict(solver.timings)))
         last_save[0] = time.perf_counter()
 
