@@ -20,7 +20,8 @@ doubled.
 
 Depth steps (:class:`DepthSteps`): a step is rejected and halved (down to ``min``) while the
 force or the adhesion energy changes by more than its tolerance, and grows after easy steps, so
-the steps are small where the force changes fast. A step that can still be halved gets a
+the steps are small where the force changes fast; a step whose Newton run failed bounds the next
+ones (:data:`NEWTON_REACH_GROWTH`). A step that can still be halved gets a
 quick Newton attempt (no shift, no second start), the smallest step a thorough one
 (:meth:`_Advance.regular`). Pull-in (approach) and pull-off (retraction)
 are instabilities: at the depth where the current branch ends, the energy-descent Newton lands
@@ -80,6 +81,13 @@ class IndentationMesh:
         """0.3 R + 20: covers 1.5 x the largest contact half-width of the runs in this project
         (R = 20-400, depths to a compressive force of about the pull-off magnitude)."""
         return 0.3 * R + 20.0
+
+
+#: After a depth step's Newton run fails (a step the caller then halves), the next steps are held
+#: to the halved length, and that bound grows by this factor per accepted step. Without it the
+#: step doubles after every success and fails again: on the Sec. 5.1 retraction (steps of 0.04
+#: converge in 8 iterations, 0.08 not in 12) every accepted step cost one failed one.
+NEWTON_REACH_GROWTH = 1.25
 
 
 @dataclass
@@ -276,18 +284,20 @@ class _Advance:
           converged in 8 iterations; with the secant start always first, that retraction ran
           at the smallest step.
 
-        ``thorough=False`` (a step the caller can still halve): no Levenberg-Marquardt shift, so
-        that a step across the end of a branch fails after a few factorisations instead of whole
-        Newton runs of shifted iterations (45 factorisations each on the 4-wave h = 4 cell at
-        R = 2000). ``thorough=True`` (the smallest step, before a snap is tried): the solver's
-        shifts."""
+        ``thorough=False`` (a step the caller can still halve): the first start only and no
+        Levenberg-Marquardt shift, so that a step too long or across the end of a branch fails
+        after a few factorisations instead of whole Newton runs of shifted iterations (45
+        factorisations each on the 4-wave h = 4 cell at R = 2000). ``thorough=True`` (the
+        smallest step, before a snap is tried): both starts, with the solver's shifts."""
         o = self.solver.options
         saved = o.max_shifts
         if not thorough:
             o.max_shifts = 0
-        starts = ["tangent"]
-        if previous is not None and previous.t != state.t:
+        starts, choice = ["tangent"], previous is not None and previous.t != state.t
+        if choice:
             starts = ["secant", "tangent"] if self.secant_first else ["tangent", "secant"]
+        if not thorough:
+            starts = starts[:1]
         try:
             for k, start in enumerate(starts):
                 try:
@@ -296,7 +306,7 @@ class _Advance:
                     if k == len(starts) - 1:
                         raise
                     continue
-                if len(starts) == 2:
+                if choice:
                     self.secant_first = start == "secant"
                 return out
         finally:
@@ -490,6 +500,7 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
     jumps, rejected = [], [0]
     best_pull_off = None          # (force, state): most tensile on retraction
     h = steps.initial
+    reach = math.inf              # the longest step expected to converge (NEWTON_REACH_GROWTH)
     previous = None               # the state before `state` on the same branch (secant predictor)
     refined = False               # the pull-off force minimum has been refined
     first_phase, resumed = 0, []
@@ -497,6 +508,7 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
     if saved is not None:
         history, jumps, rejected = saved["history"], saved["jumps"], [saved["rejected"]]
         best_pull_off, h, previous, state = saved["best_pull_off"], saved["h"], saved["previous"], saved["state"]
+        reach = saved.get("reach", math.inf)
         refined, first_phase = saved["refined"], saved["phase_index"]
         advance.secant_first = saved.get("secant_first", True)    # absent in files of before it was kept
         snapshots[:] = saved["snapshots"]
@@ -512,7 +524,7 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
             parameters=parameters, n_unknowns=solver.n_unknowns, start_u=start.u, phase_index=phase_index,
             history=history, jumps=jumps, rejected=rejected[0], best_pull_off=best_pull_off, h=h,
             previous=previous, state=state, refined=refined, snapshots=snapshots, resumed=resumed,
-            secant_first=advance.secant_first,
+            secant_first=advance.secant_first, reach=reach,
             wall_time_s=time.perf_counter() - tic, timings=dict(solver.timings)))
         last_save[0] = time.perf_counter()
 
@@ -550,6 +562,7 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
                 if not at_min:
                     rejected[0] += 1
                     h = max(0.5 * h_try, steps.min)
+                    reach = h
                     continue
                 # the branch has ended between last.depth and d1: snap to another one
                 try:
@@ -609,12 +622,13 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
             if steps.adaptive:
                 # the change grows about linearly with the step: aim at 70 % of the tolerance
                 h = float(np.clip(h_try * 0.7 / max(change, 1e-6), 0.5 * h_try, steps.grow * h_try))
-                h = min(max(h, steps.min), steps.max)
+                reach *= NEWTON_REACH_GROWTH
+                h = min(max(min(h, reach), steps.min), steps.max)
             if checkpoint is not None and time.perf_counter() - last_save[0] >= checkpoint_every:
                 save(phase_index)
         if phase == "approach":
             snapshot("deepest", state)
-            h = steps.initial
+            h, reach = steps.initial, math.inf
             if checkpoint is not None:
                 save(phase_index + 1)
     if best_pull_off is not None:
