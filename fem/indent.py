@@ -284,33 +284,27 @@ class _Advance:
           converged in 8 iterations; with the secant start always first, that retraction ran
           at the smallest step.
 
-        ``thorough=False`` (a step the caller can still halve): the first start only and no
-        Levenberg-Marquardt shift, so that a step too long or across the end of a branch fails
-        after a few factorisations instead of whole Newton runs of shifted iterations (45
-        factorisations each on the 4-wave h = 4 cell at R = 2000). ``thorough=True`` (the
-        smallest step, before a snap is tried): both starts, with the solver's shifts."""
-        o = self.solver.options
-        saved = o.max_shifts
-        if not thorough:
-            o.max_shifts = 0
+        ``thorough=False`` (a step the caller can still halve): the first start only, so that a
+        step too long or across the end of a branch fails after one Newton run.
+        ``thorough=True`` (the smallest step, before a snap is tried): both starts. Both with
+        the solver's Levenberg-Marquardt shifts: at the peeling edges of the Sec. 5.1 cell the
+        tangent is indefinite, and without a shift the secant start failed at its first
+        iteration for steps of 0.025 that converged in 2 iterations with one."""
         starts, choice = ["tangent"], previous is not None and previous.t != state.t
         if choice:
             starts = ["secant", "tangent"] if self.secant_first else ["tangent", "secant"]
         if not thorough:
             starts = starts[:1]
-        try:
-            for k, start in enumerate(starts):
-                try:
-                    out = self._secant(state, depth, previous) if start == "secant" else self._tangent(state, depth)
-                except SolverFailed:
-                    if k == len(starts) - 1:
-                        raise
-                    continue
-                if choice:
-                    self.secant_first = start == "secant"
-                return out
-        finally:
-            o.max_shifts = saved
+        for k, start in enumerate(starts):
+            try:
+                out = self._secant(state, depth, previous) if start == "secant" else self._tangent(state, depth)
+            except SolverFailed:
+                if k == len(starts) - 1:
+                    raise
+                continue
+            if choice:
+                self.secant_first = start == "secant"
+            return out
 
     def _secant(self, state, depth, previous):
         r = (depth - state.t) / (state.t - previous.t)

@@ -14,7 +14,10 @@ amplitude ``seed_amplitude``, is there). Folds or self-contact of the surface st
 The compressed state is cached on disk (``cache_dir``): an ``.npz`` holding the imperfect mesh
 vertices and the state vectors (u, p), keyed by a hash of every bilayer, mesh, seed and strain
 parameter and written atomically (temporary file, then rename), so a sweep over the adhesion
-law does not recompute it and an interrupted sweep resumes.
+law does not recompute it and an interrupted sweep resumes. Every output strain of the path is
+cached the same way as it is passed, and a path starts from the cached state at the highest
+strain on its way: strain 0.2 goes on from a cached 0.15, and an interrupted compression loses
+at most one segment of PATH_STRAIN_STEP.
 
 Stage 2-3, indentation and retraction (:func:`wrinkled_pull_off`). The cell stays compressed:
 the periodic ties are held at ``strain`` (:class:`HeldConstraints`) while the load parameter of
@@ -145,8 +148,10 @@ def wrinkled_state(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, n_waves, seed_ampli
     ``info``: ``n_waves``, ``strain``, ``x_reference`` (top nodes' reference x in [0, L)),
     ``surface_x``, ``surface_y`` (their current positions at ``strain``: the caller measures
     amplitude and spectrum with its own definitions), ``dofs``, ``newton_iterations`` (of the
-    compression path), ``rescues``, ``compression_wall_time_s`` (when it was computed),
-    ``from_cache`` (True: read from ``cache_file``, nothing recomputed), ``cache_file``.
+    compression path), ``rescues``, ``compression_wall_time_s`` (when it was computed; both
+    summed over the runs of a path that went on from a cached strain), ``continued_from`` (the
+    cached strains a path went on from, in order), ``from_cache`` (True: read from
+    ``cache_file``, nothing recomputed), ``cache_file``.
     """
     strain = float(strain)
     if not (math.isfinite(strain) and 0.0 <= strain < 1.0):
@@ -154,39 +159,71 @@ def wrinkled_state(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, n_waves, seed_ampli
     if int(n_waves) != n_waves or n_waves < 1:
         raise ValueError(f"n_waves must be a positive integer (wrinkles in the cell), got {n_waves!r}")
     mesh = {**DEFAULT_MESH, **(wrinkle_mesh or {})}
-    key_params = dict(version=CACHE_VERSION, Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=h, L=L, H=H,
-                      strain=strain, n_waves=int(n_waves), seed_amplitude=seed_amplitude, mesh=mesh,
-                      path=[float(e) for e in _path_strains(strain)])
-    cache_file = None
+
+    def cache_file(e):
+        """The cache file of the path to strain e, and its key parameters."""
+        params = dict(version=CACHE_VERSION, Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=h, L=L, H=H,
+                      strain=e, n_waves=int(n_waves), seed_amplitude=seed_amplitude, mesh=mesh,
+                      path=[float(s) for s in _path_strains(e)])
+        return Path(cache_dir) / f"wrinkled-{_cache_key(params)}.npz", params
+
+    def load(e):
+        return _load(cache_file(e)[0], Gs, lam_s, Gf, lam_f, h, L, H, e, seed_amplitude, mesh)
+
+    # the output strains on the way, as the path to each of them names it (k * PATH_STRAIN_STEP
+    # rounded, so that the 15th step of 0.01 is the strain 0.15)
+    on_the_way = [round(float(e), 12) for e in _path_strains(strain)[:-1]]
+    before = None           # the cached state on the way that the path goes on from
     if cache_dir is not None:
-        cache_file = Path(cache_dir) / f"wrinkled-{_cache_key(key_params)}.npz"
-        if cache_file.exists():
-            return _load(cache_file, Gs, lam_s, Gf, lam_f, h, L, H, strain, seed_amplitude, mesh)
+        if cache_file(strain)[0].exists():
+            return load(strain)
+        before = next((load(e) for e in reversed(on_the_way) if cache_file(e)[0].exists()), None)
+    done = dict(newton_iterations=0, rescues=0, compression_wall_time_s=0.0, continued_from=[])
+    if before is not None:
+        done = {k: before.info.get(k, v) for k, v in done.items()}
+        done["continued_from"] = done["continued_from"] + [before.strain]
+    total = dict(newton_iterations=done["newton_iterations"])
+    last = {}
 
     def report(e, record):
+        if before is not None and not last and not np.allclose(record["solver"].solid.mesh.p, before.solid.mesh.p,
+                                                                rtol=0, atol=1e-12 * max(L, H)):
+            raise RuntimeError(f"cache file {before.info['cache_file']} holds another imperfect cell than "
+                               f"the one these parameters build: delete it")
+        total["newton_iterations"] += record["newton_iterations"]
+        e = float(e) if e >= strain else round(float(e), 12)
+        last.update(state=record["state"], solver=record["solver"], info=dict(
+            n_waves=int(n_waves), strain=e, x_reference=np.asarray(record["x_reference"]),
+            surface_x=np.asarray(record["surface_x"]), surface_y=np.asarray(record["surface_y"]),
+            dofs=int(record["solver"].n_unknowns), newton_iterations=int(total["newton_iterations"]),
+            rescues=done["rescues"] + int(record["rescues"]),
+            compression_wall_time_s=done["compression_wall_time_s"] + float(record["wall_time_s"]),
+            continued_from=done["continued_from"], from_cache=False,
+            cache_file=None if cache_dir is None else str(cache_file(e)[0])))
+        if cache_dir is not None:
+            _save(*cache_file(e), last["solver"].solid, last["state"], last["info"])
         if progress is not None:
-            progress(dict(phase="compression", strain=float(e), newton_iterations=record["newton_iterations"]))
+            progress(dict(phase="compression", strain=e, newton_iterations=record["newton_iterations"]))
 
-    path = compress_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, _path_strains(strain), n_waves=int(n_waves),
-                            seed_amplitude=seed_amplitude, progress=report,
-                            options=newton_options(indentation=False), **mesh)
-    solver, state = path["solver"], path["final_state"]
+    strains = _path_strains(strain)
+    if before is not None:
+        strains = strains[strains > before.strain + 1e-12]
+    compress_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strains, n_waves=int(n_waves),
+                     seed_amplitude=seed_amplitude, progress=report, options=newton_options(indentation=False),
+                     start=None if before is None else before.state, **mesh)
+    state = last["state"]
     if abs(state.t - strain) > 1e-12:
         raise RuntimeError(f"compress_bilayer ended at strain {state.t}, not at {strain}")
-    info = dict(n_waves=int(n_waves), strain=strain, x_reference=np.asarray(path["x_reference"]),
-                surface_x=np.asarray(path["surface_x"][-1]), surface_y=np.asarray(path["surface_y"][-1]),
-                dofs=int(path["dofs"]), newton_iterations=int(np.sum(path["newton_iterations"])),
-                rescues=int(path["rescues"]), compression_wall_time_s=float(path["wall_time_s"]),
-                from_cache=False, cache_file=str(cache_file) if cache_file else None)
-    if cache_file is not None:
-        solid = solver.solid
-        scalars = {k: v for k, v in info.items() if not isinstance(v, np.ndarray)}
-        _write_npz_atomic(cache_file, vertices=solid.mesh.p, u=state.u, p=state.p,
-                          n_x=len(solid.mesh.boundaries["top"]),
-                          x_reference=info["x_reference"], surface_x=info["surface_x"],
-                          surface_y=info["surface_y"], info=json.dumps(scalars),
-                          parameters=json.dumps(key_params, sort_keys=True, default=float))
-    return WrinkledState(solver.solid, solver.constraints, state, strain, info)
+    return WrinkledState(last["solver"].solid, last["solver"].constraints, state, strain, last["info"])
+
+
+def _save(cache_file, key_params, solid, state, info):
+    """One compressed state to the cache (atomically)."""
+    scalars = {k: v for k, v in info.items() if not isinstance(v, np.ndarray)}
+    _write_npz_atomic(cache_file, vertices=solid.mesh.p, u=state.u, p=state.p,
+                      n_x=len(solid.mesh.boundaries["top"]), x_reference=info["x_reference"],
+                      surface_x=info["surface_x"], surface_y=info["surface_y"], info=json.dumps(scalars),
+                      parameters=json.dumps(key_params, sort_keys=True, default=float))
 
 
 def _load(cache_file, Gs, lam_s, Gf, lam_f, h, L, H, strain, seed_amplitude, mesh):

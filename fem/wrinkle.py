@@ -651,7 +651,8 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                      strains=None, *, n_waves=8, seed_mode=None, seed_amplitude=1e-3,
                      subharmonic_fraction=0.05, subharmonic_phase=1.0, vtu_dir=None,
                      vtu_strains=(), progress: Callable | None = None,
-                     options: NewtonOptions | None = None, contact_tolerance=1e-3, **mesh_options):
+                     options: NewtonOptions | None = None, contact_tolerance=1e-3,
+                     start: State | None = None, **mesh_options):
     """Post-buckling path of the bilayer cell [0, L] x [0, H] compressed to each of ``strains``.
 
     strains          increasing output strains (default DEFAULT_STRAINS: 0 .. 0.25, steps of 0.002,
@@ -667,13 +668,20 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                      VTU snapshots (fem.export) at the output strains nearest to these
     progress         called as progress(strain, record) after each output strain, record: that
                      strain's surface_x, surface_y, newton_iterations, load_steps,
-                     unstable_directions, min_J, surface_gap
+                     unstable_directions, min_J, surface_gap, state (the equilibrium); the
+                     path's rescues and wall_time_s so far; its x_reference and solver (as
+                     returned), to store the state
     options          NewtonOptions (default: on_unstable="perturb", max_iterations=100,
                      dt_min=1e-6). A segment between output strains that fails is tried once
                      more from its last equilibrium with 4x the iterations and dt_min / 10 (a fold
                      closing converges slowly; a snap can need a very short first step)
     contact_tolerance
                      strain bracket to which the first self-contact is located (bisection)
+    start            an equilibrium of this same cell (same parameters and imperfection, e.g. a
+                     cached one) at a strain on the way: the path goes on from it, and the output
+                     strains up to its strain are left out. Each segment between output strains
+                     starts afresh from the equilibrium at its lower end, so this is the path a
+                     run from strain 0 computes.
 
     Returns dict: ``strain`` (list), ``x_reference`` (top nodes' reference x in [0, L), sorted;
     flat reference, without the imperfection), ``surface_x``, ``surface_y`` (lists of arrays:
@@ -796,9 +804,17 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
         result["final_state"] = last_good["state"]
         return result
 
-    state = solver.equilibrate(solver.initial_state(0.0))
+    if start is None:
+        state = solver.equilibrate(solver.initial_state(0.0))
+    elif start.u.shape != (solver.solid.n_u,) or start.p.shape != (solver.solid.n_p,):
+        raise ValueError(f"start state of {start.u.size} + {start.p.size} values does not fit this cell "
+                         f"({solver.solid.n_u} + {solver.solid.n_p})")
+    else:
+        state = solver.equilibrate(start)
     last_good["state"] = state
     for k, eps in enumerate(strains):
+        if start is not None and eps <= start.t + 1e-12:
+            continue
         steps = None
         if eps > state.t:
             dt = eps - (strains[k - 1] if k > 0 else 0.0)
@@ -841,7 +857,10 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
             write_vtu(path, solid, state.u, state.p)
             result["vtu_files"].append(str(path))
         if progress is not None:
-            progress(float(eps), {key: result[key][-1] for key in
-                                  ("surface_x", "surface_y", "newton_iterations", "load_steps",
-                                   "unstable_directions", "min_J", "surface_gap")})
+            progress(float(eps), dict({key: result[key][-1] for key in
+                                       ("surface_x", "surface_y", "newton_iterations", "load_steps",
+                                        "unstable_directions", "min_J", "surface_gap")},
+                                      state=state, rescues=result["rescues"],
+                                      wall_time_s=time.perf_counter() - tic,
+                                      x_reference=x_ref_flat, solver=solver))
     return finish()

@@ -58,6 +58,23 @@ def test_compressed_state_is_read_from_the_cache(flat_cycle):
     assert not other.info["from_cache"]                       # another key: computed
 
 
+def test_a_compression_goes_on_from_the_cached_strain_on_its_way(tmp_path):
+    """Every output strain is cached; a longer path starts from the highest one cached and ends
+    in the state a path from strain 0 reaches (each segment starts afresh from its lower end)."""
+    p = HOMOGENEOUS
+    args = (p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"])
+    first = wrinkled_state(*args, 0.02, n_waves=2, cache_dir=tmp_path)
+    assert first.info["continued_from"] == [] and len(list(tmp_path.glob("wrinkled-*.npz"))) == 2
+    longer = wrinkled_state(*args, 0.03, n_waves=2, cache_dir=tmp_path)
+    assert longer.info["continued_from"] == [0.02] and not longer.info["from_cache"]
+    assert longer.info["newton_iterations"] > first.info["newton_iterations"]
+    direct = wrinkled_state(*args, 0.03, n_waves=2)
+    assert np.abs(longer.state.u - direct.state.u).max() < 1e-9 * np.abs(direct.state.u).max()
+    assert longer.info["newton_iterations"] == direct.info["newton_iterations"]
+    # between two output strains: from the cached 0.01
+    assert wrinkled_state(*args, 0.015, n_waves=2, cache_dir=tmp_path).info["continued_from"] == [0.01]
+
+
 @pytest.mark.parametrize("change, message", [(dict(strain=-0.1), "strain must be in"),
                                              (dict(n_waves=0), "n_waves must be a positive integer")])
 def test_bad_input_is_refused_with_a_clear_error(change, message):
