@@ -239,7 +239,7 @@ def _load(cache_file, Gs, lam_s, Gf, lam_f, h, L, H, strain, seed_amplitude, mes
     solid = _perturbed_solid(flat, (vertices - flat.mesh.p).T)
     if arrays["u"].shape != (solid.n_u,) or arrays["p"].shape != (solid.n_p,):
         raise RuntimeError(f"cache file {cache_file} holds a state of another size: delete it")
-    info = json.loads(str(arrays["info"]))
+    info = {"continued_from": [], **json.loads(str(arrays["info"]))}    # files of before it was kept lack it
     info.update(x_reference=arrays["x_reference"], surface_x=arrays["surface_x"],
                 surface_y=arrays["surface_y"], from_cache=True, cache_file=str(cache_file))
     return WrinkledState(solid, _periodic_constraints(solid), State(strain, arrays["u"], arrays["p"]),

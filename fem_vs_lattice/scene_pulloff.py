@@ -222,7 +222,8 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
         run = dict(c, surfaces=out["surfaces"], x_axis=out["x_axis"],
                    centers=[(out["x_axis"], y0 - d) for d in c["depth"]])
         return run, dict(out["sizes"], wall_time_s=out["wall_time_s"], n_waves=n_waves,
-                         resumed=out["resumed"])
+                         resumed=out["resumed"],
+                         compression_continued_from=out["wrinkle_state"]["continued_from"])
 
     settings = {k: v for k, v in (("wrinkle_mesh", wrinkle_mesh), ("depth_steps", depth_steps)) if v}
     runs, size = {}, {}
