@@ -21,11 +21,10 @@ doubled.
 Depth steps (:class:`DepthSteps`): a step is rejected and halved (down to ``min``) while the
 force or the adhesion energy changes by more than its tolerance, and grows after easy steps, so
 the steps are small where the force changes fast; a step whose Newton run failed bounds the next
-ones (:data:`NEWTON_REACH_GROWTH`). A step that can still be halved gets a
-quick Newton attempt (no shift, no second start), the smallest step a thorough one
-(:meth:`_Advance.regular`). Pull-in (approach) and pull-off (retraction)
-are instabilities: at the depth where the current branch ends, the energy-descent Newton lands
-on the other branch. A change above tolerance that persists at the smallest step is such a snap;
+ones (:data:`NEWTON_REACH_GROWTH`). A step that can still be halved gets one Newton run (from
+the start that converged last), the smallest step both starts (:meth:`_Advance.regular`).
+Pull-in (approach) and pull-off (retraction) are instabilities: at the depth where the current
+branch ends, the energy-descent Newton lands on the other branch. A change above tolerance that persists at the smallest step is such a snap;
 it is accepted and marked (``jump``), and the path goes on.
 
 The stepping (:func:`follow_indentation`) works on any :class:`IndentationProblem`: the
@@ -106,12 +105,13 @@ class DepthSteps:
     edge gap given, the limit of a step is multiplied by the number of contact segments (runs
     of surface points with a gap below it) at both of its ends, the smaller count. Without that,
     a surface touching in n places would step n times shorter than one contact needs. (On the
-    paper's Sec. 5.1 cell, 6 to 9 segments, the retraction's steps of 0.02 are not set by these
-    limits: there the accepted steps change force and energy by at most 6 % of them (69 % where
-    a segment lets go), and the larger steps are rejected because their quick Newton attempt
-    fails.) In exchange, a step across which the number of contact segments changes is rejected down to
-    ``min``: one wrinkle snapping in or letting go among twenty changes the energy and force too
-    little to be caught by the scaled limits, and must still be located and marked.
+    paper's Sec. 5.1 cell, 6 to 9 segments, the retraction's steps are not set by these limits:
+    there the accepted steps of 0.02 changed force and energy by at most 6 % of them (69 % where
+    a segment lets go); what sets them is how far Newton converges, see
+    :data:`NEWTON_REACH_GROWTH`.) In exchange, a step across which the number of contact
+    segments changes is rejected down to ``min``: one wrinkle snapping in or letting go among
+    twenty changes the energy and force too little to be caught by the scaled limits, and must
+    still be located and marked.
 
     ``jump_force`` (default ``max_force_change``): a step of size ``min`` (or a snap) whose force
     departs from the branch's linear trend by more than this is marked as a jump.
@@ -265,9 +265,9 @@ class _Advance:
     """Equilibrium at a new depth from a converged state: a regular Newton step (tangent
     predictor), or, if allowed, a snap to another branch (:class:`SnapThrough`)."""
 
-    def __init__(self, solver: NewtonSolver, term: CylinderAdhesion, snap: SnapThrough, secant_first=True):
+    def __init__(self, solver: NewtonSolver, term: CylinderAdhesion, snap: SnapThrough):
         self.solver, self.term, self.snap = solver, term, snap
-        self.secant_first = secant_first
+        self.secant_first = True        # which start of a regular step converged last
 
     def regular(self, state, depth, previous=None, thorough=True):
         """Newton at ``depth`` from one of two starts, the one that converged last time first
