@@ -118,14 +118,18 @@ def newton_options(**changes):
     :func:`fem.wrinkle.compress_bilayer`, with SuperLU's minimum-degree ordering of A^T + A:
     on the periodic cell it fills a third of what the geometric nested dissection does (paper
     cell h = 4, 58,000 unknowns: 9.3e6 against 2.7e7 entries, 6x faster). The depth steps
-    converge to |R| <= 1e-5 of the force scale: with the stiff film in contact the residual
+    converge to |R| <= 3e-5 of the force scale: with the stiff film in contact the residual
     stalls at a round-off floor (Gf/Gs = 100, h = 2, R = 200, measured: |R| = 6e-6 to 1.4e-5 with
     force scales 44-75, where 1e-9 asked for 7.5e-8 and 1e-7 for 4.4e-6; h = 4, R = 2000 on a
     4-wave cell: |R| stalled at 1.2e-4 with force scale 86, above the 8.6e-5 that 1e-6 asked for,
-    so a regular step and the snap at depth 4.43 failed). The unbalanced force left, below 1e-3
-    here, is 5e-5 of the pull-off forces of these cells (about 20)."""
+    so a regular step and the snap at depth 4.43 failed; the paper's Sec. 5.1 cell, h = 2, 53,816
+    unknowns, force scale 290: Newton runs of its retraction ended their 12 iterations at
+    |R| = 3.0e-3 to 5.1e-3 against the 2.9e-3 that 1e-5 asked for, and the step was cut). The
+    unbalanced force left, below 9e-3 there, is 4e-4 of that cell's forces on retraction (above
+    25); on the small cells (force scales up to 75) it is below 2.3e-3, 1e-4 of their pull-off
+    forces (about 20)."""
     indentation = changes.pop("indentation", True)
-    base = (dataclasses.replace(default_newton_options(), rtol=1e-5) if indentation
+    base = (dataclasses.replace(default_newton_options(), rtol=3e-5) if indentation
             else compression_newton_options())
     return dataclasses.replace(base, ordering="MMD_AT_PLUS_A", **changes)
 

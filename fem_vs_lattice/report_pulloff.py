@@ -303,7 +303,8 @@ def _sec51(paper):
             "Pull-in suppressed: the largest approach jump under half the flat bilayer's; one by one: "
             "at least two detachment jumps, at least half of them of one wrinkle; contact radius: "
             "within 25 % of the paper's.\n\n"
-            + table(["paper (Sec. 5.1)", "this run", "reading"], rows))
+            + table(["paper (Sec. 5.1)", "this run", "reading"], rows)
+            + (f"\nHow this run was made: {rec['assembled']}\n" if rec.get("assembled") else ""))
 
 
 def _sweep_point(sweeps, name, **params):
