@@ -92,12 +92,14 @@ WRINKLED = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=162.0, H=80
 def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
     """The crests under the indenter snap in and let go one at a time: more than one jump on
     retraction, each listed with the force before and after (its size), the path stays
-    admissible. Measured on this case (7,757 unknowns; 118 accepted and 61 rejected steps, 836
-    Newton iterations): approach jumps at depths 2.55, 5.06, 5.86, 6.98; retraction jumps at
-    4.02 (-33.1 -> -17.7), 2.27 (-13.2 -> -8.8) and -0.41 (-14.6 -> 0.0, the last crest);
-    pull-off force 33.76 at depth 4.20. The jump at 5.06 (-1.0 -> -4.8, a crest snapping in)
-    was not in the list measured before the contact-segment rule of fem.indent.DepthSteps
-    (101 steps; approach jumps at 2.55, 5.85, 6.98; the same retraction jumps and pull-off)."""
+    admissible. Measured on this case (7,757 unknowns; 139 accepted and 44 rejected steps, 913
+    Newton iterations): approach jumps at depths 2.56, 6.05, 6.97; retraction jumps at 4.02
+    (-33.2 -> -17.7), 2.27 (-12.9 -> -8.7) and -0.41 (-14.5 -> 0.0, the last crest); pull-off
+    force 33.760 at depth 4.22 (4.20 before). Where a crest snaps in on the
+    approach depends on the depth steps: before fem.indent chose the Newton start that converged
+    last (secant or tangent), the approach jumps were at 2.55, 5.06, 5.86, 6.98 (118 accepted,
+    61 rejected steps), and before the contact-segment rule of DepthSteps at 2.55, 5.85, 6.98;
+    the retraction jumps and the pull-off force (33.759 +- 0.001) were the same every time."""
     p = WRINKLED
     r = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 200.0, LAW, 0.1,
                           n_waves=4, max_depth=8.0, gap_function=gap_to_cylinder,
