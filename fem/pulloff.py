@@ -124,7 +124,9 @@ def newton_options(**changes):
     4-wave cell: |R| stalled at 1.2e-4 with force scale 86, above the 8.6e-5 that 1e-6 asked for,
     so a regular step and the snap at depth 4.43 failed; the paper's Sec. 5.1 cell, h = 2, 53,816
     unknowns, force scale 290: Newton runs of its retraction ended their 12 iterations at
-    |R| = 3.0e-3 to 5.1e-3 against the 2.9e-3 that 1e-5 asked for, and the step was cut). The
+    |R| = 3.0e-3 to 5.1e-3 against the 2.9e-3 that 1e-5 asked for, and the step was cut; with
+    3e-5 a few still end just above it, at 8.8e-3 to 9.7e-3 against 8.7e-3: there Newton
+    converges slowly rather than stalling at a fixed floor). The
     unbalanced force left, below 9e-3 there, is 4e-4 of that cell's forces on retraction (above
     25); on the small cells (force scales up to 75) it is below 2.3e-3, 1e-4 of their pull-off
     forces (about 20)."""
