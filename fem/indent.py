@@ -24,8 +24,9 @@ the steps are small where the force changes fast; a step whose Newton run failed
 ones (:data:`NEWTON_REACH_GROWTH`). A step that can still be halved gets one Newton run (from
 the start that converged last), the smallest step both starts (:meth:`_Advance.regular`).
 Pull-in (approach) and pull-off (retraction) are instabilities: at the depth where the current
-branch ends, the energy-descent Newton lands on the other branch. A change above tolerance that persists at the smallest step is such a snap;
-it is accepted and marked (``jump``), and the path goes on.
+branch ends, the energy-descent Newton lands on the other branch. A change above tolerance that
+persists at the smallest step is such a snap; it is accepted and marked (``jump``), and the path
+goes on.
 
 The stepping (:func:`follow_indentation`) works on any :class:`IndentationProblem`: the
 homogeneous block built here (:func:`indent`) and the wrinkled periodic bilayer of

@@ -126,10 +126,9 @@ def newton_options(**changes):
     unknowns, force scale 290: Newton runs of its retraction ended their 12 iterations at
     |R| = 3.0e-3 to 5.1e-3 against the 2.9e-3 that 1e-5 asked for, and the step was cut; with
     3e-5 a few still end just above it, at 8.8e-3 to 9.7e-3 against 8.7e-3: there Newton
-    converges slowly rather than stalling at a fixed floor). The
-    unbalanced force left, below 9e-3 there, is 4e-4 of that cell's forces on retraction (above
-    25); on the small cells (force scales up to 75) it is below 2.3e-3, 1e-4 of their pull-off
-    forces (about 20)."""
+    converges slowly rather than stalling at a fixed floor). The unbalanced force left, below
+    9e-3 there, is 4e-4 of that cell's forces on retraction (above 25); on the small cells
+    (force scales up to 75) it is below 2.3e-3, 1e-4 of their pull-off forces (about 20)."""
     indentation = changes.pop("indentation", True)
     base = (dataclasses.replace(default_newton_options(), rtol=3e-5) if indentation
             else compression_newton_options())
@@ -176,9 +175,12 @@ def wrinkled_state(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, n_waves, seed_ampli
     def load(e):
         return _load(cache_file(e)[0], Gs, lam_s, Gf, lam_f, h, L, H, e, seed_amplitude, mesh)
 
-    # the output strains on the way, as the path to each of them names it (k * PATH_STRAIN_STEP
-    # rounded, so that the 15th step of 0.01 is the strain 0.15)
-    on_the_way = [round(float(e), 12) for e in _path_strains(strain)[:-1]]
+    def named(e):
+        """An output strain as the path to it names it: the target as given, those on the way
+        (k * PATH_STRAIN_STEP) rounded, so that the 15th step of 0.01 is the strain 0.15."""
+        return float(e) if e >= strain else round(float(e), 12)
+
+    on_the_way = [named(e) for e in _path_strains(strain)[:-1]]
     before = None           # the cached state on the way that the path goes on from
     if cache_dir is not None:
         if cache_file(strain)[0].exists():
@@ -188,39 +190,38 @@ def wrinkled_state(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, n_waves, seed_ampli
     if before is not None:
         done = {k: before.info.get(k, v) for k, v in done.items()}
         done["continued_from"] = done["continued_from"] + [before.strain]
-    total = dict(newton_iterations=done["newton_iterations"])
-    last = {}
+    iterations = [done["newton_iterations"]]
+    info = {}               # that of the last output strain reached
 
     def report(e, record):
-        if before is not None and not last and not np.allclose(record["solver"].solid.mesh.p, before.solid.mesh.p,
+        solid = record["solver"].solid
+        if before is not None and not info and not np.allclose(solid.mesh.p, before.solid.mesh.p,
                                                                 rtol=0, atol=1e-12 * max(L, H)):
             raise RuntimeError(f"cache file {before.info['cache_file']} holds another imperfect cell than "
                                f"the one these parameters build: delete it")
-        total["newton_iterations"] += record["newton_iterations"]
-        e = float(e) if e >= strain else round(float(e), 12)
-        last.update(state=record["state"], solver=record["solver"], info=dict(
+        iterations[0] += record["newton_iterations"]
+        e = named(e)
+        info.update(
             n_waves=int(n_waves), strain=e, x_reference=np.asarray(record["x_reference"]),
             surface_x=np.asarray(record["surface_x"]), surface_y=np.asarray(record["surface_y"]),
-            dofs=int(record["solver"].n_unknowns), newton_iterations=int(total["newton_iterations"]),
+            dofs=int(record["solver"].n_unknowns), newton_iterations=int(iterations[0]),
             rescues=done["rescues"] + int(record["rescues"]),
             compression_wall_time_s=done["compression_wall_time_s"] + float(record["wall_time_s"]),
             continued_from=done["continued_from"], from_cache=False,
-            cache_file=None if cache_dir is None else str(cache_file(e)[0])))
+            cache_file=None if cache_dir is None else str(cache_file(e)[0]))
         if cache_dir is not None:
-            _save(*cache_file(e), last["solver"].solid, last["state"], last["info"])
+            _save(*cache_file(e), solid, record["state"], info)
         if progress is not None:
             progress(dict(phase="compression", strain=e, newton_iterations=record["newton_iterations"]))
 
-    strains = _path_strains(strain)
-    if before is not None:
-        strains = strains[strains > before.strain + 1e-12]
-    compress_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strains, n_waves=int(n_waves),
-                     seed_amplitude=seed_amplitude, progress=report, options=newton_options(indentation=False),
-                     start=None if before is None else before.state, **mesh)
-    state = last["state"]
+    path = compress_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, _path_strains(strain), n_waves=int(n_waves),
+                            seed_amplitude=seed_amplitude, progress=report,
+                            options=newton_options(indentation=False),
+                            start=None if before is None else before.state, **mesh)
+    solver, state = path["solver"], path["final_state"]
     if abs(state.t - strain) > 1e-12:
         raise RuntimeError(f"compress_bilayer ended at strain {state.t}, not at {strain}")
-    return WrinkledState(last["solver"].solid, last["solver"].constraints, state, strain, last["info"])
+    return WrinkledState(solver.solid, solver.constraints, state, strain, info)
 
 
 def _save(cache_file, key_params, solid, state, info):
