@@ -134,6 +134,7 @@ class NewtonOptions:
     cut: float = 0.5
     grow: float = 1.5
     easy_iterations: int = 5       # grow dt after a step that took at most this many
+    grow_after: int = 0            # > 0: grow dt also after this many accepted steps in a row
     max_cuts: int = 20             # consecutive cuts allowed before giving up
     predictor: str = "tangent"     # "tangent" or "none"
     record_stability: bool = True  # count negative Hessian eigenvalues at each converged step
@@ -219,8 +220,12 @@ class _Permuted:
 
 
 def _stalled(residuals, energies, window):
-    """Newton creeps instead of converging: over the last ``window`` iterations the residual
-    fell by less than 10 % and the energy by less than 1e-3 of what it fell in this run so far.
+    """Newton creeps instead of converging: over the last ``window`` iterations no residual came
+    10 % below the lowest before them, and the energy fell by less than 1e-3 of what it fell in
+    this run so far. The lowest residual, not the last: a slide along a soft mode alternates full
+    steps that raise |R| with short ones that lower it below its earlier best (paper-size cell,
+    h = 4, strain 0.18 -> 0.181: |R| 0.2, 0.04, 0.8, 0.002, ... converged in 43 iterations, where
+    a comparison of the last residual alone cut the step at iteration 18).
     Seen where the compressed bilayer passes period doubling with too large a load step (h = 4,
     5 waves, 9,270 unknowns, strain 0.18 to 0.19): shifted steps along a soft mode, |R| flat at
     1e-5 to 1e-4 of its start for up to 100 iterations, while a smaller step converges in 5 to
@@ -228,7 +233,7 @@ def _stalled(residuals, energies, window):
     if window <= 0 or len(residuals) <= window:
         return False
     descent = energies[0] - energies[-1]
-    return (residuals[-1] > 0.9 * residuals[-1 - window]
+    return (min(residuals[-window:]) > 0.9 * min(residuals[:-window])
             and energies[-1 - window] - energies[-1] < 1e-3 * descent)
 
 
@@ -734,7 +739,7 @@ class NewtonSolver:
         states = [state] if keep_states else []
         t = state.t
         dt = o.dt_initial if dt is None else dt
-        cuts_in_row = 0
+        cuts_in_row = accepted_in_row = 0
         direction = 1.0 if t_end >= t else -1.0
         while direction * (t_end - t) > 1e-12:
             dt = min(dt, o.dt_max, abs(t_end - t))
@@ -751,6 +756,7 @@ class NewtonSolver:
             except _StepFailed as exc:
                 rec.reason = str(exc)
                 cuts_in_row += 1
+                accepted_in_row = 0
                 dt *= o.cut
                 if dt < o.dt_min or cuts_in_row > o.max_cuts:
                     raise SolverFailed(
@@ -762,10 +768,14 @@ class NewtonSolver:
             state, t = new_state, t1
             self._lu_state = state
             cuts_in_row = 0
+            accepted_in_row += 1
             if keep_states:
                 states.append(state)
             if callback is not None:
                 callback(state)
-            if rec.iterations <= o.easy_iterations:
+            # a path along a soft mode (period doubling) takes many iterations at any step length,
+            # so without grow_after a step cut there would never grow again
+            if rec.iterations <= o.easy_iterations or (o.grow_after and accepted_in_row >= o.grow_after):
                 dt *= o.grow
+                accepted_in_row = 0
         return Solution(state=state, steps=steps, states=states)
