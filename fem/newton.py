@@ -220,12 +220,8 @@ class _Permuted:
 
 
 def _stalled(residuals, energies, window):
-    """Newton creeps instead of converging: over the last ``window`` iterations no residual came
-    10 % below the lowest before them, and the energy fell by less than 1e-3 of what it fell in
-    this run so far. The lowest residual, not the last: a slide along a soft mode alternates full
-    steps that raise |R| with short ones that lower it below its earlier best (paper-size cell,
-    h = 4, strain 0.18 -> 0.181: |R| 0.2, 0.04, 0.8, 0.002, ... converged in 43 iterations, where
-    a comparison of the last residual alone cut the step at iteration 18).
+    """Newton creeps instead of converging: over the last ``window`` iterations the residual
+    fell by less than 10 % and the energy by less than 1e-3 of what it fell in this run so far.
     Seen where the compressed bilayer passes period doubling with too large a load step (h = 4,
     5 waves, 9,270 unknowns, strain 0.18 to 0.19): shifted steps along a soft mode, |R| flat at
     1e-5 to 1e-4 of its start for up to 100 iterations, while a smaller step converges in 5 to
@@ -233,7 +229,7 @@ def _stalled(residuals, energies, window):
     if window <= 0 or len(residuals) <= window:
         return False
     descent = energies[0] - energies[-1]
-    return (min(residuals[-window:]) > 0.9 * min(residuals[:-window])
+    return (residuals[-1] > 0.9 * residuals[-1 - window]
             and energies[-1 - window] - energies[-1] < 1e-3 * descent)
 
 

@@ -642,12 +642,10 @@ def _perturbed_solid(solid: Solid, delta):
 def compression_newton_options():
     """Default Newton settings of :func:`compress_bilayer`: a snap (to the period-doubled branch,
     a fold closing) is one long descent, so Newton gets room for it before the step is cut; a
-    step that only creeps (no new lowest residual and the energy flat over 10 iterations,
-    :func:`fem.newton._stalled`) is cut at once instead of after 100 iterations. Near period
-    doubling every step slides along a soft mode and takes 13 to 60 iterations whatever its
-    length, so the step also grows after two accepted in a row (``grow_after``): the paper-size
-    cell (h = 4, 25 waves, strain 0.18) otherwise crawled on at the 2e-5 its cuts had reached,
-    14 to 23 iterations a step, where 1e-3 converges in 43."""
+    step that only creeps (residual and energy flat over 10 iterations, :func:`fem.newton._stalled`)
+    is cut at once instead of after 100 iterations. Near period doubling a step slides along a
+    soft mode and takes 10 to 200 iterations whatever its length, so the step also grows after
+    two accepted in a row (``grow_after``); without that, steps cut there never grow again."""
     return NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6, stall_window=10,
                          grow_after=2)
 
