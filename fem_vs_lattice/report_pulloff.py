@@ -8,7 +8,8 @@ import numpy as np
 
 from .contact import contact_jumps, max_contact_half_width
 from .ladder import CROSSCHECK_FEM, PULLOFF as SMALL  # the first, smaller cross-check, also the sweeps' and the ladder's scene
-from .report_summary import paper_crossover_reading, paper_pulloff_reading
+from .report_summary import PAPER_DOUBLING_CHANGE, paper_crossover_reading, paper_pulloff_reading
+from .surface import PERIOD_DOUBLING_RATIO, dominant_wave_count, period_doubling_ratio
 from .registry import get_scene
 from .report_tools import PAPER, fmt, load_record, plt, rel, run_command, run_quick, save, table
 
@@ -236,11 +237,14 @@ def _section(scenes, paper, sweeps, travel, where, commands):
         missing += [f"{r['overrides']}: {r['error']}" for r in data["points"] if "error" in r]
         text += (f"\nDesign curve `reports/data/{name}.json` ({reading}; "
                  f"{data.get('command', 'fem-vs-lattice sweep')}):\n\n"
-                 + table([key, "pull-off", "flat", "normalized", "max contacts",
-                          "max contact half-width", "paper's reading", "wall (s)"],
+                 + table([key, "pull-off", "flat", "normalized", "max contacts", "contacts at pull-off",
+                          "max contact half-width", "half-frequency ratio before indenting",
+                          "paper's reading", "wall (s)"],
                          [(x, f"{rec['result']['pull_off_force']:.3f}",
                            f"{rec['result']['flat_pull_off_force']:.3f}", f"{y:.3f}",
-                           rec["result"]["max_contacts"], fmt(max_contact_half_width(rec["result"])),
+                           rec["result"]["max_contacts"], rec["result"]["pull_off_contacts"],
+                           fmt(max_contact_half_width(rec["result"])),
+                           f"{_start_doubling(rec):.3f}" if rec["params"]["strain"] > 0 else "-",
                            paper_pulloff_reading(key, x, y) or "-", f"{rec['wall_time_s']:.0f}")
                           for x, y, rec in zip(xs, ys, pts)])
                  + (f"\nMax contact half-width: half the largest span of the contact segments "
@@ -250,11 +254,40 @@ def _section(scenes, paper, sweeps, travel, where, commands):
                     "5.2-5.3 runs indented as deep, they pressed more wrinkles into contact than "
                     "these; where the paper's reading is not reproduced, that difference of "
                     f"protocol is the first candidate ({_travel_status(travel)}).\n" if pts else "")
-                 + _crossover(key, xs, ys)
+                 + _crossover(key, xs, ys) + _doubling(key, pts)
                  + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
                  + f"\n![{key} sweep]({name}.png)\n")
     return text
+
+
+def _start_doubling(rec):
+    """Half-frequency ratio (:func:`period_doubling_ratio`) of the wrinkled surface before
+    indentation, over the compressed cell's period, for its dominant wave count."""
+    s, p = rec["result"]["start_surface"], rec["params"]
+    period = p["L"] * (1.0 - p["strain"])
+    return period_doubling_ratio(s["x"], s["y"], period, dominant_wave_count(s["x"], s["y"], period))
+
+
+def _doubling(key, pts):
+    """The paper's reading of period doubling on the strain curve: the first doubled cell
+    against the last sinusoidal one."""
+    if key != "strain":
+        return ""
+    rows = [(rec["params"]["strain"], _start_doubling(rec), rec["result"]["normalized_pull_off"])
+            for rec in pts if rec["params"]["strain"] > 0]
+    doubled = [r for r in rows if r[1] >= PERIOD_DOUBLING_RATIO]
+    sinusoidal = [r for r in rows if r[1] < PERIOD_DOUBLING_RATIO and (not doubled or r[0] < doubled[0][0])]
+    claim = ("\nPeriod doubling (paper: at 20 % strain it changes the adhesion little against the "
+             "sinusoidal wrinkles)")
+    if not doubled or not sinusoidal:
+        return f"{claim}: not tested, {'no' if not doubled else 'every'} cell of this curve is doubled.\n"
+    (e_d, r_d, n_d), (e_s, r_s, n_s) = doubled[0], sinusoidal[-1]
+    holds = abs(n_d - n_s) <= PAPER_DOUBLING_CHANGE
+    return (f"{claim}: the first doubled cell (half-frequency ratio >= {PERIOD_DOUBLING_RATIO:g}) is at "
+            f"strain {e_d:g} (ratio {r_d:.3f}); its normalized pull-off {n_d:.3f} against {n_s:.3f} at "
+            f"strain {e_s:g}, the last sinusoidal one (ratio {r_s:.4f}): a change of {n_d - n_s:+.3f}, "
+            f"read as little within {PAPER_DOUBLING_CHANGE:g}: {'agrees' if holds else 'DISAGREES'}.\n")
 
 
 def _crossover(key, xs, ys):

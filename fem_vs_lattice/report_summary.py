@@ -33,6 +33,10 @@ ABOUT_ONE = 0.1
 #: the paper's "critical eps of about 0.5" (Sec. 5.3) between weakening and enhancing, read as: the
 #: crossover lies nearer 0.5 than its neighbours on the paper's eps grid, 0.25 and 0.75
 PAPER_CROSSOVER_EPS = (0.5, 0.375, 0.625)
+#: the paper's "periodical doubling (20 % compressive strain) will not change the adhesion a lot
+#: compared to the sinusoidal wrinkles" (Sec. 5.2), read as: the normalized pull-off of the
+#: doubled cell within this of the last sinusoidal one's (our reading; the paper gives no number)
+PAPER_DOUBLING_CHANGE = 0.1
 
 
 def crossover(xs, ys, level=1.0):

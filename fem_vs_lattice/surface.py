@@ -38,11 +38,13 @@ def dominant_wave_count(x_ref, y, L) -> int:
 
 
 def period_doubling_ratio(x_ref, y, L, n_waves) -> float:
-    """|c_{n/2}| / |c_n| for the n-wave pattern (0 when n is odd: no half-frequency mode)."""
-    if n_waves % 2:
-        return 0.0
+    """|c_{n/2}| / |c_n| for the n-wave pattern. For odd n the cell cannot hold the doubled
+    period, and the doubling it reaches (with a slip of phase somewhere) puts its content at
+    the two wave counts next to n/2: the larger of |c_{(n-1)/2}| and |c_{(n+1)/2}| is used
+    (paper-size pull-off cell, 25 waves: 0.0001 at strain 0.17, 0.205 at 0.18, 0.580 at 0.2)."""
     c = surface_spectrum(x_ref, y, L)
-    return float(c[n_waves // 2] / c[n_waves]) if c[n_waves] > 0 else 0.0
+    half = c[n_waves // 2] if n_waves % 2 == 0 else max(c[n_waves // 2], c[n_waves // 2 + 1])
+    return float(half / c[n_waves]) if c[n_waves] > 0 else 0.0
 
 
 def onset_from_amplitude(strain, amplitude, seed_amplitude, window=0.01):

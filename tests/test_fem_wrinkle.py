@@ -287,3 +287,16 @@ def test_paper_path_wrinkles_doubles_its_period_then_folds_into_self_contact(tmp
     assert all(dominant_wave_count(r["x_reference"], y, r["L"]) == 8
                for e, y in zip(r["strain"], r["surface_y"]) if 0.03 <= e <= 0.18)
     assert len(r["vtu_files"]) == 2
+
+
+def test_period_doubling_ratio_reads_the_half_frequency_of_even_and_odd_cells():
+    # even n: the content at n/2; odd n (no doubled period fits the cell): the larger of the two
+    # wave counts next to n/2, on non-uniform reference nodes as the meshes have them
+    L = 300.0
+    x = np.sort(np.random.default_rng(3).uniform(0, L, 1500))
+    k = 2 * np.pi / L
+    even = np.cos(8 * k * x) + 0.3 * np.cos(4 * k * x + 0.7)
+    odd = np.cos(25 * k * x) + 0.2 * np.cos(12 * k * x) + 0.45 * np.cos(13 * k * x + 1.0)
+    assert period_doubling_ratio(x, even, L, 8) == pytest.approx(0.3, abs=0.01)
+    assert period_doubling_ratio(x, odd, L, 25) == pytest.approx(0.45, abs=0.02)
+    assert period_doubling_ratio(x, np.cos(25 * k * x), L, 25) < 0.01
