@@ -201,9 +201,18 @@ def default_newton_options():
     factors of the first tangent (paper domain 1000 x 800 unless named, default mesh), nested
     dissection against minimum degree: R = 20 on 46 x 24 3.0e5 / 3.4e4; R = 50 on 100 x 50
     7.0e5 / 9.4e4; R = 200 1.1e6 / 4.8e5; R = 400 1.8e6 / 6.3e5; R = 4000 (fine zone over the
-    whole top, 13,885 unknowns) 1.5e8 / 1.4e6, one factorisation 228 s against 0.14 s."""
+    whole top, 13,885 unknowns) 1.5e8 / 1.4e6, one factorisation 228 s against 0.14 s.
+
+    A run whose |R| has not come below its lowest for 5 iterations fails (``patience``): near the
+    end of a branch |R| falls to just above the target in one or two iterations and then creeps
+    up. Measured on the paper-size cell (h = 4, strain 0.1, eps 0.1, travel 3; flat and wrinkled
+    paths): 16 of 121 Newton runs failed, all after the full 12 iterations, and 13 of them had
+    their lowest |R| by iteration 2, while 55 of 58 converged runs lowered |R| at every
+    iteration. With patience 5: the same pull-off force to 16 digits, 375 instead of 468
+    iterations and 530 instead of 695 factorisations (one run that would have converged at
+    iteration 11 fails and its step is halved)."""
     return NewtonOptions(rtol=1e-9, max_iterations=12, max_shifts=1, max_cuts=0, dt_initial=np.inf,
-                         dt_max=np.inf, ordering="MMD_AT_PLUS_A")
+                         dt_max=np.inf, ordering="MMD_AT_PLUS_A", patience=5)
 
 
 def indentation_problem(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, symmetric=True,
@@ -326,9 +335,10 @@ class _Advance:
         Newton polish, each round restarting from the last iterate of the one before."""
         o, term, snap = self.solver.options, self.term, self.snap
         saved = (o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept, o.max_shifts,
-                 o.expansions)
+                 o.expansions, o.patience)
         o.max_shifts = max(o.max_shifts, snap.max_shifts)
         o.expansions = snap.expansions
+        o.patience = 0          # a snap is one long descent: |R| may rise for many iterations
         current, iterations, error = state, 0, None
         try:
             for round_ in range(snap.rounds):
@@ -349,7 +359,8 @@ class _Advance:
                     current, error = self._last_iterate(depth, current), exc
                     iterations += rec.iterations
         finally:
-            o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept, o.max_shifts, o.expansions = saved
+            (o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept, o.max_shifts, o.expansions,
+             o.patience) = saved
         raise SolverFailed(f"snap not converged in {snap.rounds} rounds ({iterations} iterations): {error}",
                            state, state.t, [])
 
@@ -662,7 +673,8 @@ def _read_checkpoint(checkpoint, parameters, solver, start):
 
 def _refine_minimum(advance, steps3, states3, measure):
     """(step, state) at the vertex of the parabola P(d) through three steps whose middle one
-    has the lowest force, solved from the nearest of them; None if that fails."""
+    has the lowest force, solved from the nearest of them, by halves if the whole step fails
+    (the steps there are long: the force hardly changes); None if that fails."""
     d = np.array([s.depth for s in steps3])
     P = np.array([s.force for s in steps3])
     c2, c1, _ = np.polyfit(d, P, 2)
@@ -671,12 +683,19 @@ def _refine_minimum(advance, steps3, states3, measure):
     vertex = -c1 / (2 * c2)
     if not (min(d) < vertex < max(d)) or np.min(np.abs(d - vertex)) < 1e-3 * np.ptp(d):
         return None
-    near = int(np.argmin(np.abs(d - vertex)))
-    try:
-        state, iters, min_J, unstable = advance.regular(states3[near], vertex)
-    except SolverFailed:
-        return None
-    return measure(state, "retraction", iters, min_J, unstable, False), state
+    start, spent = states3[int(np.argmin(np.abs(d - vertex)))], 0
+    for _ in range(4):
+        try:
+            state, iters, min_J, unstable = advance.regular(start, vertex)
+            return measure(state, "retraction", spent + iters, min_J, unstable, False), state
+        except SolverFailed:
+            pass
+        try:
+            start, iters, _, _ = advance.regular(start, 0.5 * (start.t + vertex))
+            spent += iters
+        except SolverFailed:
+            return None
+    return None
 
 
 def _detached(history):

@@ -144,6 +144,7 @@ class NewtonOptions:
     ordering: str = "nested_dissection"   # or a SuperLU permc_spec, e.g. "MMD_AT_PLUS_A"
     expansions: int = 0            # doublings tried past an accepted full step while E drops
     stall_window: int = 0          # > 0: fail once |R| and E stall over this many iterations
+    patience: int = 0              # > 0: fail once |R| has not come below its lowest for this many
 
 
 @dataclass
@@ -515,6 +516,9 @@ class NewtonSolver:
                 raise _StepFailed(f"stalled: |R| = {rnorm:.3e} and E fell by less than 10 % and 1e-3 of "
                                   f"its descent so far over the last {o.stall_window} iterations "
                                   f"(iteration {it})")
+            if o.patience and it - int(np.argmin(residuals)) >= o.patience:
+                raise _StepFailed(f"|R| = {rnorm:.3e} has not come below its lowest, {min(residuals):.3e}, "
+                                  f"for {o.patience} iterations (iteration {it})")
             if it == o.max_iterations:
                 break
             noise = 1e-11 * (self.solid.energy_magnitude(state.u, state.p) + abs(E))
