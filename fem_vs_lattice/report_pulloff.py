@@ -242,7 +242,7 @@ def _section(scenes, paper, sweeps, travel, where, commands):
                           "paper's reading", "wall (s)"],
                          [(x, f"{rec['result']['pull_off_force']:.3f}",
                            f"{rec['result']['flat_pull_off_force']:.3f}", f"{y:.3f}",
-                           rec["result"]["max_contacts"], rec["result"]["pull_off_contacts"],
+                           rec["result"]["max_contacts"], len(rec["result"]["pull_off_contacts"]),
                            fmt(max_contact_half_width(rec["result"])),
                            f"{_start_doubling(rec):.3f}" if rec["params"]["strain"] > 0 else "-",
                            paper_pulloff_reading(key, x, y) or "-", f"{rec['wall_time_s']:.0f}")
@@ -263,7 +263,9 @@ def _section(scenes, paper, sweeps, travel, where, commands):
 
 def _start_doubling(rec):
     """Half-frequency ratio (:func:`period_doubling_ratio`) of the wrinkled surface before
-    indentation, over the compressed cell's period, for its dominant wave count."""
+    indentation, for its dominant wave count, over the compressed cell's period; the record
+    holds the surface nodes' current x, not their reference x (paper-size cell at strain 0.2:
+    0.374 here, 0.580 over the reference x of the cached cell)."""
     s, p = rec["result"]["start_surface"], rec["params"]
     period = p["L"] * (1.0 - p["strain"])
     return period_doubling_ratio(s["x"], s["y"], period, dominant_wave_count(s["x"], s["y"], period))
@@ -279,7 +281,8 @@ def _doubling(key, pts):
     doubled = [r for r in rows if r[1] >= PERIOD_DOUBLING_RATIO]
     sinusoidal = [r for r in rows if r[1] < PERIOD_DOUBLING_RATIO and (not doubled or r[0] < doubled[0][0])]
     claim = ("\nPeriod doubling (paper: at 20 % strain it changes the adhesion little against the "
-             "sinusoidal wrinkles)")
+             "sinusoidal wrinkles; half-frequency ratio of the surface before indenting, over its "
+             "nodes' current x)")
     if not doubled or not sinusoidal:
         return f"{claim}: not tested, {'no' if not doubled else 'every'} cell of this curve is doubled.\n"
     (e_d, r_d, n_d), (e_s, r_s, n_s) = doubled[0], sinusoidal[-1]
