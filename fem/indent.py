@@ -210,7 +210,9 @@ def default_newton_options():
     their lowest |R| by iteration 2, while 55 of 58 converged runs lowered |R| at every
     iteration. With patience 5: the same pull-off force to 16 digits, 375 instead of 468
     iterations and 530 instead of 695 factorisations (one run that would have converged at
-    iteration 11 fails and its step is halved)."""
+    iteration 11 fails and its step is halved). On the whole default point (travel 12, compression
+    cached) no gain shows: wrinkled path 859 s against 836 s, each beside another job, with other
+    snaps on the way (pull-off 10.952 against 10.999, normalized 0.5279 against 0.5302)."""
     return NewtonOptions(rtol=1e-9, max_iterations=12, max_shifts=1, max_cuts=0, dt_initial=np.inf,
                          dt_max=np.inf, ordering="MMD_AT_PLUS_A", patience=5)
 
