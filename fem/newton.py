@@ -134,7 +134,6 @@ class NewtonOptions:
     cut: float = 0.5
     grow: float = 1.5
     easy_iterations: int = 5       # grow dt after a step that took at most this many
-    grow_after: int = 0            # > 0: grow dt also after this many accepted steps in a row
     max_cuts: int = 20             # consecutive cuts allowed before giving up
     predictor: str = "tangent"     # "tangent" or "none"
     record_stability: bool = True  # count negative Hessian eigenvalues at each converged step
@@ -739,7 +738,7 @@ class NewtonSolver:
         states = [state] if keep_states else []
         t = state.t
         dt = o.dt_initial if dt is None else dt
-        cuts_in_row = accepted_in_row = 0
+        cuts_in_row = 0
         direction = 1.0 if t_end >= t else -1.0
         while direction * (t_end - t) > 1e-12:
             dt = min(dt, o.dt_max, abs(t_end - t))
@@ -756,7 +755,6 @@ class NewtonSolver:
             except _StepFailed as exc:
                 rec.reason = str(exc)
                 cuts_in_row += 1
-                accepted_in_row = 0
                 dt *= o.cut
                 if dt < o.dt_min or cuts_in_row > o.max_cuts:
                     raise SolverFailed(
@@ -768,14 +766,10 @@ class NewtonSolver:
             state, t = new_state, t1
             self._lu_state = state
             cuts_in_row = 0
-            accepted_in_row += 1
             if keep_states:
                 states.append(state)
             if callback is not None:
                 callback(state)
-            # a path along a soft mode (period doubling) takes many iterations at any step length,
-            # so without grow_after a step cut there would never grow again
-            if rec.iterations <= o.easy_iterations or (o.grow_after and accepted_in_row >= o.grow_after):
+            if rec.iterations <= o.easy_iterations:
                 dt *= o.grow
-                accepted_in_row = 0
         return Solution(state=state, steps=steps, states=states)

@@ -643,11 +643,8 @@ def compression_newton_options():
     """Default Newton settings of :func:`compress_bilayer`: a snap (to the period-doubled branch,
     a fold closing) is one long descent, so Newton gets room for it before the step is cut; a
     step that only creeps (residual and energy flat over 10 iterations, :func:`fem.newton._stalled`)
-    is cut at once instead of after 100 iterations. Near period doubling a step slides along a
-    soft mode and takes 10 to 200 iterations whatever its length, so the step also grows after
-    two accepted in a row (``grow_after``); without that, steps cut there never grow again."""
-    return NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6, stall_window=10,
-                         grow_after=2)
+    is cut at once instead of after 100 iterations."""
+    return NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6, stall_window=10)
 
 
 def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0, H=300.0,

@@ -235,14 +235,3 @@ def test_a_creeping_newton_run_is_stalled_and_a_long_descent_is_not():
     converging_r = [78.0 * 0.5**i for i in range(22)]      # linear convergence, energy flat
     assert not _stalled(converging_r, creep_e, 10)
 
-
-def test_grow_after_lets_a_step_that_always_takes_many_iterations_grow():
-    # easy_iterations = 0: no step counts as easy, so without grow_after every step keeps the
-    # first length; with grow_after = 2 it grows 1.5x after every two accepted in a row
-    lengths = {}
-    for grow_after in (0, 2):
-        solver = uniaxial_solver(40.0, 0.7, NewtonOptions(easy_iterations=0, grow_after=grow_after))
-        sol = solver.solve(dt=0.05)
-        lengths[grow_after] = np.diff(sol.load_steps)      # from the equilibrium at t = 0
-    assert np.allclose(lengths[0], 0.05)
-    assert np.allclose(lengths[2][:6], [0.05, 0.05, 0.075, 0.075, 0.1125, 0.1125])
