@@ -92,14 +92,15 @@ WRINKLED = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=162.0, H=80
 def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
     """The crests under the indenter snap in and let go one at a time: more than one jump on
     retraction, each listed with the force before and after (its size), the path stays
-    admissible. Measured on this case (7,757 unknowns; 139 accepted and 44 rejected steps, 913
-    Newton iterations): approach jumps at depths 2.56, 6.05, 6.97; retraction jumps at 4.02
-    (-33.2 -> -17.7), 2.27 (-12.9 -> -8.7) and -0.41 (-14.5 -> 0.0, the last crest); pull-off
-    force 33.760 at depth 4.22 (4.20 before). Where a crest snaps in on the
-    approach depends on the depth steps: before fem.indent chose the Newton start that converged
-    last (secant or tangent), the approach jumps were at 2.55, 5.06, 5.86, 6.98 (118 accepted,
-    61 rejected steps), and before the contact-segment rule of DepthSteps at 2.55, 5.85, 6.98;
-    the retraction jumps and the pull-off force (33.759 +- 0.001) were the same every time."""
+    admissible. Measured on this case (7,757 unknowns; 136 accepted and 39 rejected steps, 1,025
+    Newton iterations): approach jumps at depths 2.56, 5.87, 7.03; retraction jumps at 4.02
+    (-33.2 -> -17.7), 2.27 (-12.9 -> -8.7) and -0.40 (-14.6 -> 0.0, the last crest); pull-off
+    force 33.760 at depth 4.22. Where a crest snaps in on the approach depends on the depth
+    steps: before the Newton patience of fem.indent they were at 2.56, 6.05, 6.97 (139 accepted,
+    44 rejected steps, 913 iterations), before fem.indent chose the Newton start that converged
+    last (secant or tangent) at 2.55, 5.06, 5.86, 6.98, and before the contact-segment rule of
+    DepthSteps at 2.55, 5.85, 6.98; the retraction jumps and the pull-off force (33.759 +- 0.001)
+    were the same every time."""
     p = WRINKLED
     r = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 200.0, LAW, 0.1,
                           n_waves=4, max_depth=8.0, gap_function=gap_to_cylinder,
