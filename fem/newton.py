@@ -142,7 +142,6 @@ class NewtonOptions:
     max_branch_switches: int = 3
     ordering: str = "nested_dissection"   # or a SuperLU permc_spec, e.g. "MMD_AT_PLUS_A"
     expansions: int = 0            # doublings tried past an accepted full step while E drops
-    stall_window: int = 0          # > 0: fail once |R| and E stall over this many iterations
     patience: int = 0              # > 0: fail once |R| has not come below its lowest for this many
 
 
@@ -217,20 +216,6 @@ class _Permuted:
 
     def solve(self, b):
         return self.lu.solve(b[self.perm])[self.inverse]
-
-
-def _stalled(residuals, energies, window):
-    """Newton creeps instead of converging: over the last ``window`` iterations the residual
-    fell by less than 10 % and the energy by less than 1e-3 of what it fell in this run so far.
-    Seen where the compressed bilayer passes period doubling with too large a load step (h = 4,
-    5 waves, 9,270 unknowns, strain 0.18 to 0.19): shifted steps along a soft mode, |R| flat at
-    1e-5 to 1e-4 of its start for up to 100 iterations, while a smaller step converges in 5 to
-    15. A snap (a long descent to another branch) keeps lowering the energy and is not cut."""
-    if window <= 0 or len(residuals) <= window:
-        return False
-    descent = energies[0] - energies[-1]
-    return (residuals[-1] > 0.9 * residuals[-1 - window]
-            and energies[-1 - window] - energies[-1] < 1e-3 * descent)
 
 
 class NewtonSolver:
@@ -488,7 +473,7 @@ class NewtonSolver:
         p_hat = state.p.copy() if p_hat is None else p_hat
         lu, mu, inertia_last = None, 0.0, None
         mu_last = 0.0
-        residuals, energies = [], []
+        residuals = []
         for it in range(o.max_iterations + 1):
             if mixed:
                 E, R, _, scale = self._evaluate(state, order=1)      # gradient of E(u)
@@ -498,7 +483,6 @@ class NewtonSolver:
             rec.residuals.append(rnorm)
             rec.energies.append(E)
             residuals.append(rnorm)
-            energies.append(E)
             if not np.isfinite(rnorm):
                 raise _StepFailed("non-finite residual")
             if rnorm <= o.rtol * scale + self.atol:
@@ -511,10 +495,6 @@ class NewtonSolver:
                 # the tangent predictor of the next step reuses it (None: factorise afresh)
                 self._lu_converged = lu if it > 0 else None
                 return state
-            if _stalled(residuals, energies, o.stall_window):
-                raise _StepFailed(f"stalled: |R| = {rnorm:.3e} and E fell by less than 10 % and 1e-3 of "
-                                  f"its descent so far over the last {o.stall_window} iterations "
-                                  f"(iteration {it})")
             if o.patience and it - int(np.argmin(residuals)) >= o.patience:
                 raise _StepFailed(f"|R| = {rnorm:.3e} has not come below its lowest, {min(residuals):.3e}, "
                                   f"for {o.patience} iterations (iteration {it})")

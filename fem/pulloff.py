@@ -115,16 +115,16 @@ def _path_strains(strain):
 
 def newton_options(**changes):
     """Newton settings of this module: those of :mod:`fem.indent` (``indentation=True``) or of
-    :func:`fem.wrinkle.compress_bilayer` without its stall test and with 300 iterations a step
+    :func:`fem.wrinkle.compress_bilayer` with 300 iterations a step
     (``indentation=False``), with SuperLU's minimum-degree ordering of A^T + A. The compression
     of the paper-size cell (h = 4, 25 waves) passes a nearly neutral mode at strain 0.18 (lowest
     Hessian eigenvalue 1.9e-9 of the mean diagonal): one Newton run from 0.18 to 0.19 slides
     along it for 197 iterations (103 s), with |R| rising and falling by 100x and E falling all
-    the way, while the stall test cut every step longer than 1e-4 and the path crawled 0.0018
-    in 840 s. On the 5-wave cell (9,270 unknowns) the stall test had saved iterations in failed
-    steps at period doubling (154 against about 450, at 100 iterations a step): seconds on that
-    cell. Minimum-degree ordering:
-    on the periodic cell it fills a third of what the geometric nested dissection does (paper
+    the way, while a stall test (flat |R| and E over 10 iterations, since removed) cut every step
+    longer than 1e-4 and the path crawled 0.0018 in 840 s. On the 5-wave cell (9,270 unknowns)
+    that test had saved iterations in failed steps at period doubling (154 against about 450,
+    at 100 iterations a step): seconds on that cell. Minimum-degree ordering: on the periodic
+    cell it fills a third of what the geometric nested dissection does (paper
     cell h = 4, 58,000 unknowns: 9.3e6 against 2.7e7 entries, 6x faster). The depth steps
     converge to |R| <= 3e-5 of the force scale: with the stiff film in contact the residual
     stalls at a round-off floor (Gf/Gs = 100, h = 2, R = 200, measured: |R| = 6e-6 to 1.4e-5 with
@@ -139,7 +139,7 @@ def newton_options(**changes):
     (force scales up to 75) it is below 2.3e-3, 1e-4 of their pull-off forces (about 20)."""
     indentation = changes.pop("indentation", True)
     base = (dataclasses.replace(default_newton_options(), rtol=3e-5) if indentation
-            else dataclasses.replace(compression_newton_options(), stall_window=0, max_iterations=300))
+            else dataclasses.replace(compression_newton_options(), max_iterations=300))
     return dataclasses.replace(base, ordering="MMD_AT_PLUS_A", **changes)
 
 

@@ -641,10 +641,12 @@ def _perturbed_solid(solid: Solid, delta):
 
 def compression_newton_options():
     """Default Newton settings of :func:`compress_bilayer`: a snap (to the period-doubled branch,
-    a fold closing) is one long descent, so Newton gets room for it before the step is cut; a
-    step that only creeps (residual and energy flat over 10 iterations, :func:`fem.newton._stalled`)
-    is cut at once instead of after 100 iterations."""
-    return NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6, stall_window=10)
+    a fold closing) is one long descent, so Newton gets room for it before the step is cut. No
+    test cuts a run that only creeps: near period doubling and where a fold closes, runs that
+    look stalled for tens of iterations converge (paper-size pull-off cell, strain 0.18 -> 0.19:
+    197 iterations; such a test, flat |R| and E over 10 iterations, stopped the paper's 8-wave
+    path at strain 0.2623 before its fold closed, and crawled the pull-off cell 0.0018 in 840 s)."""
+    return NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6)
 
 
 def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0, H=300.0,

@@ -216,22 +216,3 @@ def test_on_unstable_perturb_continues_on_the_stable_branch():
     assert solver.unstable_directions(sol.state) == 0
     assert solver.total_energy(sol.state) < plain.total_energy(s_plain)
 
-
-def test_a_creeping_newton_run_is_stalled_and_a_long_descent_is_not():
-    """The stall test (NewtonOptions.stall_window) on the two histories it must tell apart: the
-    residual histories of the period-doubling passage measured on the h = 4, 5-wave cell (|R|
-    falls from 78 to 1.5e-3 in two iterations, then sits there while the energy has stopped
-    falling), and a snap: the residual flat just as long, the energy falling all the way."""
-    from fem.newton import _stalled
-
-    creep_r = [78.0, 0.16] + [1.5e-3 * (1 + 1e-3 * i) for i in range(20)]
-    creep_e = [0.0, -1.07] + [-1.07 - 1e-6 * i for i in range(20)]
-    assert not _stalled(creep_r[:12], creep_e[:12], 10)    # not yet a window past the drop
-    assert _stalled(creep_r, creep_e, 10)
-    assert not _stalled(creep_r, creep_e, 0)               # off
-    snap_r = [5.0] * 22
-    snap_e = [-0.1 * i for i in range(22)]
-    assert not _stalled(snap_r, snap_e, 10)
-    converging_r = [78.0 * 0.5**i for i in range(22)]      # linear convergence, energy flat
-    assert not _stalled(converging_r, creep_e, 10)
-
