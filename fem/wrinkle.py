@@ -642,10 +642,11 @@ def _perturbed_solid(solid: Solid, delta):
 def compression_newton_options():
     """Default Newton settings of :func:`compress_bilayer`: a snap (to the period-doubled branch,
     a fold closing) is one long descent, so Newton gets room for it before the step is cut. No
-    test cuts a run that only creeps: near period doubling and where a fold closes, runs that
-    look stalled for tens of iterations converge (paper-size pull-off cell, strain 0.18 -> 0.19:
-    197 iterations; such a test, flat |R| and E over 10 iterations, stopped the paper's 8-wave
-    path at strain 0.2623 before its fold closed, and crawled the pull-off cell 0.0018 in 840 s)."""
+    test cuts a run that only creeps: near period doubling runs that look stalled for tens of
+    iterations converge (paper-size pull-off cell, strain 0.18 -> 0.19: 197 iterations). Such a
+    test (flat |R| and E over 10 iterations) crawled that cell 0.0018 in 840 s and stopped the
+    paper's 8-wave path at strain 0.2623, short of the self-contact its slow test expects;
+    whether that path now reaches its fold is not yet measured."""
     return NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6)
 
 
