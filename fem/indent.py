@@ -212,9 +212,19 @@ def default_newton_options():
     iterations and 530 instead of 695 factorisations (one run that would have converged at
     iteration 11 fails and its step is halved). On the whole default point (travel 12, compression
     cached) no gain shows: wrinkled path 859 s against 836 s, each beside another job, with other
-    snaps on the way (pull-off 10.952 against 10.999, normalized 0.5279 against 0.5302)."""
+    snaps on the way (pull-off 10.952 against 10.999, normalized 0.5279 against 0.5302).
+
+    A run also fails after two shifted iterations in a row that each left |R| above 0.9 of the
+    one before (``shift_stagnation``): most failed runs of a wrinkled path creep like that, with
+    the Levenberg-Marquardt shift at every iteration and |R| ratios of 0.95 to 1.2 (past the end
+    of a branch, the tangent indefinite at every iterate). Replayed on the logged Newton runs of
+    the whole default point's wrinkled path (``artefacts/s18/rules.py``): with the tangent start
+    kept first, 63 of 262 runs failed and held 929 of 2,000 factorisations, and the rule would
+    have ended them 371 factorisations sooner; with the secant start first (:class:`_StartChoice`),
+    48 of 213 runs failed, with 645 of 925 factorisations, 312 sooner. In neither did it end a run
+    that converged (patience 3, for comparison: 8 and 15 of them)."""
     return NewtonOptions(rtol=1e-9, max_iterations=12, max_shifts=1, max_cuts=0, dt_initial=np.inf,
-                         dt_max=np.inf, ordering="MMD_AT_PLUS_A", patience=5)
+                         dt_max=np.inf, ordering="MMD_AT_PLUS_A", patience=5, shift_stagnation=2)
 
 
 def indentation_problem(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, symmetric=True,
@@ -273,17 +283,54 @@ class _Step:
     surface: dict = field(repr=False)
 
 
+class _StartChoice:
+    """Which start a depth step's Newton run tries first (:meth:`_Advance.regular`).
+
+    The secant start, unless it has just failed where the tangent one converged: then the
+    tangent start goes first for the next 1, 2, 4, ... (at most :attr:`MAX_BACKOFF`) converged
+    runs, doubling each time the secant fails again at the step that tries it again, and back
+    to 1 when it converges. Such a step tries the tangent start too before it is rejected, so a
+    try costs one Newton run. Keeping the tangent first after one failure cost 3x: paper-size
+    cell (h = 4, strain 0.1, eps 0.1, travel 12), wrinkled path, measured with
+    ``artefacts/s18/wrinkled_only.py``: 226 of 253 Newton runs from the tangent, 1,021
+    iterations in accepted steps, 2,118 factorisations, 771 s; the secant first at every step:
+    187 of 204 runs from the secant, 335 iterations, 1,030 factorisations, 374 s (pull-off
+    10.978 against 10.952: the snaps are located at other depths)."""
+
+    MAX_BACKOFF = 64
+
+    def __init__(self, tangent_steps=0, backoff=1):
+        self.tangent_steps = tangent_steps    # converged runs left that try the tangent first
+        self.backoff = backoff                # the next such run of steps, should the secant fail
+
+    def order(self):
+        return ["tangent", "secant"] if self.tangent_steps > 0 else ["secant", "tangent"]
+
+    def retrying_secant(self):
+        """The secant goes first again after failing (the step tries both starts)."""
+        return self.tangent_steps == 0 and self.backoff > 1
+
+    def converged(self, start, second):
+        """``start`` converged, as the ``second`` start tried (the other one failed)."""
+        if start == "secant":
+            self.tangent_steps, self.backoff = 0, 1
+        elif second:
+            self.tangent_steps, self.backoff = self.backoff, min(2 * self.backoff, self.MAX_BACKOFF)
+        else:
+            self.tangent_steps = max(0, self.tangent_steps - 1)
+
+
 class _Advance:
     """Equilibrium at a new depth from a converged state: a regular Newton step (tangent
     predictor), or, if allowed, a snap to another branch (:class:`SnapThrough`)."""
 
     def __init__(self, solver: NewtonSolver, term: CylinderAdhesion, snap: SnapThrough):
         self.solver, self.term, self.snap = solver, term, snap
-        self.secant_first = True        # which start of a regular step converged last
+        self.choice = _StartChoice()
 
     def regular(self, state, depth, previous=None, thorough=True):
-        """Newton at ``depth`` from one of two starts, the one that converged last time first
-        (:attr:`secant_first`), the other if it fails:
+        """Newton at ``depth`` from one of two starts, in the order of :attr:`choice`
+        (:class:`_StartChoice`), the other if the first fails:
 
         - the secant extrapolation along the branch (needs ``previous``, the state before
           ``state`` on the same branch): it carries the contact zone along with the indenter, so
@@ -297,16 +344,17 @@ class _Advance:
           at the smallest step.
 
         ``thorough=False`` (a step the caller can still halve): the first start only, so that a
-        step too long or across the end of a branch fails after one Newton run.
+        step too long or across the end of a branch fails after one Newton run (both where the
+        secant start is tried again after failing).
         ``thorough=True`` (the smallest step, before a snap is tried): both starts. Both with
         the solver's Levenberg-Marquardt shifts: at the peeling edges of the Sec. 5.1 cell the
         tangent is indefinite, and without a shift the secant start failed at its first
         iteration for steps of 0.025 that converged in 2 iterations with one."""
         starts, choice = ["tangent"], previous is not None and previous.t != state.t
         if choice:
-            starts = ["secant", "tangent"] if self.secant_first else ["tangent", "secant"]
-        if not thorough:
-            starts = starts[:1]
+            starts = self.choice.order()
+            if not (thorough or self.choice.retrying_secant()):
+                starts = starts[:1]
         for k, start in enumerate(starts):
             try:
                 out = self._secant(state, depth, previous) if start == "secant" else self._tangent(state, depth)
@@ -315,7 +363,7 @@ class _Advance:
                     raise
                 continue
             if choice:
-                self.secant_first = start == "secant"
+                self.choice.converged(start, second=k == 1)
             return out
 
     def _secant(self, state, depth, previous):
@@ -337,10 +385,10 @@ class _Advance:
         Newton polish, each round restarting from the last iterate of the one before."""
         o, term, snap = self.solver.options, self.term, self.snap
         saved = (o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept, o.max_shifts,
-                 o.expansions, o.patience)
+                 o.expansions, o.patience, o.shift_stagnation)
         o.max_shifts = max(o.max_shifts, snap.max_shifts)
         o.expansions = snap.expansions
-        o.patience = 0          # a snap is one long descent: |R| may rise for many iterations
+        o.patience = o.shift_stagnation = 0   # a snap is one long descent: |R| may rise for many iterations
         current, iterations, error = state, 0, None
         try:
             for round_ in range(snap.rounds):
@@ -362,7 +410,7 @@ class _Advance:
                     iterations += rec.iterations
         finally:
             (o.rtol, o.max_iterations, term.tangent, term.negative_curvature_kept, o.max_shifts, o.expansions,
-             o.patience) = saved
+             o.patience, o.shift_stagnation) = saved
         raise SolverFailed(f"snap not converged in {snap.rounds} rounds ({iterations} iterations): {error}",
                            state, state.t, [])
 
@@ -518,7 +566,7 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
         best_pull_off, h, previous, state = saved["best_pull_off"], saved["h"], saved["previous"], saved["state"]
         reach = saved.get("reach", math.inf)
         refined, first_phase = saved["refined"], saved["phase_index"]
-        advance.secant_first = saved.get("secant_first", True)    # absent in files of before it was kept
+        advance.choice = _StartChoice(**saved.get("start_choice", {}))   # absent in files of before it was kept
         snapshots[:] = saved["snapshots"]
         resumed = saved["resumed"] + [dict(phase=history[-1].phase, depth=history[-1].depth,
                                            wall_time_s=saved["wall_time_s"])]
@@ -532,7 +580,7 @@ def follow_indentation(problem: IndentationProblem, law, start: State, *, max_de
             parameters=parameters, n_unknowns=solver.n_unknowns, start_u=start.u, phase_index=phase_index,
             history=history, jumps=jumps, rejected=rejected[0], best_pull_off=best_pull_off, h=h,
             previous=previous, state=state, refined=refined, snapshots=snapshots, resumed=resumed,
-            secant_first=advance.secant_first, reach=reach,
+            start_choice=vars(advance.choice), reach=reach,
             wall_time_s=time.perf_counter() - tic, timings=dict(solver.timings)))
         last_save[0] = time.perf_counter()
 

@@ -116,6 +116,13 @@ class LinearLoad(EnergyTerm):
         return -self.ramp(t) * self.f, None
 
 
+#: ``NewtonOptions.shift_stagnation``: a shifted iteration that leaves |R| above this fraction of
+#: the |R| before it made no headway. Where the tangent is indefinite at every iterate (past the
+#: end of a branch, or sliding along a nearly neutral mode) the Levenberg-Marquardt iterates creep
+#: at |R| ratios of 0.95 to 1.2 for as many iterations as are allowed.
+SHIFTED_PROGRESS = 0.9
+
+
 @dataclass
 class NewtonOptions:
     """Tolerances and step control (defaults suit the scenes of this project)."""
@@ -143,6 +150,8 @@ class NewtonOptions:
     ordering: str = "nested_dissection"   # or a SuperLU permc_spec, e.g. "MMD_AT_PLUS_A"
     expansions: int = 0            # doublings tried past an accepted full step while E drops
     patience: int = 0              # > 0: fail once |R| has not come below its lowest for this many
+    shift_stagnation: int = 0      # > 0: fail after this many shifted iterations in a row that
+                                   # each left |R| above SHIFTED_PROGRESS of the one before
 
 
 @dataclass
@@ -473,7 +482,7 @@ class NewtonSolver:
         p_hat = state.p.copy() if p_hat is None else p_hat
         lu, mu, inertia_last = None, 0.0, None
         mu_last = 0.0
-        residuals = []
+        residuals, slow_shifted = [], 0
         for it in range(o.max_iterations + 1):
             if mixed:
                 E, R, _, scale = self._evaluate(state, order=1)      # gradient of E(u)
@@ -498,6 +507,13 @@ class NewtonSolver:
             if o.patience and it - int(np.argmin(residuals)) >= o.patience:
                 raise _StepFailed(f"|R| = {rnorm:.3e} has not come below its lowest, {min(residuals):.3e}, "
                                   f"for {o.patience} iterations (iteration {it})")
+            if it > 0:
+                slow = rec.shifts[-1] > 0 and rnorm > SHIFTED_PROGRESS * residuals[-2]
+                slow_shifted = slow_shifted + 1 if slow else 0
+                if o.shift_stagnation and slow_shifted >= o.shift_stagnation:
+                    raise _StepFailed(f"{slow_shifted} shifted iterations in a row left |R| above "
+                                      f"{SHIFTED_PROGRESS:g} of the one before (|R| = {rnorm:.3e}, "
+                                      f"iteration {it})")
             if it == o.max_iterations:
                 break
             noise = 1e-11 * (self.solid.energy_magnitude(state.u, state.p) + abs(E))

@@ -133,6 +133,27 @@ def test_a_force_through_zero_with_wrinkles_still_attached_is_not_a_pull_off():
     assert _detached(history)
 
 
+def test_the_tangent_start_goes_first_for_doubling_runs_while_the_secant_keeps_failing():
+    from fem.indent import _StartChoice
+
+    choice = _StartChoice()
+    assert choice.order() == ["secant", "tangent"] and not choice.retrying_secant()
+    for backoff in (1, 2, 4):
+        choice.converged("tangent", second=True)       # the secant failed, the tangent converged
+        for _ in range(backoff):
+            assert choice.order()[0] == "tangent"
+            choice.converged("tangent", second=False)
+        assert choice.order()[0] == "secant" and choice.retrying_secant()
+    choice.converged("secant", second=False)
+    assert choice.order()[0] == "secant" and not choice.retrying_secant()
+    choice.converged("tangent", second=True)           # back to a single step after a success
+    choice.converged("tangent", second=False)
+    assert choice.order()[0] == "secant"
+    for _ in range(10):
+        choice.converged("tangent", second=True)
+    assert choice.tangent_steps == _StartChoice.MAX_BACKOFF
+
+
 class _Interrupted(Exception):
     pass
 
