@@ -64,7 +64,7 @@ def section(quick, where):
         sweeps = {name: (key, reading, values, rec) for name, key, reading, values in SWEEPS
                   if (rec := load_record(name))}
         travel = load_record("pulloff-paper-travel")
-    full = "" if quick else (_sec51(paper) + _paper_curves(sweeps, where) + _mesh_check()
+    full = "" if quick else (_sec51(paper) + _point_cost(sweeps) + _paper_curves(sweeps, where) + _mesh_check()
                              + _travel(travel, sweeps) + _small_sweeps(where) + _snapshots(where))
     return _section(scenes, paper, sweeps, travel, where, commands) + full + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', quick_overrides[s], s)}): {m}\n" for s, m in failures.items())
@@ -341,6 +341,37 @@ def _sec51(paper):
             "within 25 % of the paper's.\n\n"
             + table(["paper (Sec. 5.1)", "this run", "reading"], rows)
             + (f"\nHow this run was made: {rec['assembled']}\n" if rec.get("assembled") else ""))
+
+
+#: the issue's budget for one paper-size FEM point: compress, indent, retract (issue #6)
+POINT_BUDGET_S = 15 * 60
+
+
+def _point_cost(sweeps):
+    """The committed timing run of the scene's default point (a run record), against the budget
+    and against the design curve's point of the same parameters."""
+    rec = load_record("pulloff-fem-point-cost")
+    if not rec:
+        return ""
+    p, r, s = rec["params"], rec["result"], rec["size"]
+    wrinkled, flat = s["wrinkled"], s["flat"]
+    same = _sweep_point(sweeps, "pulloff-strain-sweep-fem", **p)
+    return ("\n### Cost of one paper-size point (`reports/data/pulloff-fem-point-cost.json`)\n\n"
+            f"The scene's default point (h = {p['h']:g}, strain {p['strain']:g}, eps {p['eps']:g}, "
+            f"travel {p['max_depth']:g}, {s['dofs']:,} unknowns), compression and both paths computed: "
+            f"**{rec['wall_time_s']:.0f} s**, "
+            + ("within" if rec["wall_time_s"] <= POINT_BUDGET_S else "over")
+            + f" the budget of {POINT_BUDGET_S / 60:g} minutes. Wrinkled path with its compression "
+            f"{wrinkled['wall_time_s']:.0f} s ({wrinkled['accepted_steps']} accepted and "
+            f"{wrinkled['rejected_steps']} rejected depth steps, {wrinkled['newton_iterations']} Newton "
+            f"iterations in the accepted ones, {wrinkled['compression_newton_iterations']} in the "
+            f"compression); flat path {flat['wall_time_s']:.0f} s ({flat['accepted_steps']} / "
+            f"{flat['rejected_steps']} steps, {flat['newton_iterations']} iterations). Pull-off "
+            f"{r['pull_off_force']:.3f}, normalized {r['normalized_pull_off']:.4f}"
+            + (f"; the design curve's point of these parameters, made with the depth-step control of "
+               f"its day, {same['result']['normalized_pull_off']:.4f} ({rel(r['normalized_pull_off'], same['result']['normalized_pull_off'])}) "
+               f"(its wrinkled path took {same['size']['wrinkled']['wall_time_s']:.0f} s)" if same else "")
+            + f". How it was run: {rec['assembled']}.\n")
 
 
 def _sweep_point(sweeps, name, **params):
