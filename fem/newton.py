@@ -152,6 +152,8 @@ class NewtonOptions:
     patience: int = 0              # > 0: fail once |R| has not come below its lowest for this many
     shift_stagnation: int = 0      # > 0: fail after this many shifted iterations in a row that
                                    # each left |R| above SHIFTED_PROGRESS of the one before
+    iteration_budget: int = 0      # > 0: solve() fails once its load steps, accepted or not, have
+                                   # spent this many Newton iterations short of t_end
 
 
 @dataclass
@@ -734,9 +736,13 @@ class NewtonSolver:
         states = [state] if keep_states else []
         t = state.t
         dt = o.dt_initial if dt is None else dt
-        cuts_in_row = 0
+        cuts_in_row = spent = 0
         direction = 1.0 if t_end >= t else -1.0
         while direction * (t_end - t) > 1e-12:
+            if o.iteration_budget and spent >= o.iteration_budget:
+                raise SolverFailed(f"spent {spent} Newton iterations on {len(steps)} load steps, short "
+                                   f"of t={t_end:.6g} at t={t:.6g} (iteration_budget "
+                                   f"{o.iteration_budget}; last step dt = {dt:.3g})", state, t, steps)
             dt = min(dt, o.dt_max, abs(t_end - t))
             t1 = t + direction * dt
             if abs(t_end - t1) < 1e-12 * max(1.0, abs(t_end)):
@@ -745,9 +751,12 @@ class NewtonSolver:
             steps.append(rec)
             try:
                 start, p_hat = self._predict(state, t1)
-                new_state = self._newton(start, rec, p_hat=p_hat)
-                if o.on_unstable == "perturb":
-                    new_state = self._leave_unstable(new_state, rec)
+                try:
+                    new_state = self._newton(start, rec, p_hat=p_hat)
+                    if o.on_unstable == "perturb":
+                        new_state = self._leave_unstable(new_state, rec)
+                finally:
+                    spent += rec.iterations
             except _StepFailed as exc:
                 rec.reason = str(exc)
                 cuts_in_row += 1

@@ -645,9 +645,15 @@ def compression_newton_options():
     test cuts a run that only creeps: near period doubling runs that look stalled for tens of
     iterations converge (paper-size pull-off cell, strain 0.18 -> 0.19: 197 iterations). Such a
     test (flat |R| and E over 10 iterations) crawled that cell 0.0018 in 840 s and stopped the
-    paper's 8-wave path at strain 0.2623, short of the self-contact its slow test expects;
-    whether that path now reaches its fold is not yet measured."""
-    return NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6)
+    paper's 8-wave path at strain 0.2623, short of the self-contact its slow test expected.
+
+    What bounds a creep instead is a budget of 2,000 Newton iterations per solve (one segment
+    between output strains, and once more its rescue): without one, the paper's 8-wave cell
+    (L = 337, h = 2, H = 300) reached strain 0.26 in 881 s, where the gap across its closing
+    folds was 2.9 (film thickness 2), and then did not reach 0.265 in another 45 minutes of
+    Newton runs (measured at f6514bb, ``artefacts/s18/paper_path.py``; killed). The largest
+    segments that converge take a tenth of it (the pull-off cell's 0.18 -> 0.2: 197 + 40)."""
+    return NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6, iteration_budget=2000)
 
 
 def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0, H=300.0,
@@ -674,10 +680,12 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                      unstable_directions, min_J, surface_gap, state (the equilibrium); the
                      path's rescues and wall_time_s so far; its x_reference and solver (as
                      returned), to store the state
-    options          NewtonOptions (default: on_unstable="perturb", max_iterations=100,
-                     dt_min=1e-6). A segment between output strains that fails is tried once
-                     more from its last equilibrium with 4x the iterations and dt_min / 10 (a fold
-                     closing converges slowly; a snap can need a very short first step)
+    options          NewtonOptions (default :func:`compression_newton_options`:
+                     on_unstable="perturb", max_iterations=100, dt_min=1e-6,
+                     iteration_budget=2000). A segment between output strains that fails is
+                     tried once more from its last equilibrium with 4x the iterations and
+                     dt_min / 10 (a fold closing converges slowly; a snap can need a very short
+                     first step), within the same budget
     contact_tolerance
                      strain bracket to which the first self-contact is located (bisection)
     start            an equilibrium of this same cell (same parameters and imperfection, e.g. a

@@ -188,6 +188,20 @@ def test_shift_stagnation_ends_a_run_whose_shifted_iterations_make_no_headway():
     assert record.residuals[2] > record.residuals[1] > record.residuals[0]
 
 
+def test_a_path_that_spends_its_iteration_budget_stops_at_its_last_equilibrium():
+    # a creep (many short steps, each converging slowly) must end, with the state it reached
+    free = uniaxial_solver(40.0, 0.7, NewtonOptions(dt_initial=0.25)).solve()
+    before_last = sum(r.iterations for r in free.steps[:-1])      # all but the last step's
+    assert len(free.steps) > 2 and free.steps[-1].iterations > 0
+    solver = uniaxial_solver(40.0, 0.7, NewtonOptions(dt_initial=0.25, iteration_budget=before_last))
+    with pytest.raises(SolverFailed, match="iteration_budget") as info:
+        solver.solve()
+    stop = info.value
+    assert 0.0 < stop.t_reached < 1.0 and stop.last_state.t == stop.t_reached
+    assert sum(r.iterations for r in stop.history) == before_last
+    assert np.all(np.isfinite(stop.last_state.u))
+
+
 def test_periodic_box_compression_is_the_uniaxial_state():
     # periodic in x with the jump u_x(L) = u_x(0) + (s - 1) L t, bottom on rollers, top free
     s, G, lam = 0.8, 2.0, 40.0
