@@ -358,6 +358,7 @@ class _Advance:
         for k, start in enumerate(starts):
             try:
                 out = self._secant(state, depth, previous) if start == "secant" else self._tangent(state, depth)
+                out = self._stable(*out)
             except SolverFailed:
                 if k == len(starts) - 1:
                     raise
@@ -365,6 +366,21 @@ class _Advance:
             if choice:
                 self.choice.converged(start, second=k == 1)
             return out
+
+    def _stable(self, state, iterations, min_J, unstable):
+        """The run's result if its equilibrium is stable; SolverFailed if it is a saddle. A start
+        can converge onto the unstable branch between two stable ones: on the slow test's 4-wave
+        cell (h = 2, R = 200), the secant start at retraction depth 2.2758, as a crest let go,
+        converged (its last iteration shifted, so with no inertia count) to a state with one
+        negative direction, and the crest's snap was spread over three smallest steps, the last
+        one marked as a jump of 0.19. The count is taken afresh where the run's last
+        factorisation gave none (a shifted or a zero-iteration run)."""
+        if unstable is None:
+            unstable = self.solver.unstable_directions(state)
+        if unstable:
+            raise SolverFailed(f"converged to an unstable equilibrium ({unstable} negative Hessian "
+                               f"eigenvalues) at depth {state.t:.6g}", state, state.t, [])
+        return state, iterations, min_J, unstable
 
     def _secant(self, state, depth, previous):
         r = (depth - state.t) / (state.t - previous.t)
