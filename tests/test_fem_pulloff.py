@@ -92,11 +92,16 @@ WRINKLED = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=162.0, H=80
 def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
     """The crests under the indenter snap in and let go one at a time: more than one jump on
     retraction, each listed with the force before and after (its size), the path stays
-    admissible. Measured on this case (7,757 unknowns; 136 accepted and 39 rejected steps, 1,025
-    Newton iterations): approach jumps at depths 2.56, 5.87, 7.03; retraction jumps at 4.02
-    (-33.2 -> -17.7), 2.27 (-12.9 -> -8.7) and -0.40 (-14.6 -> 0.0, the last crest); pull-off
-    force 33.760 at depth 4.22. Where a crest snaps in on the approach depends on the depth
-    steps: before the Newton patience of fem.indent they were at 2.56, 6.05, 6.97 (139 accepted,
+    admissible. Measured on this case (7,757 unknowns; 145 accepted and 52 rejected steps, 842
+    Newton iterations): approach jumps at depths 2.56, 5.86, 6.98; retraction jumps at 4.02
+    (-33.1 -> -17.7), 2.28 (-13.4 -> -8.9) and -0.41 (-14.6 -> 0.0, the last crest); pull-off
+    force 33.759 at depth 4.20. Where a crest snaps in on the approach depends on the depth
+    steps. With the secant start first again (fem.indent._StartChoice) but no check that a
+    converged state is stable (_Advance._stable), the middle retraction jump was spread over
+    three smallest steps through a saddle, its last one a jump of 0.19 that failed this test.
+    Before the secant start came first again the approach jumps were at 2.56, 5.87, 7.03 (136
+    accepted, 39 rejected steps, 1,025 iterations); before the Newton patience of fem.indent at
+    2.56, 6.05, 6.97 (139 accepted,
     44 rejected steps, 913 iterations), before fem.indent chose the Newton start that converged
     last (secant or tangent) at 2.55, 5.06, 5.86, 6.98, and before the contact-segment rule of
     DepthSteps at 2.55, 5.85, 6.98; the retraction jumps and the pull-off force (33.759 +- 0.001)
