@@ -651,8 +651,11 @@ def compression_newton_options():
     between output strains, and once more its rescue): without one, the paper's 8-wave cell
     (L = 337, h = 2, H = 300) reached strain 0.26 in 881 s, where the gap across its closing
     folds was 2.9 (film thickness 2), and then did not reach 0.265 in another 45 minutes of
-    Newton runs (measured at f6514bb, ``artefacts/s18/paper_path.py``; killed). The largest
-    segments that converge take a tenth of it (the pull-off cell's 0.18 -> 0.2: 197 + 40)."""
+    Newton runs (measured at f6514bb, ``artefacts/s18/paper_path.py``; killed). With the budget
+    (a8f034f), from that path's equilibrium at 0.26 it stopped with PathStopped at 0.2622, gap
+    2.34, after its rescue's 2,000 iterations on 5 load steps of 400 each (2,470 s in all, beside
+    two other jobs). The largest segments that converge take a tenth of it (the pull-off cell's
+    0.18 -> 0.2: 197 + 40)."""
     return NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6, iteration_budget=2000)
 
 
@@ -685,7 +688,7 @@ def compress_bilayer(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=337.0,
                      iteration_budget=2000). A segment between output strains that fails is
                      tried once more from its last equilibrium with 4x the iterations and
                      dt_min / 10 (a fold closing converges slowly; a snap can need a very short
-                     first step), within the same budget
+                     first step), with a budget of its own
     contact_tolerance
                      strain bracket to which the first self-contact is located (bisection)
     start            an equilibrium of this same cell (same parameters and imperfection, e.g. a
