@@ -736,9 +736,11 @@ class NewtonSolver:
         states = [state] if keep_states else []
         t = state.t
         dt = o.dt_initial if dt is None else dt
-        cuts_in_row = spent = 0
+        cuts_in_row, first = 0, len(steps)
         direction = 1.0 if t_end >= t else -1.0
         while direction * (t_end - t) > 1e-12:
+            # the load steps' own iterations, not those of the start's equilibrium
+            spent = sum(r.iterations for r in steps[first:]) if o.iteration_budget else 0
             if o.iteration_budget and spent >= o.iteration_budget:
                 raise SolverFailed(f"spent {spent} Newton iterations on {len(steps)} load steps, short "
                                    f"of t={t_end:.6g} at t={t:.6g} (iteration_budget "
@@ -751,12 +753,9 @@ class NewtonSolver:
             steps.append(rec)
             try:
                 start, p_hat = self._predict(state, t1)
-                try:
-                    new_state = self._newton(start, rec, p_hat=p_hat)
-                    if o.on_unstable == "perturb":
-                        new_state = self._leave_unstable(new_state, rec)
-                finally:
-                    spent += rec.iterations
+                new_state = self._newton(start, rec, p_hat=p_hat)
+                if o.on_unstable == "perturb":
+                    new_state = self._leave_unstable(new_state, rec)
             except _StepFailed as exc:
                 rec.reason = str(exc)
                 cuts_in_row += 1
