@@ -218,7 +218,8 @@ def default_newton_options():
     one before (``shift_stagnation``): most failed runs of a wrinkled path creep like that, with
     the Levenberg-Marquardt shift at every iteration and |R| ratios of 0.95 to 1.2 (past the end
     of a branch, the tangent indefinite at every iterate). Replayed on the logged Newton runs of
-    the whole default point's wrinkled path (``artefacts/s18/rules.py``): with the tangent start
+    the whole default point's wrinkled path (by a session's script, not in the repository, on the
+    runs logged by the one named in :class:`_StartChoice`): with the tangent start
     kept first, 63 of 262 runs failed and held 929 of 2,000 factorisations, and the rule would
     have ended them 371 factorisations sooner; with the secant start first (:class:`_StartChoice`),
     48 of 213 runs failed, with 645 of 925 factorisations, 312 sooner. In neither did it end a run
@@ -291,8 +292,10 @@ class _StartChoice:
     runs, doubling each time the secant fails again at the step that tries it again, and back
     to 1 when it converges. Such a step tries the tangent start too before it is rejected, so a
     try costs one Newton run. Keeping the tangent first after one failure cost 3x: paper-size
-    cell (h = 4, strain 0.1, eps 0.1, travel 12), wrinkled path, measured with
-    ``artefacts/s18/wrinkled_only.py``: 226 of 253 Newton runs from the tangent, 1,021
+    cell (h = 4, strain 0.1, eps 0.1, travel 12), wrinkled path run alone from the cached cell at
+    f6514bb by a session's script that logged every Newton run (not in the repository; the
+    path's iteration counts are also in a run record's ``size.wrinkled``, from ``fem-vs-lattice
+    run pulloff --solver fem``): 226 of 253 Newton runs from the tangent, 1,021
     iterations in accepted steps, 2,118 factorisations, 771 s; the secant first at every step:
     187 of 204 runs from the secant, 335 iterations, 1,030 factorisations, 374 s (pull-off
     10.978 against 10.952: the snaps are located at other depths)."""

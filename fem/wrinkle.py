@@ -651,7 +651,8 @@ def compression_newton_options():
     between output strains, and once more its rescue): without one, the paper's 8-wave cell
     (L = 337, h = 2, H = 300) reached strain 0.26 in 881 s, where the gap across its closing
     folds was 2.9 (film thickness 2), and then did not reach 0.265 in another 45 minutes of
-    Newton runs (measured at f6514bb, ``artefacts/s18/paper_path.py``; killed). With the budget
+    Newton runs (measured at f6514bb on the path of ``pytest -m slow tests/test_fem_wrinkle.py -k
+    paper_path``, run with progress by a session's script; killed). With the budget
     (a8f034f), from that path's equilibrium at 0.26 it stopped with PathStopped at 0.2622, gap
     2.34, after its rescue's 2,000 iterations on 5 load steps of 400 each (2,470 s in all, beside
     two other jobs). The largest segments that converge take a tenth of it (the pull-off cell's

@@ -2,6 +2,7 @@
 scene run by both solvers, the FEM at the paper's size and the FEM design curves."""
 from __future__ import annotations
 
+import collections
 import os
 
 import numpy as np
@@ -254,11 +255,22 @@ def _section(scenes, paper, sweeps, travel, where, commands):
                     "5.2-5.3 runs indented as deep, they pressed more wrinkles into contact than "
                     "these; where the paper's reading is not reproduced, that difference of "
                     f"protocol is the first candidate ({_travel_status(travel)}).\n" if pts else "")
-                 + _crossover(key, xs, ys) + _doubling(key, pts)
+                 + _code_versions(pts) + _crossover(key, xs, ys) + _doubling(key, pts)
                  + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
                  + f"\n![{key} sweep]({name}.png)\n")
     return text
+
+
+def _code_versions(pts):
+    """One sentence: the FEM code versions (the run cache's hash of the sources, `code_version`)
+    the curve's points were made with, so that a curve assembled from several is seen as such."""
+    counts = collections.Counter(rec.get("code_version") or "not recorded" for rec in pts)
+    if not counts:
+        return ""
+    return ("\nCode version of the points (`code_version`, the run cache's hash of the FEM's "
+            "sources): " + ", ".join(f"`{v}` ({n} point{'s' if n > 1 else ''})" for v, n in counts.items())
+            + ".\n")
 
 
 def _start_doubling(rec):
@@ -368,8 +380,8 @@ def _point_cost(sweeps):
             f"compression); flat path {flat['wall_time_s']:.0f} s ({flat['accepted_steps']} / "
             f"{flat['rejected_steps']} steps, {flat['newton_iterations']} iterations). Pull-off "
             f"{r['pull_off_force']:.3f}, normalized {r['normalized_pull_off']:.4f}"
-            + (f"; the design curve's point of these parameters, made with the depth-step control of "
-               f"its day, {same['result']['normalized_pull_off']:.4f} ({rel(r['normalized_pull_off'], same['result']['normalized_pull_off'])}) "
+            + (f"; the design curve's point of these parameters (code version "
+               f"`{same.get('code_version') or 'not recorded'}`), {same['result']['normalized_pull_off']:.4f} ({rel(r['normalized_pull_off'], same['result']['normalized_pull_off'])}) "
                f"(its wrinkled path took {same['size']['wrinkled']['wall_time_s']:.0f} s)" if same else "")
             + f". How it was run: {rec['assembled']}.\n")
 
