@@ -246,8 +246,11 @@ def _section(scenes, paper, sweeps, travel, where, commands):
                            rec["result"]["max_contacts"], len(rec["result"]["pull_off_contacts"]),
                            fmt(max_contact_half_width(rec["result"])),
                            f"{_start_doubling(rec):.3f}" if rec["params"]["strain"] > 0 else "-",
-                           paper_pulloff_reading(key, x, y) or "-", f"{rec['wall_time_s']:.0f}")
+                           paper_pulloff_reading(key, x, y) or "-", _wall(rec))
                           for x, y, rec in zip(xs, ys, pts)])
+                 + ("\nwall (s): the run's own time; a path marked cached was taken from the path "
+                    "cache (computed by an earlier point or run with the same path parameters) and "
+                    "its time is not in it.\n" if any(_cached_paths(rec) for rec in pts) else "")
                  + (f"\nMax contact half-width: half the largest span of the contact segments "
                     f"along the path (travel {pts[0]['params']['max_depth']:g}). The paper reports a "
                     f"maximum contact radius around {PAPER['pulloff_max_contact_radius']:g} for its "
@@ -260,6 +263,17 @@ def _section(scenes, paper, sweeps, travel, where, commands):
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
                  + f"\n![{key} sweep]({name}.png)\n")
     return text
+
+
+def _cached_paths(rec):
+    """Names of the record's paths taken from the path cache (older records do not say)."""
+    return [name for name, size in rec["size"].items()
+            if isinstance(size, dict) and size.get("path_from_cache")]
+
+
+def _wall(rec):
+    cached = _cached_paths(rec)
+    return f"{rec['wall_time_s']:.0f}" + (f" ({', '.join(cached)} cached)" if cached else "")
 
 
 def _code_versions(pts):
