@@ -251,6 +251,10 @@ def _section(scenes, paper, sweeps, travel, where, commands):
                  + ("\nwall (s): the run's own time; a path marked cached was taken from the path "
                     "cache (computed by an earlier point or run with the same path parameters) and "
                     "its time is not in it.\n" if any(_cached_paths(rec) for rec in pts) else "")
+                 + ("\nA path marked resumed was interrupted and resumed from its checkpoint: its "
+                    "time up to that checkpoint is added to the run's own (the work between the "
+                    "checkpoint and the interruption was done twice and is counted once).\n"
+                    if any(_time_before_resume(rec) for rec in pts) else "")
                  + (f"\nMax contact half-width: half the largest span of the contact segments "
                     f"along the path (travel {pts[0]['params']['max_depth']:g}). The paper reports a "
                     f"maximum contact radius around {PAPER['pulloff_max_contact_radius']:g} for its "
@@ -271,9 +275,18 @@ def _cached_paths(rec):
             if isinstance(size, dict) and size.get("path_from_cache")]
 
 
+def _time_before_resume(rec):
+    """Per computed path resumed from its checkpoint: the path's time up to the last checkpoint
+    (its runs before this one), which the record's own wall time does not hold."""
+    return {name: size["resumed"][-1]["wall_time_s"] for name, size in rec["size"].items()
+            if isinstance(size, dict) and size.get("resumed") and not size.get("path_from_cache")}
+
+
 def _wall(rec):
-    cached = _cached_paths(rec)
-    return f"{rec['wall_time_s']:.0f}" + (f" ({', '.join(cached)} cached)" if cached else "")
+    cached, before = _cached_paths(rec), _time_before_resume(rec)
+    notes = [f"{name} resumed, {seconds:,.0f} s before" for name, seconds in before.items()]
+    notes += [f"{', '.join(cached)} cached"] if cached else []
+    return f"{rec['wall_time_s'] + sum(before.values()):.0f}" + (f" ({'; '.join(notes)})" if notes else "")
 
 
 def _code_versions(pts):

@@ -104,3 +104,18 @@ def test_the_travel_study_is_read_per_strain_at_its_deepest_travel():
     assert "within 0.1 %" in text and "strain 0.05: 0.700 at travel 12, 1.500 at travel 26" in text
     data["travels"][2]["flat_pull_off_force"] = 21.0      # a flat pull-off that moved with the travel
     assert "a spread of 4.8% with the travel" in report_pulloff._travel(data, {})
+
+
+def test_a_design_curve_points_wall_adds_the_runs_before_a_resume_and_not_cached_paths():
+    from fem_vs_lattice.report_pulloff import _wall
+    rec = {"wall_time_s": 100.0,
+           "size": {"dofs": 10,
+                    "wrinkled": {"path_from_cache": False, "wall_time_s": 95.0,
+                                 "resumed": [{"phase": "approach", "depth": 1.0, "wall_time_s": 40.0},
+                                             {"phase": "retraction", "depth": 2.0, "wall_time_s": 300.0}]},
+                    "flat": {"path_from_cache": True, "wall_time_s": 50.0,
+                             "resumed": [{"phase": "approach", "depth": 1.0, "wall_time_s": 7.0}]}}}
+    # the last resume holds the path's whole time up to its checkpoint; a cached path costs nothing
+    assert _wall(rec) == "400 (wrinkled resumed, 300 s before; flat cached)"
+    rec["size"]["wrinkled"]["resumed"] = []
+    assert _wall(rec) == "100 (flat cached)"
