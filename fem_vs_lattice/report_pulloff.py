@@ -65,7 +65,7 @@ def section(quick, where):
         sweeps = {name: (key, reading, values, rec) for name, key, reading, values in SWEEPS
                   if (rec := load_record(name))}
         travel = load_record("pulloff-paper-travel")
-    full = "" if quick else (_sec51(paper) + _point_cost(sweeps) + _paper_curves(sweeps, where) + _mesh_check()
+    full = "" if quick else (_sec51(paper) + _point_cost(sweeps) + _paper_curves(sweeps, where) + _mesh_check(sweeps)
                              + _travel(travel, sweeps) + _small_sweeps(where) + _snapshots(where))
     return _section(scenes, paper, sweeps, travel, where, commands) + full + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', quick_overrides[s], s)}): {m}\n" for s, m in failures.items())
@@ -450,25 +450,34 @@ def _paper_curves(sweeps, where):
             "![force-depth at the paper's size](pulloff-paper-curves.png)\n")
 
 
-def _mesh_check():
+def _mesh_check(sweeps):
+    """The committed 32-mesh runs (``reports/data/pulloff-paper-mesh.json``) against the design
+    curves' points of the same strain and eps, which are the 16 mesh (the scene's default)."""
     data = load_record("pulloff-paper-mesh")
-    if not data or not data["rows"]:
+    pairs = [(r, _design_point(sweeps, r["strain"], r["eps"])) for r in (data or {}).get("rows", [])]
+    pairs = [(r["cells_per_wavelength_32"], r["strain"], r["eps"], rec) for r, rec in pairs if rec]
+    if not pairs:
         return ""
-    rows = []
-    for r in data["rows"]:
-        a, b = r["cells_per_wavelength_32"], r["cells_per_wavelength_16"]
-        rows.append((r["strain"], r["eps"], *(f"{b[k]:.4f} ({rel(b[k], a[k])})" for k in
-                                             ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")),
-                     f"{a['contact_jumps']} / {b['contact_jumps']}", f"{a['wall_time_s']:.0f} / {b['wall_time_s']:.0f}"))
-    worst = max(abs(r["cells_per_wavelength_16"]["normalized_pull_off"] / r["cells_per_wavelength_32"]["normalized_pull_off"] - 1)
-                for r in data["rows"])
+    rows = [(strain, eps, *(f"{rec['result'][k]:.4f} ({rel(rec['result'][k], a[k])})" for k in
+                            ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")),
+             f"{a['contact_jumps']} / {len(contact_jumps(rec['result']))}", f"{a['wall_time_s']:.0f} / {_wall(rec)}")
+            for a, strain, eps, rec in pairs]
+    worst = max(abs(rec["result"]["normalized_pull_off"] / a["normalized_pull_off"] - 1) for a, _, _, rec in pairs)
+    versions = sorted({rec.get("code_version") or "not recorded" for *_, rec in pairs})
     return ("\n### Mesh check at the paper's size (`reports/data/pulloff-paper-mesh.json`)\n\n"
             f"{data['what']}. 16-mesh value (its difference from the 32 mesh); 32 mesh: "
-            f"{data['command_32']}; 16 mesh: {data['command_16']}. Largest difference of the "
-            f"normalized pull-off: {worst:.2%}. Wall times with other jobs sharing the two cores "
-            "(the 32-mesh points ran two at a time, some with their flat path from the cache).\n\n"
+            f"{data['command_32']}; 16 mesh: the design curves' points of the same strain and eps "
+            f"(FEM code version {', '.join(f'`{v}`' for v in versions)}; their files' commands and "
+            f"wall-time notes above). Largest difference of the normalized pull-off: {worst:.2%}. Wall "
+            "times with other jobs sharing the two cores (the 32-mesh points ran two at a time, some "
+            "with their flat path from the cache).\n\n"
             + table(["strain", "eps", "pull-off", "flat", "normalized", "contact jumps 32 / 16",
                      "wall (s) 32 / 16"], rows))
+
+
+def _design_point(sweeps, strain, eps):
+    """The design curves' run record of this strain and eps (either file), or None."""
+    return next((rec for name in sweeps if (rec := _sweep_point(sweeps, name, strain=strain, eps=eps))), None)
 
 
 def _travel_status(data):
