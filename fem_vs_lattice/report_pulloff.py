@@ -410,7 +410,19 @@ def _point_cost(sweeps):
             + (f"; the design curve's point of these parameters (code version "
                f"`{same.get('code_version') or 'not recorded'}`), {same['result']['normalized_pull_off']:.4f} ({rel(r['normalized_pull_off'], same['result']['normalized_pull_off'])}) "
                f"(its wrinkled path took {same['size']['wrinkled']['wall_time_s']:.0f} s)" if same else "")
-            + f". How it was run: {rec['assembled']}.\n")
+            + f". How it was run: {rec['assembled']}.\n" + _saddle_check_cost())
+
+
+def _saddle_check_cost():
+    """One paragraph on the committed measurement of the FEM's saddle check on the default point."""
+    c = load_record("pulloff-saddle-check-cost")
+    if not c:
+        return ""
+    return (f"\nThe saddle check on the same point (compression and both paths computed; {c['assembled']}): "
+            f"of {c['checks']} converged Newton runs checked, "
+            f"{c['extra_factorisations']} gave no inertia count of their own and were factorised once more, "
+            f"{c['extra_time_s']:.1f} s of the point's {c['wall_time_s']:.0f} s "
+            f"({c['extra_time_s'] / c['wall_time_s']:.1%}); normalized pull-off {c['normalized_pull_off']:.4f}.\n")
 
 
 def _sweep_point(sweeps, name, **params):
