@@ -104,4 +104,3 @@ def test_the_travel_study_is_read_per_strain_at_its_deepest_travel():
     assert "within 0.1 %" in text and "strain 0.05: 0.700 at travel 12, 1.500 at travel 26" in text
     data["travels"][2]["flat_pull_off_force"] = 21.0      # a flat pull-off that moved with the travel
     assert "a spread of 4.8% with the travel" in report_pulloff._travel(data, {})
-

@@ -6,8 +6,9 @@ branch between two stable ones. The count comes free from the last factorisation
 (its LDL^T inertia); where that run gave none (a shifted last iteration, or zero iterations), the
 check factorises the tangent once more. This times those extra counts on the scene's default
 point (h = 4, strain 0.1, eps 0.1, R = 2000, L = 2022, H = 1000): the compression and both paths
-are computed (fresh path and cell caches in a temporary folder), with the check wrapped to count and time the extra factorisations. The wrapper adds nothing to the
-solve: it calls the same ``unstable_directions`` the check would.
+are computed (fresh path and cell caches in a temporary folder), with the check wrapped to count
+and time the extra factorisations. The wrapper adds nothing to the solve: it calls the same
+``unstable_directions`` the check would.
 
     python -m fem_vs_lattice.benchmarks.pulloff_saddle_check
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+from unittest import mock
 
 from fem import indent
 
@@ -55,22 +57,13 @@ class _TimedCheck:
 def main():
     p = get_scene("pulloff").resolve("fem", {})
     timed = _TimedCheck()
-    indent._Advance._stable = lambda self, *args: timed(self, *args)
-    saved, cells = os.environ.get("FEM_VS_LATTICE_RUNS"), scene_pulloff.CACHE
-    try:
-        with tempfile.TemporaryDirectory() as runs:
-            os.environ["FEM_VS_LATTICE_RUNS"] = runs
-            scene_pulloff.CACHE = os.path.join(runs, "pulloff")   # the cells too: compression computed
-            tic = time.perf_counter()
-            result, size = scene_pulloff.run_fem(p)
-            wall = time.perf_counter() - tic
-    finally:
-        indent._Advance._stable = timed._original
-        scene_pulloff.CACHE = cells
-        if saved is None:
-            os.environ.pop("FEM_VS_LATTICE_RUNS", None)
-        else:
-            os.environ["FEM_VS_LATTICE_RUNS"] = saved
+    # fresh path and cell caches (the compression computed too), and the check wrapped
+    with tempfile.TemporaryDirectory() as runs, mock.patch.dict(os.environ, FEM_VS_LATTICE_RUNS=runs), \
+            mock.patch.object(scene_pulloff, "CACHE", os.path.join(runs, "pulloff")), \
+            mock.patch.object(indent._Advance, "_stable", lambda self, *args: timed(self, *args)):
+        tic = time.perf_counter()
+        result, size = scene_pulloff.run_fem(p)
+        wall = time.perf_counter() - tic
     total = timed.counts()
     write_json(OUT, {
         "command": COMMAND, "params": p, "wall_time_s": wall, "dofs": size["dofs"],
