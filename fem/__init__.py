@@ -7,8 +7,8 @@ solid (mixed Taylor-Hood u-p or displacement-only discretisation, vectorised ass
 constraints (Dirichlet and periodic ties: u = S z + g(t)), newton (energy-descent Newton with
 load stepping), uniaxial (the homogeneous patch test), export (VTU output), wrinkle (bilayer
 wrinkling: onset and post-buckling path), adhesion_term (distributed adhesion to a rigid
-cylinder), indent (JKR indentation and retraction: the depth stepping shared by every indented
-body), pulloff (the wrinkled bilayer compressed, indented and pulled off).
+cylinder), indent (the JKR indentation problem of a block), pulloff (the wrinkled bilayer
+compressed and ready to be indented); their paths in depth are followed by the caller.
 Only scikit-fem, numpy, scipy and meshio are used here.
 """
 from .constraints import Constraints

@@ -116,13 +116,6 @@ class LinearLoad(EnergyTerm):
         return -self.ramp(t) * self.f, None
 
 
-#: ``NewtonOptions.shift_stagnation``: a shifted iteration that leaves |R| above this fraction of
-#: the |R| before it made no headway. Where the tangent is indefinite at every iterate (past the
-#: end of a branch, or sliding along a nearly neutral mode) the Levenberg-Marquardt iterates creep
-#: at |R| ratios of 0.95 to 1.2 for as many iterations as are allowed.
-SHIFTED_PROGRESS = 0.9
-
-
 @dataclass
 class NewtonOptions:
     """Tolerances and step control (defaults suit the scenes of this project)."""
@@ -149,9 +142,6 @@ class NewtonOptions:
     max_branch_switches: int = 3
     ordering: str = "nested_dissection"   # or a SuperLU permc_spec, e.g. "MMD_AT_PLUS_A"
     expansions: int = 0            # doublings tried past an accepted full step while E drops
-    patience: int = 0              # > 0: fail once |R| has not come below its lowest for this many
-    shift_stagnation: int = 0      # > 0: fail after this many shifted iterations in a row that
-                                   # each left |R| above SHIFTED_PROGRESS of the one before
     iteration_budget: int = 0      # > 0: solve() fails once its load steps, accepted or not, have
                                    # spent this many Newton iterations short of t_end
 
@@ -350,12 +340,8 @@ class NewtonSolver:
         original numbering (the fill-reducing permutation is applied inside)."""
         tic = time.perf_counter()
         perm = self._ordering(A)
-        if perm is not None:
-            A = self._permuted(A, perm)
-            spec = "NATURAL"
-        else:
-            A = A.tocsc()
-            spec = self.options.ordering
+        A = self._permuted(A, perm)
+        spec = "NATURAL"
         lu = splu(A, permc_spec=spec, diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
         if np.array_equal(lu.perm_r, lu.perm_c):
             n_p = self.solid.n_p
@@ -370,7 +356,7 @@ class NewtonSolver:
             inertia = lambda: None
         self.timings["factorization"] += time.perf_counter() - tic
         self.counts["factorization"] += 1
-        return (_Permuted(lu, perm) if perm is not None else lu), inertia
+        return _Permuted(lu, perm), inertia
 
     def _permuted(self, A, perm):
         """P A P^T as CSC; for a matrix with the cached pattern only its data is gathered."""
@@ -388,15 +374,21 @@ class NewtonSolver:
         return sp.csc_matrix((A.data[gather], template.indices, template.indptr), shape=A.shape)
 
     def _ordering(self, A):
-        """Nested-dissection permutation of the reduced unknowns (cached: the pattern is fixed),
-        or None to let SuperLU order (``NewtonOptions.ordering`` other than
-        "nested_dissection")."""
-        if self.options.ordering != "nested_dissection":
-            return None
+        """The fill-reducing permutation of the reduced unknowns, computed once (the pattern is
+        fixed) and then applied to every matrix, which SuperLU factorises in its natural order:
+        the geometric nested dissection, or SuperLU's own ordering ``NewtonOptions.ordering``
+        (e.g. "MMD_AT_PLUS_A") of the first matrix. Recomputing the minimum-degree ordering costs
+        about a fifth of each factorisation of the paper's JKR tangents (4,970 unknowns), and the
+        fill of the reused one is the same."""
         if self._perm is None or len(self._perm) != A.shape[0]:
-            xy_u = self.solid.node_positions[self.constraints.free_dofs // 2]
-            xy_p = self.solid.mesh.p[:, self.solid.p_vertex].T
-            self._perm = nested_dissection(A, np.vstack([xy_u, xy_p]))
+            if self.options.ordering == "nested_dissection":
+                xy_u = self.solid.node_positions[self.constraints.free_dofs // 2]
+                xy_p = self.solid.mesh.p[:, self.solid.p_vertex].T
+                self._perm = nested_dissection(A, np.vstack([xy_u, xy_p]))
+            else:
+                lu = splu(A.tocsc(), permc_spec=self.options.ordering, diag_pivot_thresh=0.0,
+                          options=dict(SymmetricMode=True))
+                self._perm = np.argsort(lu.perm_c)
         return self._perm
 
     def _solve(self, lu, b):
@@ -450,23 +442,25 @@ class NewtonSolver:
         return omega, self.constraints.selection_matrix() @ vecs
 
     # ------------------------------------------------------------------ Newton at fixed t
-    def equilibrate(self, state, t=None, record: StepRecord | None = None):
-        """Newton with energy line search from ``state`` at load ``t`` (default state.t).
-        Returns the converged State; raises SolverFailed if it does not converge."""
+    def equilibrate(self, state, t=None, record: StepRecord | None = None,
+                    options: NewtonOptions | None = None):
+        """Newton with energy line search from ``state`` at load ``t`` (default state.t), with
+        ``options`` for this call (default: the solver's). Returns the converged State; raises
+        SolverFailed if it does not converge."""
         t = state.t if t is None else t
         rec = record if record is not None else StepRecord(state.t, t, False)
         try:
             start, _ = self._trial(self.constraints.restrict(state.u), t)
             if start is None:
                 raise _StepFailed("the starting state has J <= 0")
-            out = self._newton(start, rec)
+            out = self._newton(start, rec, o=options)
         except _StepFailed as exc:
             rec.reason = str(exc)
             raise SolverFailed(f"no equilibrium at t={t}: {exc}", state, state.t, [rec]) from None
         rec.accepted = True
         return out
 
-    def _newton(self, state, rec: StepRecord, p_hat=None):
+    def _newton(self, state, rec: StepRecord, p_hat=None, o: NewtonOptions | None = None):
         """Newton iterations at fixed t from ``state``; returns the converged State.
 
         Mixed formulation, SQP style: the direction comes from the saddle-point tangent at
@@ -477,14 +471,13 @@ class NewtonSolver:
         still decrease the (exact, reduced) energy E(u) = Pi(u, p*(u)) + extra terms, and if the
         SQP model gives no acceptable step, the reduced-energy model (p_hat = p*(u)) is tried.
         """
-        o = self.options
+        o = o or self.options
         t = state.t
         mixed = self.solid.mixed
         z = self.constraints.restrict(state.u)
         p_hat = state.p.copy() if p_hat is None else p_hat
         lu, mu, inertia_last = None, 0.0, None
         mu_last = 0.0
-        residuals, slow_shifted = [], 0
         for it in range(o.max_iterations + 1):
             if mixed:
                 E, R, _, scale = self._evaluate(state, order=1)      # gradient of E(u)
@@ -493,7 +486,6 @@ class NewtonSolver:
             rnorm = float(np.linalg.norm(R[:self.n_free_u]))
             rec.residuals.append(rnorm)
             rec.energies.append(E)
-            residuals.append(rnorm)
             if not np.isfinite(rnorm):
                 raise _StepFailed("non-finite residual")
             if rnorm <= o.rtol * scale + self.atol:
@@ -506,16 +498,6 @@ class NewtonSolver:
                 # the tangent predictor of the next step reuses it (None: factorise afresh)
                 self._lu_converged = lu if it > 0 else None
                 return state
-            if o.patience and it - int(np.argmin(residuals)) >= o.patience:
-                raise _StepFailed(f"|R| = {rnorm:.3e} has not come below its lowest, {min(residuals):.3e}, "
-                                  f"for {o.patience} iterations (iteration {it})")
-            if it > 0:
-                slow = rec.shifts[-1] > 0 and rnorm > SHIFTED_PROGRESS * residuals[-2]
-                slow_shifted = slow_shifted + 1 if slow else 0
-                if o.shift_stagnation and slow_shifted >= o.shift_stagnation:
-                    raise _StepFailed(f"{slow_shifted} shifted iterations in a row left |R| above "
-                                      f"{SHIFTED_PROGRESS:g} of the one before (|R| = {rnorm:.3e}, "
-                                      f"iteration {it})")
             if it == o.max_iterations:
                 break
             noise = 1e-11 * (self.solid.energy_magnitude(state.u, state.p) + abs(E))
@@ -557,7 +539,7 @@ class NewtonSolver:
                     dz_c, dp_c = self._second_order_correction(lu, z, p_model, d, t)
                     accepted = self._line_search(z, d[:self.n_free_u], dz_c, t, E, slope, rnorm, noise,
                                                  convex=inertia, p_model=p_model,
-                                                 dp=d[self.n_free_u:], dp_c=dp_c, rmodel=rmodel)
+                                                 dp=d[self.n_free_u:], dp_c=dp_c, rmodel=rmodel, o=o)
                     if accepted is not None:
                         break
                 if accepted is not None:
@@ -593,14 +575,14 @@ class NewtonSolver:
         return corr[:self.n_free_u], corr[self.n_free_u:]
 
     def _line_search(self, z, dz, dz_c, t, E0, slope, rnorm0, noise, convex=None,
-                     p_model=None, dp=None, dp_c=None, rmodel=None):
+                     p_model=None, dp=None, dp_c=None, rmodel=None, o=None):
         """Backtracking along z + a dz + a^2 dz_c. Accepted: the Armijo condition on E; in the
         round-off regime a decrease of |grad E|; and for the full step of a convex model also a
         10 % decrease of the model's residual even if E rose (the Maratos effect of the stiff
         incompressibility valley: E's quadratic model is accurate only in a tiny neighbourhood
         there while Newton's step is right; stability is checked at convergence anyway).
         Returns (z, state, alpha, p_hat) or None."""
-        o = self.options
+        o = o or self.options
         tic = time.perf_counter()
 
         def p_hat_at(alpha, state):
@@ -631,7 +613,7 @@ class NewtonSolver:
                             return z_trial, state, alpha, p_hat_at(alpha, state)
                     elif E <= E0 + o.armijo * alpha * slope:
                         if alpha == 1.0 and o.expansions:
-                            return self._expand(z, dz, dz_c, t, z_trial, state, E, p_hat_at)
+                            return self._expand(z, dz, dz_c, t, z_trial, state, E, p_hat_at, o.expansions)
                         return z_trial, state, alpha, p_hat_at(alpha, state)
                 # quadratic model of E along d (safeguarded); plain halving if inadmissible
                 if np.isfinite(E) and not roundoff:
@@ -644,7 +626,7 @@ class NewtonSolver:
         finally:
             self.timings["line_search"] += time.perf_counter() - tic
 
-    def _expand(self, z, dz, dz_c, t, z1, state1, E1, p_hat_at):
+    def _expand(self, z, dz, dz_c, t, z1, state1, E1, p_hat_at, expansions):
         """Past an accepted full step, doublings a = 2, 4, ... along the same arc while the
         energy keeps dropping (at most ``expansions``): a model that overestimates the
         curvature (e.g. a convexified tangent while a contact zips shut) gives steps far too
@@ -652,7 +634,7 @@ class NewtonSolver:
         Returns the lowest-energy point as (z, state, alpha, p_hat)."""
         best = (z1, state1, 1.0, E1)
         alpha = 1.0
-        for _ in range(self.options.expansions):
+        for _ in range(expansions):
             alpha *= 2.0
             z_trial = z + alpha * dz + (alpha**2 * dz_c if dz_c is not None else 0.0)
             state, E = self._trial(z_trial, t)

@@ -19,15 +19,15 @@ cached the same way as it is passed, and a path starts from the cached state at 
 strain on its way: strain 0.2 goes on from a cached 0.15, and an interrupted compression loses
 at most one segment of PATH_STRAIN_STEP.
 
-Stage 2-3, indentation and retraction (:func:`wrinkled_pull_off`). The cell stays compressed:
+Stage 2-3, indentation and retraction (:func:`wrinkled_indentation`). The cell stays compressed:
 the periodic ties are held at ``strain`` (:class:`HeldConstraints`) while the load parameter of
 the Newton solver becomes the indenter depth ``d``. The indenter (radius ``R``, adhesion
 ``law`` and ``gap_function`` passed by the caller, as in :mod:`fem.indent`) is centred over the
 wrinkle crest nearest the middle of the compressed cell (the highest surface point within half
 a wavelength of it, its x refined by a parabola through the neighbouring nodes), its lowest
-point starting ``initial_gap`` above the highest surface point of the cell. Depth steps,
-snap-throughs, jump marking and pull-off detection are those of
-:func:`fem.indent.follow_indentation` (the same code as the homogeneous JKR block).
+point starting ``initial_gap`` above the highest surface point of the cell
+(:func:`wrinkled_indentation` returns that :class:`fem.indent.IndentationProblem`; its path in
+depth is followed by the caller, as the homogeneous JKR block's).
 
 Symmetry. The full periodic cell is solved: the seed carries a period-doubling component with
 an arbitrary phase and the crest's neighbours are not mirror images of each other, so the
@@ -48,7 +48,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -58,8 +57,7 @@ import numpy as np
 from .adhesion_term import CylinderAdhesion
 from .constraints import Constraints
 from .files import write_atomic
-from .indent import (DepthSteps, IndentationFailed, IndentationProblem, SnapThrough, default_newton_options,
-                     follow_indentation, path_tolerances)
+from .indent import IndentationProblem, default_newton_options
 from .newton import NewtonOptions, NewtonSolver, State
 from .solid import Solid
 from .wrinkle import DEFAULT_MESH, bilayer_solid, compress_bilayer, compression_newton_options
@@ -67,7 +65,7 @@ from .wrinkle import DEFAULT_MESH, bilayer_solid, compress_bilayer, compression_
 # the compressed state comes from the cache)
 from .wrinkle import _periodic_constraints, _perturbed_solid
 
-__all__ = ["HeldConstraints", "WrinkledState", "wrinkled_state", "wrinkled_pull_off", "newton_options",
+__all__ = ["HeldConstraints", "WrinkledState", "wrinkled_state", "wrinkled_indentation", "newton_options",
            "CACHE_VERSION", "PATH_STRAIN_STEP"]
 
 #: Bumped whenever the cached content or the compression protocol changes.
@@ -274,53 +272,18 @@ def _crest(x, y, period, n_waves):
     return float(x[i])
 
 
-def wrinkled_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves, initial_gap=6.0,
-                      max_depth=10.0, max_force=None, steps: DepthSteps | None = None,
-                      snap: SnapThrough | None = None, gap_function=None, contact_half_width=None,
-                      contact_edge_gap=None, seed_amplitude=1e-3, wrinkle_mesh: dict | None = None,
-                      n_quadrature=8, options: NewtonOptions | None = None, cache_dir=None,
-                      progress: Callable[[dict], None] | None = None, vtu_dir=None, keep_surfaces=True,
-                      checkpoint=None, checkpoint_every=300.0):
-    """Compress the bilayer to ``strain``, indent the cylinder to ``max_depth`` (or to the
-    compressive force ``max_force``), retract past pull-off (module docstring).
-
-    ``n_waves``: wrinkles in the cell (the caller picks it, e.g. L over the onset wavelength).
-    ``law``, ``gap_function``: as in :mod:`fem.indent` (the caller holds the project's law and gap
-    definition). ``contact_half_width(x, gap, contact_edge_gap, x_axis)`` optional, per step.
-    ``steps`` / ``snap``: :class:`fem.indent.DepthSteps` / :class:`fem.indent.SnapThrough`
-    (default force scale from ``Gs``). ``options``: Newton settings of the depth steps (default
-    :func:`newton_options`). ``progress(dict)``: after each compression output strain
-    (``phase`` "compression") and each accepted depth step. ``vtu_dir``: snapshots as in
-    :func:`fem.indent.indent`. ``checkpoint``, ``checkpoint_every``: file to save the depth path in
-    (every that many seconds) and to resume it from (:func:`fem.indent.follow_indentation`).
-
-    Returns a dict, everything of :func:`fem.indent.follow_indentation` (among them ``curve``
-    with per-step ``depth``, ``force`` (P > 0 compressive), ``phase`` 'approach' / 'retraction',
-    ``jump``, ``snap``, ``min_gap``, ``min_J``; ``surfaces`` per step (surface nodes' reference
-    ``X``, current ``x``, ``y``, ``gap``; the x = L node is the periodic copy of x = 0);
-    ``jumps`` (``phase``, ``depth``, ``depth_before``, ``force_before``, ``force_after``, ...);
-    ``pull_off_force`` (magnitude of the most tensile force on retraction), ``pull_off_depth``,
-    ``min_J``, ``x_axis`` (the indenter's x), ``accepted_steps``, ``newton_iterations_total``,
-    ``complete``, ``message``, ``parameters``) and:
-
-    ``wrinkle_state``  :func:`wrinkled_state`'s ``info`` plus ``crest_x`` (current x of the crest
-                       under the indenter) and ``surface_top`` (highest surface y)
-    ``sizes``          ``dofs``, ``newton_iterations`` (indentation + retraction),
-                       ``compression_newton_iterations``, ``accepted_steps``, ``rejected_steps``
-    ``wall_time_s``    the whole call (a cached compression costs only its loading)
-
-    Raises :class:`fem.indent.IndentationFailed` (partial result, with ``wrinkle_state``) if a
-    depth cannot be reached, and the compression's stops (folds, self-contact) unchanged.
-    """
-    tic = time.perf_counter()
-    steps, snap = steps or DepthSteps(), snap or SnapThrough()
-    for name, value in dict(R=R, initial_gap=initial_gap).items():
-        if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    path_tolerances(steps, law, Gs, R, max_depth)        # bad input fails before the compression
-    if contact_half_width is not None and contact_edge_gap is None:
-        raise ValueError("contact_half_width needs its threshold: pass contact_edge_gap")
-
+def wrinkled_indentation(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves, initial_gap=6.0,
+                         gap_function=None, seed_amplitude=1e-3, wrinkle_mesh: dict | None = None,
+                         n_quadrature=8, options: NewtonOptions | None = None, cache_dir=None,
+                         progress: Callable[[dict], None] | None = None):
+    """The indentation problem of the bilayer compressed to ``strain`` (module docstring, stages
+    1-2), ready to be followed in depth. ``n_waves``: wrinkles in the cell (the caller picks it,
+    e.g. L over the onset wavelength); ``law``, ``gap_function``: as in :mod:`fem.indent`;
+    ``options``: Newton settings of the depth steps (default :func:`newton_options`);
+    ``cache_dir``, ``progress``: of :func:`wrinkled_state`. Returns
+    ``(problem, start, wrinkle, parameters, cell)``: the :class:`fem.indent.IndentationProblem`,
+    its equilibrium at depth 0, :func:`wrinkled_state`'s ``info`` with ``crest_x`` and
+    ``surface_top``, the parameters that decide the path, and the :class:`WrinkledState`."""
     cell = wrinkled_state(Gs, lam_s, Gf, lam_f, h, L, H, strain, n_waves=n_waves,
                           seed_amplitude=seed_amplitude, cache_dir=cache_dir, progress=progress,
                           wrinkle_mesh=wrinkle_mesh)
@@ -347,18 +310,4 @@ def wrinkled_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves,
     parameters = dict(Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=h, L=L, H=H, R=R, strain=cell.strain,
                       n_waves=int(n_waves), initial_gap=initial_gap, seed_amplitude=seed_amplitude,
                       wrinkle_mesh={**DEFAULT_MESH, **(wrinkle_mesh or {})}, n_quadrature=n_quadrature)
-    try:
-        out = follow_indentation(problem, law, start, max_depth=max_depth, max_force=max_force, steps=steps,
-                                 snap=snap, contact_half_width=contact_half_width,
-                                 contact_edge_gap=contact_edge_gap, progress=progress, vtu_dir=vtu_dir,
-                                 keep_surfaces=keep_surfaces, parameters=parameters, tic=tic,
-                                 checkpoint=checkpoint, checkpoint_every=checkpoint_every)
-    except IndentationFailed as exc:
-        exc.result.update(wrinkle_state=wrinkle)
-        raise
-    out["wrinkle_state"] = wrinkle
-    out["sizes"] = dict(dofs=solver.n_unknowns, newton_iterations=out["newton_iterations_total"],
-                        compression_newton_iterations=cell.info["newton_iterations"],
-                        accepted_steps=out["accepted_steps"], rejected_steps=out["rejected_steps"])
-    out["wall_time_s"] = time.perf_counter() - tic
-    return out
+    return problem, start, wrinkle, parameters, cell

@@ -111,8 +111,8 @@ JKR_RUNGS = (
     ("lattice", "scene", dict(ftol=1e-5, min_style="cg")),
     ("lattice", "scene", dict(ftol=1e-6, min_style="cg")),
     ("lattice", "scene", dict(ftol=1e-4)),                        # the scene's default: Newton
-    ("lattice", "library", dict(ftol=1e-5, step_initial=0.5, step_max=1.0, max_force_deviation=0.5)),
-    ("lattice", "library", dict(ftol=1e-5, fine_max=0.02)),
+    ("lattice", "library", dict(ftol=1e-5, step_initial=0.5, step_max=1.0)),
+    ("lattice", "library", dict(ftol=1e-5, tolerance=0.0025)),
     ("lattice", "scene", dict(L=140, H=70, ftol=1e-5, min_style="cg")),
 )
 
@@ -133,8 +133,8 @@ PULLOFF_RUNGS = (
     ("lattice", "scene", dict()),                                 # ftol 1e-4, Newton
     ("lattice", "scene", dict(ftol=1e-5)),
     ("lattice", "scene", dict(min_style="cg")),
-    ("lattice", "scene", dict(min_step=0.02, force_deviation=0.5)),
-    ("lattice", "scene", dict(force_deviation=0.02)),
+    ("lattice", "scene", dict(min_step=0.02, force_change=4.0)),
+    ("lattice", "scene", dict(min_step=0.0025)),
 )
 
 RUNGS = {"wrinkle": WRINKLE_RUNGS, "jkr": JKR_RUNGS, "pulloff": PULLOFF_RUNGS}
@@ -169,35 +169,38 @@ def _wrinkle_lattice(k):
 
 
 def _jkr_fem(k):
-    from fem.indent import DepthSteps, IndentationMesh, indent
+    from fem.indent import IndentationMesh
 
     from .adhesion import lattice_adhesion_law
+    from .paths.indentation import depth_controls
+    from .scene_jkr import run_fem
 
-    law = lattice_adhesion_law(JKR["eps"], JKR["sigma"], JKR["rc"])
+    p = get_scene("jkr").resolve("fem", {**JKR, **{n: k[n] for n in ("L", "H") if n in k}})
     mesh = IndentationMesh(contact_size=k["contact_size"], growth=k["growth"])
-    steps = DepthSteps(max_force_change=k.get("max_force_change"))
-    out = indent(JKR["G"], JKR["lam"], JKR["R"], law, k.get("L", JKR["L"]), k.get("H", JKR["H"]),
-                 initial_gap=JKR["initial_gap"], max_depth=JKR["max_depth"], mesh=mesh,
-                 steps=steps, formulation=k.get("formulation", "mixed"), degree=k.get("degree", 2),
-                 keep_surfaces=False)
-    return ({"pull_off_force": out["pull_off_force"]},
-            {"dofs": out["mesh"]["n_unknowns"], "newton_iterations": out["newton_iterations_total"],
-             "accepted_steps": out["accepted_steps"]})
+    law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
+    controls = depth_controls("fem", p["G"], law.gamma, p["R"],
+                              **({"max_force_change": k["max_force_change"]} if k.get("max_force_change") else {}))
+    result, size, _ = run_fem(p, mesh=mesh, controls=controls, formulation=k.get("formulation", "mixed"),
+                              degree=k.get("degree", 2), vtu_dir=None, progress=None)
+    return ({"pull_off_force": result["pull_off_force"]},
+            {"dofs": size["dofs"], "newton_iterations": size["newton_iterations"],
+             "accepted_steps": size["accepted_steps"]})
 
 
 def _jkr_lattice(k):
-    from lattice.indent import DepthSteps, indent
+    from .adhesion import lattice_adhesion_law
+    from .paths.indentation import depth_controls
+    from .scene_jkr import run_lattice
 
-    steps = DepthSteps(initial=k.get("step_initial", 0.25), max=k.get("step_max", 0.5),
-                       max_force_deviation=k.get("max_force_deviation", 0.1),
-                       fine_max=k.get("fine_max"))
-    p = {n: JKR[n] for n in ("G", "lam", "R", "eps", "sigma", "rc")}
-    out = indent(**p, L=k.get("L", JKR["L"]), H=k.get("H", JKR["H"]),
-                 initial_gap=JKR["initial_gap"], max_depth=JKR["max_depth"], steps=steps,
-                 force_tolerance=k["ftol"], keep_surfaces=False)
-    return ({"pull_off_force": out["pull_off_force"]},
-            {"atoms": out["atoms"], "force_evaluations": out["force_evaluations_total"],
-             "accepted_steps": out["accepted_steps"]})
+    p = get_scene("jkr").resolve("lattice", {**JKR, "L": k.get("L", JKR["L"]), "H": k.get("H", JKR["H"]),
+                                             "ftol": k["ftol"]})
+    law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
+    controls = depth_controls("lattice", p["G"], law.gamma, p["R"], initial=k.get("step_initial", 0.25),
+                              max=k.get("step_max", 0.5), **({"tolerance": k["tolerance"]} if "tolerance" in k else {}))
+    result, size, _ = run_lattice(p, controls=controls, dump_path=None, progress=None)
+    return ({"pull_off_force": result["pull_off_force"]},
+            {"atoms": size["atoms"], "force_evaluations": size["force_evaluations"],
+             "accepted_steps": size["accepted_steps"]})
 
 
 def _pulloff_fem(k):

@@ -11,7 +11,7 @@ import os
 import platform
 from importlib import metadata
 
-from . import (report_jkr, report_ladder, report_pulloff, report_stability, report_summary,
+from . import (report_jkr, report_ladder, report_paths, report_pulloff, report_stability, report_summary,
                report_wrinkle)
 from .cache import cached_run
 from .references import uniaxial_plane_strain
@@ -44,7 +44,7 @@ def _uniaxial_section():
 #: the sections after the versions and the patch test, in order; each module's
 #: ``section(quick, where) -> str`` reads committed run records (or, quick, runs small scenes
 #: through the cache) and writes its figures into ``where``
-SECTIONS = (report_wrinkle, report_jkr, report_pulloff, report_ladder, report_stability)
+SECTIONS = (report_wrinkle, report_jkr, report_pulloff, report_ladder, report_stability, report_paths)
 
 
 def build_report(quick=False) -> str:

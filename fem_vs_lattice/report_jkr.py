@@ -10,7 +10,8 @@ from .references import (jkr_force, jkr_pull_off_contact_radius, jkr_pull_off_fo
 from .report_tools import (PAPER, REPORTS, fmt, load_record, plt, rel, run_command, run_quick, save,
                            table)
 from .results import read_json
-from .scene_jkr import branch_gamma_fits, pull_off_index
+from .paths.measures import pull_off_index
+from .scene_jkr import branch_gamma_fits
 
 #: small scene of the quick report
 QUICK = {"R": 20, "L": 46, "H": 24, "max_depth": 3.0}

@@ -18,7 +18,7 @@ SNAPSHOTS = "python -m fem_vs_lattice.benchmarks.pulloff_snapshots"
 
 #: small scene of the quick report: two wrinkles of the paper's h = 2 bilayer, a small cylinder
 QUICK = {"h": 2, "L": 84, "H": 16, "R": 20, "eps": 0.5, "strain": 0.08, "max_depth": 4.0,
-         "min_step": 0.02, "force_deviation": 0.5, "cells_per_wavelength": 32}
+         "min_step": 0.02, "cells_per_wavelength": 32}
 #: the cross-check scene both solvers run, reduced so that the lattice fits this machine: eight
 #: wrinkles of the paper's h = 2 bilayer at the paper's strain 0.1 on the lattice's reduced depth,
 #: under a cylinder wide enough to touch four of them. Travel 6.2: the FEM found no equilibrium
@@ -26,7 +26,7 @@ QUICK = {"h": 2, "L": 84, "H": 16, "R": 20, "eps": 0.5, "strain": 0.08, "max_dep
 CROSSCHECK = {"h": 2, "L": 337, "H": 30, "R": 1000, "eps": 0.5, "strain": 0.1, "max_depth": 6.2}
 #: the lattice's own depth-step settings of that run (coarser than its defaults, which spent
 #: their time at the smallest step through each crest's snap)
-CROSSCHECK_LATTICE = {"force_deviation": 0.4, "force_change": 4.0, "min_step": 0.02}
+CROSSCHECK_LATTICE = {"force_change": 4.0, "min_step": 0.02}
 #: the cross-check scenes, each {"fem": <run json>, "lattice": <run json>}: (label, data file,
 #: parameters, {solver: its own settings})
 CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK,
@@ -410,19 +410,7 @@ def _point_cost(sweeps):
             + (f"; the design curve's point of these parameters (code version "
                f"`{same.get('code_version') or 'not recorded'}`), {same['result']['normalized_pull_off']:.4f} ({rel(r['normalized_pull_off'], same['result']['normalized_pull_off'])}) "
                f"(its wrinkled path took {same['size']['wrinkled']['wall_time_s']:.0f} s)" if same else "")
-            + f". How it was run: {rec['assembled']}.\n" + _saddle_check_cost())
-
-
-def _saddle_check_cost():
-    """One paragraph on the committed measurement of the FEM's saddle check on the default point."""
-    c = load_record("pulloff-saddle-check-cost")
-    if not c:
-        return ""
-    return (f"\nThe saddle check on the same point (compression and both paths computed; {c['assembled']}): "
-            f"of {c['checks']} converged Newton runs checked, "
-            f"{c['extra_factorisations']} gave no inertia count of their own and were factorised once more, "
-            f"{c['extra_time_s']:.1f} s of the point's {c['wall_time_s']:.0f} s "
-            f"({c['extra_time_s'] / c['wall_time_s']:.1%}); normalized pull-off {c['normalized_pull_off']:.4f}.\n")
+            + f". How it was run: {rec['assembled']}.\n")
 
 
 def _sweep_point(sweeps, name, **params):

@@ -11,20 +11,13 @@ from __future__ import annotations
 import numpy as np
 
 from . import artefacts
-from .adhesion import gap_to_cylinder, lattice_adhesion_law
+from .adhesion import lattice_adhesion_law
 from .contact import contact_edge_gap, contact_half_width
+from .paths.indentation import depth_controls, fem_indentation, lattice_indentation, print_progress
+from .paths.measures import pull_off_index
 from .references import fit_jkr_gamma, jkr_pull_off_contact_radius, jkr_pull_off_force
 from .scene_parameters import adhesion_parameters
 from .scenes import Parameter, Scene
-
-
-def pull_off_index(force, phase) -> int:
-    """Pull-off: the most tensile (most negative P) state on the retraction branch."""
-    force = np.asarray(force, dtype=float)
-    retraction = np.flatnonzero(np.asarray(phase) == "retraction")
-    if len(retraction) == 0:
-        raise ValueError("no retraction steps: pull-off is undefined")
-    return int(retraction[np.argmin(force[retraction])])
 
 
 def branch_gamma_fits(result, G, R):
@@ -62,50 +55,48 @@ def _summarise(p, depth, force, phase, radii, jumps):
     }
 
 
-def run_lattice(p, **options):
-    """The lattice run of resolved scene parameters ``p``; ``options`` go to `lattice.indent.indent`
-    (e.g. ``steps``, ``registry_shift``, ``dump_path``). Returns (result, size, raw output)."""
-    from lattice.indent import indent
-
-    law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
-    edge = contact_edge_gap(law)
-    options.setdefault("dump_path", artefacts.path("jkr-lattice.dump"))
-    options.setdefault("progress", lambda s: print(f"jkr/lattice: depth {s.get('depth', 0):.3f} "
-                                                   f"force {s.get('force', 0):.3f}", flush=True))
-    out = indent(p["G"], p["lam"], p["R"], p["eps"], p["sigma"], p["rc"], p["L"], p["H"],
-                 initial_gap=p["initial_gap"], max_depth=p["max_depth"],
-                 force_tolerance=p["ftol"], min_style=p["min_style"], **options)
-    c = out["curve"]
-    radii = []
-    for surf, center in zip(out["surfaces"], c["indenter_center"]):
-        pts = np.column_stack([surf["x"], surf["y"]])
-        gap = gap_to_cylinder(pts, center, p["R"])[0]
-        radii.append(contact_half_width(pts[:, 0], gap, edge, x_axis=out["x_axis"]))
-    result = _summarise(p, c["depth"], c["force"], c["phase"], radii, out["jumps"])
-    size = {"atoms": out["atoms"], "force_evaluations": out["force_evaluations_total"],
-            "accepted_steps": out["accepted_steps"], "relaxations": out["relaxations"]}
+def run_lattice(p, *, controls=None, registry_shift=0.0, dump_path="default", progress="default"):
+    """The lattice run of resolved scene parameters ``p``
+    (`paths.indentation.lattice_indentation`); ``controls``: the path's step settings,
+    ``registry_shift``: of `lattice.indent.IndentationSession`, ``dump_path``: a LAMMPS dump of
+    the headline states (default: the artefacts folder's, if any). Returns (result, size, raw
+    record)."""
+    out = lattice_indentation(
+        p["G"], p["lam"], p["R"], p["eps"], p["sigma"], p["rc"], p["L"], p["H"],
+        initial_gap=p["initial_gap"], max_depth=p["max_depth"], controls=controls,
+        force_tolerance=p["ftol"], registry_shift=registry_shift, min_style=p["min_style"],
+        contact_half_width=contact_half_width,
+        dump_path=artefacts.path("jkr-lattice.dump") if dump_path == "default" else dump_path,
+        progress=print_progress("jkr/lattice") if progress == "default" else progress)
+    c, counts = out["curve"], out["solver_counts"]
+    result = _summarise(p, c["depth"], c["force"], c["phase"], c["contact_radius"], out["jumps"])
+    size = {"atoms": out["atoms"], "force_evaluations": counts["evaluations"],
+            "factorizations": counts["factorizations"], "accepted_steps": out["accepted_steps"],
+            "correctors": out["counts"]["correctors"], "descents": out["counts"]["descents"]}
     return result, size, out
 
 
-def run_fem(p, law=None, **options):
-    """The FEM run of resolved scene parameters ``p``; ``law`` replaces the registry-averaged
-    adhesion law (the contact definition and Eqs. 5-6 keep the averaged one); ``options`` go to
-    `fem.indent.indent` (e.g. ``steps``, ``vtu_dir``). Returns (result, size, raw output)."""
-    from fem.indent import indent
-
+def run_fem(p, law=None, *, controls=None, mesh=None, formulation="mixed", degree=2, vtu_dir="default",
+            progress="default"):
+    """The FEM run of resolved scene parameters ``p`` (`paths.indentation.fem_indentation`);
+    ``law`` replaces the registry-averaged adhesion law (the contact definition and Eqs. 5-6 keep
+    the averaged one); ``controls``: the path's step settings; ``mesh``, ``formulation``,
+    ``degree``: of `fem.indent.indentation_problem`; ``vtu_dir``: VTU files of the headline
+    states (default: the artefacts folder, if any). Returns (result, size, raw record)."""
     averaged = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
-    edge = contact_edge_gap(averaged)
-    options.setdefault("vtu_dir", artefacts.folder())
-    options.setdefault("progress", lambda s: print(f"jkr/fem: depth {s.get('depth', 0):.3f} "
-                                                   f"force {s.get('force', 0):.3f}", flush=True))
-    out = indent(p["G"], p["lam"], p["R"], law or averaged, p["L"], p["H"],
-                 initial_gap=p["initial_gap"], max_depth=p["max_depth"], **options)
-    c = out["curve"]
-    radii = [contact_half_width(np.asarray(s["x"]), np.asarray(s["gap"]), edge,
-                                x_axis=out["x_axis"]) for s in out["surfaces"]]
-    result = _summarise(p, c["depth"], c["force"], c["phase"], radii, out["jumps"])
-    size = {"dofs": out["mesh"]["n_unknowns"], "newton_iterations": out["newton_iterations_total"],
-            "accepted_steps": out["accepted_steps"]}
+    out = fem_indentation(
+        p["G"], p["lam"], p["R"], law or averaged, p["L"], p["H"], initial_gap=p["initial_gap"],
+        max_depth=p["max_depth"], mesh=mesh, formulation=formulation, degree=degree,
+        controls=controls or depth_controls("fem", p["G"], averaged.gamma, p["R"]),
+        contact_edge_gap=contact_edge_gap(averaged), contact_half_width=contact_half_width,
+        vtu_dir=artefacts.folder() if vtu_dir == "default" else vtu_dir,
+        progress=print_progress("jkr/fem") if progress == "default" else progress)
+    c, counts = out["curve"], out["solver_counts"]
+    result = _summarise(p, c["depth"], c["force"], c["phase"], c["contact_radius"], out["jumps"])
+    size = {"dofs": out["mesh"]["n_unknowns"], "newton_iterations": int(sum(c["iterations"])),
+            "evaluations": counts["evaluations"], "factorizations": counts["factorizations"],
+            "accepted_steps": out["accepted_steps"], "correctors": out["counts"]["correctors"],
+            "descents": out["counts"]["descents"]}
     return result, size, out
 
 

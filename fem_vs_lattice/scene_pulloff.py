@@ -12,7 +12,7 @@ everything else is measured here, once, for both:
 * force jumps: every step the solver marked as a jump, with its size (force after - before), the
   contact segments before and after, and which segment disappeared (a wrinkle detached) or
   appeared (a wrinkle snapped into contact);
-* pull-off: the most tensile force on retraction (`scene_jkr.pull_off_index`), and
+* pull-off: the most tensile force on retraction (`paths.measures.pull_off_index`), and
   ``normalized_pull_off`` = wrinkled / flat.
 """
 from __future__ import annotations
@@ -24,8 +24,9 @@ import numpy as np
 from . import artefacts
 from .adhesion import gap_to_cylinder, lattice_adhesion_law
 from .contact import contact_edge_gap, contact_segments
+from .paths.indentation import depth_controls, fem_pull_off, lattice_pull_off, print_progress
 from .references import wrinkle_wavelength
-from .scene_jkr import pull_off_index
+from .paths.measures import pull_off_index
 from .scene_parameters import adhesion_parameters, bilayer_parameters
 from .scenes import Parameter, Scene, SceneError
 
@@ -161,25 +162,28 @@ def _cached_path(solver, p, name, strain, compute, settings=None):
 
 
 def _run_lattice(p):
-    from lattice.indent import DepthSteps
-    from lattice.pulloff import pull_off
-
     check_parameters(p)
-    steps = DepthSteps(initial=p["depth_step"], min=p["min_step"], max=p["max_step"],
-                       max_force_change=p["force_change"], max_force_deviation=p["force_deviation"])
+    controls = depth_controls("lattice", p["Gs"], lattice_adhesion_law(p["eps"], p["sigma"], p["rc"]).gamma,
+                              p["R"], initial=p["depth_step"], tolerance=p["min_step"], max=p["max_step"],
+                              max_force_change=p["force_change"])
 
     def path(name, strain):
-        out = pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], p["R"],
-                       p["eps"], p["sigma"], p["rc"], strain, initial_gap=p["initial_gap"],
-                       max_depth=p["max_depth"], steps=steps, force_tolerance=p["ftol"],
-                       min_style=p["min_style"], cache_dir=CACHE, progress=_printer(f"pulloff/lattice/{name}"),
-                       dump_path=artefacts.path(f"pulloff-lattice-{name}.dump"))
-        c = out["curve"]
-        run = dict(c, surfaces=out["surfaces"], centers=c["indenter_center"], x_axis=out["x_axis"])
-        return run, {k: out[k] for k in ("atoms", "force_evaluations", "accepted_steps",
-                                         "rejected_steps", "relaxations", "compression_from_cache",
-                                         "compression_force_evaluations_when_computed",
-                                         "critical_strain", "box_length", "wall_time_s")}
+        out = lattice_pull_off(*(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H", "R", "eps",
+                                                 "sigma", "rc")), strain,
+                               initial_gap=p["initial_gap"], max_depth=p["max_depth"], controls=controls,
+                               force_tolerance=p["ftol"], min_style=p["min_style"], cache_dir=CACHE,
+                               progress=print_progress(f"pulloff/lattice/{name}"),
+                               dump_path=artefacts.path(f"pulloff-lattice-{name}.dump"))
+        c, counts = out["curve"], out["solver_counts"]
+        run = dict(depth=c["depth"], force=c["force"], phase=c["phase"], jump=c["jump"],
+                   surfaces=out["surfaces"], centers=out["centers"], x_axis=out["x_axis"])
+        return run, {"atoms": out["atoms"], "force_evaluations": counts["evaluations"],
+                     "factorizations": counts["factorizations"], "accepted_steps": out["accepted_steps"],
+                     "correctors": out["counts"]["correctors"], "descents": out["counts"]["descents"],
+                     "compression_from_cache": out["compression_from_cache"],
+                     "compression_force_evaluations_when_computed": out["compression_force_evaluations"],
+                     "critical_strain": out["critical_strain"], "box_length": out["box_length"],
+                     "wall_time_s": out["wall_time_s"]}
 
     runs, size = {}, {}
     for name, strain in _paths(p):
@@ -192,40 +196,38 @@ def _run_lattice(p):
 def run_fem(p, wrinkle_mesh=None, depth_steps=None):
     """The FEM's (result, size) for the resolved parameters ``p``; ``wrinkle_mesh``: options of
     the FEM's cell mesh (:mod:`fem.pulloff`) over the scene's ``cells_per_wavelength``, for the
-    error ladder; ``depth_steps``: fields of :class:`fem.indent.DepthSteps` (default its own),
-    for studies that must step coarser than the scene (a deep travel)."""
-    from fem.indent import DepthSteps
-    from fem.pulloff import wrinkled_pull_off
-
+    error ladder; ``depth_steps``: fields of the path's
+    :class:`~fem_vs_lattice.paths.continuation.PathControls` over
+    `paths.indentation.depth_controls`, for studies that must step coarser than the scene (a
+    deep travel)."""
     check_parameters(p)
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     folder = artefacts.folder()
     # the seed's wave count; the compression then picks the pattern it reaches
     n_waves = max(1, int(round(p["L"] / wrinkle_wavelength(p["h"], p["Gs"], p["Gf"]))))
-
     mesh = {"cells_per_wavelength": p["cells_per_wavelength"], **(wrinkle_mesh or {})}
+    controls = depth_controls("fem", p["Gs"], law.gamma, p["R"], **(depth_steps or {}))
+    settings = {k: v for k, v in (("wrinkle_mesh", wrinkle_mesh), ("depth_steps", depth_steps)) if v}
 
     def path(name, strain):
-        out = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"],
-                                p["R"], law, strain, n_waves=n_waves,
-                                initial_gap=p["initial_gap"], max_depth=p["max_depth"],
-                                gap_function=gap_to_cylinder, contact_edge_gap=contact_edge_gap(law),
-                                wrinkle_mesh=mesh, steps=DepthSteps(**(depth_steps or {})),
-                                cache_dir=CACHE + "-fem",
-                                progress=_printer(f"pulloff/fem/{name}"),
-                                vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"),
-                                # a path that writes artefacts is run whole (see _cached_path)
-                                checkpoint=None if folder else _path_file("fem", p, name, strain, settings,
-                                                                          suffix=".checkpoint"))
-        c = out["curve"]
-        y0 = out["wrinkle_state"]["surface_top"] + p["initial_gap"] + p["R"]
-        run = dict(c, surfaces=out["surfaces"], x_axis=out["x_axis"],
-                   centers=[(out["x_axis"], y0 - d) for d in c["depth"]])
-        return run, dict(out["sizes"], wall_time_s=out["wall_time_s"], n_waves=n_waves,
-                         resumed=out["resumed"],
-                         compression_continued_from=out["wrinkle_state"]["continued_from"])
+        out = fem_pull_off(
+            *(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H", "R")), law, strain,
+            n_waves=n_waves, initial_gap=p["initial_gap"], max_depth=p["max_depth"], controls=controls,
+            contact_edge_gap=contact_edge_gap(law), gap_function=gap_to_cylinder, wrinkle_mesh=mesh,
+            cache_dir=CACHE + "-fem", progress=print_progress(f"pulloff/fem/{name}"),
+            vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"),
+            # a path that writes artefacts is run whole (see _cached_path)
+            checkpoint=None if folder else _path_file("fem", p, name, strain, settings, suffix=".checkpoint"))
+        c, counts = out["curve"], out["solver_counts"]
+        run = dict(depth=c["depth"], force=c["force"], phase=c["phase"], jump=c["jump"],
+                   surfaces=out["surfaces"], x_axis=out["x_axis"], centers=out["centers"])
+        return run, dict(dofs=out["dofs"], newton_iterations=int(sum(c["iterations"])),
+                         compression_newton_iterations=out["compression_newton_iterations"],
+                         evaluations=counts["evaluations"], factorizations=counts["factorizations"],
+                         accepted_steps=out["accepted_steps"], correctors=out["counts"]["correctors"],
+                         descents=out["counts"]["descents"], wall_time_s=out["wall_time_s"],
+                         n_waves=n_waves, compression_continued_from=out["wrinkle_state"]["continued_from"])
 
-    settings = {k: v for k, v in (("wrinkle_mesh", wrinkle_mesh), ("depth_steps", depth_steps)) if v}
     runs, size = {}, {}
     for name, strain in _paths(p):
         runs[name], size[name] = _cached_path("fem", p, name, strain, lambda: path(name, strain),
@@ -233,20 +235,6 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
     runs.setdefault("wrinkled", runs["flat"])
     size["dofs"] = size["flat"]["dofs"]
     return _summarise(p, runs["wrinkled"], runs["flat"]), size
-
-
-#: progress fields printed per accepted step: where the path is, and what each step cost (a long
-#: run at the smallest depth step is told apart from one stuck in a snap)
-_SHOWN = ("stage", "phase", "message", "strain", "depth", "force", "jump", "step",
-          "newton_iterations", "force_evaluations", "wall_time_s")
-
-
-def _printer(tag):
-    def show(info):
-        shown = " ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
-                         for k, v in info.items() if k in _SHOWN)
-        print(f"{tag}: {shown}", flush=True)
-    return show
 
 
 PULLOFF = Scene(
@@ -271,13 +259,12 @@ PULLOFF = Scene(
                   "use 32, Gf/Gs = 1000 64", kind=int, minimum=3, solvers=("fem",)),
         Parameter("depth_step", 0.25, "r0", "first depth step (adaptive after)", minimum=0,
                   solvers=("lattice",)),
-        Parameter("min_step", 0.01, "r0", "smallest depth step (a jump below it)", minimum=0,
+        Parameter("min_step", 0.01, "r0", "smallest depth step, to which the end of a branch "
+                  "(a wrinkle or site letting go) is located", minimum=0,
                   solvers=("lattice",)),
         Parameter("max_step", 0.5, "r0", "largest depth step", minimum=0, solvers=("lattice",)),
         Parameter("force_change", 2.0, "e/r0", "largest force change in one step", minimum=0,
                   solvers=("lattice",)),
-        Parameter("force_deviation", 0.1, "e/r0", "largest departure of the force from its "
-                  "linear trend in one step", minimum=0, solvers=("lattice",)),
         Parameter("ftol", 1e-4, "e/r0", "minimiser tolerance on the largest force component "
                   "(indentation; the compression uses 1e-6)", minimum=0, solvers=("lattice",)),
         Parameter("min_style", "newton", "", "depth steps' minimiser: newton (Hessian of lattice "

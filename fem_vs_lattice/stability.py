@@ -28,7 +28,7 @@ import numpy as np
 
 from .cache import cached_run
 from .registry import get_scene
-from .scene_jkr import pull_off_index
+from .paths.measures import pull_off_index
 from .references import jkr_pull_off_force, wrinkle_onset_strain, wrinkle_wavelength
 from .report_tools import REPORTS
 from .results import read_json, write_json
@@ -46,17 +46,16 @@ PULLOFF_SMALL = {"h": 2, "L": 84, "H": 20, "R": 30.0, "eps": 0.5, "strain": 0.08
 
 def _documented_errors():
     """Exception types the solvers document as a refusal or a stop (anything else is 'failed')."""
-    from fem.indent import IndentationFailed as FemIndentationFailed
     from fem.newton import SolverFailed
     from fem.wrinkle import PathStopped
     from lattice.engine import LatticeError, MinimizationFailed
-    from lattice.indent import IndentationFailed as LatticeIndentationFailed
-    from lattice.pulloff import PulloffFailed
     from lattice.wrinkle import SurfaceSelfContact
 
+    from .paths import PathFailed
+    from .paths.indentation import IndentationFailed
     from .scenes import SceneError
-    return (SolverFailed, PathStopped, FemIndentationFailed, LatticeIndentationFailed, LatticeError,
-            MinimizationFailed, PulloffFailed, SurfaceSelfContact, SceneError, ValueError)
+    return (SolverFailed, PathStopped, IndentationFailed, PathFailed, LatticeError, MinimizationFailed,
+            SurfaceSelfContact, SceneError, ValueError)
 
 
 # ---------------------------------------------------------------------------------- runners
@@ -119,23 +118,23 @@ def _scene_jkr_full_domain_fem(overrides):
 
 def _jkr_big_step(solver, step, max_depth=5.5):
     """Fixed depth steps of `step` (10x the solvers' default first step of 0.25) on JKR_SMALL,
-    travelling to `max_depth` (the steps 0, 2.5, 5 reach contact; the baseline's 3 would not)."""
+    travelling to `max_depth` (the steps 0, 2.5, 5 reach contact; the baseline's 3 would not):
+    the path's smallest, first and largest step all `step`, so no end of a branch is located
+    closer than that and the jumps are taken by descents."""
     from .adhesion import lattice_adhesion_law
+    from .paths.indentation import depth_controls, fem_indentation, lattice_indentation
 
     law = lattice_adhesion_law(0.5, 1.5, 6.0)
     p = JKR_SMALL
+    controls = depth_controls(solver, 2.0, law.gamma, p["R"], initial=step, tolerance=step, max=step)
     if solver == "fem":
-        from fem.indent import DepthSteps, indent
-        out = indent(2.0, 40.0, p["R"], law, p["L"], p["H"], max_depth=max_depth,
-                     steps=DepthSteps(initial=step, min=step, max=step, adaptive=False),
-                     keep_surfaces=False)
-        counts = {"newton_iterations": out["newton_iterations_total"]}
+        out = fem_indentation(2.0, 40.0, p["R"], law, p["L"], p["H"], max_depth=max_depth, controls=controls,
+                              keep_surfaces=False)
+        counts = {"newton_iterations": int(sum(out["curve"]["iterations"]))}
     else:
-        from lattice.indent import DepthSteps, indent
-        out = indent(2.0, 40.0, p["R"], 0.5, 1.5, 6.0, p["L"], p["H"], max_depth=max_depth,
-                     steps=DepthSteps(initial=step, min=step, max=step, adaptive=False),
-                     force_tolerance=1e-5, keep_surfaces=False)
-        counts = {"force_evaluations": out["force_evaluations_total"]}
+        out = lattice_indentation(2.0, 40.0, p["R"], 0.5, 1.5, 6.0, p["L"], p["H"], max_depth=max_depth,
+                                  controls=controls, force_tolerance=1e-5, keep_surfaces=False)
+        counts = {"force_evaluations": out["solver_counts"]["evaluations"]}
     counts["accepted_steps"] = out["accepted_steps"]
     key = {"pull_off_force": out["pull_off_force"],
            "eq5_pull_off_force": float(jkr_pull_off_force(2.0, p["R"], law.gamma))}

@@ -30,32 +30,22 @@ At every depth the energy is minimised to a tolerance on the largest force compo
 `lattice.relax.IndenterRelaxation` (shared with `lattice.pulloff`): by default Newton with the
 Hessian of the full energy (lattice plus indenter pairs), LAMMPS's CG where Newton finds no
 minimum; or (``min_style="cg"``) CG restarted when it stalls, then FIRE. No unconverged state is
-accepted. The depth path (start guesses extrapolated along the branch, adaptive steps, jumps) is
-`lattice.depth_path.follow_depth_path`, shared with `lattice.pulloff`. On approach the pull-in
-is the jump that gains the most attraction, on retraction the pull-off is the jump that loses
-the most tension; the others are the lattice's contact edge snapping by one site ("trapping"),
-or steep stretches just before an instability.
-
-The lattice knows nothing about the contact half-width: `indent` returns the surface row at
-every step, and evaluates the caller's ``contact_half_width`` with the caller's ``gap_function``
-(the comparison layer's shared definitions) if given.
+accepted. This module builds the session (`IndentationSession`: positions, depth, force,
+relaxation); the path in depth is followed by the caller, one relaxed state per depth.
 """
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import asdict, dataclass
-from typing import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from .builders import Lattice, Material, block, indenter_arc
-from .depth_path import DepthPathFailed, DepthSteps, DumpSnapshots, follow_depth_path
 from .engine import Closing, LatticeSession
 from .relax import MIN_STYLES, IndenterRelaxation
 
-__all__ = ["DepthSteps", "IndentationFailed", "IndentationLattice", "indentation_lattice",
-           "interacting_reach", "indenter_pair_commands", "IndentationSession", "indent"]
+__all__ = ["IndentationLattice", "indentation_lattice", "interacting_reach", "indenter_pair_commands",
+           "IndentationSession", "MIN_RADIUS"]
 
 #: The smallest indenter radius accepted: a circle of particles spaced 1 needs R >= 2 to have
 #: more than a handful of particles within the interaction range of a lattice site.
@@ -291,155 +281,3 @@ class IndentationSession(Closing):
 
     def close(self):
         self.session.close()
-
-
-def indent(G=2.0, lam=40.0, R=200.0, eps=0.5, sigma=1.5, rc=6.0, L=400, H=200, *,
-           initial_gap=6.0, max_depth=9.0, max_force=None, retract_to=None,
-           steps: DepthSteps | None = None, force_tolerance=1e-6, neighbor_skin=1.0,
-           registry_shift=0.0, min_style="cg", extrapolate=True, contact_half_width: Callable | None = None,
-           gap_function: Callable | None = None, equilibrium_gap: float | None = None,
-           progress: Callable[[dict], None] | None = None, dump_path=None,
-           keep_surfaces=True, workdir=None) -> dict:
-    """Indent to ``max_depth`` (or until P comes back up to ``max_force``), then retract until the
-    indenter has pulled off (`lattice.depth_path.follow_depth_path`: a jump on retraction after
-    which |P| and the adhesion energy are below 5 % of their extremes, or nothing left within the
-    cutoff), or to depth ``retract_to`` if given; on a
-    stiff (small) domain the surface may follow the indenter above its starting height.
-
-    ``contact_half_width(x, gap, equilibrium_gap, x_axis)``, ``gap_function(points, center, R)
-    -> (gap, ...)`` and ``equilibrium_gap``: the shared contact definition, evaluated at every
-    step if all three are given. ``dump_path``: a LAMMPS dump (one frame each) at the start,
-    before and after every jump, at the deepest point and at the most tensile retraction state.
-    ``progress(dict)`` is called after every accepted step. ``registry_shift``: the indenter's
-    axis is at x = L/2 + registry_shift (0: the published registry). ``min_style``: "newton" or
-    "cg" (`lattice.relax`).
-
-    Returns a dict: ``curve`` (lists ``depth``, ``force``, ``phase``, ``jump``, ``step``,
-    ``force_evaluations``, ``iterations``, ``minimizer``, ``max_residual``, ``contact_radius``,
-    ``indenter_center``, ``wall_time_s``), ``surfaces`` (per step: reference ``X``, current ``x``,
-    ``y`` of the top row, ordered along x), ``jumps`` (``kind`` pull-in/pull-off/jump, phase,
-    depths and forces before/after), ``pull_off_force`` (magnitude of the most tensile force on
-    retraction), ``pull_off_depth``, ``pull_off_index``, ``pull_off_contact_radius``,
-    ``pull_in_depth``, ``pull_in_force`` (just before the approach jump), ``max_force``,
-    ``x_axis``, ``atoms``, ``solid_atoms``, ``indenter_atoms``, ``force_evaluations_total``,
-    ``rejected_steps``, ``rejected_force_evaluations``, ``accepted_steps``, ``travel``,
-    ``relaxations`` (calls, Newton minima, CG and FIRE fallbacks),
-    ``wall_time_s``, ``complete``, ``parameters``.
-    Raises `IndentationFailed` (with the partial result) if a depth cannot be reached.
-    """
-    tic = time.perf_counter()
-    steps = steps or DepthSteps()
-    steps.check()
-    if retract_to is not None and not (math.isfinite(retract_to) and retract_to < max_depth):
-        raise ValueError(f"retract_to must be a finite depth below max_depth, got {retract_to!r}")
-    ind = IndentationSession(G, lam, R, eps, sigma, rc, L, H, initial_gap=initial_gap,
-                             max_depth=max_depth, force_tolerance=force_tolerance,
-                             neighbor_skin=neighbor_skin, registry_shift=registry_shift,
-                             min_style=min_style, workdir=workdir)
-    m = ind.model
-    X_surface = m.lattice.positions[m.surface, 0]
-    measure_a = (contact_half_width is not None and gap_function is not None
-                 and equilibrium_gap is not None)
-    curve = {k: [] for k in ("depth", "force", "adhesion_energy", "phase", "jump", "step", "force_evaluations",
-                             "iterations", "minimizer", "max_residual", "contact_radius",
-                             "indenter_center", "wall_time_s")}
-    surfaces = []
-    snapshot = None if dump_path is None else DumpSnapshots(ind, dump_path)
-
-    def record(s):
-        center = ind.center(s.depth)
-        xs = s.x[m.surface]
-        a = None
-        if measure_a:
-            gap = np.asarray(gap_function(xs, center, ind.R)[0])
-            a = float(contact_half_width(xs[:, 0], gap, equilibrium_gap, m.x_axis))
-        for key, value in (("depth", s.depth), ("force", s.force),
-                           ("adhesion_energy", s.adhesion_energy), ("phase", s.phase),
-                           ("jump", s.jump), ("step", s.step),
-                           ("force_evaluations", s.force_evaluations),
-                           ("iterations", s.iterations), ("minimizer", s.minimizer),
-                           ("max_residual", s.max_residual), ("contact_radius", a),
-                           ("indenter_center", [float(c) for c in center]),
-                           ("wall_time_s", time.perf_counter() - tic)):
-            curve[key].append(value)
-        if keep_surfaces:
-            surfaces.append({"X": X_surface.tolist(), "x": xs[:, 0].tolist(),
-                             "y": xs[:, 1].tolist()})
-        if progress is not None:
-            progress(dict(phase=s.phase, depth=s.depth, force=s.force, contact_radius=a,
-                          jump=s.jump, step=s.step, force_evaluations=s.force_evaluations,
-                          wall_time_s=time.perf_counter() - tic))
-
-    def result(path, complete, message=""):
-        return _result(curve, surfaces, path, snapshot.frames if snapshot else [], ind, tic, complete, message,
-                       keep_surfaces, dict(G=G, lam=lam, R=R, eps=eps, sigma=sigma, rc=rc, L=L, H=H,
-                                           initial_gap=initial_gap, max_depth=max_depth,
-                                           max_force=max_force, retract_to=retract_to,
-                                           steps=asdict(steps),
-                                           force_tolerance=force_tolerance,
-                                           neighbor_skin=neighbor_skin,
-                                           registry_shift=registry_shift, min_style=min_style,
-                                           extrapolate=extrapolate,
-                                           reach=ind.reach, dump_path=snapshot and snapshot.path))
-
-    try:
-        path = follow_depth_path(ind, steps, max_depth=max_depth, max_force=max_force,
-                                 retract_to=retract_to, extrapolate=extrapolate, record=record,
-                                 snapshot=snapshot)
-        return result(path, True)
-    except DepthPathFailed as exc:
-        raise IndentationFailed(str(exc), result(exc.path, False, exc.reason)) from None
-    finally:
-        ind.close()
-
-
-def _label_jumps(jumps):
-    """Pull-in: the jump on approach that gains the most attraction. Pull-off: the jump on
-    retraction that loses the most tension. Other jumps are the contact edge snapping by a
-    lattice site ("trapping") or steep stretches the smallest step did not resolve."""
-    for j in jumps:
-        j["kind"] = "trapping"
-    gains = [j for j in jumps if j["phase"] == "approach" and j["force_after"] < j["force_before"]]
-    if gains:
-        min(gains, key=lambda j: j["force_after"] - j["force_before"])["kind"] = "pull-in"
-    losses = [j for j in jumps if j["phase"] == "retraction" and j["force_before"] < 0
-              and j["force_after"] > j["force_before"]]
-    if losses:
-        max(losses, key=lambda j: j["force_after"] - j["force_before"])["kind"] = "pull-off"
-
-
-def _result(curve, surfaces, path, snapshots, ind, tic, complete, message, keep_surfaces,
-            parameters):
-    out = {"curve": {k: list(v) for k, v in curve.items()},
-           "jumps": [dict(kind="jump", **j) for j in path.jumps],
-           "complete": complete, "message": message}
-    retraction = [i for i, p in enumerate(curve["phase"]) if p == "retraction"]
-    if retraction:
-        i = min(retraction, key=lambda k: curve["force"][k])
-        f = curve["force"][i]
-        out.update(pull_off_force=-f if f < 0 else 0.0, pull_off_depth=curve["depth"][i],
-                   pull_off_index=i, pull_off_contact_radius=curve["contact_radius"][i])
-    else:
-        out.update(pull_off_force=None, pull_off_depth=None, pull_off_index=None,
-                   pull_off_contact_radius=None)
-    _label_jumps(out["jumps"])
-    pull_in = [j for j in out["jumps"] if j["kind"] == "pull-in"]
-    out["pull_in_depth"] = pull_in[0]["depth_before"] if pull_in else None
-    out["pull_in_force"] = pull_in[0]["force_before"] if pull_in else None
-    out["max_force"] = max(curve["force"]) if curve["force"] else None
-    if keep_surfaces:
-        out["surfaces"] = list(surfaces)
-    out["snapshots"] = list(snapshots)
-    out["x_axis"] = ind.model.x_axis
-    out["atoms"] = ind.atoms
-    out["solid_atoms"] = ind.model.n_solid
-    out["indenter_atoms"] = len(ind.model.indenter)
-    out["force_evaluations_total"] = int(ind.force_evaluations)
-    out["relaxations"] = dict(ind.relaxation.counts)
-    out["rejected_steps"] = sum(path.rejected.values())
-    out["rejected_force_evaluations"] = sum(path.rejected_evaluations.values())
-    out["accepted_steps"] = max(0, len(curve["depth"]) - 1)
-    out["travel"] = float(np.abs(np.diff(curve["depth"])).sum()) if curve["depth"] else 0.0
-    out["wall_time_s"] = time.perf_counter() - tic
-    out["parameters"] = parameters
-    return out

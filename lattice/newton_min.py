@@ -31,11 +31,25 @@ from .hessian import stiffness_matrix
 NEUTRAL = 1e-10
 
 
+#: the round-off test of a negative eigenvalue (NEUTRAL) is made only where the largest force is
+#: below this multiple of the tolerance: one more factorisation, worth it only near a minimum
+NEUTRAL_CHECK = 100.0
+
+#: the shift (times the mean |diagonal| of the Hessian) that damps a step moving an atom more
+#: than ``max_move``: one more factorisation, then the step is scaled to ``max_move``
+DAMPING = 1e-7
+
+#: the Levenberg-Marquardt shift grows by this factor until the shifted Hessian is positive
+#: definite (each try is a factorisation); the next iteration starts one growth below the last.
+#: 10 rather than 4: on the JKR path of `fem_vs_lattice.benchmarks.paths` it took 942 instead of
+#: 1,217 factorisations (the other settings alike)
+SHIFT_GROWTH = 10.0
+
 #: below this largest force component a state with negative curvature is treated as a saddle
 SADDLE_FORCE = 1e-3
 
 
-def _descend_along_lowest_mode(K, x, free, energy, evaluate, max_doublings=16):
+def _descend_along_lowest_mode(K, x, free, energy, evaluate, ordering=None, max_doublings=16):
     """From a near-saddle x, move along the eigenvector of K's lowest eigenvalue (shift-invert
     about a shift below the spectrum) towards the energy minimum along it: doubling from 1e-3
     (largest atom move) while the energy falls. Returns (x, energy, forces) or None if the energy
@@ -43,7 +57,7 @@ def _descend_along_lowest_mode(K, x, free, energy, evaluate, max_doublings=16):
     eye = sp.identity(K.shape[0], format="csc")
     mu = 1e-3 * float(np.abs(K.diagonal()).mean())
     while True:
-        lu, n_negative = _factor(K + mu * eye)
+        lu, n_negative = _factor(K + mu * eye, ordering)
         if n_negative == 0:
             break
         mu *= 4.0
@@ -87,18 +101,40 @@ class NewtonStats:
     negative_curvature_steps: int
 
 
-def _factor(K):
+class _Permuted:
+    """A factorisation of K[perm][:, perm] that solves with K."""
+
+    def __init__(self, lu, perm):
+        self.lu, self.perm = lu, perm
+        self.inverse = np.empty_like(perm)
+        self.inverse[perm] = np.arange(len(perm))
+
+    def solve(self, b):
+        return self.lu.solve(b[self.perm])[self.inverse]
+
+
+def _factor(K, ordering=None):
     """SuperLU of the symmetric K with diagonal pivots (LDL^T-like) and its negative pivot count
-    (Sylvester's inertia); count None if SuperLU pivoted off the diagonal."""
-    lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                   options={"SymmetricMode": True})
-    if not np.array_equal(lu.perm_r, lu.perm_c):
+    (Sylvester's inertia); count None if SuperLU pivoted off the diagonal. ``ordering``: a
+    fill-reducing permutation of K's unknowns to factorise in (computed once by the caller for
+    the fixed pattern, e.g. a nested dissection of the lattice), else SuperLU's minimum degree
+    of A^T + A, recomputed for every matrix."""
+    if ordering is None:
+        lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+        ok = np.array_equal(lu.perm_r, lu.perm_c)
+    else:
+        lu = spla.splu(K[ordering][:, ordering].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+        ok = np.array_equal(lu.perm_r, lu.perm_c)
+        lu = _Permuted(lu, ordering) if ok else lu
+    if not ok:
         return lu, None
-    return lu, int(np.count_nonzero(lu.U.diagonal() < 0))
+    inner = lu.lu if isinstance(lu, _Permuted) else lu
+    return lu, int(np.count_nonzero(inner.U.diagonal() < 0))
 
 
 def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,
-                    max_backtracks=8, max_move=0.2, extra_hessian=None):
+                    max_backtracks=8, max_move=0.2, extra_hessian=None, ordering=None):
     """Minimise the energy of `session` (a LatticeSession holding `lattice`) over the dofs `free`
     (indices into the (2n,) position vector; the others stay where they are) from its current
     positions. Returns NewtonStats; not ``converged`` (the session then holds the last accepted
@@ -108,7 +144,8 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     ``extra_hessian(x) -> (sparse (2n, 2n) matrix, force evaluations it made)``: the Hessian of
     the energy terms LAMMPS adds to the lattice's own (an indenter's pair interaction,
     `lattice.relax.pair_hessian`); it must leave the session at x with its forces evaluated.
-    Its evaluations are counted in the stats."""
+    Its evaluations are counted in the stats. ``ordering``: the fill-reducing permutation of the
+    ``free`` dofs every Hessian is factorised in (`_factor`)."""
     lmp = session.lmp
     evaluations = factorizations = bends = 0
 
@@ -135,14 +172,16 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             evaluations += used
             K = K + K_extra
         K = K.tocsr()[free][:, free].tocsc()
-        lu, n_negative = _factor(K)
+        lu, n_negative = _factor(K, ordering)
         factorizations += 1
-        if n_negative != 0:
+        if n_negative != 0 and fmax <= NEUTRAL_CHECK * force_tolerance:
             # a negative eigenvalue within round-off of zero: the wrinkles' phase along the
             # periodic cell, neutral but for the lattice's discreteness (seen: -3e-12 with a
-            # mean diagonal of 350); a real soft mode is orders of magnitude stiffer
+            # mean diagonal of 350); a real soft mode is orders of magnitude stiffer. Only
+            # looked at near convergence: further away the shifted step below goes downhill
+            # along such a mode as well
             if _factor(K + NEUTRAL * float(np.abs(K.diagonal()).mean())
-                       * sp.identity(K.shape[0], format="csc"))[1] == 0:
+                       * sp.identity(K.shape[0], format="csc"), ordering)[1] == 0:
                 n_negative = 0
             factorizations += 1
         if fmax <= force_tolerance and n_negative == 0:
@@ -151,7 +190,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         if n_negative and fmax < SADDLE_FORCE:
             # near an unstable equilibrium (the wrinkles past period doubling, seen 8 -> 4 waves):
             # shifted steps are tiny there; leave it along the most negative mode instead
-            moved = _descend_along_lowest_mode(K, x, free, energy, evaluate)
+            moved = _descend_along_lowest_mode(K, x, free, energy, evaluate, ordering)
             if moved is None:
                 return stats(False, iteration, fmax)
             bends += 1
@@ -164,14 +203,14 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             mu = 1e-3 * float(np.abs(K.diagonal()).mean()) if shift is None else shift
             eye = sp.identity(K.shape[0], format="csc")
             while True:
-                lu, n_negative = _factor(K + mu * eye)
+                lu, n_negative = _factor(K + mu * eye, ordering)
                 factorizations += 1
                 if n_negative == 0:
                     break
-                mu *= 4.0
+                mu *= SHIFT_GROWTH
                 if mu > 1e3 * float(np.abs(K.diagonal()).mean()):
                     return stats(False, iteration, fmax)
-            shift = 0.25 * mu  # the next shift starts a little below this one
+            shift = mu / SHIFT_GROWTH  # the next shift starts one growth below this one
         step = lu.solve(r)
         if np.abs(step).max() < 1e-12:  # a saddle with no force off it: Newton stays there
             return stats(False, iteration, fmax)
@@ -179,13 +218,12 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         # the lattice's discreteness) makes the step huge along it. Damp it with a shift that
         # leaves the stiffer modes' Newton steps nearly as they are, until no atom moves more
         # than max_move (scaling the whole step down instead stalls Newton near convergence)
-        damping = 1e-9 * float(np.abs(K.diagonal()).mean())
-        while np.abs(step).max() > max_move and damping < 1e-5 * float(np.abs(K.diagonal()).mean()):
-            lu, n_shifted = _factor(K + (mu + damping) * sp.identity(K.shape[0], format="csc"))
+        damping = DAMPING * float(np.abs(K.diagonal()).mean())
+        if np.abs(step).max() > max_move:
+            lu, n_shifted = _factor(K + (mu + damping) * sp.identity(K.shape[0], format="csc"), ordering)
             factorizations += 1
             if n_shifted == 0:
                 step = lu.solve(r)
-            damping *= 100.0
         alpha = min(1.0, max_move / float(np.abs(step).max()))
         for _ in range(max_backtracks):
             trial = x.copy()

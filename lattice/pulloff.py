@@ -22,14 +22,11 @@ Three stages:
    moved in displacement control and held by ``fix setforce``, whose vector is the force the
    solid exerts on it, P = f_y > 0 compressive. Depth d > 0 is down from the start.
 
-The depth path is `lattice.depth_path.follow_depth_path`, the one `lattice.indent` follows (same
-`DepthSteps` rules: rejected and cut steps where the force bends, an unresolved discontinuity at
-the smallest step is a jump, start guesses extrapolated along the branch). A wrinkled surface
-detaches wrinkle by wrinkle: every detachment is such a jump. Contact segments, which wrinkle
-detached, and the normalised pull-off force are defined in the comparison layer; this module
-returns the surface rows and the raw curve. Every depth step is relaxed by
-`lattice.relax.IndenterRelaxation`, as in `lattice.indent` (Newton with the full Hessian by
-default, CG where it finds no minimum).
+The path in depth is followed by the caller, one relaxed state per depth, as for the block of
+`lattice.indent`: a wrinkled surface detaches wrinkle by wrinkle. Contact segments, which wrinkle
+detached, and the normalised pull-off force are defined in the comparison layer. Every depth
+step is relaxed by `lattice.relax.IndenterRelaxation`, as in `lattice.indent` (Newton with the
+full Hessian by default, CG where it finds no minimum).
 """
 from __future__ import annotations
 
@@ -38,31 +35,21 @@ import json
 import math
 import os
 import tempfile
-import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from .builders import Lattice, Material, bilayer, indenter_arc
-from .depth_path import DepthPathFailed, DepthSteps, DumpSnapshots, follow_depth_path
 from .engine import Closing, LatticeSession
 from .indent import MIN_RADIUS, indenter_pair_commands, interacting_reach
 from .relax import MIN_STYLES, IndenterRelaxation
 from .wrinkle import BilayerCompression, seed_imperfection
 
-__all__ = ["CompressedBilayer", "compressed_bilayer", "PulloffSession", "PulloffFailed", "pull_off"]
+__all__ = ["CompressedBilayer", "compressed_bilayer", "PulloffSession"]
 
 #: Version of the compression protocol; part of the cache key (bump it when the protocol changes).
 COMPRESSION_PROTOCOL = 1
-
-
-class PulloffFailed(RuntimeError):
-    """The path could not be followed; ``result`` holds everything up to the last accepted step."""
-
-    def __init__(self, message, result):
-        super().__init__(message)
-        self.result = result
 
 
 @dataclass
@@ -193,7 +180,7 @@ class PulloffSession(Closing):
         # the kept arc must fit the periodic cell with rc to spare (no solid atom may see both of
         # its ends), i.e. at most box/2 - rc either side of the axis. A large cylinder pressed
         # deep (R = 1000 to depth 10 in a cell 303 long) reaches that first; the check at every
-        # step (`depth_path`: the solid stays more than rc below the dropped part) then guards it
+        # step (the solid stays more than rc below the dropped part) then guards it
         half = 0.5 * box - rc
         if 0 < half < R:
             self.reach = min(self.reach, R - math.sqrt(R * R - half * half))
@@ -299,90 +286,3 @@ class PulloffSession(Closing):
 
     def close(self):
         self.session.close()
-
-
-def pull_off(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=4, L=2022, H=1000, R=2000.0,
-             eps=0.1, sigma=1.5, rc=6.0, strain=0.1, *, initial_gap=6.0, max_depth=12.0,
-             steps: DepthSteps | None = None, force_tolerance=1e-6,
-             compression_tolerance=1e-6, neighbor_skin=1.0, min_style="cg", cache_dir=None,
-             progress: Callable[[dict], None] | None = None, workdir=None, dump_path=None) -> dict:
-    """Compress (or load the cached compressed state), indent to ``max_depth``, retract until the
-    indenter has pulled off (`lattice.depth_path.follow_depth_path`: a retraction jump after
-    which |P| and the adhesion energy are below 5 % of their extremes, or nothing left within rc). ``min_style``: the depth steps' minimiser, "newton" or "cg"
-    (`lattice.relax`).
-
-    Returns a dict: ``curve`` (lists ``depth``, ``force`` (P > 0 compressive), ``phase``,
-    ``jump``, ``step``, ``force_evaluations``, ``indenter_center``, ``wall_time_s``),
-    ``surfaces`` (per step: reference ``X``, current ``x``, ``y`` of the top row along X),
-    ``jumps`` (phase, depth and force before/after, index into the curve), ``pull_off_force``
-    (most tensile retraction force, magnitude), ``x_axis``, ``box_length``, ``critical_strain``,
-    ``atoms``, ``solid_atoms``, ``indenter_atoms``, ``force_evaluations`` (``compression``,
-    ``approach``, ``retraction``), ``compression_from_cache``, ``accepted_steps`` and
-    ``rejected_steps`` (per phase), ``relaxations`` (calls, Newton minima, CG and FIRE
-    fallbacks), ``wall_time_s``, ``parameters``.
-    ``dump_path``: a LAMMPS text dump (``LatticeSession.write_dump``, with the per-atom virial),
-    one frame at the start, before and after every jump, at the deepest point and at the most
-    tensile retraction state; ``snapshots`` lists their ``label`` and ``depth``.
-    Raises `PulloffFailed` with the partial result if a depth cannot be reached.
-    """
-    tic = time.perf_counter()
-    steps = steps or DepthSteps()
-    steps.check()
-    say = progress or (lambda info: None)
-    compressed = compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain,
-                                    force_tolerance=compression_tolerance, cache_dir=cache_dir,
-                                    progress=lambda m: say(dict(stage="compression", message=m)))
-    parameters = dict(Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=h, L=L, H=H, R=R, eps=eps,
-                      sigma=sigma, rc=rc, strain=strain, initial_gap=initial_gap,
-                      max_depth=max_depth, steps=asdict(steps), force_tolerance=force_tolerance,
-                      compression_tolerance=compression_tolerance, neighbor_skin=neighbor_skin,
-                      min_style=min_style)
-    curve = {k: [] for k in ("depth", "force", "adhesion_energy", "phase", "jump", "step",
-                             "force_evaluations", "indenter_center", "wall_time_s")}
-    surfaces = []
-
-    with PulloffSession(compressed, Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc,
-                        initial_gap=initial_gap, max_depth=max_depth,
-                        force_tolerance=force_tolerance, neighbor_skin=neighbor_skin,
-                        min_style=min_style, workdir=workdir) as s:
-        X = s.reference[s.surface, 0]
-        snapshot = None if dump_path is None else DumpSnapshots(s, dump_path)
-
-        def result(path, complete, message=""):
-            retraction = [f for f, p in zip(curve["force"], curve["phase"]) if p == "retraction"]
-            evals = {"compression": 0 if compressed.from_cache else compressed.force_evaluations,
-                     **path.evaluations}
-            return {"curve": {k: list(v) for k, v in curve.items()}, "surfaces": list(surfaces),
-                    "jumps": list(path.jumps),
-                    "pull_off_force": max(0.0, -min(retraction)) if retraction else None,
-                    "x_axis": s.x_axis, "box_length": s.box_length,
-                    "critical_strain": compressed.critical_strain, "atoms": s.atoms,
-                    "solid_atoms": s.n_solid, "indenter_atoms": len(s.indenter),
-                    "force_evaluations": evals,
-                    "compression_force_evaluations_when_computed": compressed.force_evaluations,
-                    "compression_from_cache": compressed.from_cache,
-                    "accepted_steps": dict(path.accepted), "rejected_steps": dict(path.rejected),
-                    "relaxations": dict(s.relaxation.counts),
-                    "snapshots": list(snapshot.frames) if snapshot else [],
-                    "complete": complete, "message": message,
-                    "wall_time_s": time.perf_counter() - tic, "parameters": parameters}
-
-        def record(step):
-            for key, value in (("depth", step.depth), ("force", step.force),
-                               ("adhesion_energy", step.adhesion_energy), ("phase", step.phase),
-                               ("jump", step.jump), ("step", step.step),
-                               ("force_evaluations", step.force_evaluations),
-                               ("indenter_center", [float(c) for c in s.center(step.depth)]),
-                               ("wall_time_s", time.perf_counter() - tic)):
-                curve[key].append(value)
-            xs = step.x[s.surface]
-            surfaces.append({"X": X.tolist(), "x": xs[:, 0].tolist(), "y": xs[:, 1].tolist()})
-            say(dict(stage=step.phase, depth=step.depth, force=step.force, jump=step.jump,
-                     step=step.step, force_evaluations=s.force_evaluations,
-                     wall_time_s=time.perf_counter() - tic))
-
-        try:
-            return result(follow_depth_path(s, steps, max_depth=max_depth, record=record,
-                                             snapshot=snapshot), True)
-        except DepthPathFailed as exc:
-            raise PulloffFailed(str(exc), result(exc.path, False, exc.reason)) from None

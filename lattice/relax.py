@@ -105,13 +105,26 @@ class IndenterRelaxation:
         self.solid, self.in_reach = np.asarray(solid), np.asarray(in_reach)
         self.box_length, self.cg_restarts = box_length, int(cg_restarts)
         self.free = session.free_dofs() if min_style == "newton" else None
+        self.ordering = None
         self.evaluations = 0
-        self.counts = {"calls": 0, "newton": 0, "cg_fallbacks": 0, "fire_fallbacks": 0}
+        self.counts = {"calls": 0, "newton": 0, "cg_fallbacks": 0, "fire_fallbacks": 0,
+                       "factorizations": 0}
+
+    def use_ordering(self, permutation):
+        """Factorise every Newton Hessian in this fill-reducing permutation of the free dofs (set
+        once, before the path: the pattern does not change); None: SuperLU's minimum degree."""
+        self.ordering = None if permutation is None else np.asarray(permutation)
 
     def _pair_hessian(self, x):
         return pair_hessian(self.session, x, self.solid, self.in_reach)
 
-    def __call__(self):
+    def __call__(self, newton_iterations=NEWTON_ITERATIONS, fallback=True):
+        """Relax from the session's positions. Returns (force evaluations, iterations, largest
+        residual force, minimiser used: "none" (already in equilibrium), "newton" (a minimum:
+        its Hessian positive definite), "newton+cg" / "newton+cg+fire" (Newton found none in
+        ``newton_iterations``; LAMMPS's minimiser went on), "cg" / "cg+fire"). With
+        ``fallback=False`` a Newton run without a minimum raises `MinimizationFailed` instead
+        (the session holds its last state)."""
         s = self.session
         self.counts["calls"] += 1
         self.evaluations += 1
@@ -122,11 +135,16 @@ class IndenterRelaxation:
             evals, iters, residual, used = self._lammps()
             return 1 + evals, iters, residual, used
         stats = newton_minimize(s, s.lattice, self.free, self.box_length, s.force_tolerance,
-                                max_iterations=NEWTON_ITERATIONS, extra_hessian=self._pair_hessian)
+                                max_iterations=newton_iterations, extra_hessian=self._pair_hessian,
+                                ordering=self.ordering)
         self.evaluations += stats.force_evaluations
+        self.counts["factorizations"] += stats.factorizations
         if stats.converged:
             self.counts["newton"] += 1
             return 1 + stats.force_evaluations, stats.iterations, stats.max_force, "newton"
+        if not fallback:
+            raise MinimizationFailed(f"Newton found no minimum in {stats.iterations} iterations "
+                                     f"(largest force {stats.max_force:.3g})", stats)
         self.counts["cg_fallbacks"] += 1
         evals, iters, residual, used = self._lammps()
         return (1 + stats.force_evaluations + evals, stats.iterations + iters, residual,

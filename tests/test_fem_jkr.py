@@ -5,9 +5,10 @@ import pytest
 
 from fem import NeoHookean, Solid, graded_rectangle
 from fem.adhesion_term import CylinderAdhesion, circle_gap
-from fem.indent import DepthSteps, IndentationMesh, indent
+from fem.indent import IndentationMesh
 from fem_vs_lattice.adhesion import gap_to_cylinder, lattice_adhesion_law
 from fem_vs_lattice.contact import contact_edge_gap, contact_half_width
+from fem_vs_lattice.paths.indentation import depth_controls, fem_indentation
 from fem_vs_lattice.references import jkr_force, jkr_pull_off_contact_radius, jkr_pull_off_force
 
 LAW = lattice_adhesion_law(0.5, 1.5, 6.0)
@@ -82,9 +83,9 @@ SMALL = dict(G=2.0, lam=40.0, R=50.0, L=100.0, H=50.0)
 @pytest.fixture(scope="module")
 def small_cycle():
     edge = contact_edge_gap(LAW)
-    return indent(SMALL["G"], SMALL["lam"], SMALL["R"], LAW, SMALL["L"], SMALL["H"], max_depth=4.5,
+    return fem_indentation(SMALL["G"], SMALL["lam"], SMALL["R"], LAW, SMALL["L"], SMALL["H"], max_depth=4.5,
                   mesh=IndentationMesh(contact_zone=25.0, surface_size=5.0),
-                  steps=DepthSteps(max_force_change=3.0),
+                  controls=depth_controls("fem", gamma=LAW.gamma, max_force_change=3.0),
                   contact_half_width=contact_half_width, contact_edge_gap=edge,
                   gap_function=gap_to_cylinder)
 
@@ -97,7 +98,7 @@ def test_small_indentation_shows_pull_in_and_pull_off(small_cycle):
     assert pull_in["force_after"] < pull_in["force_before"] < 0     # jump into tensile contact
     assert pull_off["force_before"] < 0 and abs(pull_off["force_after"]) < 0.05 * r["pull_off_force"]
     assert r["pull_off_force"] > 0 and r["pull_off_depth"] < r["pull_in_depth"]   # hysteresis
-    assert r["complete"] and r["min_J"] > 0 and r["unstable_steps"] == 0
+    assert r["complete"] and r["min_J"] > 0 and not any(r["curve"]["unstable_directions"])
     assert np.all(np.isfinite(r["curve"]["force"]))
 
 
@@ -133,9 +134,9 @@ def test_without_adhesion_force_follows_hertz():
     (about 0.02 at these pressures) shifts the edge by a fixed amount, a relative error ~ 1/a."""
     G, R = 2.0, 100.0
     law = RepulsiveCore(LAW)
-    r = indent(G, 500 * G, R, law, 600.0, 300.0, max_depth=12.0, retract_to=12.0,
+    r = fem_indentation(G, 500 * G, R, law, 600.0, 300.0, max_depth=12.0, retract_to=12.0,
                mesh=IndentationMesh(contact_zone=35.0, surface_size=5.0),
-               steps=DepthSteps(initial=0.5, max=1.0, max_force_change=3.0, max_energy_change=10.0),
+               controls=depth_controls("fem", initial=0.5, max=1.0, max_force_change=3.0, max_energy_change=10.0),
                contact_half_width=contact_half_width, contact_edge_gap=law.equilibrium_gap,
                gap_function=gap_to_cylinder)
     a, P = np.array(r["curve"]["contact_radius"]), np.array(r["curve"]["force"])
@@ -149,9 +150,9 @@ def test_without_adhesion_force_follows_hertz():
 def test_half_model_equals_the_full_model(small_cycle):
     """Mirror symmetry is exact: the full block gives the same curve as the half block."""
     edge = contact_edge_gap(LAW)
-    full = indent(SMALL["G"], SMALL["lam"], SMALL["R"], LAW, SMALL["L"], SMALL["H"], max_depth=4.5,
+    full = fem_indentation(SMALL["G"], SMALL["lam"], SMALL["R"], LAW, SMALL["L"], SMALL["H"], max_depth=4.5,
                   symmetric=False, mesh=IndentationMesh(contact_zone=25.0, surface_size=5.0),
-                  steps=DepthSteps(max_force_change=3.0),
+                  controls=depth_controls("fem", gamma=LAW.gamma, max_force_change=3.0),
                   contact_half_width=contact_half_width, contact_edge_gap=edge, gap_function=gap_to_cylinder)
     assert full["pull_off_force"] == pytest.approx(small_cycle["pull_off_force"], rel=2e-3)
     assert full["pull_in_depth"] == pytest.approx(small_cycle["pull_in_depth"], abs=0.03)
@@ -163,10 +164,10 @@ def test_p1_elements_pull_off_harder_than_p2_on_the_same_mesh(small_cycle):
     the pull-off force grows with the stiffness (Eq. 5: x E*^(1/3)). Measured on this mesh: P1
     6.0 % above P2 at contact size 1 (ladder-jkr.json, against the converged P2: 3.6 % at
     contact size 0.5, 1.9 % at 0.125)."""
-    p1 = indent(SMALL["G"], SMALL["lam"], SMALL["R"], LAW, SMALL["L"], SMALL["H"], max_depth=4.5,
+    p1 = fem_indentation(SMALL["G"], SMALL["lam"], SMALL["R"], LAW, SMALL["L"], SMALL["H"], max_depth=4.5,
                 mesh=IndentationMesh(contact_zone=25.0, surface_size=5.0),
-                steps=DepthSteps(max_force_change=3.0), formulation="displacement", degree=1,
-                gap_function=gap_to_cylinder, keep_surfaces=False)
-    assert p1["parameters"]["degree"] == 1 and p1["complete"]
+                controls=depth_controls("fem", gamma=LAW.gamma, max_force_change=3.0), formulation="displacement", degree=1,
+                gap_function=gap_to_cylinder, keep_surfaces=False, contact_edge_gap=contact_edge_gap(LAW))
+    assert p1["complete"]
     assert p1["mesh"]["n_unknowns"] < 0.5 * small_cycle["mesh"]["n_unknowns"]
     assert 1.03 < p1["pull_off_force"] / small_cycle["pull_off_force"] < 1.09

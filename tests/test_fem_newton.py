@@ -173,21 +173,6 @@ def test_energy_descent_leaves_an_unstable_equilibrium_for_a_stable_branch():
     assert solver.unstable_directions(buckled) == 0 and solver.unstable_directions(homogeneous) == 1
 
 
-def test_shift_stagnation_ends_a_run_whose_shifted_iterations_make_no_headway():
-    # the same descent from the unstable state: its first shifted iterations double |R| (the
-    # way out of a saddle), which is what a depth step's run past the end of its branch does
-    # for all its iterations; with the rule on, the run fails after that many of them
-    solver = uniaxial_solver(40.0, 0.5, NewtonOptions(max_iterations=200, shift_stagnation=2))
-    homogeneous = _homogeneous_half_stretch(solver.solid)
-    mode = solver.lowest_modes(homogeneous, k=1)[1][:, 0]
-    start = State(1.0, homogeneous.u + 1e-3 * mode / np.abs(mode).max(), homogeneous.p)
-    record = StepRecord(1.0, 1.0, False)
-    with pytest.raises(SolverFailed, match="2 shifted iterations in a row left"):
-        solver.equilibrate(start, record=record)
-    assert len(record.residuals) == 3 and all(mu > 0 for mu in record.shifts)
-    assert record.residuals[2] > record.residuals[1] > record.residuals[0]
-
-
 def test_a_path_that_spends_its_iteration_budget_stops_at_its_last_equilibrium():
     # a creep (many short steps, each converging slowly) must end, with the state it reached
     free = uniaxial_solver(40.0, 0.7, NewtonOptions(dt_initial=0.25)).solve()

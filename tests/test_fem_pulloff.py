@@ -3,8 +3,8 @@ cylinder, the compressed state is cached and reused, the wrinkled surface detach
 import numpy as np
 import pytest
 
-from fem.indent import DepthSteps
-from fem.pulloff import wrinkled_pull_off, wrinkled_state
+from fem.pulloff import wrinkled_state
+from fem_vs_lattice.paths.indentation import depth_controls, fem_pull_off
 from fem_vs_lattice.adhesion import gap_to_cylinder, lattice_adhesion_law
 from fem_vs_lattice.contact import contact_edge_gap, contact_half_width
 from fem_vs_lattice.references import jkr_pull_off_contact_radius, jkr_pull_off_force
@@ -92,24 +92,11 @@ WRINKLED = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, L=162.0, H=80
 def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
     """The crests under the indenter snap in and let go one at a time: more than one jump on
     retraction, each listed with the force before and after (its size), the path stays
-    admissible. Measured on this case (7,757 unknowns; 145 accepted and 52 rejected steps, 842
-    Newton iterations): approach jumps at depths 2.56, 5.86, 6.98; retraction jumps at 4.02
-    (-33.1 -> -17.7), 2.28 (-13.4 -> -8.9) and -0.41 (-14.6 -> 0.0, the last crest); pull-off
-    force 33.759 at depth 4.20. Where a crest snaps in on the approach depends on the depth
-    steps. With the secant start first again (fem.indent._StartChoice) but no check that a
-    converged state is stable (_Advance._stable), the middle retraction jump was spread over
-    three smallest steps through a saddle, its last one a jump of 0.19 that failed this test.
-    Before the secant start came first again the approach jumps were at 2.56, 5.87, 7.03 (136
-    accepted, 39 rejected steps, 1,025 iterations); before the Newton patience of fem.indent at
-    2.56, 6.05, 6.97 (139 accepted,
-    44 rejected steps, 913 iterations), before fem.indent chose the Newton start that converged
-    last (secant or tangent) at 2.55, 5.06, 5.86, 6.98, and before the contact-segment rule of
-    DepthSteps at 2.55, 5.85, 6.98; the retraction jumps and the pull-off force (33.759 +- 0.001)
-    were the same every time."""
+    admissible (7,757 unknowns)."""
     p = WRINKLED
-    r = wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 200.0, LAW, 0.1,
-                          n_waves=4, max_depth=8.0, gap_function=gap_to_cylinder,
-                          contact_half_width=contact_half_width, contact_edge_gap=EDGE, cache_dir=tmp_path)
+    r = fem_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 200.0, LAW, 0.1,
+                     n_waves=4, max_depth=8.0, gap_function=gap_to_cylinder, contact_edge_gap=EDGE,
+                     cache_dir=tmp_path)
     assert r["complete"] and r["min_J"] > 0 and np.all(np.isfinite(r["curve"]["force"]))
     assert surface_amplitude(r["wrinkle_state"]["surface_y"]) > 1.0          # wrinkled (h = 2)
     retraction = [j for j in r["jumps"] if j["phase"] == "retraction"]
@@ -123,52 +110,17 @@ def test_wrinkled_surface_detaches_in_force_jumps(tmp_path):
     assert r["pull_off_force"] == pytest.approx(-min(curve["force"]), rel=1e-12)
 
 
-def test_a_force_through_zero_with_wrinkles_still_attached_is_not_a_pull_off():
-    from types import SimpleNamespace as S
-
-    from fem.indent import _detached
-
-    def step(phase, force, energy, jump=False):
-        return S(phase=phase, force=force, adhesion_energy=energy, jump=jump)
-    # the paper-size strain 0.075 path: a wrinkle lets go at -2.83, the others still hold on
-    history = [step("approach", 0.0, 0.0), step("approach", 28.0, -20.9), step("retraction", -2.83, -19.0),
-               step("retraction", 5.57, -12.5, jump=True), step("retraction", 0.056, -11.7)]
-    assert not _detached(history)
-    history += [step("retraction", -9.0, -8.0), step("retraction", -0.1, -0.004, jump=True)]
-    assert _detached(history)
-
-
-def test_the_tangent_start_goes_first_for_doubling_runs_while_the_secant_keeps_failing():
-    from fem.indent import _StartChoice
-
-    choice = _StartChoice()
-    assert choice.order() == ["secant", "tangent"] and not choice.retrying_secant()
-    for backoff in (1, 2, 4):
-        choice.converged("tangent", second=True)       # the secant failed, the tangent converged
-        for _ in range(backoff):
-            assert choice.order()[0] == "tangent"
-            choice.converged("tangent", second=False)
-        assert choice.order()[0] == "secant" and choice.retrying_secant()
-    choice.converged("secant", second=False)
-    assert choice.order()[0] == "secant" and not choice.retrying_secant()
-    choice.converged("tangent", second=True)           # back to a single step after a success
-    choice.converged("tangent", second=False)
-    assert choice.order()[0] == "secant"
-    for _ in range(10):
-        choice.converged("tangent", second=True)
-    assert choice.tangent_steps == _StartChoice.MAX_BACKOFF
-
-
 class _Interrupted(Exception):
     pass
 
 
-def _homogeneous_cycle(cache, **options):
+def _homogeneous_cycle(cache, max_force_change=3.0, **options):
     p = HOMOGENEOUS
-    return wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 50.0, LAW, 0.0,
-                             n_waves=2, max_depth=4.5, steps=DepthSteps(max_force_change=3.0),
-                             gap_function=gap_to_cylinder, contact_half_width=contact_half_width,
-                             contact_edge_gap=EDGE, cache_dir=cache, **options)
+    return fem_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 50.0, LAW, 0.0,
+                        n_waves=2, max_depth=4.5,
+                        controls=depth_controls("fem", p["Gs"], LAW.gamma, 50.0, max_force_change=max_force_change),
+                        gap_function=gap_to_cylinder, contact_edge_gap=EDGE, contact_half_width=contact_half_width,
+                        cache_dir=cache, **options)
 
 
 @pytest.mark.parametrize("stop_at", [0.3, 0.7])   # during the approach, during the retraction
@@ -176,29 +128,25 @@ def test_an_interrupted_depth_path_resumes_from_its_checkpoint_to_the_same_curve
     """A run stopped after some depth steps (here by its progress callback; in use by a killed
     process) leaves its checkpoint: saved after every step (checkpoint_every = 0), so it holds
     all but the step it stopped in. The next call resumes there and gives the uninterrupted
-    run's curve: the same depth steps and jumps, forces to round-off (the resumed solver
-    refactorises where the first reused a factorisation), and removes the file."""
+    run's curve: the same depth steps and jumps, forces to round-off, and removes the file."""
     r, cache = flat_cycle
     file = tmp_path / "path.checkpoint"
     stop = int(stop_at * len(r["curve"]["depth"]))
-    depths = []
+    seen = []
 
-    def progress(info):
-        if "depth" in info:
-            depths.append(info["depth"])
-            if len(depths) == stop:
-                raise _Interrupted
+    def progress(point):
+        seen.append(point.load)
+        if len(seen) == stop:
+            raise _Interrupted
 
     with pytest.raises(_Interrupted):
         _homogeneous_cycle(cache, progress=progress, checkpoint=file, checkpoint_every=0.0)
     assert file.exists()
     again = _homogeneous_cycle(cache, checkpoint=file)
-    assert [s["depth"] for s in again["resumed"]] == [depths[-2]]
     assert again["complete"] and not file.exists()
     assert again["curve"]["depth"] == pytest.approx(r["curve"]["depth"], abs=1e-9)
     assert again["curve"]["force"] == pytest.approx(r["curve"]["force"], rel=1e-6, abs=1e-6)
     assert [j["depth"] for j in again["jumps"]] == pytest.approx([j["depth"] for j in r["jumps"]], abs=1e-9)
-    assert again["accepted_steps"] == r["accepted_steps"] and again["rejected_steps"] == r["rejected_steps"]
 
 
 def test_a_checkpoint_of_another_path_is_refused(flat_cycle, tmp_path):
@@ -206,15 +154,11 @@ def test_a_checkpoint_of_another_path_is_refused(flat_cycle, tmp_path):
     _, cache = flat_cycle
     file = tmp_path / "path.checkpoint"
 
-    def stop(info):
-        if info.get("phase") == "retraction":
+    def stop(point):
+        if point.phase == "retraction":
             raise _Interrupted
 
     with pytest.raises(_Interrupted):
         _homogeneous_cycle(cache, progress=stop, checkpoint=file)    # saved at the end of the approach
-    p = HOMOGENEOUS
     with pytest.raises(ValueError, match="is of another path"):
-        wrinkled_pull_off(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], p["L"], p["H"], 50.0, LAW, 0.0,
-                          n_waves=2, max_depth=4.5, steps=DepthSteps(max_force_change=2.0),
-                          gap_function=gap_to_cylinder, contact_edge_gap=EDGE, cache_dir=cache,
-                          checkpoint=file)
+        _homogeneous_cycle(cache, max_force_change=2.0, checkpoint=file)

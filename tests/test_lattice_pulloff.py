@@ -3,11 +3,12 @@ JKR, a wrinkled surface detaches through force jumps, and the compressed state i
 import numpy as np
 import pytest
 
-from fem_vs_lattice.adhesion import gap_to_cylinder, lattice_adhesion_law
+from fem_vs_lattice.adhesion import lattice_adhesion_law
 from fem_vs_lattice.references import jkr_pull_off_force
 from fem_vs_lattice.scene_pulloff import measure_path
 from fem_vs_lattice.contact import contact_edge_gap
-from lattice.pulloff import compressed_bilayer, pull_off
+from fem_vs_lattice.paths.indentation import lattice_pull_off
+from lattice.pulloff import compressed_bilayer
 
 EPS, SIGMA, RC = 0.5, 1.5, 6.0
 #: two wrinkles of the paper's bilayer (h = 2, Gf/Gs = 100) on a shallow cell
@@ -16,12 +17,12 @@ WRINKLED = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2, L=84, H=20)
 
 def test_flat_thin_film_pull_off_follows_jkr_eq5():
     # a one-row film only twice as stiff as the substrate: the body is the substrate (G = 2)
-    out = pull_off(2.0, 40.0, 4.0, 80.0, 1, 46, 24, 20.0, EPS, SIGMA, RC, 0.0, max_depth=3.0,
-                   force_tolerance=1e-5)
+    out = lattice_pull_off(2.0, 40.0, 4.0, 80.0, 1, 46, 24, 20.0, EPS, SIGMA, RC, 0.0, max_depth=3.0,
+                           force_tolerance=1e-5)
     gamma = lattice_adhesion_law(EPS, SIGMA, RC).gamma
     # measured +0.8 % at this size (lattice JKR on a block: +7 % at R = 200); the domain is tiny
     assert out["pull_off_force"] == pytest.approx(jkr_pull_off_force(2.0, 20.0, gamma), rel=0.05)
-    assert out["force_evaluations"]["compression"] == 0
+    assert out["compression_force_evaluations"] == 0
     # P > 0 compressive: the pull-in jump on approach pulls the indenter down
     pull_in = [j for j in out["jumps"] if j["phase"] == "approach"]
     assert pull_in and min(j["force_after"] - j["force_before"] for j in pull_in) < -5.0
@@ -37,31 +38,28 @@ def wrinkled(cache):
     # a dump is written along (the artefacts of `run --artefacts`); the start 2.5 above the crest is inside the pull-in range: the crest snaps into contact in
     # the first relaxation (the slow creep of the approach, CG near a fold, is skipped). Newton
     # (lattice.relax): the stiff film costs CG ~1e5 force evaluations per step
-    return pull_off(**WRINKLED, R=30.0, eps=EPS, sigma=SIGMA, rc=RC, strain=0.08, initial_gap=2.5,
-                    max_depth=2.0, cache_dir=cache, force_tolerance=1e-4, min_style="newton",
-                    dump_path=cache / "wrinkled.dump")
+    return lattice_pull_off(**WRINKLED, R=30.0, eps=EPS, sigma=SIGMA, rc=RC, strain=0.08, initial_gap=2.5,
+                            max_depth=2.0, cache_dir=cache, force_tolerance=1e-4, min_style="newton",
+                            dump_path=str(cache / "wrinkled.dump"))
 
 
 def test_dump_frames_are_the_path_states(wrinkled, cache):
-    """One frame per snapshot (start, before/after each jump, deepest, most tensile), each with
-    every atom, and the most tensile frame at the pull-off depth."""
+    """One frame per snapshot (start, before/after each jump, deepest, pull-off), each with
+    every atom, the last one the pull-off state."""
     text = (cache / "wrinkled.dump").read_text().split("\n")
     starts = [i for i, line in enumerate(text) if line.startswith("ITEM: TIMESTEP")]
     frames = wrinkled["snapshots"]
     assert len(starts) == len(frames) == 3 + 2 * len(wrinkled["jumps"])
     assert all(int(text[i + 3]) == wrinkled["atoms"] for i in starts)
-    labels = [f["label"] for f in frames]
-    assert labels[0] == "start" and labels[-1] == "most-tensile" and "deepest" in labels
-    retraction = [i for i, p in enumerate(wrinkled["curve"]["phase"]) if p == "retraction"]
-    k = min(retraction, key=lambda i: wrinkled["curve"]["force"][i])
-    assert frames[-1]["depth"] == pytest.approx(wrinkled["curve"]["depth"][k], abs=1e-9)
+    assert frames[0].endswith("#start") and frames[-1].endswith("#pull-off")
+    assert any(f.endswith("#deepest") for f in frames)
 
 
 def test_compressed_state_is_wrinkled_and_cached(wrinkled, cache):
     y = np.asarray(wrinkled["surfaces"][0]["y"])
     # two rows of film compressed 8 % (3.4 x the onset strain): amplitude of order h
     assert 0.5 * (y.max() - y.min()) > 1.5
-    assert wrinkled["force_evaluations"]["compression"] > 0
+    assert wrinkled["compression_force_evaluations"] > 0
     again = compressed_bilayer(**{k: WRINKLED[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L",
                                                             "H")}, strain=0.08, cache_dir=cache)
     assert again.from_cache
@@ -72,8 +70,7 @@ def test_compressed_state_is_wrinkled_and_cached(wrinkled, cache):
 def test_wrinkled_surface_detaches_through_a_jump(wrinkled):
     edge = contact_edge_gap(lattice_adhesion_law(EPS, SIGMA, RC))
     c = wrinkled["curve"]
-    raw = dict(c, surfaces=wrinkled["surfaces"], centers=c["indenter_center"],
-               x_axis=wrinkled["x_axis"])
+    raw = dict(c, surfaces=wrinkled["surfaces"], centers=wrinkled["centers"], x_axis=wrinkled["x_axis"])
     m = measure_path(raw, 30.0, edge)
     # in contact from the start, on the crest under the indenter's axis
     (first,) = m["curve"]["contacts"][0]

@@ -1,4 +1,4 @@
-"""The pull-off report's readings of run records: wall times, the mesh check, the saddle-check timer."""
+"""The pull-off report's readings of run records: wall times, the mesh check."""
 
 
 def test_a_design_curve_points_wall_adds_the_runs_before_a_resume_and_not_cached_paths():
@@ -31,21 +31,3 @@ def test_the_mesh_check_takes_its_16_mesh_values_from_the_design_curve_point_of_
     text = rp._mesh_check(sweeps)
     assert "| 0.1 | 0.25 | 11.0000 (+10.0%) | 20.0000 (+0.0%) | 0.5500 (+10.0%) | 3 / 1 | 50 / 7 |" in text
     assert "10.00%" in text and "`v`" in text
-
-
-def test_the_saddle_check_timer_counts_only_the_checks_that_factorise_again():
-    from fem_vs_lattice.benchmarks.pulloff_saddle_check import _TimedCheck
-
-    class Solver:
-        def unstable_directions(self, state):
-            return 0
-
-    class Advance:
-        solver = Solver()
-
-    timed = _TimedCheck()
-    timed._original = lambda advance, state, iterations, min_J, unstable: (state, unstable)
-    assert timed(Advance(), "s", 3, 0.9, None) == ("s", 0)    # counted afresh
-    assert timed(Advance(), "s", 3, 0.9, 1) == ("s", 1)       # the Newton run's own count
-    counts = timed.counts()
-    assert (counts["checks"], counts["extra_factorisations"]) == (2, 1)

@@ -95,7 +95,7 @@ def test_the_fem_cell_mesh_is_a_scene_parameter_checked_before_any_work(monkeypa
         meshes.append(wrinkle_mesh)
         raise RuntimeError("stop here")
 
-    monkeypatch.setattr(pulloff, "wrinkled_pull_off", stop)
+    monkeypatch.setattr(pulloff, "wrinkled_indentation", stop)
     monkeypatch.setattr(scene_pulloff, "_cached_path", lambda solver, p, name, strain, compute, settings=None: compute())
     p = get_scene("pulloff").resolve("fem")
     for mesh in (None, {"cells_per_wavelength": 12, "film_layers": 3}):

@@ -8,7 +8,7 @@ import pytest
 
 from fem.newton import SolverFailed
 from fem_vs_lattice.stability import _invert_fem, _invert_lattice, run_case
-from lattice.indent import indent
+from fem_vs_lattice.paths.indentation import lattice_indentation
 
 
 def test_lattice_refuses_an_inverted_element_with_its_atoms():
@@ -35,10 +35,12 @@ def test_violent_adhesion_gives_a_finite_larger_pull_off():
     at a finite force more than twice that of eps = 0.5 (Eq. 5: x gamma^(2/3), about 2.5)."""
     forces = {}
     for eps in (0.5, 2.0):
-        out = indent(2.0, 40.0, 10.0, eps, 1.5, 6.0, 34, 14, max_depth=5.0, force_tolerance=1e-5,
-                     keep_surfaces=False)
+        out = lattice_indentation(2.0, 40.0, 10.0, eps, 1.5, 6.0, 34, 14, max_depth=5.0, force_tolerance=1e-5,
+                                  keep_surfaces=False)
         assert out["complete"] and np.all(np.isfinite(out["curve"]["force"]))
-        assert [j["kind"] for j in out["jumps"]].count("pull-off") == 1
+        # pulled off: a jump on retraction, the path ending with (almost) no force
+        assert any(j["phase"] == "retraction" for j in out["jumps"])
+        assert abs(out["curve"]["force"][-1]) < 0.05 * out["pull_off_force"]
         forces[eps] = out["pull_off_force"]
     assert math.isfinite(forces[2.0]) and forces[2.0] > 2.0 * forces[0.5] > 0
 

@@ -4,12 +4,12 @@ A small case of the scene `jkr` (R = 50 on a 100 x 50 block, indenting to max_de
 everything else the scene's defaults, i.e. the paper's eps, sigma, rc, G, lam) is run by both solvers with one setting changed at a time:
 
 - ``lattice``: the scene's lattice run (published registry: the lowest indenter particle on a
-  column; CG to a largest force component of ``ftol`` = 1e-5; `lattice.indent.DepthSteps` defaults).
+  column; CG to a largest force component of ``ftol`` = 1e-5; `paths.indentation.depth_controls` defaults).
 - ``lattice-registry-0.5``: the indenter's axis shifted by half a spacing (particles near the
   contact above the hollows between columns).
 - ``lattice-ftol-1e-6``: minimiser tolerance 10x tighter.
-- ``lattice-fine-steps``: depth steps 4x finer (force-change and trend tolerances / 4, smallest
-  step 0.0025).
+- ``lattice-fine-steps``: depth steps 4x finer (force-change tolerance / 4, smallest step
+  0.0025).
 - ``lattice-max-depth-9``: indented to depth 9 (the scene's default) instead of 4: does the
   deepest point change the pinned retraction?
 - ``fem``: the scene's FEM run (registry-averaged law); ``fem-registry-0`` / ``fem-registry-0.5``:
@@ -31,10 +31,10 @@ from __future__ import annotations
 import os
 import sys
 import time
-
-from lattice.indent import DepthSteps
+from dataclasses import replace
 
 from ..adhesion import lattice_adhesion_law
+from ..paths.indentation import depth_controls
 from ..registry import get_scene
 from ..results import read_json, write_json
 from ..scene_jkr import branch_gamma_fits, run_fem, run_lattice
@@ -50,10 +50,11 @@ COMMAND = "python -m fem_vs_lattice.benchmarks.jkr_discreteness"
 
 
 def _fine_steps():
-    d = DepthSteps()
-    return DepthSteps(initial=d.initial, min=d.min / 4, max=d.max,
-                      max_force_change=d.max_force_change / 4,
-                      max_force_deviation=d.max_force_deviation / 4)
+    """The lattice's default depth steps with the smallest step and the force resolution a
+    quarter of theirs."""
+    p = get_scene("jkr").resolve("lattice", SMALL)
+    d = depth_controls("lattice", p["G"], lattice_adhesion_law(p["eps"], p["sigma"], p["rc"]).gamma, p["R"])
+    return replace(d, tolerance=d.tolerance / 4, max_force_change=d.max_force_change / 4)
 
 
 def _law(registry):
@@ -66,7 +67,7 @@ CASES = {
     "lattice": ("lattice", {}, lambda: {"dump_path": os.path.join(SNAPSHOTS, "lattice.dump")}),
     "lattice-registry-0.5": ("lattice", {}, lambda: {"registry_shift": 0.5}),
     "lattice-ftol-1e-6": ("lattice", {"ftol": 1e-6}, dict),
-    "lattice-fine-steps": ("lattice", {}, lambda: {"steps": _fine_steps()}),
+    "lattice-fine-steps": ("lattice", {}, lambda: {"controls": _fine_steps()}),
     "lattice-max-depth-9": ("lattice", {"max_depth": 9.0}, dict),
     "fem": ("fem", {}, lambda: {"vtu_dir": os.path.join(SNAPSHOTS, "fem")}),
     "fem-registry-0": ("fem", {}, lambda: {"law": _law(0.0)}),

@@ -4,8 +4,8 @@
 Runs the scene `pulloff` on the small cross-check's parameters (those of
 reports/data/pulloff-crosscheck-small.json, so the states drawn are that record's) with both
 solvers, writing their artefacts into artefacts/pulloff-snapshots/: the lattice's LAMMPS text
-dumps pulloff-lattice-{wrinkled,flat}.dump (the most tensile retraction state is the last frame,
-`lattice.depth_path.follow_depth_path`) and the FEM's VTU folders pulloff-fem-{wrinkled,flat}/
+dumps pulloff-lattice-{wrinkled,flat}.dump (the pull-off state is the last frame,
+`fem_vs_lattice.paths.indentation.follow_indentation`) and the FEM's VTU folders pulloff-fem-{wrinkled,flat}/
 (the file named ``*-pull-off-*``). Stresses as in `jkr_snapshots`: the lattice's per-atom virial
 over the atom's reference area (1 inside, 1/2 on the top row), the FEM's element-averaged Cauchy
 sigma_yy at the deformed centroid; tension positive.

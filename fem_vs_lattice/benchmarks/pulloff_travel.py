@@ -33,7 +33,7 @@ COMMAND = "python -m fem_vs_lattice.benchmarks.pulloff_travel"
 #: (strain, travel): the paper's enhanced point (5 %) at the scene's travel and twice as deep,
 #: and its weakened point (10 %) twice as deep
 CASES = ((0.05, 12.0), (0.05, 26.0), (0.1, 26.0))
-#: fields of fem.indent.DepthSteps: force steps 5 (the pull-off forces here are 14-21), energy
+#: fields of the path's PathControls (fem_vs_lattice.paths): force steps 5 (the pull-off forces here are 14-21), energy
 #: steps 4 (12 gamma: about six units of new contact per edge), jumps marked at the default's 1.53
 STEPS = {"max_force_change": 5.0, "max_energy_change": 4.0, "jump_force": 1.53}
 

@@ -1,0 +1,118 @@
+"""Benchmark of the path-following core: the scenes' paths with this checkout's core against an
+older checkout's, side by side on the same machine.
+
+    python -m fem_vs_lattice.benchmarks.paths [--old COMMIT] [--cases NAME,...] [--no-old]
+
+Each case is one `fem-vs-lattice run` command, run in a subprocess with an empty run cache, once
+with this checkout and once (unless the case says the old core is too slow to run here, or
+``--no-old``) with ``COMMIT`` checked out into a temporary git worktree. Per run: wall time,
+the scene's headline numbers (pull-off force, normalized pull-off, gamma fit) and the counts the
+run record gives (evaluations, factorisations, Newton iterations, accepted steps). Results go to
+``reports/data/paths-benchmark.json`` (written atomically after every run; a case already there
+with the same commits is not run again). The machine is shared: compare counts and ratios.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+from ..results import read_json, write_json
+
+ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+OUT = os.path.join(ROOT, "reports", "data", "paths-benchmark.json")
+
+#: the core before `fem_vs_lattice.paths`
+OLD_COMMIT = "4a397fa"
+
+SMALL_PULLOFF = ["h=2", "L=84", "H=20", "R=30", "eps=0.5", "strain=0.08", "max_depth=4.5"]
+
+#: name -> (scene, solver, --set overrides, run the old core too)
+CASES = {
+    "fem-jkr-R200": ("jkr", "fem", [], True),
+    "fem-jkr-R90": ("jkr", "fem", ["R=90"], True),
+    "fem-jkr-R400": ("jkr", "fem", ["R=400"], False),
+    "lattice-jkr-R50-100x50": ("jkr", "lattice", ["R=50", "L=100", "H=50"], True),
+    "fem-pulloff-small": ("pulloff", "fem", SMALL_PULLOFF + ["cells_per_wavelength=32"], True),
+    "lattice-pulloff-small": ("pulloff", "lattice", SMALL_PULLOFF, True),
+    "fem-pulloff-paper": ("pulloff", "fem", [], False),
+    "lattice-jkr-R200-200x100": ("jkr", "lattice", ["L=200", "H=100"], False),
+    "lattice-pulloff-337x30": ("pulloff", "lattice", ["h=2", "L=337", "H=30", "R=1000", "eps=0.5",
+                                                       "strain=0.1", "max_depth=10"], False),
+}
+
+HEADLINE = ("pull_off_force", "flat_pull_off_force", "normalized_pull_off", "gamma_fit",
+            "pull_off_contact_radius")
+
+
+def _commit(tree):
+    return subprocess.run(["git", "-C", tree, "rev-parse", "--short", "HEAD"], capture_output=True,
+                          text=True, check=True).stdout.strip()
+
+
+def _run(tree, scene, solver, overrides, python):
+    """One scene run in ``tree`` with an empty run cache; returns the measured record."""
+    with tempfile.TemporaryDirectory() as runs:
+        out = os.path.join(runs, "record.json")
+        cmd = [python, "-m", "fem_vs_lattice", "run", scene, "--solver", solver, "--json", out]
+        for o in overrides:
+            cmd += ["--set", o]
+        env = dict(os.environ, PYTHONPATH=tree, FEM_VS_LATTICE_RUNS=runs, OMP_NUM_THREADS="1")
+        tic = time.perf_counter()
+        proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
+        wall = time.perf_counter() - tic
+        if proc.returncode != 0:
+            return {"failed": proc.stderr.strip().splitlines()[-1:] or ["exit " + str(proc.returncode)],
+                    "wall_time_s": wall}
+        record = read_json(out)
+    result, size = record["result"], record["size"]
+    return {"wall_time_s": wall, **{k: result[k] for k in HEADLINE if k in result},
+            "jumps": len(result.get("jumps") or result.get("force_jumps") or []), "size": size}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--old", default=OLD_COMMIT, help="commit of the old core (default %(default)s)")
+    ap.add_argument("--cases", default=",".join(CASES), help="comma-separated case names")
+    ap.add_argument("--no-old", action="store_true", help="run this checkout's core only")
+    args = ap.parse_args(argv)
+    names = [n for n in args.cases.split(",") if n]
+    unknown = [n for n in names if n not in CASES]
+    if unknown:
+        raise SystemExit(f"unknown case(s) {unknown}; allowed: {', '.join(CASES)}")
+    data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
+    new_commit = _commit(ROOT)
+    python = sys.executable
+    worktree = None
+    try:
+        for name in names:
+            scene, solver, overrides, old_affordable = CASES[name]
+            entry = data["cases"].get(name, {})
+            command = f"fem-vs-lattice run {scene} --solver {solver}" + "".join(f" --set {o}" for o in overrides)
+            print(f"paths benchmark: {name}: {command}", file=sys.stderr, flush=True)
+            if entry.get("new", {}).get("commit") != new_commit:
+                entry["new"] = dict(_run(ROOT, scene, solver, overrides, python), commit=new_commit)
+            if old_affordable and not args.no_old and entry.get("old", {}).get("commit") != args.old:
+                if worktree is None:
+                    worktree = tempfile.mkdtemp(prefix="fvl-old-core-")
+                    subprocess.run(["git", "-C", ROOT, "worktree", "add", "--detach", worktree, args.old],
+                                   check=True, capture_output=True)
+                entry["old"] = dict(_run(worktree, scene, solver, overrides, python), commit=args.old)
+            entry["command"] = command
+            data["cases"][name] = entry
+            data["machine"] = "2 cores, shared; OMP_NUM_THREADS=1; each run in its own process, empty run cache"
+            write_json(OUT, data)
+            print(json.dumps({name: entry}, default=str)[:400], file=sys.stderr, flush=True)
+    finally:
+        if worktree is not None:
+            subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", worktree], capture_output=True)
+            shutil.rmtree(worktree, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,401 @@
+"""The one path-following driver: quasi-static continuation in a load parameter through snaps.
+
+Every scene is a sequence of phases (approach to a depth and retraction; compression to a
+strain), each a monotone march of the load. The driver follows the *stable* branch:
+
+1. **Predictor**: the polynomial extrapolation of the state through the last equilibria of
+   the current branch (``predictor_order + 1`` of them; fewer just after a jump, down to the
+   last configuration with the load moved), by the solver's
+   :meth:`~fem_vs_lattice.paths.equilibrium.PathSolver.predict` with the Lagrange weights of
+   :func:`~fem_vs_lattice.paths.equilibrium.extrapolation_weights`.
+2. **Corrector**: the solver's equilibrium from that start at the new load, a regular
+   (fail-fast) Newton run. The step is accepted when the corrector converged to a *stable*
+   equilibrium (no negative eigenvalue in the inertia of the factorisation), on the same
+   branch (its ``signature``, e.g. the contact segments, unchanged) and the force changed by
+   at most ``max_force_change`` (the curve's resolution).
+3. **Event location by bisection on the load**: any other outcome halves the step and keeps
+   the failed load as the end of a bracket; after each success inside a bracket the failed
+   load is tried again from the nearer start (a step that was only too long then succeeds and
+   the bracket is gone). A trial of the smallest length ``tolerance`` that still fails locates
+   the end of the stable branch (a fold: pull-in, pull-off, a wrinkle letting go) to within
+   ``tolerance`` in the load.
+4. **Jump**: at a located branch end the solver descends (``descent=True``) from the last
+   stable state with the load at the far end of the bracket, onto the branch it lands on. The
+   point is marked as a jump when its force leaves the old branch's linear trend by more than
+   ``jump_force`` (also a converged smallest step that changed the force that much: the
+   corrector itself descended).
+5. **Step size**: after an accepted step the next is ``h * min(g, 0.7 / change)``, with
+   ``change`` the step's force (and adhesion energy) change over its resolution, within [h / 2, ``grow`` h] and [``tolerance``, ``max``], with ``g = grow`` while the
+   corrector took at most ``target_iterations`` and ``target_iterations / iterations`` above:
+   the iteration-count rule, bounded by the curve's resolution. (From a secant predictor a
+   tight corrector takes 3-4 iterations whatever the step, so the count brakes long steps but
+   cannot tell short ones apart: the resolution sets the step on a smooth branch.)
+
+The pull-off force is the most tensile force of the retraction; every bracketed local minimum
+that is more tensile than all forces before it is refined once at the vertex of the parabola
+through its three points (:func:`fem_vs_lattice.paths.measures.parabola_vertex`).
+
+The driver never returns a half-followed path: :class:`PathFailed` carries what was reached.
+It keeps the solver states that later steps and snapshots need and drops the others
+(:func:`_release_states`).
+A path can be saved to a checkpoint file (pickle, written atomically) at intervals and resumed.
+"""
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path as FilePath
+from typing import Callable
+
+from .equilibrium import Equilibrium, NotConverged, PathSolver, SolverRefused
+from .measures import detached, parabola_vertex
+
+__all__ = ["PathControls", "Phase", "PathPoint", "Path", "PathFailed", "follow_path", "depth_phases"]
+
+
+@dataclass(frozen=True)
+class PathControls:
+    """Step control of :func:`follow_path` (load units). ``tolerance``: the smallest step, to
+    which the end of a branch (and a change of signature) is located; ``initial``: the first
+    step of a phase and after a jump; ``target_iterations``: corrector iterations per step the
+    step size aims at; ``max_force_change``: the largest force change of an accepted step (the
+    curve's resolution), ``max_energy_change``: the largest change of the measure
+    ``adhesion_energy`` per contact segment (the signature, where it is a count): the contact
+    edge's travel per step, which keeps a step from crossing the snap of an edge that sticks
+    (a lattice site, a P1 node) unseen, ``jump_force`` (default ``max_force_change``): a force change off the
+    branch's trend at the smallest step that marks a jump; ``predictor_order``: the degree of
+    the polynomial extrapolation of the state through the last points of the branch (1: the
+    secant); ``max_points``: a path longer than this fails."""
+
+    initial: float = 0.25
+    tolerance: float = 0.02
+    max: float = 1.0
+    grow: float = 2.0
+    target_iterations: int = 5
+    max_force_change: float = math.inf
+    max_energy_change: float = math.inf
+    jump_force: float | None = None
+    predictor_order: int = 1
+    max_points: int = 5000
+
+    def check(self):
+        if not (0 < self.tolerance <= self.initial <= self.max):
+            raise ValueError(f"need 0 < tolerance <= initial <= max for the path steps, got {self!r}")
+        if not (self.grow >= 1 and self.target_iterations >= 1 and self.max_force_change > 0):
+            raise ValueError(f"need grow >= 1, target_iterations >= 1, max_force_change > 0, got {self!r}")
+
+    @property
+    def jump(self):
+        return self.max_force_change if self.jump_force is None else self.jump_force
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One monotone march of the load: ``direction`` +1 or -1, until the load reaches
+    ``target`` (None: no bound), the force reaches ``max_force`` (approach only), or, for
+    ``until_detached``, the indenter has let go (:func:`fem_vs_lattice.paths.measures.detached`). ``refine_minimum``: the force minima of the
+    phase are refined (the pull-off force of a retraction)."""
+
+    name: str
+    direction: float
+    target: float | None = None
+    max_force: float | None = None
+    until_detached: bool = False
+    refine_minimum: bool = False
+
+
+def depth_phases(max_depth, retract_to=None, max_force=None):
+    """The indentation path: approach to ``max_depth`` (or until the force reaches
+    ``max_force``), then retraction to ``retract_to`` or, if None, until pulled off."""
+    return (Phase("approach", 1.0, float(max_depth), max_force=max_force),
+            Phase("retraction", -1.0, None if retract_to is None else float(retract_to),
+                  until_detached=retract_to is None, refine_minimum=True))
+
+
+@dataclass
+class PathPoint:
+    """An accepted equilibrium of the path with how it was reached."""
+
+    equilibrium: Equilibrium
+    phase: str
+    step: float                  # load step from the point before (0 for the start)
+    jump: bool = False           # the force left the branch's trend here (a snap)
+    descent: bool = False        # reached by the solver's descent after the branch ended
+    refined: bool = False        # inserted at a parabola vertex (pull-off refinement)
+
+    @property
+    def load(self):
+        return self.equilibrium.load
+
+    @property
+    def force(self):
+        return self.equilibrium.force
+
+
+@dataclass
+class Path:
+    """The followed path: ``points`` in path order, ``jumps`` (dicts: phase, load before and
+    after, force before and after, descent), ``counts`` (corrector runs, rejected trials by
+    reason, descents; the solver's evaluations and factorisations), ``wall_time_s``,
+    ``complete`` and ``message``."""
+
+    points: list = field(default_factory=list)
+    jumps: list = field(default_factory=list)
+    stepping: dict = field(default_factory=dict)   # the phase's step and bracket, for a resume
+    counts: dict = field(default_factory=dict)
+    wall_time_s: float = 0.0
+    complete: bool = False
+    message: str = ""
+
+    def phase(self, name):
+        return [p for p in self.points if p.phase == name]
+
+
+class PathFailed(RuntimeError):
+    """The path could not be followed further; ``path`` holds what was reached."""
+
+    def __init__(self, message, path: Path):
+        super().__init__(message)
+        self.path = path
+
+
+_REASONS = ("not_converged", "unstable", "signature", "force_change")
+
+
+def _write_pickle(file, obj):
+    file = os.fspath(file)
+    folder = os.path.dirname(os.path.abspath(file))
+    os.makedirs(folder, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            pickle.dump(obj, fh, protocol=pickle.HIGHEST_PROTOCOL)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, file)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def follow_path(solver: PathSolver, start: Equilibrium, phases, controls: PathControls = PathControls(), *,
+                progress: Callable[[PathPoint], None] | None = None, checkpoint=None,
+                checkpoint_every: float = 300.0, key=None) -> Path:
+    """Follow the stable path of ``solver`` from the equilibrium ``start`` through ``phases``
+    (see the module docstring). ``progress(point)`` is called for every accepted point.
+    ``checkpoint``: a file the path is saved to every ``checkpoint_every`` seconds and at the
+    end of each phase, resumed from if it exists (its ``key``, anything picklable that decides
+    the path, must equal this call's) and removed when the path is complete.
+    Returns the :class:`Path`; raises :class:`PathFailed`."""
+    controls.check()
+    tic = time.perf_counter()
+    path = Path(points=[PathPoint(start, phases[0].name, 0.0)])
+    path.counts = dict(correctors=0, descents=0, refinements=0, **{f"rejected_{r}": 0 for r in _REASONS})
+    first_phase, elapsed_before = 0, 0.0
+    if checkpoint is not None and FilePath(checkpoint).exists():
+        with open(checkpoint, "rb") as fh:
+            saved = pickle.load(fh)
+        if saved["key"] != key or saved["controls"] != asdict(controls):
+            raise ValueError(f"checkpoint {checkpoint} is of another path: delete it or pass another file")
+        path, first_phase, elapsed_before = saved["path"], saved["phase_index"], saved["wall_time_s"]
+    last_save = [time.perf_counter()]
+
+    def save(phase_index):
+        if checkpoint is not None:
+            path.wall_time_s = elapsed_before + time.perf_counter() - tic
+            _write_pickle(checkpoint, dict(key=key, controls=asdict(controls), path=path,
+                                           phase_index=phase_index, wall_time_s=path.wall_time_s))
+            last_save[0] = time.perf_counter()
+
+    def finish(complete, message=""):
+        path.complete, path.message = complete, message
+        path.wall_time_s = elapsed_before + time.perf_counter() - tic
+        path.counts.update({f"solver_{k}": v for k, v in solver.counts().items()})
+        return path
+
+    for phase_index, phase in enumerate(phases):
+        if phase_index < first_phase:
+            continue
+        try:
+            _follow_phase(solver, path, phase, controls, progress,
+                          lambda: time.perf_counter() - last_save[0] >= checkpoint_every
+                          and save(phase_index))
+        except (PathFailed, SolverRefused) as exc:
+            raise PathFailed(str(exc), finish(False, str(exc))) from None
+        save(phase_index + 1)
+    if checkpoint is not None and FilePath(checkpoint).exists():
+        FilePath(checkpoint).unlink()
+    return finish(True)
+
+
+def _branch(path, order):
+    """Up to ``order + 1`` points of the current branch, the last one last: the most recent
+    points with distinct loads, back to the last jump or descent (the first point of its
+    branch)."""
+    branch = []
+    for p in reversed(path.points):
+        if all(abs(p.load - q.load) > 1e-12 for q in branch):
+            branch.insert(0, p)
+        if p.jump or p.descent or len(branch) > order:
+            break
+    return branch
+
+
+def _phase_done(path, phase):
+    last = path.points[-1]
+    d = phase.direction
+    if phase.target is not None and d * (phase.target - last.load) <= 1e-12 * max(1.0, abs(phase.target)):
+        return True
+    if phase.max_force is not None and last.phase == phase.name and last.force >= phase.max_force:
+        return True
+    if phase.until_detached and last.phase == phase.name:
+        return detached(path.points, phase.name)
+    return False
+
+
+def _follow_phase(solver, path, phase, controls, progress, maybe_save):
+    d, tol = phase.direction, controls.tolerance
+    resumed = path.stepping.get("phase") == phase.name
+    h, bracket = (path.stepping["h"], path.stepping["bracket"]) if resumed else (controls.initial, None)
+    counts = path.counts
+    while not _phase_done(path, phase):
+        path.stepping = dict(phase=phase.name, h=h, bracket=bracket)
+        if len(path.points) >= controls.max_points:
+            raise PathFailed(f"{phase.name}: more than {controls.max_points} points", path)
+        branch = _branch(path, controls.predictor_order)
+        last, before = branch[-1], (branch[-2] if len(branch) > 1 else None)
+        if phase.target is not None:
+            h = min(h, abs(phase.target - last.load))
+        if bracket is not None:
+            h = min(h, abs(bracket - last.load))
+        h = max(h, min(tol, abs(phase.target - last.load)) if phase.target is not None else tol)
+        load = last.load + d * h
+        at_min = h <= tol * (1 + 1e-9)
+        counts["correctors"] += 1
+        reason, new = None, None
+        try:
+            new = solver.equilibrate(load, solver.predict(load, [p.equilibrium for p in branch]))
+            if new.unstable_directions:
+                reason = "unstable"
+            elif new.signature != last.equilibrium.signature:
+                reason = "signature"
+            else:
+                ratio = _change_ratio(last.equilibrium, new, controls)
+                if ratio > 1.0:
+                    reason = "force_change"
+        except NotConverged:
+            reason = "not_converged"
+        if reason is not None and not at_min:
+            counts[f"rejected_{reason}"] += 1
+            if reason == "force_change":
+                # resolution, not an event: shorten by the excess (the change is about linear in h)
+                h = max(tol, h * max(0.125, min(0.5, 0.7 / ratio)))
+            else:
+                bracket, h = load, max(tol, 0.5 * h)
+            continue
+        descent = reason in ("not_converged", "unstable")
+        if descent:
+            # the stable branch has ended within `tol` of last.load: descend onto another one
+            counts["descents"] += 1
+            try:
+                new = solver.equilibrate(load, solver.predict(load, [last.equilibrium]), descent=True)
+            except NotConverged as exc:
+                raise PathFailed(f"{phase.name}: the branch ended between {last.load:.6g} and {load:.6g} "
+                                 f"and the descent from the last stable state found no minimum: {exc}",
+                                 path) from None
+            if new.unstable_directions:
+                raise PathFailed(f"{phase.name}: the descent at {load:.6g} ended at an unstable "
+                                 f"equilibrium ({new.unstable_directions} negative directions)", path)
+        trend = last.force
+        if before is not None:
+            trend += (last.force - before.force) * (load - last.load) / (last.load - before.load)
+        jump = (at_min or descent) and abs(new.force - trend) > controls.jump
+        point = PathPoint(new, phase.name, h, jump=jump, descent=descent)
+        path.points.append(point)
+        if jump:
+            path.jumps.append(dict(phase=phase.name, load_before=last.load, load=new.load,
+                                   force_before=last.force, force_after=new.force, descent=descent,
+                                   index=len(path.points) - 1))
+        if progress is not None:
+            progress(point)
+        if bracket is not None and d * (new.load - bracket) >= -1e-12 * max(1.0, abs(bracket)):
+            bracket = None
+        if jump or descent:
+            h, bracket = controls.initial, None
+        elif bracket is None:
+            growth = (controls.grow if new.iterations <= controls.target_iterations
+                      else controls.target_iterations / new.iterations)
+            ratio = _change_ratio(last.equilibrium, new, controls)
+            if ratio > 0:
+                growth = min(growth, 0.7 / ratio)
+            h = min(max(tol, h * min(max(growth, 0.5), controls.grow)), controls.max)
+        if phase.refine_minimum:
+            _refine_minimum(solver, path, phase, counts, progress)
+        _release_states(path, controls.predictor_order + 2)
+        path.stepping = dict(phase=phase.name, h=h, bracket=bracket)
+        maybe_save()
+
+
+def _change_ratio(old, new, controls):
+    """The step's change against the resolution: the largest of |dP| / max_force_change and
+    |d adhesion_energy| / (max_energy_change x contact segments, the fewer of both ends)."""
+    ratio = abs(new.force - old.force) / controls.max_force_change
+    e0, e1 = old.measures.get("adhesion_energy"), new.measures.get("adhesion_energy")
+    if e0 is not None and e1 is not None and math.isfinite(controls.max_energy_change):
+        segments = [s for s in (old.signature, new.signature) if isinstance(s, int)]
+        ratio = max(ratio, abs(e1 - e0) / (controls.max_energy_change * max(1, min(segments, default=1))))
+    return ratio
+
+
+def _release_states(path, recent):
+    """Drop the solver states no later step or snapshot needs (a paper-size lattice state is
+    tens of MB): kept are the last ``recent`` points, the start, the last point of each phase,
+    the points on both sides of every jump and the most tensile point of each phase."""
+    pts = path.points
+    keep = {0, *range(max(0, len(pts) - recent), len(pts))}
+    for j in path.jumps:
+        keep.update((j["index"] - 1, j["index"]))
+    for i in range(len(pts) - 1):
+        if pts[i].phase != pts[i + 1].phase:
+            keep.add(i)
+    for name in {p.phase for p in pts}:
+        keep.add(min((i for i, p in enumerate(pts) if p.phase == name), key=lambda i: pts[i].force))
+    for i, p in enumerate(pts):
+        if i not in keep:
+            p.equilibrium.state = None
+
+
+def _refine_minimum(solver, path, phase, counts, progress):
+    """A bracketed local minimum of the force on retraction (three points of one branch, the
+    middle lowest) more tensile than every force of the phase before it: one more equilibrium at the vertex
+    of the parabola through them, from the nearest of the three, inserted in load order."""
+    pts = path.points
+    if len(pts) < 3 or any(p.phase != phase.name or p.refined for p in pts[-3:]) or pts[-1].jump \
+            or pts[-2].jump:
+        return
+    a, b, c = pts[-3:]
+    if not (b.force < a.force and b.force < c.force):
+        return
+    earlier = [p.force for p in pts[:-3] if p.phase == phase.name]
+    if earlier and b.force > min(earlier):
+        return
+    vertex = parabola_vertex([a.load, b.load, c.load], [a.force, b.force, c.force])
+    if vertex is None:
+        return
+    counts["refinements"] += 1
+    try:
+        new = solver.equilibrate(vertex, solver.predict(vertex, [p.equilibrium for p in (a, b, c)]))
+    except NotConverged:
+        return
+    if new.unstable_directions:
+        return
+    point = PathPoint(new, phase.name, min(abs(vertex - p.load) for p in (a, b, c)), refined=True)
+    index = len(pts) - (1 if (vertex - b.load) * (c.load - b.load) > 0 else 2)
+    pts.insert(index, point)
+    for j in path.jumps:
+        if j["index"] >= index:
+            j["index"] += 1

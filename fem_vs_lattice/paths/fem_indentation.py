@@ -1,0 +1,111 @@
+"""The FEM behind the path interface: a `fem.indent.IndentationProblem` (the homogeneous JKR
+block of `fem.indent.indentation_problem` or the wrinkled bilayer of `fem.pulloff`) with the
+load parameter = indenter depth.
+
+Corrector and descent are the body's energy-descent Newton (`fem.newton.NewtonSolver`) with two
+fixed option sets, passed per call: the problem's own (`fem.indent.default_newton_options`,
+`fem.pulloff.newton_options`: a regular run that fails fast where the step is too long or
+crosses the end of the branch, so that the driver halves it) and :func:`descent_options`.
+Stability is the inertia of the last factorisation of the run (at its last-but-one iterate,
+which the quadratic convergence puts within round-off of the equilibrium); where the run's
+last iteration was shifted (no inertia from it) it is counted afresh.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from fem.export import write_vtu
+from fem.indent import IndentationProblem
+from fem.newton import NewtonOptions, SolverFailed, State, StepRecord
+
+from .equilibrium import Equilibrium, NotConverged, extrapolation_weights
+from .measures import count_runs
+
+__all__ = ["FemIndentation", "descent_options"]
+
+
+def descent_options(corrector: NewtonOptions):
+    """The descent onto another branch after a snap: the corrector's energy-descent Newton with
+    up to 8 Levenberg-Marquardt shifts (tending to scaled steepest descent where the tangent is
+    indefinite) and up to 6 doublings of a full step while the energy keeps falling (a contact
+    zipping shut or open moves far; the shifted model is too stiff for it), 300 iterations."""
+    return replace(corrector, max_iterations=300, max_shifts=8, expansions=6)
+
+
+class FemIndentation:
+    """:class:`~fem_vs_lattice.paths.equilibrium.PathSolver` of an indentation problem.
+
+    ``contact_edge_gap``: surface points with a smaller gap are in contact; their runs are the
+    contact segments (the equilibria's ``signature``). ``contact_half_width(x, gap, edge, x_axis)``
+    (optional) adds ``contact_radius`` to the measures. ``keep_surfaces``: keep each
+    equilibrium's surface (reference X, current x, y, gap) in its measures."""
+
+    def __init__(self, problem: IndentationProblem, *, contact_edge_gap=None, contact_half_width=None,
+                 corrector: NewtonOptions | None = None, descent: NewtonOptions | None = None,
+                 keep_surfaces=True):
+        self.problem = problem
+        self.solver = problem.solver
+        self.edge, self.half_width = contact_edge_gap, contact_half_width
+        self.corrector = corrector or problem.solver.options
+        self.descent = descent or descent_options(self.corrector)
+        self.keep_surfaces = keep_surfaces
+        self.extra_factorizations = 0
+
+    def start(self):
+        """The equilibrium at depth 0 (the indenter out of contact) from the reference state."""
+        return self.equilibrate(0.0, self.solver.initial_state(0.0), descent=True)
+
+    def equilibrate(self, load, guess, *, descent=False):
+        rec = StepRecord(guess.t, load, False)
+        try:
+            state = self.solver.equilibrate(State(load, guess.u, guess.p), load, record=rec,
+                                            options=self.descent if descent else self.corrector)
+        except SolverFailed as exc:
+            raise NotConverged(str(exc)) from None
+        unstable = rec.unstable_directions
+        if unstable is None:
+            self.extra_factorizations += 1
+            unstable = self.solver.unstable_directions(state)
+        return self.measure(state, rec.iterations, unstable)
+
+    def measure(self, state, iterations=0, unstable=None):
+        """The :class:`Equilibrium` of a converged ``state``."""
+        p, term, k = self.problem, self.problem.adhesion, self.problem.symmetry_factor
+        surf = term.surface(state.u, state.t)
+        segments = count_runs(surf["gap"] < self.edge) if self.edge is not None else None
+        measures = dict(adhesion_energy=k * term.energy(state.u, state.t), min_gap=float(surf["gap"].min()),
+                        contact_segments=segments, min_J=float(p.solid.min_jacobian(state.u)))
+        if self.half_width is not None:
+            measures["contact_radius"] = float(self.half_width(surf["x"][:, 0], surf["gap"], self.edge, p.x_axis))
+        if self.keep_surfaces:
+            measures["surface"] = {"X": surf["X"], "x": surf["x"][:, 0], "y": surf["x"][:, 1], "gap": surf["gap"]}
+        return Equilibrium(load=float(state.t), state=state, energy=k * self.solver.total_energy(state),
+                           force=k * float(term.indenter_force(state.u, state.t)[1]),
+                           unstable_directions=unstable, iterations=iterations, measures=measures,
+                           signature=segments)
+
+    def predict(self, load, branch):
+        w = extrapolation_weights([e.load for e in branch], load)
+        return State(load, sum(wi * e.state.u for wi, e in zip(w, branch)),
+                     sum(wi * e.state.p for wi, e in zip(w, branch)))
+
+    def snapshot(self, folder):
+        """A snapshot writer for :func:`fem_vs_lattice.paths.indentation.follow_indentation`:
+        each headline state as ``NN-label-depth+D.vtu`` in ``folder``."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        written = []
+
+        def write(equilibrium, label):
+            path = folder / f"{len(written):02d}-{label}-depth{equilibrium.load:+.3f}.vtu"
+            write_vtu(path, self.problem.solid, equilibrium.state.u, equilibrium.state.p)
+            written.append(str(path))
+            return str(path)
+        return write
+
+    def counts(self):
+        c = self.solver.counts
+        return {"evaluations": c["assembly"], "factorizations": c["factorization"],
+                "stability_factorizations": self.extra_factorizations,
+                **{f"seconds_{k}": v for k, v in self.solver.timings.items()}}

@@ -1,0 +1,136 @@
+"""The lattice behind the path interface: a LAMMPS indentation session of `lattice.indent` (a
+block) or `lattice.pulloff` (a periodic bilayer), load parameter = indenter depth.
+
+The state is the (n, 2) array of all positions. A predictor moves the rigid indenter to the new
+depth and extrapolates the solid along the branch (with the session's ``solid_difference``,
+which unwraps a periodic cell). The corrector is Newton with the lattice's Hessian plus the
+indenter pairs' (`lattice.relax.IndenterRelaxation` without its fall-back, at most
+``corrector_iterations``); the descent is the same relaxation with its full Newton budget and
+LAMMPS's CG and FIRE behind it, finished by Newton so that its minimum is checked. Newton's
+minima are stable by construction: it stops only where the largest force is below the
+tolerance *and* the factorised Hessian has no negative pivot.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from lattice.engine import MinimizationFailed
+
+from .equilibrium import Equilibrium, NotConverged, SolverRefused, extrapolation_weights
+from .measures import count_runs
+
+__all__ = ["LatticeIndentation", "CORRECTOR_ITERATIONS"]
+
+#: Newton iterations of a corrector run: from the extrapolated start a step on a smooth branch
+#: converges in 2-6; one that needs more is too long or crosses the end of the branch, and the
+#: driver halves it instead.
+CORRECTOR_ITERATIONS = 12
+
+
+def lattice_ordering(lattice, free, box_length=None):
+    """The geometric nested dissection (`fem.ordering.nested_dissection`: a generic graph
+    ordering, written once in the project) of the lattice Hessian's ``free`` dofs, from the
+    reference positions. Against SuperLU's minimum degree, recomputed for every matrix, it
+    factorises the 200 x 100 block's Hessian (40,000 dofs) in 0.63 s instead of 1.40 s, with
+    5.7e6 instead of 9.0e6 entries in the factors (`fem_vs_lattice.benchmarks.paths`)."""
+    from fem.ordering import nested_dissection
+    from lattice.hessian import stiffness_matrix
+
+    x = lattice.positions
+    K = stiffness_matrix(lattice, x, box_length).tocsr()[free][:, free]
+    return nested_dissection(K, x.reshape(-1, 2)[np.asarray(free) // 2])
+
+
+class LatticeIndentation:
+    """:class:`~fem_vs_lattice.paths.equilibrium.PathSolver` of a lattice indentation session.
+
+    ``surface``: indices of the surface atoms (ordered along x); ``gap_function(points, centre,
+    R) -> (gap, ...)`` and ``contact_edge_gap``: the shared contact definition (contact segments
+    are the equilibria's ``signature``; ``contact_half_width(x, gap, edge, x_axis)`` adds
+    ``contact_radius`` to the measures). ``keep_surfaces``: keep the surface row per equilibrium."""
+
+    def __init__(self, session, surface, *, gap_function, contact_edge_gap, contact_half_width=None,
+                 x_axis=None, keep_surfaces=True, corrector_iterations=CORRECTOR_ITERATIONS):
+        self.session, self.surface = session, np.asarray(surface)
+        self.gap_function, self.edge, self.half_width = gap_function, contact_edge_gap, contact_half_width
+        self.x_axis = x_axis
+        self.keep_surfaces = keep_surfaces
+        self.corrector_iterations = int(corrector_iterations)
+        self.relaxation = session.relaxation
+        if self.relaxation.free is not None:
+            self.relaxation.use_ordering(lattice_ordering(session.session.lattice, self.relaxation.free,
+                                                          self.relaxation.box_length))
+
+    def start(self):
+        """The relaxed state at depth 0."""
+        return self.equilibrate(0.0, self.session.positions(), descent=True)
+
+    def equilibrate(self, load, guess, *, descent=False):
+        s = self.session
+        s.set_positions(guess)
+        try:
+            if descent:
+                evals, iters, residual, used = self.relaxation()
+                if used != "newton" and used != "none":
+                    # LAMMPS's minimiser found the minimum: Newton checks (and polishes) it
+                    more = self.relaxation(fallback=False)
+                    iters += more[1]
+            else:
+                evals, iters, residual, used = self.relaxation(self.corrector_iterations, fallback=False)
+        except MinimizationFailed as exc:
+            raise NotConverged(str(exc)) from None
+        x = s.positions()
+        return self.measure(x, load, iters, 0 if used != "none" else None)
+
+    def measure(self, x, load, iterations=0, unstable=None):
+        """The :class:`Equilibrium` of the session's current (relaxed) state ``x`` at ``load``."""
+        s = self.session
+        top_of_dropped_arc = float(s.indenter0[:, 1].min()) - load + s.arc_top
+        if float(x[s.solid, 1].max()) > top_of_dropped_arc - s.rc:
+            raise SolverRefused(f"the solid rose to within rc of the part of the indenter arc that was "
+                                f"not built, at depth {load:.4g}: increase max_depth (the kept arc "
+                                f"grows with it)")
+        centre = s.center(load)
+        xs = x[self.surface]
+        gap = np.asarray(self.gap_function(xs, centre, s.R)[0])
+        segments = count_runs(gap < self.edge)
+        measures = dict(adhesion_energy=float(s.adhesion_energy()), min_gap=float(gap.min()),
+                        contact_segments=segments, indenter_center=[float(c) for c in centre])
+        if self.half_width is not None:
+            measures["contact_radius"] = float(self.half_width(xs[:, 0], gap, self.edge, self.x_axis))
+        if self.keep_surfaces:
+            measures["surface"] = {"x": xs[:, 0].copy(), "y": xs[:, 1].copy()}
+        return Equilibrium(load=float(load), state=x, energy=float(s.session.energy()),
+                           force=float(s.contact_force()), unstable_directions=unstable,
+                           iterations=int(iterations), measures=measures, signature=segments)
+
+    def predict(self, load, branch):
+        s = self.session
+        last = branch[-1]
+        x = last.state.copy()
+        x[s.indenter, 1] = s.indenter0[:, 1] - load
+        w = extrapolation_weights([e.load for e in branch], load)
+        for wi, e in zip(w[:-1], branch[:-1]):
+            x[s.solid] += wi * s.solid_difference(e.state, last.state)
+        return x
+
+    def snapshot(self, dump_path):
+        """A snapshot writer for :func:`fem_vs_lattice.paths.indentation.follow_indentation`: each
+        headline state appended as a frame to the LAMMPS text dump ``dump_path`` (replaced if it
+        exists); returns the frame's label."""
+        if os.path.exists(dump_path):
+            os.remove(dump_path)
+
+        def write(equilibrium, label):
+            self.session.set_positions(equilibrium.state)
+            self.session.write_dump(dump_path)
+            return f"{dump_path}#{label}"
+        return write
+
+    def counts(self):
+        c = self.relaxation.counts
+        return {"evaluations": int(self.session.force_evaluations), "factorizations": int(c["factorizations"]),
+                "newton_minima": int(c["newton"]), "cg_fallbacks": int(c["cg_fallbacks"]),
+                "fire_fallbacks": int(c["fire_fallbacks"])}

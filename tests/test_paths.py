@@ -1,0 +1,249 @@
+"""The path driver (`fem_vs_lattice.paths`) on a problem whose folds are known in closed form.
+
+Two degrees of freedom under a displacement load d:
+
+    E(x; d) = k/2 (x1 - d)^2 + a (x1^4/4 - x1^2/2) + c/2 (x2 - x1/2)^2,
+
+a spring pulling a bistable element (a > k), with a stiff follower x2. Equilibria satisfy
+d = x1 + (a/k)(x1^3 - x1); the branch x1 < 0 ends at the fold x1 = -sqrt((1 - k/a)/3), where
+d* = 2 (a/k) |x1|^3 ... (computed below), and the state snaps to x1 > 0. By symmetry the branch
+x1 > 0 ends at -d* on the way back: hysteresis between +-d*.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from fem_vs_lattice.paths import Equilibrium, NotConverged, PathControls, Phase, follow_path
+from fem_vs_lattice.paths.equilibrium import extrapolation_weights
+
+K, A, C = 1.0, 2.0, 50.0
+X_FOLD = math.sqrt((1 - K / A) / 3)
+D_FOLD = -X_FOLD + (A / K) * (X_FOLD - X_FOLD**3)        # d at x1 = -X_FOLD, by symmetry +d*
+
+
+class SnapSpring:
+    """A dense Newton solver of the two-degree-of-freedom model, with the PathSolver interface."""
+
+    def __init__(self):
+        self.evaluations = 0
+
+    @staticmethod
+    def energy(x, d):
+        return 0.5 * K * (x[0] - d)**2 + A * (x[0]**4 / 4 - x[0]**2 / 2) + 0.5 * C * (x[1] - x[0] / 2)**2
+
+    def gradient_hessian(self, x, d):
+        self.evaluations += 1
+        g = np.array([K * (x[0] - d) + A * (x[0]**3 - x[0]) - 0.5 * C * (x[1] - x[0] / 2),
+                      C * (x[1] - x[0] / 2)])
+        H = np.array([[K + A * (3 * x[0]**2 - 1) + C / 4, -C / 2], [-C / 2, C]])
+        return g, H
+
+    def _equilibrium(self, x, d, iterations):
+        _, H = self.gradient_hessian(x, d)
+        return Equilibrium(load=d, state=x, energy=self.energy(x, d), force=-K * (x[0] - d),
+                           unstable_directions=int(np.sum(np.linalg.eigvalsh(H) < 0)),
+                           iterations=iterations, measures={"x1": float(x[0])})
+
+    def equilibrate(self, load, guess, *, descent=False):
+        x = np.array(guess, dtype=float)
+        for it in range(200 if descent else 8):
+            g, H = self.gradient_hessian(x, load)
+            if np.linalg.norm(g) < 1e-12:
+                return self._equilibrium(x, load, it)
+            w, V = np.linalg.eigh(H)
+            if descent:              # |eigenvalues|, floored: a descent direction (saddle-free Newton)
+                w = np.maximum(np.abs(w), 1e-2 * np.abs(w).max())
+            step = -V @ ((V.T @ g) / w)
+            if descent:
+                while self.energy(x + step, load) > self.energy(x, load):
+                    step *= 0.5
+            x = x + step
+        raise NotConverged(f"no equilibrium at d = {load}")
+
+    def predict(self, load, branch):
+        w = extrapolation_weights([e.load for e in branch], load)
+        return sum(wi * e.state for wi, e in zip(w, branch))
+
+    def counts(self):
+        return {"evaluations": self.evaluations}
+
+
+def test_the_fold_closed_form():
+    # the fold is where dd/dx1 = 0 on the branch x1 < 0, and d* > 0
+    assert 1 + (A / K) * (3 * X_FOLD**2 - 1) == pytest.approx(0, abs=1e-12)
+    assert D_FOLD == pytest.approx(2 / (3 * math.sqrt(6)), rel=1e-12)
+
+
+@pytest.mark.parametrize("tolerance", [0.02, 0.001])
+def test_folds_located_to_the_tolerance_and_the_jump_lands_on_the_other_branch(tolerance):
+    solver = SnapSpring()
+    start = solver.equilibrate(-1.0, np.array([-1.2, -0.6]), descent=True)
+    controls = PathControls(initial=0.1, tolerance=tolerance, max=0.2, max_force_change=0.2)
+    path = follow_path(solver, start, (Phase("forward", 1.0, 1.0), Phase("back", -1.0, -1.0)), controls)
+    assert path.complete
+    forward, back = [j for j in path.jumps if j["phase"] == "forward"], [j for j in path.jumps if j["phase"] == "back"]
+    assert len(forward) == 1 and len(back) == 1
+    # the last stable state before the snap is within the tolerance below the fold, the first after it beyond
+    assert D_FOLD - tolerance * 1.0001 <= forward[0]["load_before"] <= D_FOLD < forward[0]["load"]
+    assert forward[0]["load"] - forward[0]["load_before"] <= tolerance * 1.0001
+    assert -D_FOLD + tolerance * 1.0001 >= back[0]["load_before"] >= -D_FOLD > back[0]["load"]
+    # every accepted point is a stable equilibrium on the branch the hysteresis says
+    for p in path.points:
+        assert p.equilibrium.unstable_directions == 0
+        x1, d = p.equilibrium.measures["x1"], p.load
+        assert d == pytest.approx(x1 + (A / K) * (x1**3 - x1), abs=1e-10)
+    after = path.points[forward[0]["index"]].equilibrium.measures["x1"]
+    assert after > X_FOLD                              # snapped to the other well
+    # the force jumps by the closed-form amount at the fold (within the tolerance's change)
+    x_after = np.roots([A / K, 0, 1 - A / K, -forward[0]["load"]]).real.max()
+    assert forward[0]["force_after"] == pytest.approx(-K * (x_after - forward[0]["load"]), abs=1e-9)
+
+
+def test_a_smooth_branch_has_no_jump_and_steps_grow():
+    solver = SnapSpring()
+    start = solver.equilibrate(0.5, np.array([1.2, 0.6]), descent=True)
+    path = follow_path(solver, start, (Phase("forward", 1.0, 3.0),),
+                       PathControls(initial=0.01, tolerance=0.01, max=1.0))
+    assert path.jumps == [] and path.complete
+    steps = [p.step for p in path.points[1:]]
+    assert max(steps) > 10 * steps[0]
+    assert path.counts["descents"] == 0
+
+
+def test_checkpoint_resumes_to_the_same_path(tmp_path):
+    solver = SnapSpring()
+    start = solver.equilibrate(-1.0, np.array([-1.2, -0.6]), descent=True)
+    phases = (Phase("forward", 1.0, 1.0), Phase("back", -1.0, -1.0))
+    controls = PathControls(initial=0.1, tolerance=0.01, max=0.2)
+    whole = follow_path(solver, start, phases, controls)
+    file = tmp_path / "path.checkpoint"
+    # a checkpoint after the first phase, then a resumed run completes the second only
+    first = follow_path(solver, start, phases[:1], controls, checkpoint=file, key="k")
+    assert not file.exists() and first.complete
+
+    class Stop(Exception):
+        pass
+
+    def stop_in_second_phase(point):
+        if point.phase == "back":
+            raise Stop
+
+    with pytest.raises(Stop):
+        follow_path(solver, start, phases, controls, checkpoint=file, key="k", progress=stop_in_second_phase)
+    assert file.exists()
+    resumed = follow_path(solver, start, phases, controls, checkpoint=file, key="k")
+    assert [p.load for p in resumed.points] == pytest.approx([p.load for p in whole.points])
+    with pytest.raises(ValueError, match="another path"):
+        follow_path(solver, start, phases, controls, checkpoint=_saved(file, solver, start, phases, controls), key="other")
+
+
+def _saved(file, solver, start, phases, controls):
+    """A checkpoint left at the end of the first phase."""
+
+    def stop(point):
+        if point.phase == "back":
+            raise KeyboardInterrupt
+
+    try:
+        follow_path(solver, start, phases, controls, checkpoint=file, key="k", progress=stop)
+    except KeyboardInterrupt:
+        pass
+    return file
+
+
+class HystereticContact:
+    """An indenter on a two-branch contact, with the hysteresis of adhesion (a stand-in for a
+    solver): out of contact P = -0.1 d (weak attraction), in contact P = 10 (d - 2) + 0.1.
+    The contact branch exists for d >= 0.5, the free one for d < 1.5, so P jumps by -4.75 on
+    approach and by +14.85 on retraction. The state is the number of wrinkles attached."""
+
+    attached_max = 1
+
+    def force(self, d, n):
+        return 10.0 * (d - 2.0) + 0.1 if n else -0.1 * d
+
+    def energy_of_contact(self, d, n):
+        return -10.0 if n else -0.05 * d
+
+    def branch_exists(self, d, n):
+        return d >= 0.5 if n else d < 1.5
+
+    def landing(self, d, n):
+        """The branch a descent from branch n at depth d lands on."""
+        return 0 if n else self.attached_max
+
+    def equilibrate(self, load, guess, *, descent=False):
+        n = guess
+        if not self.branch_exists(load, n):
+            if not descent:
+                raise NotConverged("the branch has ended")
+            n = self.landing(load, n)
+        return Equilibrium(load=load, state=n, energy=0.0, force=self.force(load, n), unstable_directions=0,
+                           iterations=2, measures={"adhesion_energy": self.energy_of_contact(load, n)})
+
+    def predict(self, load, branch):
+        return branch[-1].state
+
+    def counts(self):
+        return {}
+
+
+class TwoWrinkles(HystereticContact):
+    """Two wrinkles: both snap on at d >= 1.5; on retraction one lets go below d = 1, the other
+    below d = 0.3. With one attached P = 20 (d - 1): just after the first release the force is
+    near zero though a wrinkle still adheres (energy -5 of the -10 of two), and it turns more
+    tensile (-14 at d = 0.3) than with both (-9.9 at d = 1)."""
+
+    attached_max = 2
+
+    def force(self, d, n):
+        return {2: 10.0 * (d - 2.0) + 0.1, 1: 20.0 * (d - 1.0), 0: -0.1 * d}[n]
+
+    def energy_of_contact(self, d, n):
+        return {2: -10.0, 1: -5.0, 0: -0.05 * d}[n]
+
+    def branch_exists(self, d, n):
+        return {2: d >= 1.0, 1: d >= 0.3, 0: d < 1.5}[n]
+
+    def landing(self, d, n):
+        return {2: 1 if d >= 0.3 else 0, 1: 0, 0: 2}[n]
+
+
+def test_depth_path_marks_pull_in_and_pull_off_jumps_to_the_tolerance():
+    from fem_vs_lattice.paths import depth_phases
+
+    tol = 0.01
+    controls = PathControls(initial=0.25, tolerance=tol, max=0.5, max_force_change=2.0)
+    solver = HystereticContact()
+    path = follow_path(solver, solver.equilibrate(0.0, 0), depth_phases(3.0), controls)
+    pull_in, pull_off = path.jumps
+    assert pull_in["phase"] == "approach" and pull_off["phase"] == "retraction"
+    assert pull_in["descent"] and pull_off["descent"]
+    # each branch end located to within the tolerance
+    assert pull_in["load_before"] < 1.5 <= pull_in["load"] <= pull_in["load_before"] + tol * 1.0001
+    assert pull_in["force_after"] - pull_in["force_before"] == pytest.approx(-4.75, abs=0.15)
+    assert pull_off["load"] < 0.5 <= pull_off["load_before"] <= pull_off["load"] + tol * 1.0001
+    assert pull_off["force_after"] - pull_off["force_before"] == pytest.approx(14.85, abs=0.15)
+    # the path turns at the deepest point and stops once pulled off
+    loads = [p.load for p in path.points]
+    assert max(loads) == pytest.approx(3.0) and loads[-1] == pull_off["load"]
+    assert path.counts["rejected_not_converged"] > 0
+    assert min(p.force for p in path.points) == pytest.approx(10.0 * (0.5 - 2.0) + 0.1, abs=10 * tol)
+
+
+def test_depth_path_goes_on_while_a_wrinkle_still_adheres_after_the_force_passes_zero():
+    # a force-only detachment test stops right after the first release (|P| = 0.2 < 5 % of 9.9)
+    # and gives pull-off 9.9; the adhesion energy (still half its largest) keeps the path going
+    from fem_vs_lattice.paths import depth_phases
+
+    tol = 0.01
+    solver = TwoWrinkles()
+    path = follow_path(solver, solver.equilibrate(0.0, 0), depth_phases(3.0),
+                       PathControls(initial=0.25, tolerance=tol, max=0.5, max_force_change=2.0))
+    releases = [j for j in path.jumps if j["phase"] == "retraction"]
+    assert len(releases) == 2
+    assert releases[0]["load"] < 1.0 <= releases[0]["load_before"]
+    assert releases[1]["load"] < 0.3 <= releases[1]["load_before"]
+    assert path.points[-1].load == releases[1]["load"]
+    assert -min(p.force for p in path.points) == pytest.approx(14.0, abs=20 * tol)
