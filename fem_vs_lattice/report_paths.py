@@ -56,7 +56,15 @@ def section(quick, where):
                      + _number(wn.get("force_evaluations", wn.get("evaluations")), "{:.0f}"),
                      "; ".join(x for x in (f"old failed: {old['failed']}" if "failed" in old else "",
                                            f"new failed: {new['failed']}" if "failed" in new else "") if x)))
+    o = data.get("ordering")
+    ordering = ("" if not o else
+                f"\nOne factorisation of the lattice JKR block's Hessian ({o['dofs']:,} free dofs, case "
+                f"`lattice-ordering-200x100`): SuperLU's minimum degree {o['minimum_degree']['factorization_s']:.2f} s "
+                f"with {o['minimum_degree']['factor_entries']:.2e} entries in the factors; the nested dissection "
+                f"the lattice's Newton uses {o['nested_dissection']['factorization_s']:.2f} s with "
+                f"{o['nested_dissection']['factor_entries']:.2e} (its ordering, once per path: "
+                f"{o['nested_dissection_ordering_s']:.2f} s).\n")
     return head + table(["case", "command", "old wall (s)", "new wall (s)", "speed-up", "number", "old", "new",
                          "new vs old", "factorisations old / new", "evaluations old / new", "note"], rows) + \
         (f"\nOld core: commit `{next(iter(data['cases'].values())).get('old', {}).get('commit', '-')}`; "
-         f"{data.get('machine', '')}.\n")
+         f"{data.get('machine', '')}.\n") + ordering

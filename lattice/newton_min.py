@@ -49,7 +49,7 @@ SHIFT_GROWTH = 10.0
 SADDLE_FORCE = 1e-3
 
 
-def _descend_along_lowest_mode(K, x, free, energy, evaluate, ordering=None, max_doublings=16):
+def _descend_along_lowest_mode(K, x, free, energy, evaluate, ordered=False, max_doublings=16):
     """From a near-saddle x, move along the eigenvector of K's lowest eigenvalue (shift-invert
     about a shift below the spectrum) towards the energy minimum along it: doubling from 1e-3
     (largest atom move) while the energy falls. Returns (x, energy, forces) or None if the energy
@@ -57,7 +57,7 @@ def _descend_along_lowest_mode(K, x, free, energy, evaluate, ordering=None, max_
     eye = sp.identity(K.shape[0], format="csc")
     mu = 1e-3 * float(np.abs(K.diagonal()).mean())
     while True:
-        lu, n_negative = _factor(K + mu * eye, ordering)
+        lu, n_negative = _factor(K + mu * eye, ordered)
         if n_negative == 0:
             break
         mu *= 4.0
@@ -101,40 +101,21 @@ class NewtonStats:
     negative_curvature_steps: int
 
 
-class _Permuted:
-    """A factorisation of K[perm][:, perm] that solves with K."""
-
-    def __init__(self, lu, perm):
-        self.lu, self.perm = lu, perm
-        self.inverse = np.empty_like(perm)
-        self.inverse[perm] = np.arange(len(perm))
-
-    def solve(self, b):
-        return self.lu.solve(b[self.perm])[self.inverse]
-
-
-def _factor(K, ordering=None):
+def _factor(K, natural=False):
     """SuperLU of the symmetric K with diagonal pivots (LDL^T-like) and its negative pivot count
-    (Sylvester's inertia); count None if SuperLU pivoted off the diagonal. ``ordering``: a
-    fill-reducing permutation of K's unknowns to factorise in (computed once by the caller for
-    the fixed pattern, e.g. a nested dissection of the lattice), else SuperLU's minimum degree
-    of A^T + A, recomputed for every matrix."""
-    if ordering is None:
-        lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-        ok = np.array_equal(lu.perm_r, lu.perm_c)
-    else:
-        lu = spla.splu(K[ordering][:, ordering].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
-                       options={"SymmetricMode": True})
-        ok = np.array_equal(lu.perm_r, lu.perm_c)
-        lu = _Permuted(lu, ordering) if ok else lu
-    if not ok:
+    (Sylvester's inertia); count None if SuperLU pivoted off the diagonal. ``natural``: K's
+    unknowns are already in a fill-reducing order (the caller listed the free dofs in one, e.g.
+    a nested dissection of the lattice), else SuperLU's minimum degree of A^T + A, recomputed
+    for every matrix."""
+    lu = spla.splu(K, permc_spec="NATURAL" if natural else "MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                   options={"SymmetricMode": True})
+    if not np.array_equal(lu.perm_r, lu.perm_c):
         return lu, None
-    inner = lu.lu if isinstance(lu, _Permuted) else lu
-    return lu, int(np.count_nonzero(inner.U.diagonal() < 0))
+    return lu, int(np.count_nonzero(lu.U.diagonal() < 0))
 
 
 def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,
-                    max_backtracks=8, max_move=0.2, extra_hessian=None, ordering=None):
+                    max_backtracks=8, max_move=0.2, extra_hessian=None, ordered=False):
     """Minimise the energy of `session` (a LatticeSession holding `lattice`) over the dofs `free`
     (indices into the (2n,) position vector; the others stay where they are) from its current
     positions. Returns NewtonStats; not ``converged`` (the session then holds the last accepted
@@ -144,8 +125,8 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     ``extra_hessian(x) -> (sparse (2n, 2n) matrix, force evaluations it made)``: the Hessian of
     the energy terms LAMMPS adds to the lattice's own (an indenter's pair interaction,
     `lattice.relax.pair_hessian`); it must leave the session at x with its forces evaluated.
-    Its evaluations are counted in the stats. ``ordering``: the fill-reducing permutation of the
-    ``free`` dofs every Hessian is factorised in (`_factor`)."""
+    Its evaluations are counted in the stats. ``ordered``: ``free`` lists the dofs in a
+    fill-reducing order, which every Hessian is factorised in (`_factor`)."""
     lmp = session.lmp
     evaluations = factorizations = bends = 0
 
@@ -172,7 +153,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             evaluations += used
             K = K + K_extra
         K = K.tocsr()[free][:, free].tocsc()
-        lu, n_negative = _factor(K, ordering)
+        lu, n_negative = _factor(K, ordered)
         factorizations += 1
         if n_negative != 0 and fmax <= NEUTRAL_CHECK * force_tolerance:
             # a negative eigenvalue within round-off of zero: the wrinkles' phase along the
@@ -181,7 +162,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             # looked at near convergence: further away the shifted step below goes downhill
             # along such a mode as well
             if _factor(K + NEUTRAL * float(np.abs(K.diagonal()).mean())
-                       * sp.identity(K.shape[0], format="csc"), ordering)[1] == 0:
+                       * sp.identity(K.shape[0], format="csc"), ordered)[1] == 0:
                 n_negative = 0
             factorizations += 1
         if fmax <= force_tolerance and n_negative == 0:
@@ -190,7 +171,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         if n_negative and fmax < SADDLE_FORCE:
             # near an unstable equilibrium (the wrinkles past period doubling, seen 8 -> 4 waves):
             # shifted steps are tiny there; leave it along the most negative mode instead
-            moved = _descend_along_lowest_mode(K, x, free, energy, evaluate, ordering)
+            moved = _descend_along_lowest_mode(K, x, free, energy, evaluate, ordered)
             if moved is None:
                 return stats(False, iteration, fmax)
             bends += 1
@@ -203,7 +184,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             mu = 1e-3 * float(np.abs(K.diagonal()).mean()) if shift is None else shift
             eye = sp.identity(K.shape[0], format="csc")
             while True:
-                lu, n_negative = _factor(K + mu * eye, ordering)
+                lu, n_negative = _factor(K + mu * eye, ordered)
                 factorizations += 1
                 if n_negative == 0:
                     break
@@ -220,7 +201,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         # than max_move (scaling the whole step down instead stalls Newton near convergence)
         damping = DAMPING * float(np.abs(K.diagonal()).mean())
         if np.abs(step).max() > max_move:
-            lu, n_shifted = _factor(K + (mu + damping) * sp.identity(K.shape[0], format="csc"), ordering)
+            lu, n_shifted = _factor(K + (mu + damping) * sp.identity(K.shape[0], format="csc"), ordered)
             factorizations += 1
             if n_shifted == 0:
                 step = lu.solve(r)

@@ -105,15 +105,16 @@ class IndenterRelaxation:
         self.solid, self.in_reach = np.asarray(solid), np.asarray(in_reach)
         self.box_length, self.cg_restarts = box_length, int(cg_restarts)
         self.free = session.free_dofs() if min_style == "newton" else None
-        self.ordering = None
+        self.ordered = False
         self.evaluations = 0
         self.counts = {"calls": 0, "newton": 0, "cg_fallbacks": 0, "fire_fallbacks": 0,
                        "factorizations": 0}
 
     def use_ordering(self, permutation):
-        """Factorise every Newton Hessian in this fill-reducing permutation of the free dofs (set
-        once, before the path: the pattern does not change); None: SuperLU's minimum degree."""
-        self.ordering = None if permutation is None else np.asarray(permutation)
+        """List the free dofs in this fill-reducing permutation (of ``free``), in which every
+        Newton Hessian is then factorised as it is assembled (set once, before the path: the
+        pattern does not change). Without one, SuperLU's minimum degree for every matrix."""
+        self.free, self.ordered = self.free[np.asarray(permutation)], True
 
     def _pair_hessian(self, x):
         return pair_hessian(self.session, x, self.solid, self.in_reach)
@@ -136,7 +137,7 @@ class IndenterRelaxation:
             return 1 + evals, iters, residual, used
         stats = newton_minimize(s, s.lattice, self.free, self.box_length, s.force_tolerance,
                                 max_iterations=newton_iterations, extra_hessian=self._pair_hessian,
-                                ordering=self.ordering)
+                                ordered=self.ordered)
         self.evaluations += stats.force_evaluations
         self.counts["factorizations"] += stats.factorizations
         if stats.converged:

@@ -10,6 +10,8 @@ the scene's headline numbers (pull-off force, normalized pull-off, gamma fit) an
 run record gives (evaluations, factorisations, Newton iterations, accepted steps). Results go to
 ``reports/data/paths-benchmark.json`` (written atomically after every run; a case already there
 with the same commits is not run again). The machine is shared: compare counts and ratios.
+The case ``lattice-ordering-200x100`` times one factorisation of the lattice JKR block's Hessian
+in SuperLU's minimum-degree order and in the nested dissection the lattice's Newton now uses.
 """
 from __future__ import annotations
 
@@ -46,6 +48,40 @@ CASES = {
                                                        "strain=0.1", "max_depth=10"], False),
 }
 
+#: the factorisation of one lattice Hessian in either ordering (`paths.lattice_indentation.lattice_ordering`)
+ORDERING_CASE = "lattice-ordering-200x100"
+
+
+def _ordering_case(L=200, H=100, repeats=3):
+    """Seconds and factor entries of one factorisation of the JKR block's Hessian (its free dofs,
+    at the start) with SuperLU's minimum degree of A^T + A against the nested dissection."""
+    import numpy as np
+    from scipy.sparse.linalg import splu
+
+    from lattice.hessian import stiffness_matrix
+    from lattice.indent import IndentationSession
+
+    from ..paths.lattice_indentation import lattice_ordering
+
+    with IndentationSession(2.0, 40.0, 200.0, 0.5, 1.5, 6.0, L, H, max_depth=9.0, min_style="newton") as s:
+        lattice, free = s.session.lattice, s.session.free_dofs()
+        K = stiffness_matrix(lattice, lattice.positions, None).tocsr()[free][:, free].tocsc()
+        tic = time.perf_counter()
+        perm = lattice_ordering(lattice, free)
+        ordering_s = time.perf_counter() - tic
+    out = {"dofs": int(K.shape[0]), "nested_dissection_ordering_s": ordering_s}
+    for name, A, spec in (("minimum_degree", K, "MMD_AT_PLUS_A"),
+                          ("nested_dissection", K[perm][:, perm].tocsc(), "NATURAL")):
+        times = []
+        for _ in range(repeats):
+            tic = time.perf_counter()
+            lu = splu(A, permc_spec=spec, diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+            times.append(time.perf_counter() - tic)
+        out[name] = {"factorization_s": min(times), "factor_entries": int(lu.L.nnz + lu.U.nnz),
+                     "negative_pivots": int(np.count_nonzero(lu.U.diagonal() < 0))}
+    return out
+
+
 HEADLINE = ("pull_off_force", "flat_pull_off_force", "normalized_pull_off", "gamma_fit",
             "pull_off_contact_radius")
 
@@ -78,11 +114,11 @@ def _run(tree, scene, solver, overrides, python):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--old", default=OLD_COMMIT, help="commit of the old core (default %(default)s)")
-    ap.add_argument("--cases", default=",".join(CASES), help="comma-separated case names")
+    ap.add_argument("--cases", default=",".join([*CASES, ORDERING_CASE]), help="comma-separated case names")
     ap.add_argument("--no-old", action="store_true", help="run this checkout's core only")
     args = ap.parse_args(argv)
     names = [n for n in args.cases.split(",") if n]
-    unknown = [n for n in names if n not in CASES]
+    unknown = [n for n in names if n not in CASES and n != ORDERING_CASE]
     if unknown:
         raise SystemExit(f"unknown case(s) {unknown}; allowed: {', '.join(CASES)}")
     data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
@@ -91,6 +127,10 @@ def main(argv=None):
     worktree = None
     try:
         for name in names:
+            if name == ORDERING_CASE:
+                data["ordering"] = _ordering_case()
+                write_json(OUT, data)
+                continue
             scene, solver, overrides, old_affordable = CASES[name]
             entry = data["cases"].get(name, {})
             command = f"fem-vs-lattice run {scene} --solver {solver}" + "".join(f" --set {o}" for o in overrides)

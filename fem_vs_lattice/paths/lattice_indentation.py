@@ -31,10 +31,10 @@ CORRECTOR_ITERATIONS = 12
 
 def lattice_ordering(lattice, free, box_length=None):
     """The geometric nested dissection (`fem.ordering.nested_dissection`: a generic graph
-    ordering, written once in the project) of the lattice Hessian's ``free`` dofs, from the
-    reference positions. Against SuperLU's minimum degree, recomputed for every matrix, it
-    factorises the 200 x 100 block's Hessian (40,000 dofs) in 0.63 s instead of 1.40 s, with
-    5.7e6 instead of 9.0e6 entries in the factors (`fem_vs_lattice.benchmarks.paths`)."""
+    ordering, written once in the project) of the lattice Hessian's ``free`` dofs (``box_length``:
+    of a periodic cell), from the lattice's positions: fewer entries in the factors and a faster
+    factorisation than SuperLU's minimum degree, recomputed for every matrix (the case
+    ``lattice-ordering-200x100`` of `fem_vs_lattice.benchmarks.paths`)."""
     from fem.ordering import nested_dissection
     from lattice.hessian import stiffness_matrix
 
