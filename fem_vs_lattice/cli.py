@@ -10,6 +10,8 @@ import traceback
 
 from . import artefacts
 from .mpi_launch import check_ranks, relaunch, relaunched_ranks
+from .paths import PathFailed
+from .paths.indentation import IndentationFailed
 from .registry import SCENES, get_scene
 from .results import write_json
 from .scenes import SOLVERS, NotImplementedForSolver, SceneError, parse_assignments
@@ -171,6 +173,9 @@ def main(argv=None):
     except SceneError as exc:
         print(f"fem-vs-lattice: {exc}", file=sys.stderr)
         return 2
+    except (IndentationFailed, PathFailed) as exc:
+        print(f"fem-vs-lattice: the path could not be followed, no result: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

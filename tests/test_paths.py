@@ -247,3 +247,51 @@ def test_depth_path_goes_on_while_a_wrinkle_still_adheres_after_the_force_passes
     assert releases[1]["load"] < 0.3 <= releases[1]["load_before"]
     assert path.points[-1].load == releases[1]["load"]
     assert -min(p.force for p in path.points) == pytest.approx(14.0, abs=20 * tol)
+
+
+def _symmetric_matrices(n=40, count=6):
+    """A sparse symmetric matrix shifted between consecutive eigenvalues: k = 0 .. count - 1
+    negative eigenvalues (checked densely)."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(3)
+    A = sp.random(n, n, density=0.08, random_state=rng)
+    A = (A + A.T + sp.diags(np.linspace(1.0, 4.0, n))).tocsc()
+    w = np.sort(np.linalg.eigvalsh(A.toarray()))
+    for k in range(count):
+        M = (A - (w[0] - 1.0 if k == 0 else 0.5 * (w[k - 1] + w[k])) * sp.identity(n)).tocsc()
+        assert int(np.sum(np.linalg.eigvalsh(M.toarray()) < 0)) == k
+        yield M, k
+
+
+def test_the_lattice_newtons_inertia_count_is_that_of_dense_eigenvalues():
+    from lattice.newton_min import _factor
+
+    counts = []
+    for M, negative in _symmetric_matrices():
+        for natural in (False, True):
+            lu, n = _factor(M, natural)
+            if n is not None:                    # diagonal pivots held: the count is exact
+                assert n == negative
+                counts.append(n)
+            assert np.allclose(M @ lu.solve(np.ones(M.shape[0])), 1.0, atol=1e-8)
+    assert len(set(counts)) >= 3                # several inertias were checked
+
+
+def test_the_fem_newtons_inertia_count_is_that_of_dense_eigenvalues():
+    """The FEM solver's factorisation (its cached ordering, the natural order for SuperLU)
+    counts the negative pivots of the saddle-point tangent minus the pressure unknowns; on a
+    displacement-only body with no pressure that is the count itself."""
+    from fem import Constraints, NeoHookean, NewtonSolver, Solid, rectangle
+
+    body = rectangle(2.0, 2.0, 2, 2)
+    solid = Solid(body, NeoHookean(1.0, 10.0), formulation="displacement", degree=1)
+    counts = []
+    for M, negative in _symmetric_matrices(n=solid.n_u):
+        solver = NewtonSolver(solid, Constraints(solid.n_u))
+        lu, inertia = solver._factorize(M)
+        if inertia() is not None:
+            assert inertia() == negative
+            counts.append(negative)
+        assert np.allclose(M @ lu.solve(np.ones(M.shape[0])), 1.0, atol=1e-8)
+    assert len(set(counts)) >= 3

@@ -27,9 +27,10 @@ strain), each a monotone march of the load. The driver follows the *stable* bran
 5. **Step size**: after an accepted step the next is ``h * min(g, 0.7 / change)``, with
    ``change`` the step's force (and adhesion energy) change over its resolution, within [h / 2, ``grow`` h] and [``tolerance``, ``max``], with ``g = grow`` while the
    corrector took at most ``target_iterations`` and ``target_iterations / iterations`` above:
-   the iteration-count rule, bounded by the curve's resolution. (From a secant predictor a
-   tight corrector takes 3-4 iterations whatever the step, so the count brakes long steps but
-   cannot tell short ones apart: the resolution sets the step on a smooth branch.)
+   the iteration-count rule, bounded by the curve's resolution. A tight corrector's count
+   grows slowly with the step (FEM JKR in contact: 4 iterations at a step of 0.1, 7-9 at 0.25,
+   so longer steps cost fewer iterations per unit load), so the rule brakes only steps near the
+   corrector's cap (8 of the FEM's 10 iterations, of the lattice's 12).
 
 The pull-off force is the most tensile force of the retraction; every bracketed local minimum
 that is more tensile than all forces before it is refined once at the vertex of the parabola
@@ -75,7 +76,7 @@ class PathControls:
     tolerance: float = 0.02
     max: float = 1.0
     grow: float = 2.0
-    target_iterations: int = 5
+    target_iterations: int = 8
     max_force_change: float = math.inf
     max_energy_change: float = math.inf
     jump_force: float | None = None
