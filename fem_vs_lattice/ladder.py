@@ -111,7 +111,7 @@ JKR_RUNGS = (
     ("lattice", "scene", dict(ftol=1e-5, min_style="cg")),
     ("lattice", "scene", dict(ftol=1e-6, min_style="cg")),
     ("lattice", "scene", dict(ftol=1e-4)),                        # the scene's default: Newton
-    ("lattice", "library", dict(ftol=1e-5, step_initial=0.5, step_max=1.0)),
+    ("lattice", "library", dict(ftol=1e-5, step_initial=0.5, step_max=1.0, max_force_deviation=0.5)),
     ("lattice", "library", dict(ftol=1e-5, tolerance=0.0025)),
     ("lattice", "scene", dict(L=140, H=70, ftol=1e-5, min_style="cg")),
 )
@@ -133,8 +133,8 @@ PULLOFF_RUNGS = (
     ("lattice", "scene", dict()),                                 # ftol 1e-4, Newton
     ("lattice", "scene", dict(ftol=1e-5)),
     ("lattice", "scene", dict(min_style="cg")),
-    ("lattice", "scene", dict(min_step=0.02, force_change=4.0)),
-    ("lattice", "scene", dict(min_step=0.0025)),
+    ("lattice", "scene", dict(min_step=0.02, force_deviation=0.5)),
+    ("lattice", "scene", dict(force_deviation=0.02)),
 )
 
 RUNGS = {"wrinkle": WRINKLE_RUNGS, "jkr": JKR_RUNGS, "pulloff": PULLOFF_RUNGS}
@@ -196,7 +196,8 @@ def _jkr_lattice(k):
                                              "ftol": k["ftol"]})
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     controls = depth_controls("lattice", p["G"], law.gamma, p["R"], initial=k.get("step_initial", 0.25),
-                              max=k.get("step_max", 0.5), **({"tolerance": k["tolerance"]} if "tolerance" in k else {}))
+                              max=k.get("step_max", 0.5),
+                              **{key: k[key] for key in ("tolerance", "max_force_deviation") if key in k})
     result, size, _ = run_lattice(p, controls=controls, dump_path=None, progress=None)
     return ({"pull_off_force": result["pull_off_force"]},
             {"atoms": size["atoms"], "force_evaluations": size["force_evaluations"],

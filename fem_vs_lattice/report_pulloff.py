@@ -18,7 +18,7 @@ SNAPSHOTS = "python -m fem_vs_lattice.benchmarks.pulloff_snapshots"
 
 #: small scene of the quick report: two wrinkles of the paper's h = 2 bilayer, a small cylinder
 QUICK = {"h": 2, "L": 84, "H": 16, "R": 20, "eps": 0.5, "strain": 0.08, "max_depth": 4.0,
-         "min_step": 0.02, "cells_per_wavelength": 32}
+         "min_step": 0.02, "force_deviation": 0.5, "cells_per_wavelength": 32}
 #: the cross-check scene both solvers run, reduced so that the lattice fits this machine: eight
 #: wrinkles of the paper's h = 2 bilayer at the paper's strain 0.1 on the lattice's reduced depth,
 #: under a cylinder wide enough to touch four of them. Travel 6.2: the FEM found no equilibrium
@@ -26,7 +26,7 @@ QUICK = {"h": 2, "L": 84, "H": 16, "R": 20, "eps": 0.5, "strain": 0.08, "max_dep
 CROSSCHECK = {"h": 2, "L": 337, "H": 30, "R": 1000, "eps": 0.5, "strain": 0.1, "max_depth": 6.2}
 #: the lattice's own depth-step settings of that run (coarser than its defaults, which spent
 #: their time at the smallest step through each crest's snap)
-CROSSCHECK_LATTICE = {"force_change": 4.0, "min_step": 0.02}
+CROSSCHECK_LATTICE = {"force_deviation": 0.4, "force_change": 4.0, "min_step": 0.02}
 #: the cross-check scenes, each {"fem": <run json>, "lattice": <run json>}: (label, data file,
 #: parameters, {solver: its own settings})
 CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK,

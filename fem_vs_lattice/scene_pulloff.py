@@ -165,7 +165,8 @@ def _run_lattice(p):
     check_parameters(p)
     controls = depth_controls("lattice", p["Gs"], lattice_adhesion_law(p["eps"], p["sigma"], p["rc"]).gamma,
                               p["R"], initial=p["depth_step"], tolerance=p["min_step"], max=p["max_step"],
-                              max_force_change=p["force_change"])
+                              max_force_change=p["force_change"], max_force_deviation=p["force_deviation"],
+                              jump_force=p["force_deviation"])
 
     def path(name, strain):
         out = lattice_pull_off(*(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H", "R", "eps",
@@ -264,6 +265,9 @@ PULLOFF = Scene(
                   solvers=("lattice",)),
         Parameter("max_step", 0.5, "r0", "largest depth step", minimum=0, solvers=("lattice",)),
         Parameter("force_change", 2.0, "e/r0", "largest force change in one step", minimum=0,
+                  solvers=("lattice",)),
+        Parameter("force_deviation", 0.1, "e/r0", "largest departure of the force from its "
+                  "linear trend in one step (and the jump it marks at the smallest step)", minimum=0,
                   solvers=("lattice",)),
         Parameter("ftol", 1e-4, "e/r0", "minimiser tolerance on the largest force component "
                   "(indentation; the compression uses 1e-6)", minimum=0, solvers=("lattice",)),

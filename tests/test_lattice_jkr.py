@@ -104,8 +104,6 @@ def test_forces_at_fixed_positions_are_the_same_at_every_evaluation(pressed):
 
 def test_newton_and_cg_reach_the_same_pull_off_newton_with_far_fewer_evaluations():
     runs = {ms: lattice_indentation(G, LAM, 10.0, EPS, SIGMA, RC, 34, 14, max_depth=4.0, force_tolerance=1e-5,
-                                    controls=depth_controls("lattice", initial=0.5, tolerance=0.05, max=0.5,
-                                                            max_force_change=3.0),
                                     min_style=ms, keep_surfaces=False)
             for ms in ("newton", "cg")}
     newton, cg = runs["newton"], runs["cg"]

@@ -8,8 +8,8 @@ everything else the scene's defaults, i.e. the paper's eps, sigma, rc, G, lam) i
 - ``lattice-registry-0.5``: the indenter's axis shifted by half a spacing (particles near the
   contact above the hollows between columns).
 - ``lattice-ftol-1e-6``: minimiser tolerance 10x tighter.
-- ``lattice-fine-steps``: depth steps 4x finer (force-change tolerance / 4, smallest step
-  0.0025).
+- ``lattice-fine-steps``: depth steps 4x finer (force-change and trend tolerances / 4, smallest
+  step 0.0025).
 - ``lattice-max-depth-9``: indented to depth 9 (the scene's default) instead of 4: does the
   deepest point change the pinned retraction?
 - ``fem``: the scene's FEM run (registry-averaged law); ``fem-registry-0`` / ``fem-registry-0.5``:
@@ -50,11 +50,12 @@ COMMAND = "python -m fem_vs_lattice.benchmarks.jkr_discreteness"
 
 
 def _fine_steps():
-    """The lattice's default depth steps with the smallest step and the force resolution a
+    """The lattice's default depth steps with the smallest step and the force resolutions a
     quarter of theirs."""
     p = get_scene("jkr").resolve("lattice", SMALL)
     d = depth_controls("lattice", p["G"], lattice_adhesion_law(p["eps"], p["sigma"], p["rc"]).gamma, p["R"])
-    return replace(d, tolerance=d.tolerance / 4, max_force_change=d.max_force_change / 4)
+    return replace(d, tolerance=d.tolerance / 4, max_force_change=d.max_force_change / 4,
+                   max_force_deviation=d.max_force_deviation / 4, jump_force=d.jump_force / 4)
 
 
 def _law(registry):

@@ -12,7 +12,8 @@ strain), each a monotone march of the load. The driver follows the *stable* bran
    (fail-fast) Newton run. The step is accepted when the corrector converged to a *stable*
    equilibrium (no negative eigenvalue in the inertia of the factorisation), on the same
    branch (its ``signature``, e.g. the contact segments, unchanged) and the force changed by
-   at most ``max_force_change`` (the curve's resolution).
+   at most ``max_force_change`` and left the branch's linear trend by at most
+   ``max_force_deviation`` (the curve's resolution).
 3. **Event location by bisection on the load**: any other outcome halves the step and keeps
    the failed load as the end of a bracket; after each success inside a bracket the failed
    load is tried again from the nearer start (a step that was only too long then succeeds and
@@ -67,7 +68,10 @@ class PathControls:
     curve's resolution), ``max_energy_change``: the largest change of the measure
     ``adhesion_energy`` per contact segment (the signature, where it is a count): the contact
     edge's travel per step, which keeps a step from crossing the snap of an edge that sticks
-    (a lattice site, a P1 node) unseen, ``jump_force`` (default ``max_force_change``): a force change off the
+    (a lattice site, a P1 node) unseen, ``max_force_deviation``: the largest departure of the
+    force from the branch's linear trend (the secant predictor's error, O(h^2) on a smooth
+    branch): a step across a snap to a nearby branch that is stable at both ends changes the
+    force little but leaves the trend, ``jump_force`` (default ``max_force_change``): a force change off the
     branch's trend at the smallest step that marks a jump; ``predictor_order``: the degree of
     the polynomial extrapolation of the state through the last points of the branch (1: the
     secant); ``max_points``: a path longer than this fails."""
@@ -79,6 +83,7 @@ class PathControls:
     target_iterations: int = 8
     max_force_change: float = math.inf
     max_energy_change: float = math.inf
+    max_force_deviation: float = math.inf
     jump_force: float | None = None
     predictor_order: int = 1
     max_points: int = 5000
@@ -286,6 +291,9 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
                 reason = "signature"
             else:
                 ratio = _change_ratio(last.equilibrium, new, controls)
+                if before is not None and math.isfinite(controls.max_force_deviation):
+                    ratio = max(ratio, abs(new.force - _trend(before, last, load))
+                                / controls.max_force_deviation)
                 if ratio > 1.0:
                     reason = "force_change"
         except NotConverged:
@@ -311,9 +319,7 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
             if new.unstable_directions:
                 raise PathFailed(f"{phase.name}: the descent at {load:.6g} ended at an unstable "
                                  f"equilibrium ({new.unstable_directions} negative directions)", path)
-        trend = last.force
-        if before is not None:
-            trend += (last.force - before.force) * (load - last.load) / (last.load - before.load)
+        trend = last.force if before is None else _trend(before, last, load)
         jump = (at_min or descent) and abs(new.force - trend) > controls.jump
         point = PathPoint(new, phase.name, h, jump=jump, descent=descent)
         path.points.append(point)
@@ -339,6 +345,11 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
         _release_states(path, controls.predictor_order + 2)
         path.stepping = dict(phase=phase.name, h=h, bracket=bracket)
         maybe_save()
+
+
+def _trend(before, last, load):
+    """The force at ``load`` on the line through two points of a branch."""
+    return last.force + (last.force - before.force) * (load - last.load) / (last.load - before.load)
 
 
 def _change_ratio(old, new, controls):

@@ -31,14 +31,23 @@ __all__ = ["depth_controls", "follow_indentation", "indentation_record", "Indent
 DEPTH_TOLERANCE = {"fem": 0.02, "lattice": 0.01}
 
 
+#: The lattice's largest departure of the force from the branch's trend in one step, and the
+#: jump it marks at the smallest step: its contact edge snaps site by site, each snap a fold to
+#: a nearby branch that is stable at both ends; a step across one changes the force by a
+#: fraction of a unit and is told only by this departure. Each tooth of the saw is located to
+#: the smallest step, and its peak is a candidate for the pull-off force.
+LATTICE_FORCE_DEVIATION = 0.1
+
+
 def depth_controls(solver, G=None, gamma=None, R=None, **overrides) -> PathControls:
     """Step settings of an indentation path for ``solver`` ("fem" or "lattice"): first step
     0.25, smallest :data:`DEPTH_TOLERANCE`, largest 1.0 (FEM) / 0.5 (lattice). The largest force
     change of a step (the curve's resolution) is 0.2 F0 with the force scale
     F0 = (G gamma^2 R)^(1/3) of an adhesive cylinder (7 % of the JKR pull-off force) where G,
     gamma and R are given, else 2.0; of the adhesion energy 4 gamma per contact segment (about
-    two length units of adhered surface per contact edge) where gamma is given.
-    ``overrides``: any field of :class:`PathControls`."""
+    two length units of adhered surface per contact edge) where gamma is given; the lattice's
+    force may leave the branch's trend by :data:`LATTICE_FORCE_DEVIATION`, which also marks its
+    jumps. ``overrides``: any field of :class:`PathControls`."""
     if solver not in DEPTH_TOLERANCE:
         raise ValueError(f"solver must be one of {sorted(DEPTH_TOLERANCE)}, got {solver!r}")
     scale_known = all(v is not None and math.isfinite(v) and v > 0 for v in (G, gamma, R))
@@ -46,6 +55,8 @@ def depth_controls(solver, G=None, gamma=None, R=None, **overrides) -> PathContr
     gamma_known = gamma is not None and math.isfinite(gamma) and gamma > 0
     settings = dict(initial=0.25, tolerance=DEPTH_TOLERANCE[solver], max=1.0 if solver == "fem" else 0.5,
                     max_force_change=dP, max_energy_change=4.0 * gamma if gamma_known else math.inf)
+    if solver == "lattice":
+        settings.update(max_force_deviation=LATTICE_FORCE_DEVIATION, jump_force=LATTICE_FORCE_DEVIATION)
     settings.update(overrides)
     return PathControls(**settings)
 
