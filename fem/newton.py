@@ -445,8 +445,9 @@ class NewtonSolver:
     def equilibrate(self, state, t=None, record: StepRecord | None = None,
                     options: NewtonOptions | None = None):
         """Newton with energy line search from ``state`` at load ``t`` (default state.t), with
-        ``options`` for this call (default: the solver's). Returns the converged State; raises
-        SolverFailed if it does not converge."""
+        ``options`` for this call (default: the solver's); with ``on_unstable="perturb"`` an
+        unstable equilibrium is left along its lowest mode and descended from again. Returns the
+        converged State; raises SolverFailed if it does not converge."""
         t = state.t if t is None else t
         rec = record if record is not None else StepRecord(state.t, t, False)
         try:
@@ -454,6 +455,8 @@ class NewtonSolver:
             if start is None:
                 raise _StepFailed("the starting state has J <= 0")
             out = self._newton(start, rec, o=options)
+            if (options or self.options).on_unstable == "perturb":
+                out = self._leave_unstable(out, rec, o=options)
         except _StepFailed as exc:
             rec.reason = str(exc)
             raise SolverFailed(f"no equilibrium at t={t}: {exc}", state, state.t, [rec]) from None
@@ -643,11 +646,11 @@ class NewtonSolver:
             best = (z_trial, state, alpha, E)
         return best[0], best[1], best[2], p_hat_at(best[2], best[1])
 
-    def _leave_unstable(self, state, rec):
+    def _leave_unstable(self, state, rec, o: NewtonOptions | None = None):
         """If ``state`` is an unstable equilibrium (a negative Hessian eigenvalue), push it along
         the lowest mode and descend again, so the path continues on a stable branch (e.g. the
         wrinkled one past the onset of a surface instability)."""
-        o = self.options
+        o = o or self.options
         if self._h_min is None:
             x = self.solid.mesh.p[:, self.solid.mesh.t]
             area = 0.5 * np.abs((x[0, 1] - x[0, 0]) * (x[1, 2] - x[1, 0]) - (x[0, 2] - x[0, 0]) * (x[1, 1] - x[1, 0]))
@@ -666,7 +669,8 @@ class NewtonSolver:
                 if self.solid.min_jacobian(trial.u) > 0:
                     break
             rec.branch_switches += 1
-            new = self._newton(self._trial(self.constraints.restrict(trial.u), state.t)[0], rec)
+            rec.unstable_directions = None       # counted afresh for the new equilibrium
+            new = self._newton(self._trial(self.constraints.restrict(trial.u), state.t)[0], rec, o=o)
             if self.total_energy(new) >= E0:
                 raise _StepFailed("perturbing an unstable equilibrium did not lower the energy")
             state = new

@@ -128,11 +128,13 @@ def main(argv=None):
     try:
         for name in names:
             if name == ORDERING_CASE:
-                data["ordering"] = _ordering_case()
+                ordering = _ordering_case()
+                data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
+                data["ordering"] = ordering
                 write_json(OUT, data)
                 continue
             scene, solver, overrides, old_affordable = CASES[name]
-            entry = data["cases"].get(name, {})
+            entry = (read_json(OUT) if os.path.exists(OUT) else data)["cases"].get(name, {})
             command = f"fem-vs-lattice run {scene} --solver {solver}" + "".join(f" --set {o}" for o in overrides)
             print(f"paths benchmark: {name}: {command}", file=sys.stderr, flush=True)
             if entry.get("new", {}).get("commit") != new_commit:
@@ -144,6 +146,8 @@ def main(argv=None):
                                    check=True, capture_output=True)
                 entry["old"] = dict(_run(worktree, scene, solver, overrides, python), commit=args.old)
             entry["command"] = command
+            # read again before writing: another benchmark process may have added its cases
+            data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
             data["cases"][name] = entry
             data["machine"] = "2 cores, shared; OMP_NUM_THREADS=1; each run in its own process, empty run cache"
             write_json(OUT, data)

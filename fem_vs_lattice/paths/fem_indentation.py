@@ -29,8 +29,10 @@ def descent_options(corrector: NewtonOptions):
     """The descent onto another branch after a snap: the corrector's energy-descent Newton with
     up to 8 Levenberg-Marquardt shifts (tending to scaled steepest descent where the tangent is
     indefinite) and up to 6 doublings of a full step while the energy keeps falling (a contact
-    zipping shut or open moves far; the shifted model is too stiff for it), 300 iterations."""
-    return replace(corrector, max_iterations=300, max_shifts=8, expansions=6)
+    zipping shut or open moves far; the shifted model is too stiff for it), 300 iterations; a
+    descent that converges onto a saddle (a crest of a wrinkled surface between letting go and
+    holding on) is pushed along its lowest mode and descends again (``on_unstable="perturb"``)."""
+    return replace(corrector, max_iterations=300, max_shifts=8, expansions=6, on_unstable="perturb")
 
 
 class FemIndentation:
