@@ -38,7 +38,10 @@ def section(quick, where):
             "stable branch located by bisection on the load to the smallest step, the jump to the other "
             "branch by a descent from the last stable state. Below: each case run with this checkout's "
             f"core and, where affordable, the core before it, side by side (`{COMMAND}`; each run in its "
-            "own process with an empty run cache, on a shared 2-core machine: compare counts and ratios).\n\n")
+            "own process with an empty run cache). The machine is shared and the old and new runs of a case "
+            "did not run at the same time, each beside another job: the iteration, factorisation and "
+            "evaluation counts are the comparable measure, the wall times only roughly (the old core's "
+            "Newton iterations are those of its accepted steps; its factorisations were not counted).\n\n")
     if not data:
         return head + "No benchmark record committed yet.\n"
     rows = []
@@ -51,6 +54,7 @@ def section(quick, where):
                      (f"{old['wall_time_s'] / new['wall_time_s']:.1f}x" if old.get("wall_time_s") and new.get("wall_time_s")
                       and "failed" not in old and "failed" not in new else "-"),
                      key.replace("_", " "), _number(old.get(key)), _number(new.get(key)), _rel(new.get(key), old.get(key)),
+                     _number(wo.get("newton_iterations"), "{:.0f}") + " / " + _number(wn.get("newton_iterations"), "{:.0f}"),
                      _number(wo.get("factorizations"), "{:.0f}") + " / " + _number(wn.get("factorizations"), "{:.0f}"),
                      _number(wo.get("force_evaluations", wo.get("evaluations")), "{:.0f}") + " / "
                      + _number(wn.get("force_evaluations", wn.get("evaluations")), "{:.0f}"),
@@ -64,7 +68,8 @@ def section(quick, where):
                 f"the lattice's Newton uses {o['nested_dissection']['factorization_s']:.2f} s with "
                 f"{o['nested_dissection']['factor_entries']:.2e} (its ordering, once per path: "
                 f"{o['nested_dissection_ordering_s']:.2f} s).\n")
-    return head + table(["case", "command", "old wall (s)", "new wall (s)", "speed-up", "number", "old", "new",
-                         "new vs old", "factorisations old / new", "evaluations old / new", "note"], rows) + \
+    return head + table(["case", "command", "old wall (s)", "new wall (s)", "wall old / new", "number", "old", "new",
+                         "new vs old", "Newton iterations old / new", "factorisations old / new",
+                         "evaluations old / new", "note"], rows) + \
         (f"\nOld core: commit `{next(iter(data['cases'].values())).get('old', {}).get('commit', '-')}`; "
          f"{data.get('machine', '')}.\n") + ordering

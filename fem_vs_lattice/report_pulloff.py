@@ -137,7 +137,9 @@ def _two_solver_sweep(key, title, points, failures, where, files):
 def _size(rec):
     s = rec["size"]
     if "atoms" in s:
-        evals = sum(sum(s[k]["force_evaluations"].values()) for k in ("wrinkled", "flat") if k in s)
+        def count(v):        # per phase in the records of the core before fem_vs_lattice.paths
+            return sum(v.values()) if isinstance(v, dict) else v
+        evals = sum(count(s[k]["force_evaluations"]) for k in ("wrinkled", "flat") if k in s)
         return f"{s['atoms']} atoms, {evals} force evaluations"
     iters = sum(s[k]["newton_iterations"] for k in ("wrinkled", "flat") if k in s)
     return f"{s['dofs']} dofs, {iters} Newton iterations"
