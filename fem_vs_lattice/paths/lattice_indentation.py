@@ -82,16 +82,22 @@ class LatticeIndentation:
         except MinimizationFailed as exc:
             raise NotConverged(str(exc)) from None
         x = s.positions()
+        if not self._clear_of_dropped_arc(x, load):
+            message = (f"the solid rose to within rc of the part of the indenter arc that was not built, at "
+                       f"depth {load:.4g}: increase max_depth (the kept arc grows with it)")
+            # a trial step there is only rejected; a descent (the branch has ended) stops the path
+            raise (SolverRefused if descent else NotConverged)(message)
         return self.measure(x, load, iters, 0 if used != "none" else None)
+
+    def _clear_of_dropped_arc(self, x, load):
+        """The solid stays more than rc below the part of the indenter arc that was not built."""
+        s = self.session
+        top_of_dropped_arc = float(s.indenter0[:, 1].min()) - load + s.arc_top
+        return float(x[s.solid, 1].max()) <= top_of_dropped_arc - s.rc
 
     def measure(self, x, load, iterations=0, unstable=None):
         """The :class:`Equilibrium` of the session's current (relaxed) state ``x`` at ``load``."""
         s = self.session
-        top_of_dropped_arc = float(s.indenter0[:, 1].min()) - load + s.arc_top
-        if float(x[s.solid, 1].max()) > top_of_dropped_arc - s.rc:
-            raise SolverRefused(f"the solid rose to within rc of the part of the indenter arc that was "
-                                f"not built, at depth {load:.4g}: increase max_depth (the kept arc "
-                                f"grows with it)")
         centre = s.center(load)
         xs = x[self.surface]
         gap = np.asarray(self.gap_function(xs, centre, s.R)[0])
