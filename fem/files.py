@@ -19,6 +19,8 @@ def write_atomic(path, write: Callable):
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
+            f.flush()
+            os.fsync(f.fileno())    # on disk before the rename: a crash leaves old or new
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -41,8 +41,8 @@ DAMPING = 1e-7
 
 #: the Levenberg-Marquardt shift grows by this factor until the shifted Hessian is positive
 #: definite (each try is a factorisation); the next iteration starts one growth below the last.
-#: 10 rather than 4: on the JKR path of `fem_vs_lattice.benchmarks.paths` it took 942 instead of
-#: 1,217 factorisations (the other settings alike)
+#: A larger factor reaches a positive definite shift in fewer tries, at the price of a step
+#: that is a little shorter than the smallest sufficient shift would give
 SHIFT_GROWTH = 10.0
 
 #: below this largest force component a state with negative curvature is treated as a saddle

@@ -40,18 +40,18 @@ through its three points (:func:`fem_vs_lattice.paths.measures.parabola_vertex`)
 The driver never returns a half-followed path: :class:`PathFailed` carries what was reached.
 It keeps the solver states that later steps and snapshots need and drops the others
 (:func:`_release_states`).
-A path can be saved to a checkpoint file (pickle, written atomically) at intervals and resumed.
+A path can be saved to a checkpoint file (pickle, written atomically by `fem.files`) at intervals
+and resumed.
 """
 from __future__ import annotations
 
 import math
-import os
-import pickle
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path as FilePath
 from typing import Callable
+
+from fem.files import read_pickle, write_pickle
 
 from .equilibrium import Equilibrium, NotConverged, PathSolver, SolverRefused
 from .measures import detached, parabola_vertex
@@ -157,9 +157,6 @@ class Path:
     complete: bool = False
     message: str = ""
 
-    def phase(self, name):
-        return [p for p in self.points if p.phase == name]
-
 
 class PathFailed(RuntimeError):
     """The path could not be followed further; ``path`` holds what was reached."""
@@ -170,22 +167,6 @@ class PathFailed(RuntimeError):
 
 
 _REASONS = ("not_converged", "unstable", "signature", "force_change")
-
-
-def _write_pickle(file, obj):
-    file = os.fspath(file)
-    folder = os.path.dirname(os.path.abspath(file))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            pickle.dump(obj, fh, protocol=pickle.HIGHEST_PROTOCOL)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, file)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def follow_path(solver: PathSolver, start: Equilibrium, phases, controls: PathControls = PathControls(), *,
@@ -203,8 +184,7 @@ def follow_path(solver: PathSolver, start: Equilibrium, phases, controls: PathCo
     path.counts = dict(correctors=0, descents=0, refinements=0, **{f"rejected_{r}": 0 for r in _REASONS})
     first_phase, elapsed_before = 0, 0.0
     if checkpoint is not None and FilePath(checkpoint).exists():
-        with open(checkpoint, "rb") as fh:
-            saved = pickle.load(fh)
+        saved = read_pickle(checkpoint)
         if saved["key"] != key or saved["controls"] != asdict(controls):
             raise ValueError(f"checkpoint {checkpoint} is of another path: delete it or pass another file")
         path, first_phase, elapsed_before = saved["path"], saved["phase_index"], saved["wall_time_s"]
@@ -213,7 +193,7 @@ def follow_path(solver: PathSolver, start: Equilibrium, phases, controls: PathCo
     def save(phase_index):
         if checkpoint is not None:
             path.wall_time_s = elapsed_before + time.perf_counter() - tic
-            _write_pickle(checkpoint, dict(key=key, controls=asdict(controls), path=path,
+            write_pickle(checkpoint, dict(key=key, controls=asdict(controls), path=path,
                                            phase_index=phase_index, wall_time_s=path.wall_time_s))
             last_save[0] = time.perf_counter()
 
@@ -341,7 +321,7 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
                 growth = min(growth, 0.7 / ratio)
             h = min(max(tol, h * min(max(growth, 0.5), controls.grow)), controls.max)
         if phase.refine_minimum:
-            _refine_minimum(solver, path, phase, counts, progress)
+            _refine_minimum(solver, path, phase, counts)
         _release_states(path, controls.predictor_order + 2)
         path.stepping = dict(phase=phase.name, h=h, bracket=bracket)
         maybe_save()
@@ -381,10 +361,11 @@ def _release_states(path, recent):
             p.equilibrium.state = None
 
 
-def _refine_minimum(solver, path, phase, counts, progress):
+def _refine_minimum(solver, path, phase, counts):
     """A bracketed local minimum of the force on retraction (three points of one branch, the
-    middle lowest) more tensile than every force of the phase before it: one more equilibrium at the vertex
-    of the parabola through them, from the nearest of the three, inserted in load order."""
+    middle lowest) more tensile than every force of the phase before it: one more equilibrium
+    at the vertex of the parabola through them, predicted from the three, inserted in load
+    order."""
     pts = path.points
     if len(pts) < 3 or any(p.phase != phase.name or p.refined for p in pts[-3:]) or pts[-1].jump \
             or pts[-2].jump:
