@@ -31,7 +31,8 @@ def solve_uniaxial(G, lam, L, H, stretch, formulation="mixed", *, nx=4, ny=4, de
                    options: NewtonOptions | None = None, dt=None):
     """Solve the uniaxial block; returns dict(stretch, lateral_stretch, nominal_stress, dofs,
     newton_iterations (per accepted step), load_steps (t after each accepted step),
-    n_cuts, min_J, solution (the :class:`~fem.newton.Solution`))."""
+    n_cuts, min_J, unstable_directions (negative Hessian eigenvalues at the solution),
+    solution (the :class:`~fem.newton.Solution`))."""
     material = NeoHookean(G, lam)
     stretch = float(stretch)
     if not np.isfinite(stretch) or stretch <= 0:
@@ -60,5 +61,7 @@ def solve_uniaxial(G, lam, L, H, stretch, formulation="mixed", *, nx=4, ny=4, de
         "load_steps": sol.load_steps,
         "n_cuts": sol.n_cuts,
         "min_J": min(s.min_J for s in sol.accepted_steps),
+        # negative eigenvalues of the energy Hessian at the solution (None: not known)
+        "unstable_directions": solver.unstable_directions(state),
         "solution": sol,
     }

@@ -75,16 +75,23 @@ def record_path(scene_name, solver, params) -> str:
     return os.path.join(runs_folder(), f"{scene_name}-{solver}-{run_key(scene_name, solver, params)}.json")
 
 
+def lookup(path, is_current):
+    """The JSON record at `path` if it can be read and `is_current(record)` holds, else None."""
+    if not os.path.exists(path):
+        return None
+    try:
+        record = read_json(path)
+    except (OSError, ValueError):  # e.g. cut short by a writer that was not atomic
+        return None
+    return record if isinstance(record, dict) and is_current(record) else None
+
+
 def cached(path, is_current, compute, reuse=True):
     """(record, from_cache): the JSON record at `path` if it can be read and `is_current(record)`
     holds (and `reuse`), else `compute()`'s record, written there atomically."""
-    if reuse and os.path.exists(path):
-        try:
-            record = read_json(path)
-        except (OSError, ValueError):  # e.g. cut short by a writer that was not atomic
-            record = None
-        if isinstance(record, dict) and is_current(record):
-            return record, True
+    record = lookup(path, is_current) if reuse else None
+    if record is not None:
+        return record, True
     record = compute()
     write_json(path, record)
     return record, False

@@ -5,19 +5,82 @@ import argparse
 import json
 import os
 import sys
+import tempfile
 import time
 import traceback
 
-from . import artefacts
+from . import artefacts, memory
+from .cache import code_version, lookup, record_path
 from .mpi_launch import check_ranks, relaunch, relaunched_ranks
 from .paths import PathFailed
 from .paths.indentation import IndentationFailed
 from .registry import SCENES, get_scene
 from .results import write_json
-from .scenes import SOLVERS, NotImplementedForSolver, SceneError, parse_assignments
+from .scenes import SOLVERS, NoResult, NotImplementedForSolver, SceneError, parse_assignments
 
 #: exit code of a sweep in which some point failed (each failure is in its output)
 SWEEP_POINT_FAILED = 4
+#: exit code of a run that reached no result (the message says why)
+NO_RESULT = 1
+#: exit code of Ctrl-C (128 + SIGINT), as a shell gives it
+INTERRUPTED = 130
+
+#: the exceptions by which a solver says it could not reach a state (not a bug): module -> names.
+#: Looked up in the modules already loaded, since only a loaded module can have raised one.
+_SOLVER_FAILURES = {"fem.newton": ("SolverFailed",), "fem.wrinkle": ("PathStopped",),
+                    "lattice.engine": ("LatticeError", "MinimizationFailed"),
+                    "lattice.wrinkle": ("SurfaceSelfContact",)}
+
+
+def _solver_failures() -> tuple:
+    return tuple(getattr(sys.modules[m], name) for m, names in _SOLVER_FAILURES.items()
+                 if m in sys.modules for name in names)
+
+
+def check_writable(path, what):
+    """Refuse, before any work, an output file that cannot be written: a folder, or a file in a
+    folder where this process cannot create one (tried: a temporary file made and removed in
+    the nearest folder that exists, since permissions alone do not tell, e.g. under /proc)."""
+    path = os.path.abspath(path)
+    if os.path.isdir(path):
+        raise SceneError(f"{what} {path} is a folder; give a file name")
+    folder = os.path.dirname(path)
+    while not os.path.exists(folder):
+        folder = os.path.dirname(folder)
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".fem-vs-lattice-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise SceneError(f"{what} {path} cannot be written ({folder}: {exc.strerror})") from None
+    if os.path.exists(path) and not os.access(path, os.W_OK):
+        raise SceneError(f"{what} {path} cannot be written (no write permission)")
+
+
+def _artefacts_folder(scene, args):
+    """The artefacts folder asked for (None: none), checked before any work."""
+    if args.artefacts is None:
+        return None
+    if not scene.writes_artefacts:
+        raise SceneError(f"scene {scene.name} writes no artefacts (a homogeneous state has nothing "
+                         f"to look at); run it without --artefacts")
+    folder = args.artefacts or artefacts.default_folder(args.scene, args.solver)
+    if os.path.exists(folder) and not os.path.isdir(folder):
+        raise SceneError(f"--artefacts {folder} is a file, not a folder")
+    return folder
+
+
+def _announce_size(scene, solver, params, allow_large):
+    """Say the problem's size on stderr before the run; refuse one that does not fit in memory
+    unless ``allow_large``."""
+    size = memory.with_memory(scene.estimate(solver, params))
+    if not size:
+        return
+    print(f"{scene.name}/{solver}: {memory.describe(size)}", file=sys.stderr, flush=True)
+    if not memory.fits(size) and not allow_large:
+        raise SceneError(f"{scene.name}/{solver} needs about {size['memory_bytes'] / 2**30:.1f} GB, "
+                         f"more than the {memory.available_bytes() / 2**30:.1f} GB this machine has "
+                         f"free: reduce L or H, or pass --allow-large to try anyway")
 
 
 def _cmd_scenes(args, argv):
@@ -32,24 +95,44 @@ def _cmd_scenes(args, argv):
 def _cmd_run(args, argv):
     scene = get_scene(args.scene)
     overrides = parse_assignments(args.set)
-    scene.resolve(args.solver, overrides)  # bad input stops here, before any launch
+    params = scene.resolve(args.solver, overrides)  # bad input stops here, before any launch
     check_ranks(args.np)
     if args.np > 1 and args.solver != "lattice":
         raise SceneError(f"--np runs LAMMPS on several MPI ranks: only --solver lattice, "
                          f"got --solver {args.solver}")
-    if args.np > 1 and relaunched_ranks() is None:
-        return relaunch(argv, args.np)
-    folder = args.artefacts
-    if folder == "":
-        folder = artefacts.default_folder(args.scene, args.solver)
-    with artefacts.writing_to(folder):
-        if relaunched_ranks() is None:
-            record = scene.run(args.solver, overrides)
-        else:
-            record = _run_as_rank(scene, args, overrides)
-            if record is None:
-                return 0
-    record["mpi_ranks"] = args.np
+    if args.json:
+        check_writable(args.json, "--json")
+    folder = _artefacts_folder(scene, args)
+    relaunched = relaunched_ranks() is not None
+    if not relaunched:
+        _announce_size(scene, args.solver, params, args.allow_large)
+    # the record is kept in the run cache (keyed by the parameters and the rank count), so a run
+    # whose --json could not be written is recovered by the same command
+    cache_file = record_path(args.scene, args.solver,
+                             params if args.np == 1 else {**params, "mpi_ranks": args.np})
+
+    def is_current(record):
+        return (record.get("params") == params and record.get("mpi_ranks", 1) == args.np
+                and record.get("code_version") == code_version(args.solver) and "result" in record)
+
+    # artefacts need the run itself; the ranks of a relaunch always run (their parent looked)
+    record = None
+    if not args.refresh and folder is None and not relaunched:
+        record = lookup(cache_file, is_current)
+    hit = record is not None
+    if not hit:
+        if args.np > 1 and not relaunched:
+            return relaunch(argv, args.np)
+        with artefacts.writing_to(folder):
+            record = (_run_as_rank(scene, args, params) if relaunched
+                      else scene.run(args.solver, params))
+        if record is None:      # a rank other than 0
+            return 0
+        record = {**record, "mpi_ranks": args.np, "code_version": code_version(args.solver)}
+        write_json(cache_file, record)
+    if hit:
+        print(f"{scene.name}/{args.solver}: from the run cache ({cache_file}); --refresh reruns",
+              file=sys.stderr)
     if args.json:
         write_json(args.json, record)
     print(json.dumps(record, indent=1))
@@ -58,7 +141,7 @@ def _cmd_run(args, argv):
     return 0
 
 
-def _run_as_rank(scene, args, overrides):
+def _run_as_rank(scene, args, params):
     """One rank of `run --np N`: returns the record on rank 0, None on the others (which print
     nothing). A failure on any rank ends all of them (MPI_Abort): the others may be waiting in a
     collective call that would never return."""
@@ -73,7 +156,7 @@ def _run_as_rank(scene, args, overrides):
     if not root:
         sys.stdout = open(os.devnull, "w")
     try:
-        record = scene.run(args.solver, overrides)
+        record = scene.run(args.solver, params)
     except BaseException as exc:
         # an error every rank meets (bad input, a failed minimisation) is told by rank 0; one
         # that only this rank met (LAMMPS error->one) by this rank
@@ -141,7 +224,11 @@ def build_parser():
                      help="run LAMMPS on N MPI ranks (the mpich wheel's mpiexec; lattice only)")
     run.add_argument("--artefacts", nargs="?", const="", default=None, metavar="DIR",
                      help="write VTU files (FEM) / LAMMPS dumps (lattice) of the headline states "
-                          "into DIR (default: artefacts/runs/SCENE-SOLVER/)")
+                          "into DIR (default: artefacts/runs/SCENE-SOLVER/); always reruns")
+    run.add_argument("--refresh", action="store_true",
+                     help="rerun even if the run cache holds this run's record")
+    run.add_argument("--allow-large", action="store_true",
+                     help="run even where the problem's estimated memory exceeds what is free")
     sweep = sub.add_parser("sweep", help="run one scene over a grid of parameter points "
                                          "(cached, in parallel processes)")
     sweep.add_argument("scene")
@@ -175,7 +262,18 @@ def main(argv=None):
         return 2
     except (IndentationFailed, PathFailed) as exc:
         print(f"fem-vs-lattice: the path could not be followed, no result: {exc}", file=sys.stderr)
-        return 1
+        return NO_RESULT
+    except NoResult as exc:
+        print(f"fem-vs-lattice: no result: {exc}", file=sys.stderr)
+        return NO_RESULT
+    except KeyboardInterrupt:
+        print("fem-vs-lattice: interrupted; nothing written for the unfinished run", file=sys.stderr)
+        return INTERRUPTED
+    except RuntimeError as exc:
+        if not isinstance(exc, _solver_failures()):
+            raise
+        print(f"fem-vs-lattice: the solver failed, no result: {exc}", file=sys.stderr)
+        return NO_RESULT
 
 
 if __name__ == "__main__":

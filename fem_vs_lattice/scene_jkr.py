@@ -17,7 +17,43 @@ from .paths.indentation import depth_controls, fem_indentation, lattice_indentat
 from .paths.measures import pull_off_index
 from .references import fit_jkr_gamma, jkr_pull_off_contact_radius, jkr_pull_off_force
 from .scene_parameters import adhesion_parameters
-from .scenes import Parameter, Scene
+from .scenes import NoResult, Parameter, Scene, SceneError
+
+
+def check_parameters(solver, p):
+    """Rules between the parameters (`Scene.rules`): rc > sigma; the indenter's travel must bring
+    it within the cutoff of the surface; the lattice's block rules (`lattice.indent.check_block`:
+    even L, R, depth of H, the interacting arc inside the block)."""
+    if not p["rc"] > p["sigma"]:
+        raise SceneError(f"cutoff rc = {p['rc']} must exceed sigma = {p['sigma']}")
+    if not p["max_depth"] > p["initial_gap"] - p["rc"]:
+        raise SceneError(f"max_depth = {p['max_depth']} never brings the indenter within the cutoff "
+                         f"rc = {p['rc']} of the surface, which starts initial_gap = "
+                         f"{p['initial_gap']} below it: need max_depth > initial_gap - rc = "
+                         f"{p['initial_gap'] - p['rc']:g} (contact needs about max_depth > initial_gap)")
+    if solver == "lattice":
+        from lattice.indent import check_block
+
+        check_block(p["R"], p["sigma"], p["rc"], p["L"], p["H"], p["initial_gap"], p["max_depth"])
+
+
+def problem_size(solver, p):
+    """Atoms of the lattice's block (the indenter's few hundred left out); {} for the FEM."""
+    return {"atoms": (p["L"] + 1) * (p["H"] + 1)} if solver == "lattice" else {}
+
+
+def contact_checks(depth, radii, max_depth):
+    """The checks an indentation result needs: contact was reached (else `NoResult`, with the
+    depth reached and what to change). Returns the checks' descriptions."""
+    a = np.asarray(radii, dtype=float)
+    if not np.any(a > 0):
+        raise NoResult(f"no contact reached: the indenter went to depth {max(depth):.3g} "
+                       f"(max_depth = {max_depth:g}) and never touched the surface, so there is no "
+                       f"pull-off to report; raise max_depth (it must exceed initial_gap)")
+    k = int(np.argmax(a))
+    return [f"contact reached: largest contact half-width {a[k]:.4g} at depth {depth[k]:.4g}",
+            "path complete: approach to max_depth and retraction past pull-off, every point a "
+            "stable equilibrium"]
 
 
 def branch_gamma_fits(result, G, R):
@@ -37,6 +73,7 @@ def branch_gamma_fits(result, G, R):
 def _summarise(p, depth, force, phase, radii, jumps):
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     i = pull_off_index(force, phase)
+    checks = contact_checks(depth, radii, p["max_depth"])
     a, P = np.asarray(radii), np.asarray(force)
     touching = a > 0
     gamma_fit = fit_jkr_gamma(a[touching], P[touching], p["G"], p["R"]) if touching.sum() >= 3 else None
@@ -52,6 +89,7 @@ def _summarise(p, depth, force, phase, radii, jumps):
         "jumps": jumps,
         "curve": {"depth": [float(d) for d in depth], "force": [float(f) for f in P],
                   "contact_radius": [float(r) for r in a], "phase": list(phase)},
+        "checks": checks,
     }
 
 
@@ -123,4 +161,6 @@ JKR = Scene(
     result_keys=("pull_off_force", "pull_off_contact_radius", "gamma_predicted", "gamma_fit",
                  "curve"),
     runners={"lattice": lambda p: run_lattice(p)[:2], "fem": lambda p: run_fem(p)[:2]},
+    rules=check_parameters,
+    size=problem_size,
 )

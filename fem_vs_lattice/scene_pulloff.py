@@ -28,15 +28,15 @@ from .paths.indentation import depth_controls, fem_pull_off, lattice_pull_off, p
 from .references import wrinkle_wavelength
 from .paths.measures import pull_off_index
 from .scene_parameters import adhesion_parameters, bilayer_parameters
-from .scenes import Parameter, Scene, SceneError
+from .scenes import NoResult, Parameter, Scene, SceneError
 
 _ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 #: compressed states, keyed by their parameters (ignored by git)
 CACHE = os.path.join(_ROOT, "cache", "pulloff")
 
 
-def check_parameters(p):
-    """Constraints between parameters that a single parameter's range cannot say."""
+def check_parameters(solver, p):
+    """Rules between parameters that a single parameter's range cannot say (`Scene.rules`)."""
     if p["h"] >= p["H"]:
         raise SceneError(f"film thickness h = {p['h']} must be smaller than the body height "
                          f"H = {p['H']}")
@@ -44,6 +44,26 @@ def check_parameters(p):
         raise SceneError(f"strain must be in [0, 0.5) (compressive), got {p['strain']}")
     if not p["rc"] > p["sigma"]:
         raise SceneError(f"cutoff rc = {p['rc']} must exceed sigma = {p['sigma']}")
+    if not p["max_depth"] > p["initial_gap"] - p["rc"]:
+        raise SceneError(f"max_depth = {p['max_depth']} never brings the indenter within the cutoff "
+                         f"rc = {p['rc']} of the surface: need max_depth > initial_gap - rc = "
+                         f"{p['initial_gap'] - p['rc']:g} (contact needs about max_depth > initial_gap)")
+    if solver == "lattice":
+        from lattice.indent import MIN_RADIUS
+        from lattice.pulloff import cell_arc
+
+        if not p["min_step"] <= p["depth_step"] <= p["max_step"]:
+            raise SceneError(f"depth steps must satisfy min_step <= depth_step <= max_step, got "
+                             f"{p['min_step']}, {p['depth_step']}, {p['max_step']}")
+        if p["R"] < MIN_RADIUS:
+            raise SceneError(f"indenter radius R = {p['R']:g} is too small for the lattice: need "
+                             f"R >= {MIN_RADIUS:g} lattice spacings")
+        cell_arc(p["R"], p["rc"], p["initial_gap"], p["max_depth"], p["L"] * (1.0 - p["strain"]))
+
+
+def problem_size(solver, p):
+    """Atoms of the lattice's periodic bilayer (the indenter's left out); {} for the FEM."""
+    return {"atoms": p["L"] * (p["H"] + 1)} if solver == "lattice" else {}
 
 
 def _overlaps(a, b):
@@ -98,8 +118,13 @@ def _summarise(p, wrinkled, flat):
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     edge = contact_edge_gap(law)
     w, f = measure_path(wrinkled, p["R"], edge), measure_path(flat, p["R"], edge)
+    for name, m in (("wrinkled", w), ("flat", f)):
+        if m["max_contacts"] == 0:
+            raise NoResult(f"no contact reached on the {name} path: the indenter went to depth "
+                           f"{max(m['curve']['depth']):.3g} (max_depth = {p['max_depth']:g}) and "
+                           f"never touched the surface; raise max_depth (it must exceed initial_gap)")
     if not f["pull_off_force"] > 0:
-        raise RuntimeError(f"the flat reference did not pull off under tension (most tensile "
+        raise NoResult(f"the flat reference did not pull off under tension (most tensile "
                            f"retraction force {-f['pull_off_force']:.4g}): no normalisation")
     return {**{k: w[k] for k in ("pull_off_force", "pull_off_depth", "pull_off_contacts",
                                  "max_contacts", "force_jumps", "curve", "x_axis",
@@ -108,7 +133,11 @@ def _summarise(p, wrinkled, flat):
             "normalized_pull_off": w["pull_off_force"] / f["pull_off_force"],
             "flat": {k: f[k] for k in ("pull_off_force", "pull_off_depth", "pull_off_contacts",
                                        "force_jumps", "curve", "x_axis")},
-            "gamma_predicted": law.gamma, "contact_edge_gap": edge}
+            "gamma_predicted": law.gamma, "contact_edge_gap": edge,
+            "checks": [f"contact reached on both paths (up to {w['max_contacts']} contacts on the "
+                       f"wrinkled one)", "flat path pulled off under tension",
+                       "both paths complete: approach to max_depth and retraction past pull-off, "
+                       "every point a stable equilibrium"]}
 
 
 def _paths(p):
@@ -162,7 +191,6 @@ def _cached_path(solver, p, name, strain, compute, settings=None):
 
 
 def _run_lattice(p):
-    check_parameters(p)
     controls = depth_controls("lattice", p["Gs"], lattice_adhesion_law(p["eps"], p["sigma"], p["rc"]).gamma,
                               p["R"], initial=p["depth_step"], tolerance=p["min_step"], max=p["max_step"],
                               max_force_change=p["force_change"], max_force_deviation=p["force_deviation"],
@@ -201,7 +229,6 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
     :class:`~fem_vs_lattice.paths.continuation.PathControls` over
     `paths.indentation.depth_controls`, for studies that must step coarser than the scene (a
     deep travel)."""
-    check_parameters(p)
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     folder = artefacts.folder()
     # the seed's wave count; the compression then picks the pattern it reaches
@@ -278,4 +305,6 @@ PULLOFF = Scene(
     result_keys=("pull_off_force", "flat_pull_off_force", "normalized_pull_off", "force_jumps",
                  "curve"),
     runners={"lattice": _run_lattice, "fem": run_fem},
+    rules=check_parameters,
+    size=problem_size,
 )

@@ -5,7 +5,18 @@ energy is W(F) A0 for any affine state, the FEM because the state is homogeneous
 """
 from __future__ import annotations
 
-from .scenes import Parameter, Scene
+from .scenes import NoResult, Parameter, Scene
+
+#: largest distance (r0) of a lattice atom from the affine state for the run to count as the
+#: homogeneous patch-test state; the minimiser's tolerance leaves about 1e-9
+HOMOGENEITY_TOLERANCE = 1e-4
+
+#: what a compressed block that left the homogeneous state did, and where the other branch is
+_OTHER_BRANCH = ("homogeneous plane-strain compression of a neo-Hookean block with free surfaces "
+                 "loses stability at a surface instability (Biot's: stretch 0.544 for an "
+                 "incompressible half-space, higher for a compressible block); the homogeneous branch "
+                 "(references.uniaxial_plane_strain) is then a saddle and the stable branch a "
+                 "creased or folded surface, which is no patch-test state")
 
 
 def _run_lattice(p):
@@ -13,7 +24,15 @@ def _run_lattice(p):
 
     out = stretch_block(p["G"], p["lam"], p["L"], p["H"], p["stretch"],
                         force_tolerance=p["ftol"], min_style=p["min_style"])
+    if out["surface_overlaps"]:
+        raise NoResult(f"the lattice folded at stretch {p['stretch']}: a free surface overlaps "
+                       f"itself; {_OTHER_BRANCH}")
+    if out["departure_from_affine"] > HOMOGENEITY_TOLERANCE:
+        raise NoResult(f"the lattice left the homogeneous state at stretch {p['stretch']} (an atom "
+                       f"{out['departure_from_affine']:.3g} from the affine map); {_OTHER_BRANCH}")
     result = {k: out[k] for k in ("stretch", "lateral_stretch", "nominal_stress")}
+    result["checks"] = [f"homogeneous: every atom within {out['departure_from_affine']:.2g} of the "
+                        f"affine map", "no free surface overlaps itself"]
     size = {"atoms": out["atoms"], "force_evaluations": out["force_evaluations"],
             "iterations": out["iterations"]}
     return result, size
@@ -24,7 +43,14 @@ def _run_fem(p):
 
     out = solve_uniaxial(p["G"], p["lam"], p["L"], p["H"], p["stretch"],
                          formulation=p["formulation"])
+    if out["unstable_directions"]:
+        raise NoResult(f"the homogeneous state at stretch {p['stretch']} is unstable "
+                       f"({out['unstable_directions']} negative eigenvalues of the energy "
+                       f"Hessian); {_OTHER_BRANCH}")
     result = {k: out[k] for k in ("stretch", "lateral_stretch", "nominal_stress")}
+    result["checks"] = ["stable: no negative eigenvalue of the energy Hessian"
+                        if out["unstable_directions"] == 0 else
+                        "stability not known (the factorisation gave no inertia)"]
     size = {"dofs": out["dofs"], "newton_iterations": out["newton_iterations"]}
     return result, size
 
@@ -47,4 +73,6 @@ UNIAXIAL = Scene(
     ),
     result_keys=("stretch", "lateral_stretch", "nominal_stress"),
     runners={"lattice": _run_lattice, "fem": _run_fem},
+    size=lambda solver, p: {"atoms": (p["L"] + 1) * (p["H"] + 1)} if solver == "lattice" else {},
+    writes_artefacts=False,
 )

@@ -8,13 +8,64 @@ the amplitude growth are measured here, by `surface.py`, identically for both.
 """
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from . import artefacts
 from .scene_parameters import bilayer_parameters
-from .scenes import Parameter, Scene
+from .scenes import NoResult, Parameter, Scene, SceneError
 from .surface import (PERIOD_DOUBLING_RATIO, dominant_wave_count, onset_from_amplitude,
                       period_doubling_ratio, surface_amplitude)
+
+
+#: the most strain increments a path may take (strain_max / strain_step): a finer step than that
+#: resolves nothing the onset's fine steps (0.001) do not, and would not finish
+MAX_PATH_STEPS = 2000
+#: before any work strain_max must exceed this fraction of Eq. 3's onset: the computed onsets of
+#: both solvers lie within a few per cent of Eq. 3, so below it no path can wrinkle; above it the
+#: computed onset decides (`check_onset`)
+ONSET_MARGIN = 0.5
+
+
+def check_parameters(solver, p):
+    """Rules between parameters (`Scene.rules`): the film thinner than the body; a compressive
+    strain_max below 0.5 and above `ONSET_MARGIN` of the classical onset (Eq. 3); strain_step below strain_max, and at most `MAX_PATH_STEPS`
+    of them."""
+    from .references import wrinkle_onset_strain
+
+    H = p["lattice_H"] if solver == "lattice" else p["H"]
+    name = "lattice_H" if solver == "lattice" else "H"
+    if p["h"] >= H:
+        raise SceneError(f"film thickness h = {p['h']} must be smaller than the body height "
+                         f"{name} = {H}")
+    if not p["strain_max"] < 0.5:
+        raise SceneError(f"strain_max must be a compressive strain below 0.5, got {p['strain_max']}")
+    onset = wrinkle_onset_strain(p["Gs"], p["Gf"])
+    if not p["strain_max"] > ONSET_MARGIN * onset:
+        raise SceneError(f"strain_max = {p['strain_max']} is far below the wrinkling onset (Eq. 3: "
+                         f"{onset:.4g} for Gf/Gs = {p['Gf'] / p['Gs']:g}): the film would not "
+                         f"wrinkle; need strain_max > {onset:.4g} or so")
+    if not p["strain_step"] < p["strain_max"]:
+        raise SceneError(f"strain_step = {p['strain_step']} must be smaller than strain_max = "
+                         f"{p['strain_max']}")
+    if p["strain_max"] / p["strain_step"] > MAX_PATH_STEPS:
+        raise SceneError(f"strain_step = {p['strain_step']} would take more than {MAX_PATH_STEPS} "
+                         f"steps to strain_max = {p['strain_max']}: need strain_step >= "
+                         f"{p['strain_max'] / MAX_PATH_STEPS:.3g}")
+
+
+def problem_size(solver, p):
+    """Atoms of the lattice's periodic bilayer; {} for the FEM."""
+    return {"atoms": p["L"] * (p["lattice_H"] + 1)} if solver == "lattice" else {}
+
+
+def check_onset(critical_strain, strain_max):
+    """The computed onset must lie on the path (else `NoResult`): the check's description."""
+    if not critical_strain < strain_max:
+        raise NoResult(f"the computed wrinkling onset {critical_strain:.4g} is not below "
+                       f"strain_max = {strain_max}: the path would not wrinkle; raise strain_max")
+    return f"onset {critical_strain:.4g} below strain_max {strain_max}"
 
 
 def path_strains(critical_strain, strain_max, strain_step, fine_step=0.001):
@@ -50,7 +101,10 @@ def _evolution(strains, profiles, L, seed_amplitude, n_waves):
     # only a grown pattern can double its period: before onset the seed's own components rule
     doubled = [e for e, r, a in zip(strains, ratios, amplitude)
                if r >= PERIOD_DOUBLING_RATIO and a > 10.0 * seed_amplitude]
-    onset, used = onset_from_amplitude(strains, amplitude, seed_amplitude)
+    try:
+        onset, used = onset_from_amplitude(strains, amplitude, seed_amplitude)
+    except ValueError as exc:
+        raise NoResult(f"no onset could be read from the amplitude growth: {exc}") from None
     return {
         "amplitude_curve": {"strain": list(strains), "amplitude": amplitude,
                             "period_doubling_ratio": ratios},
@@ -59,6 +113,7 @@ def _evolution(strains, profiles, L, seed_amplitude, n_waves):
         "period_doubling_strain": doubled[0] if doubled else None,
         "wave_count_at_end": dominant_wave_count(profiles[-1][0], profiles[-1][2], L),
         "surface_profiles": _snapshots(strains, profiles),
+        "checks": [f"the amplitude grew past ten times the seed; onset fitted on {used} points"],
     }
 
 
@@ -76,6 +131,7 @@ def _run_lattice(p):
     with BilayerCompression(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], L, H,
                             force_tolerance=p["ftol"], min_style=p["min_style"]) as cell:
         e_c, mode = cell.critical_strain()
+        onset_check = check_onset(e_c, p["strain_max"])
         top_x = cell.lattice.positions[cell.top, 0]
         n_waves = dominant_wave_count(top_x, mode[cell.top, 1], L)
         cell.reset()
@@ -103,7 +159,7 @@ def _run_lattice(p):
             x_ref, x, y = cell.surface()
             profiles.append((x_ref, x, y))
             print(f"wrinkle/lattice: strain {e:.4f} amplitude {surface_amplitude(y):.4f} "
-                  f"force evaluations {cell.force_evaluations}", flush=True)
+                  f"force evaluations {cell.force_evaluations}", file=sys.stderr, flush=True)
         path_evaluations = cell.force_evaluations
         onset_evaluations = cell.onset_force_evaluations
         newton = dict(cell.newton_stats, fire_fallbacks=cell.fire_fallbacks) if cell.newton else None
@@ -116,6 +172,7 @@ def _run_lattice(p):
         "wavelength": L * (1 - e_c) / n_waves,
         **_evolution(strains, profiles, L, seed, n_waves),
     }
+    result["checks"].insert(0, onset_check)
     size = {"atoms": atoms, "lattice_H": H, "force_evaluations_onset": onset_evaluations,
             "force_evaluations_path": path_evaluations, "newton": newton,
             "substep_rescues": substep_rescues,
@@ -132,6 +189,7 @@ def _run_fem(p):
     # the scan range only: Eq. 3's wavelength brackets the minimum, it does not set it
     guess = wrinkle_wavelength(p["h"], p["Gs"], p["Gf"])
     onset = neutral_stability_curve(*bilayer, p["H"], np.linspace(0.6, 1.6, 9) * guess)
+    onset_check = check_onset(onset["critical_strain"], p["strain_max"])
     L = p["L"]
     n_waves = max(1, int(round(L / onset["wavelength_reference"])))
     strains = path_strains(onset["critical_strain"], p["strain_max"], p["strain_step"])
@@ -139,7 +197,8 @@ def _run_fem(p):
                             seed_amplitude=p["seed_amplitude"],
                             subharmonic_fraction=p["subharmonic_fraction"], vtu_dir=artefacts.folder(),
                             vtu_strains=_headline_strains(strains, onset["critical_strain"]),
-                            progress=lambda e, rec: print(f"wrinkle/fem: strain {e:.4f}", flush=True))
+                            progress=lambda e, rec: print(f"wrinkle/fem: strain {e:.4f}", file=sys.stderr,
+                                                         flush=True))
     profiles = [(np.asarray(path["x_reference"]), np.asarray(x), np.asarray(y))
                 for x, y in zip(path["surface_x"], path["surface_y"])]
     result = {
@@ -151,6 +210,7 @@ def _run_fem(p):
         "critical_strain_n_waves_cell": path["critical_strain_n_waves"],
         **_evolution(path["strain"], profiles, L, p["seed_amplitude"], n_waves),
     }
+    result["checks"].insert(0, onset_check)
     size = {"dofs_onset_cell": onset["dofs"], "dofs": path["dofs"],
             "newton_iterations": int(np.sum(path["newton_iterations"])),
             "onset_wall_time_s": onset["wall_time_s"]}
@@ -190,4 +250,6 @@ WRINKLE = Scene(
     result_keys=("critical_strain", "wavelength", "wavelength_reference", "n_waves",
                  "amplitude_curve", "period_doubling_strain"),
     runners={"lattice": _run_lattice, "fem": _run_fem},
+    rules=check_parameters,
+    size=problem_size,
 )

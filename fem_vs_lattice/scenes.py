@@ -2,8 +2,16 @@
 
 A scene lists its parameters (paper symbols, defaults = the paper's values, units) and, per
 solver, a runner taking the resolved parameters and returning `(result, size)`: `result` holds the
-scene's result keys, `size` the problem size ({"atoms": ...} or {"dofs": ...}) plus solver
-statistics. Parameters used by one solver only (numerical settings) name that solver.
+scene's result keys and ``checks`` (what the run verified before calling it a result), `size` the
+problem size ({"atoms": ...} or {"dofs": ...}) plus solver statistics. Parameters used by one
+solver only (numerical settings) name that solver.
+
+Three rules make every answer a result (issue of refusals):
+* a value outside a parameter's range, or parameters that break a rule between them (the scene's
+  ``rules``), stop `resolve` with a `SceneError` naming the rule, before any work;
+* a runner whose run did not reach what its result needs raises `NoResult`, never returns a number;
+* ``size`` gives the problem's size from the parameters alone (`estimate`), so a caller can say it
+  before a long run and refuse one this machine cannot hold (`memory.check_fits`).
 """
 from __future__ import annotations
 
@@ -21,6 +29,11 @@ class SceneError(ValueError):
 
 class NotImplementedForSolver(SceneError):
     pass
+
+
+class NoResult(RuntimeError):
+    """A run that ended without what its result needs (no contact reached, a state that lost
+    stability, a folded lattice): the message says what happened and what to change."""
 
 
 @dataclass(frozen=True)
@@ -62,6 +75,13 @@ class Scene:
     parameters: tuple
     result_keys: tuple
     runners: dict = field(default_factory=dict)  # solver -> Callable[[dict], (result, size)]
+    #: (solver, params) -> None; raises SceneError (or ValueError) naming a broken rule between
+    #: parameters
+    rules: Callable | None = None
+    #: (solver, params) -> {"atoms": n} or {"unknowns": n}: the problem's size before any work
+    size: Callable | None = None
+    #: does a run write artefacts (VTU, dumps) when asked to (`run --artefacts`)?
+    writes_artefacts: bool = True
 
     def parameter(self, name) -> Parameter:
         for p in self.parameters:
@@ -83,8 +103,20 @@ class Scene:
             if solver not in p.solvers:
                 raise SceneError(f"parameter {name} is read by the {'/'.join(p.solvers)} solver "
                                  f"only, not by {solver}")
-        return {p.name: p.parse(overrides.get(p.name, p.default))
-                for p in self.parameters if solver in p.solvers}
+        params = {p.name: p.parse(overrides.get(p.name, p.default))
+                  for p in self.parameters if solver in p.solvers}
+        if self.rules is not None:
+            try:
+                self.rules(solver, params)
+            except SceneError:
+                raise
+            except ValueError as exc:   # a solver package's own check of the same rule
+                raise SceneError(f"scene {self.name}/{solver}: {exc}") from None
+        return params
+
+    def estimate(self, solver, params) -> dict:
+        """The problem's size from resolved parameters, before any work ({} if not known)."""
+        return self.size(solver, params) if self.size is not None else {}
 
     def run(self, solver, overrides=None) -> dict:
         """Run one solver; returns the run record written by `run --json`."""
@@ -98,8 +130,9 @@ class Scene:
         missing = [k for k in self.result_keys if k not in result]
         if missing:
             raise RuntimeError(f"scene {self.name}/{solver} did not produce {missing}")
+        checks = result.pop("checks", [])
         return {"scene": self.name, "solver": solver, "params": params, "result": result,
-                "wall_time_s": wall, "size": size}
+                "checks": checks, "wall_time_s": wall, "size": size}
 
 
 def check_solver(solver):

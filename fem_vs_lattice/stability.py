@@ -53,9 +53,9 @@ def _documented_errors():
 
     from .paths import PathFailed
     from .paths.indentation import IndentationFailed
-    from .scenes import SceneError
+    from .scenes import NoResult, SceneError
     return (SolverFailed, PathStopped, IndentationFailed, PathFailed, LatticeError, MinimizationFailed,
-            SurfaceSelfContact, SceneError, ValueError)
+            SurfaceSelfContact, SceneError, NoResult, ValueError)
 
 
 # ---------------------------------------------------------------------------------- runners
@@ -178,6 +178,19 @@ def _scene_pulloff(solver, overrides):
     return key, {**counts, "wall_time_s": rec["wall_time_s"]}, note
 
 
+def _scene_uniaxial(solver, stretch):
+    rec = cached_run("uniaxial", solver, {"stretch": stretch})
+    key = {k: rec["result"][k] for k in ("lateral_stretch", "nominal_stress")}
+    return key, {"wall_time_s": rec["wall_time_s"]}, "; ".join(rec["checks"])
+
+
+def _scene_wrinkle(solver, overrides):
+    rec = cached_run("wrinkle", solver, get_scene("wrinkle").overrides_for(solver, overrides))
+    r = rec["result"]
+    return ({"critical_strain": r["critical_strain"], "final_amplitude": r["amplitude_curve"]["amplitude"][-1]},
+            {"wall_time_s": rec["wall_time_s"]}, "")
+
+
 def _invert_lattice():
     """A 4 x 4 block, the atom in the middle moved 3 spacings down, through its element."""
     from lattice.builders import Material, block
@@ -272,6 +285,18 @@ CASES = (
      {s: (lambda s=s: _scene_pulloff(s, {"Gf": 2000.0, "lam_f": 40000.0, "L": 87,
                                          "cells_per_wavelength": 64}))
       for s in ("fem", "lattice")}),
+    ("uniaxial stretch 0.5", "uniaxial 10 x 10 block compressed to stretch 0.5, past the surface "
+                             "(Biot) instability: a patch-test result only on the homogeneous branch",
+     {s: (lambda s=s: _scene_uniaxial(s, 0.5)) for s in ("fem", "lattice")}),
+    ("uniaxial stretch 0.2", "uniaxial 10 x 10 block compressed to stretch 0.2",
+     {s: (lambda s=s: _scene_uniaxial(s, 0.2)) for s in ("fem", "lattice")}),
+    ("jkr no contact", "jkr R=20 on 46 x 24, travel 1: the indenter, 6 above the surface at the "
+                       "start, never touches it",
+     {s: (lambda s=s: _scene_jkr(s, {"max_depth": 1.0})) for s in ("fem", "lattice")}),
+    ("wrinkle strain_max below onset", "wrinkle scene to strain_max 0.02, between half Eq. 3's "
+                                       "onset and the computed onsets; FEM H = 40, lattice 40 x 10",
+     {"fem": lambda: _scene_wrinkle("fem", {"strain_max": 0.02, "H": 40}),
+      "lattice": lambda: _scene_wrinkle("lattice", {"strain_max": 0.02, "L": 40, "lattice_H": 10})}),
     ("jkr R=4000", "jkr R=4000 on the paper's 1000 x 800 domain (FEM), travel 4 instead of the "
                    "scene's 9; lattice not run",
      {"fem": lambda: _scene_jkr_full_domain_fem(JKR_R4000),

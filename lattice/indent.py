@@ -52,14 +52,6 @@ __all__ = ["IndentationLattice", "indentation_lattice", "interacting_reach", "in
 MIN_RADIUS = 2.0
 
 
-class IndentationFailed(RuntimeError):
-    """The path could not be followed; ``result`` holds everything up to the last accepted step."""
-
-    def __init__(self, message, result):
-        super().__init__(message)
-        self.result = result
-
-
 def _positive(name, value):
     if not (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value)
             and value > 0):
@@ -84,6 +76,42 @@ def interacting_reach(rc, initial_gap, max_depth, margin=3.0):
     The run checks at every step that no solid atom came within rc of the dropped part.
     """
     return rc + max(0.0, max_depth - initial_gap) + margin
+
+
+def check_block(R, sigma, rc, L, H, initial_gap, max_depth, registry_shift=0.0) -> float:
+    """The rules an indentation block must obey before any work (ValueError naming the broken
+    one): L even (the published registry puts the axis on a column), R large enough for the
+    lattice, rc > sigma, H deep enough for the depth (10 x the penetration, 2 rc) and the arc that
+    can interact inside the block with rc to spare. Returns the kept arc's reach
+    (`interacting_reach`)."""
+    if not (isinstance(registry_shift, (int, float, np.integer, np.floating))
+            and 0.0 <= registry_shift < 1.0):
+        raise ValueError(f"registry_shift is the indenter axis' offset from the column x = L/2 "
+                         f"in lattice spacings, allowed 0 <= s < 1, got {registry_shift!r}")
+    if L % 2:
+        raise ValueError(f"L must be even so that the indenter's axis x = L/2 is a lattice "
+                         f"column (the published registry), got L = {L}")
+    if R < MIN_RADIUS:
+        raise ValueError(f"indenter radius R = {R:g} is too small for the lattice: "
+                         f"need R >= {MIN_RADIUS:g} lattice spacings")
+    if not rc > sigma:
+        raise ValueError(f"cutoff rc = {rc:g} must exceed sigma = {sigma:g}")
+    penetration = max_depth - initial_gap
+    if penetration > 0.1 * H:
+        raise ValueError(
+            f"H = {H} is too small for the depth: the indenter would go {penetration:g} below "
+            f"the surface; need H >= 10 x (max_depth - initial_gap) = {10 * penetration:g}")
+    if H < 2 * rc:
+        raise ValueError(f"H = {H} must be at least 2 rc = {2 * rc:g}")
+    reach = interacting_reach(rc, initial_gap, max_depth)
+    kept = min(reach, R)
+    half_width = R if reach >= R else math.sqrt(max(0.0, 2.0 * R * kept - kept ** 2))
+    if half_width + rc + registry_shift > 0.5 * L:
+        raise ValueError(
+            f"the indenter arc (R = {R:g}, half-width {half_width:.1f} of the part that can "
+            f"interact) does not fit the block: need L >= 2 (half-width + rc) = "
+            f"{2 * (half_width + rc):.0f}, got L = {L}")
+    return reach
 
 
 @dataclass
@@ -157,37 +185,9 @@ class IndentationSession(Closing):
         self.L, self.H = _whole("L", L, 2), _whole("H", H, 2)
         self.initial_gap = _positive("initial_gap", initial_gap)
         self.max_depth = _positive("max_depth", max_depth)
-        if not (isinstance(registry_shift, (int, float, np.integer, np.floating))
-                and 0.0 <= registry_shift < 1.0):
-            raise ValueError(f"registry_shift is the indenter axis' offset from the column x = L/2 "
-                             f"in lattice spacings, allowed 0 <= s < 1, got {registry_shift!r}")
+        self.reach = check_block(self.R, self.sigma, self.rc, self.L, self.H, self.initial_gap,
+                                 self.max_depth, registry_shift)
         self.registry_shift = float(registry_shift)
-        if self.L % 2:
-            raise ValueError(f"L must be even so that the indenter's axis x = L/2 is a lattice "
-                             f"column (the published registry), got L = {self.L}")
-        if self.R < MIN_RADIUS:
-            raise ValueError(f"indenter radius R = {self.R:g} is too small for the lattice: "
-                             f"need R >= {MIN_RADIUS:g} lattice spacings")
-        if not self.rc > self.sigma:
-            raise ValueError(f"cutoff rc = {self.rc:g} must exceed sigma = {self.sigma:g}")
-        penetration = self.max_depth - self.initial_gap
-        if penetration > 0.1 * self.H:
-            raise ValueError(
-                f"H = {self.H} is too small for the depth: the indenter would go "
-                f"{penetration:g} below the surface; need H >= 10 x (max_depth - initial_gap) "
-                f"= {10 * penetration:g}")
-        if self.H < 2 * self.rc:
-            raise ValueError(f"H = {self.H} must be at least 2 rc = {2 * self.rc:g}")
-        self.reach = interacting_reach(self.rc, self.initial_gap, self.max_depth)
-        half_width = math.sqrt(max(0.0, 2.0 * self.R * min(self.reach, self.R)
-                                   - min(self.reach, self.R) ** 2))
-        if self.reach >= self.R:
-            half_width = self.R
-        if half_width + self.rc + self.registry_shift > 0.5 * self.L:
-            raise ValueError(
-                f"the indenter arc (R = {self.R:g}, half-width {half_width:.1f} of the part that "
-                f"can interact) does not fit the block: need L >= 2 (half-width + rc) = "
-                f"{2 * (half_width + self.rc):.0f}, got L = {self.L}")
         self.force_tolerance = _positive("force_tolerance", force_tolerance)
         # rows that can come within rc + skin of the indenter (the surface under it may be
         # compressed, never by half)

@@ -142,6 +142,28 @@ def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, force_tolerance
     return out
 
 
+def cell_arc(R, rc, initial_gap, max_depth, box, center=(0.0, 0.0)):
+    """(reach, particles) of the indenter arc kept in a periodic cell of length ``box``; a
+    ValueError if it does not fit.
+
+    The kept arc must fit the cell with rc to spare (no solid atom may see both of its ends), i.e.
+    at most box/2 - rc either side of the axis. A large cylinder pressed deep (R = 1000 to depth
+    10 in a cell 303 long) reaches that first; the check at every step (the solid stays more than
+    rc below the dropped part) then guards it."""
+    reach = interacting_reach(rc, initial_gap, max_depth)
+    half = 0.5 * box - rc
+    if 0 < half < R:
+        reach = min(reach, R - math.sqrt(R * R - half * half))
+    arc = indenter_arc(R, center, reach)
+    width = float(arc[:, 0].max() - arc[:, 0].min())
+    if width + 2 * rc > box:
+        raise ValueError(
+            f"the part of the indenter that can interact (R = {R:g}, width {width:.1f}) does "
+            f"not fit the periodic cell of length {box:.1f}: need L (1 - strain) >= width + "
+            f"2 rc = {width + 2 * rc:.1f}; lower R or max_depth, or widen L")
+    return reach, arc
+
+
 class PulloffSession(Closing):
     """One LAMMPS session: the compressed periodic bilayer and the rigid indenter above its crest."""
 
@@ -176,22 +198,9 @@ class PulloffSession(Closing):
         self.x_axis = 0.5 * box
         self.period = box
         self.top0 = float(x[self.surface, 1].max())
-        self.reach = interacting_reach(rc, initial_gap, max_depth)
-        # the kept arc must fit the periodic cell with rc to spare (no solid atom may see both of
-        # its ends), i.e. at most box/2 - rc either side of the axis. A large cylinder pressed
-        # deep (R = 1000 to depth 10 in a cell 303 long) reaches that first; the check at every
-        # step (the solid stays more than rc below the dropped part) then guards it
-        half = 0.5 * box - rc
-        if 0 < half < R:
-            self.reach = min(self.reach, R - math.sqrt(R * R - half * half))
-        arc = indenter_arc(R, (self.x_axis, self.top0 + initial_gap + R), self.reach)
+        self.reach, arc = cell_arc(R, rc, initial_gap, max_depth, box,
+                                   (self.x_axis, self.top0 + initial_gap + R))
         self.arc_top = float(arc[:, 1].max() - arc[:, 1].min())
-        width = float(arc[:, 0].max() - arc[:, 0].min())
-        if width + 2 * rc > box:
-            raise ValueError(
-                f"the part of the indenter that can interact (R = {R:g}, width {width:.1f}) does "
-                f"not fit the periodic cell of length {box:.1f}: need L (1 - strain) >= width + "
-                f"2 rc = {width + 2 * rc:.1f}; lower R or max_depth, or widen L")
         n0 = solid.n_atoms
         self.n_solid = n0
         self.solid = np.arange(n0)

@@ -24,7 +24,8 @@ def _element_count(name, value):
 
 def stretch_block(G, lam, L, H, stretch, force_tolerance=DEFAULT_FORCE_TOLERANCE,
                   min_style="cg"):
-    """Returns dict(stretch, lateral_stretch, nominal_stress, atoms, force_evaluations, ...).
+    """Returns dict(stretch, lateral_stretch, nominal_stress, atoms, force_evaluations,
+    departure_from_affine, surface_overlaps, ...).
 
     nominal_stress is the x force on the right edge per unit reference height (units of G r0
     per r0, i.e. the first Piola stress P_xx).
@@ -46,6 +47,8 @@ def stretch_block(G, lam, L, H, stretch, force_tolerance=DEFAULT_FORCE_TOLERANCE
         fx_right = s.held_force(right)[0]
     top, bottom = lattice.groups["top"], lattice.groups["bottom"]
     lateral = (x[top, 1].mean() - x[bottom, 1].mean()) / ny
+    affine = np.column_stack([x0[:, 0] * stretch, x0[:, 1] * lateral])
+    affine += x[bottom].mean(axis=0) - affine[bottom].mean(axis=0)
     return {
         "stretch": float(stretch),
         "lateral_stretch": float(lateral),
@@ -55,5 +58,11 @@ def stretch_block(G, lam, L, H, stretch, force_tolerance=DEFAULT_FORCE_TOLERANCE
         "force_evaluations": stats.force_evaluations,
         "iterations": stats.iterations,
         "max_force": stats.max_force,
+        # the homogeneous state's checks: largest distance of an atom from the affine map of the
+        # measured stretches, and whether a free surface overlaps itself (its atoms, in reference
+        # order, no longer increasing in x: the block folded)
+        "departure_from_affine": float(np.max(np.linalg.norm(x - affine, axis=1))),
+        "surface_overlaps": bool(any(np.any(np.diff(x[row[np.argsort(x0[row, 0])], 0]) <= 0)
+                                     for row in (top, bottom))),
         "solve_time_s": time.perf_counter() - start,
     }

@@ -1,12 +1,13 @@
 """The command line: run records, artefact folders, sweeps and their exit codes, bad input."""
 import json
+from dataclasses import replace
 
 import pytest
 
 from fem_vs_lattice import artefacts
 from fem_vs_lattice.cli import SWEEP_POINT_FAILED, main
 from fem_vs_lattice.references import uniaxial_plane_strain
-from fem_vs_lattice.registry import get_scene
+from fem_vs_lattice.registry import SCENES, get_scene
 from fem_vs_lattice.results import read_json
 
 
@@ -27,16 +28,18 @@ def test_run_writes_the_record_of_the_patch_test(tmp_path, capsys):
 
 def test_artefacts_folder_reaches_the_runner_and_only_during_the_run(tmp_path, monkeypatch):
     seen = []
-    original = get_scene("uniaxial").runners["fem"]
+    scene = get_scene("uniaxial")
 
     def runner(p):
         seen.append(artefacts.path("uniaxial-fem.vtu"))
-        return original(p)
+        return scene.runners["fem"](p)
 
-    monkeypatch.setitem(get_scene("uniaxial").runners, "fem", runner)
+    # a scene that writes artefacts (uniaxial itself refuses --artefacts: it writes none)
+    monkeypatch.setitem(SCENES, "uniaxial", replace(scene, writes_artefacts=True, runners={"fem": runner}))
     monkeypatch.setattr(artefacts, "DEFAULT_ROOT", str(tmp_path / "default"))
     main(["run", "uniaxial", "--solver", "fem", "--artefacts", str(tmp_path / "vtu")])
-    main(["run", "uniaxial", "--solver", "fem"])
+    main(["run", "uniaxial", "--solver", "fem"])           # from the run cache: no run
+    main(["run", "uniaxial", "--solver", "fem", "--refresh"])
     main(["run", "uniaxial", "--solver", "fem", "--artefacts"])
     assert seen == [str(tmp_path / "vtu" / "uniaxial-fem.vtu"), None,
                     str(tmp_path / "default" / "uniaxial-fem" / "uniaxial-fem.vtu")]

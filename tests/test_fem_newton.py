@@ -4,7 +4,7 @@ import pytest
 import scipy.sparse as sp
 
 from fem import (Constraints, EnergyTerm, LinearLoad, NeoHookean, NewtonOptions, NewtonSolver,
-                 Solid, SolverFailed, State, StepRecord, rectangle, solve_uniaxial)
+                 Solid, SolverFailed, State, rectangle)
 from fem_vs_lattice.references import uniaxial_plane_strain
 
 

@@ -168,6 +168,8 @@ def fem_indentation(G, lam, R, law, L=1000.0, H=800.0, *, max_depth, max_force=N
                                   mesh=mesh, formulation=formulation, degree=degree, gap_function=gap_function)
     solver = FemIndentation(problem, contact_edge_gap=contact_edge_gap, contact_half_width=contact_half_width,
                             keep_surfaces=keep_surfaces)
+    if progress is not None:
+        print(f"FEM indentation: {problem.solver.n_unknowns:,} unknowns", file=sys.stderr, flush=True)
     out = follow_indentation(solver, solver.start(), controls, max_depth=max_depth, max_force=max_force,
                              retract_to=retract_to, progress=progress,
                              snapshot=solver.snapshot(vtu_dir) if vtu_dir else None)
@@ -263,6 +265,8 @@ def fem_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves, max_
         cache_dir=cache_dir, progress=progress and (lambda info: print(f"compression: {info}", file=sys.stderr)))
     solver = FemIndentation(problem, contact_edge_gap=contact_edge_gap, contact_half_width=contact_half_width,
                             keep_surfaces=keep_surfaces)
+    if progress is not None:
+        print(f"FEM pull-off: {problem.solver.n_unknowns:,} unknowns", file=sys.stderr, flush=True)
     first = solver.measure(start, 0, problem.solver.unstable_directions(start))
     out = follow_indentation(solver, first, controls, max_depth=max_depth, progress=progress,
                              snapshot=solver.snapshot(vtu_dir) if vtu_dir else None, checkpoint=checkpoint,

@@ -167,8 +167,10 @@ void ImproperNeoHookean::inverted_element(int i1, int i2, int i3, int i4, double
   const tagint *tag = atom->tag;
   error->one(FLERR,
              "Improper neohookean: element with atoms {} {} {} {} has non-positive area {:.8g} "
-             "(inverted) on step {}; the area term ln(A/A0) is undefined. Check the atom order "
-             "(bottom-left, top-right, top-left, bottom-right) or reduce the load/time step",
+             "(inverted) on step {}; the area term ln(A/A0) is undefined. Likely causes: a load "
+             "step too large for the minimiser (smaller increments of stretch, strain or depth), "
+             "an extreme stretch or compression, or (a hand-built lattice) the atom order "
+             "(bottom-left, top-right, top-left, bottom-right)",
              tag[i1], tag[i2], tag[i3], tag[i4], area + 0.0, update->ntimestep);    // -0 -> 0
 }
 
