@@ -11,8 +11,10 @@ import os
 import platform
 from importlib import metadata
 
-from . import (report_jkr, report_ladder, report_paths, report_pulloff, report_stability, report_summary,
-               report_wrinkle)
+from fem.files import write_atomic
+
+from . import (report_first_page, report_jkr, report_ladder, report_paths, report_pulloff,
+               report_stability, report_summary, report_wrinkle)
 from .cache import cached_run
 from .references import uniaxial_plane_strain
 from .report_tools import REPORTS, table
@@ -41,27 +43,50 @@ def _uniaxial_section():
             + table(["solver", "lam", "stretch", "P_xx", "exact P_xx", "max rel. error", "wall (s)"], rows))
 
 
-#: the sections after the versions and the patch test, in order; each module's
-#: ``section(quick, where) -> str`` reads committed run records (or, quick, runs small scenes
-#: through the cache) and writes its figures into ``where``
-SECTIONS = (report_wrinkle, report_jkr, report_pulloff, report_ladder, report_stability, report_paths)
+#: the detail pages, in order: (file, title, section); each ``section(quick, where) -> str``
+#: reads committed run records (or, quick, runs small scenes through the cache) and writes its
+#: figures into ``where``, beside the page
+PAGES = (
+    ("wrinkle.md", "wrinkling", lambda quick, where: report_wrinkle.section(quick, where)),
+    ("jkr.md", "JKR", lambda quick, where: report_jkr.section(quick, where)),
+    ("pulloff.md", "pull-off", lambda quick, where: report_pulloff.section(quick, where)),
+    ("ladders.md", "error against run time", lambda quick, where: report_ladder.section(quick, where)),
+    ("stability.md", "stability on extreme cases", lambda quick, where: report_stability.section(quick, where)),
+    ("paths.md", "path-following core", lambda quick, where: report_paths.section(quick, where)),
+    ("patch-test.md", "patch test", lambda quick, where: _uniaxial_section()),
+    ("all-numbers.md", "every headline number", lambda quick, where: report_summary.section(quick, where)),
+)
+
+
+def _benchmarks(quick):
+    prefix = "../" if quick else ""
+    return ("\n## Solver benchmarks\n\n"
+            f"- FEM locking and convergence: [{prefix}fem-locking.md]({prefix}fem-locking.md)\n"
+            f"- FEM time per Newton iteration: [{prefix}fem-timing.md]({prefix}fem-timing.md)\n"
+            f"- LAMMPS minimisers: [{prefix}lattice-minimizers.md]({prefix}lattice-minimizers.md)\n")
 
 
 def build_report(quick=False) -> str:
+    """Write the detail pages, then the first page (`report_first_page`) that links them; returns
+    the first page's path. Each page is written atomically."""
     where = os.path.join(REPORTS, "quick") if quick else REPORTS
     os.makedirs(where, exist_ok=True)
+    flag = " --quick" if quick else ""
+    for name, title, section in PAGES:
+        text = section(quick, where)
+        # a section opens with its own "## " heading: the page's title replaces it
+        body = text.split("\n", 1)[1] if text.startswith("## ") else text
+        heading = text.split("\n", 1)[0][3:] if text.startswith("## ") else title
+        _write(os.path.join(where, name), f"# {heading}\n\n[First page](REPORT.md) · regenerate: "
+               f"`fem-vs-lattice report{flag}`\n{body}")
     title = "Quick comparison report (small scenes)" if quick else "fem_vs_lattice comparison report"
-    text = (f"# {title}\n\nRegenerate: `fem-vs-lattice report{' --quick' if quick else ''}`.\n\n"
-            + report_summary.section(quick, where) + "\n"
-            + _versions() + "\n" + _uniaxial_section() + "\n"
-            + "".join(mod.section(quick, where) + "\n" for mod in SECTIONS)
-            + "## Solver benchmarks\n\n- FEM locking and convergence: `../fem-locking.md`\n"
-              "- FEM time per Newton iteration: `../fem-timing.md`\n"
-              "- LAMMPS minimisers: `../lattice-minimizers.md`\n")
-    if not quick:
-        text = text.replace("`../", "`")
+    text = (f"# {title}\n\nRegenerate: `fem-vs-lattice report{flag}`.\n\n"
+            + report_first_page.page(quick, [(name, t) for name, t, _ in PAGES])
+            + _benchmarks(quick) + "\n## Software\n\n" + _versions())
     path = os.path.join(where, "REPORT.md")
-    with open(path + ".tmp", "w") as fh:
-        fh.write(text)
-    os.replace(path + ".tmp", path)
+    _write(path, text)
     return path
+
+
+def _write(path, text):
+    write_atomic(path, lambda fh: fh.write(text.encode()))

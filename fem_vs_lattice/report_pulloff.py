@@ -312,26 +312,35 @@ def _start_doubling(rec):
     return period_doubling_ratio(s["x"], s["y"], period, dominant_wave_count(s["x"], s["y"], period))
 
 
-def _doubling(key, pts):
-    """The paper's reading of period doubling on the strain curve: the first doubled cell
-    against the last sinusoidal one."""
-    if key != "strain":
-        return ""
+def doubling_reading(pts):
+    """The paper's reading of period doubling on the strain curve ``pts`` (run records): the first
+    doubled cell against the last sinusoidal one, as (what the curve shows, holds), or None when
+    no cell or every cell of the curve is doubled."""
     rows = [(rec["params"]["strain"], _start_doubling(rec), rec["result"]["normalized_pull_off"])
             for rec in pts if rec["params"]["strain"] > 0]
     doubled = [r for r in rows if r[1] >= PERIOD_DOUBLING_RATIO]
     sinusoidal = [r for r in rows if r[1] < PERIOD_DOUBLING_RATIO and (not doubled or r[0] < doubled[0][0])]
+    if not doubled or not sinusoidal:
+        return None
+    (e_d, r_d, n_d), (e_s, r_s, n_s) = doubled[0], sinusoidal[-1]
+    return (f"the first doubled cell (half-frequency ratio >= {PERIOD_DOUBLING_RATIO:g}) is at "
+            f"strain {e_d:g} (ratio {r_d:.3f}); its normalized pull-off {n_d:.3f} against {n_s:.3f} at "
+            f"strain {e_s:g}, the last sinusoidal one (ratio {r_s:.4f}): a change of {n_d - n_s:+.3f}, "
+            f"read as little within {PAPER_DOUBLING_CHANGE:g}", abs(n_d - n_s) <= PAPER_DOUBLING_CHANGE)
+
+
+def _doubling(key, pts):
+    if key != "strain":
+        return ""
     claim = ("\nPeriod doubling (paper: at 20 % strain it changes the adhesion little against the "
              "sinusoidal wrinkles; half-frequency ratio of the surface before indenting, over its "
              "nodes' current x)")
-    if not doubled or not sinusoidal:
-        return f"{claim}: not tested, {'no' if not doubled else 'every'} cell of this curve is doubled.\n"
-    (e_d, r_d, n_d), (e_s, r_s, n_s) = doubled[0], sinusoidal[-1]
-    holds = abs(n_d - n_s) <= PAPER_DOUBLING_CHANGE
-    return (f"{claim}: the first doubled cell (half-frequency ratio >= {PERIOD_DOUBLING_RATIO:g}) is at "
-            f"strain {e_d:g} (ratio {r_d:.3f}); its normalized pull-off {n_d:.3f} against {n_s:.3f} at "
-            f"strain {e_s:g}, the last sinusoidal one (ratio {r_s:.4f}): a change of {n_d - n_s:+.3f}, "
-            f"read as little within {PAPER_DOUBLING_CHANGE:g}: {'agrees' if holds else 'DISAGREES'}.\n")
+    reading = doubling_reading(pts)
+    if reading is None:
+        doubled = any(_start_doubling(r) >= PERIOD_DOUBLING_RATIO for r in pts if r["params"]["strain"] > 0)
+        return f"{claim}: not tested, {'every' if doubled else 'no'} cell of this curve is doubled.\n"
+    shown, holds = reading
+    return f"{claim}: {shown}: {'agrees' if holds else 'DISAGREES'}.\n"
 
 
 def _crossover(key, xs, ys):

@@ -104,3 +104,21 @@ def test_the_travel_study_is_read_per_strain_at_its_deepest_travel():
     assert "within 0.1 %" in text and "strain 0.05: 0.700 at travel 12, 1.500 at travel 26" in text
     data["travels"][2]["flat_pull_off_force"] = 21.0      # a flat pull-off that moved with the travel
     assert "a spread of 4.8% with the travel" in report_pulloff._travel(data, {})
+
+
+def test_first_page_gives_each_scene_its_verdicts_and_the_paper_s_claims():
+    from fem_vs_lattice.report_first_page import TARGETS, _verdict, claims, page
+
+    assert _verdict(0.059, TARGETS["pull-off force"]) == "agrees (+5.9%, target 8%)"
+    assert _verdict(-0.081, 0.08) == "DIFFERS (-8.1%, target 8%)"
+    text = page(False, [("jkr.md", "JKR")])
+    assert len(text.splitlines()) < 250
+    # the JKR rows: lattice against the FEM on the same 200 x 100 domain, for R = 90, 200, 400
+    jkr = [line for line in text.splitlines() if line.startswith("| ") and "| 200 x 100 |" in line]
+    assert [line.split(" | ")[0] for line in jkr] == ["| 90", "| 200", "| 400"]
+    rows = claims()
+    verdicts = {claim: verdict for claim, _, verdict, _ in rows}
+    # the paper's Sec. 5.2 reading at 5 % strain is not borne out at the scene's default travel
+    assert verdicts["Sec. 5: normalized pull-off > 1 (enhanced) at strain 0.05 (eps 0.1)"].startswith("DISAGREES")
+    assert verdicts["Sec. 5: normalized pull-off < 1 (weakened) at strain 0.1 (eps 0.1)"] == "agrees"
+    assert sum(v.startswith(("agrees", "DISAGREES")) for v in verdicts.values()) == len(rows)
