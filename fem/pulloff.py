@@ -11,13 +11,15 @@ stage (the same as parked out of reach: the adhesion term is zero beyond the law
 amplitude ``seed_amplitude``, is there). Folds or self-contact of the surface stop the path with
 :class:`fem.wrinkle.SurfaceSelfContact` / :class:`fem.wrinkle.PathStopped` (raised unchanged).
 
-The compressed state is cached on disk (``cache_dir``): an ``.npz`` holding the imperfect mesh
-vertices and the state vectors (u, p), keyed by a hash of every bilayer, mesh, seed and strain
-parameter and written atomically (temporary file, then rename), so a sweep over the adhesion
-law does not recompute it and an interrupted sweep resumes. Every output strain of the path is
-cached the same way as it is passed, and a path starts from the cached state at the highest
-strain on its way: strain 0.2 goes on from a cached 0.15, and an interrupted compression loses
-at most one segment of PATH_STRAIN_STEP.
+The compressed state is cached on disk (``cache_dir``, a folder the caller chooses): an ``.npz``
+holding the imperfect mesh vertices and the state vectors (u, p), keyed by a hash of every
+bilayer, mesh, seed and strain parameter and written atomically (:mod:`fem.files`), so a sweep
+over the adhesion law does not recompute it and an interrupted sweep resumes. Every output
+strain of the path is cached the same way as it is passed, and a path starts from the cached
+state at the highest strain on its way: strain 0.2 goes on from a cached 0.15, and an
+interrupted compression loses at most one segment of PATH_STRAIN_STEP. A cache file that cannot
+be read or is not the cell its name says (other parameters, mesh or sizes) is named on stderr
+and recomputed (replaced when the path passes its strain): a damaged file never stops a run.
 
 Stage 2-3, indentation and retraction (:func:`wrinkled_indentation`). The cell stays compressed:
 the periodic ties are held at ``strain`` (:class:`HeldConstraints`) while the load parameter of
@@ -56,7 +58,7 @@ import numpy as np
 
 from .adhesion_term import CylinderAdhesion
 from .constraints import Constraints
-from .files import write_atomic
+from .files import READ_ERRORS, Unreadable, read_npz, say_unreadable, write_npz
 from .indent import IndentationProblem, default_newton_options
 from .newton import NewtonOptions, NewtonSolver, State
 from .solid import Solid
@@ -146,10 +148,6 @@ def _cache_key(params):
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-def _write_npz_atomic(path: Path, **arrays):
-    write_atomic(path, lambda f: np.savez(f, **arrays))
-
-
 def wrinkled_state(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, n_waves, seed_amplitude=1e-3,
                    cache_dir=None, progress: Callable[[dict], None] | None = None,
                    wrinkle_mesh: dict | None = None) -> WrinkledState:
@@ -179,80 +177,113 @@ def wrinkled_state(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, n_waves, seed_ampli
         return Path(cache_dir) / f"wrinkled-{_cache_key(params)}.npz", params
 
     def load(e):
-        return _load(cache_file(e)[0], Gs, lam_s, Gf, lam_f, h, L, H, e, seed_amplitude, mesh)
+        """The cached state at strain e; None if there is none or it is unreadable (named)."""
+        if cache_dir is None:
+            return None
+        file, params = cache_file(e)
+        if not file.exists():
+            return None
+        try:
+            return _load(file, params, Gs, lam_s, Gf, lam_f, h, L, H, e, seed_amplitude, mesh)
+        except Unreadable as exc:
+            say_unreadable(file, exc)
+            return None
 
     def named(e):
         """An output strain as the path to it names it: the target as given, those on the way
         (k * PATH_STRAIN_STEP) rounded, so that the 15th step of 0.01 is the strain 0.15."""
         return float(e) if e >= strain else round(float(e), 12)
 
-    on_the_way = [named(e) for e in _path_strains(strain)[:-1]]
-    before = None           # the cached state on the way that the path goes on from
-    if cache_dir is not None:
-        if cache_file(strain)[0].exists():
-            return load(strain)
-        before = next((load(e) for e in reversed(on_the_way) if cache_file(e)[0].exists()), None)
-    done = dict(newton_iterations=0, rescues=0, compression_wall_time_s=0.0, continued_from=[])
-    if before is not None:
-        done = {k: before.info.get(k, v) for k, v in done.items()}
-        done["continued_from"] = done["continued_from"] + [before.strain]
-    iterations = [done["newton_iterations"]]
-    info = {}               # that of the last output strain reached
+    def compress(before):
+        """The path to ``strain``, from the cached state ``before`` on the way (or None: from 0)."""
+        done = dict(newton_iterations=0, rescues=0, compression_wall_time_s=0.0, continued_from=[])
+        if before is not None:
+            done = {k: before.info.get(k, v) for k, v in done.items()}
+            done["continued_from"] = done["continued_from"] + [before.strain]
+        iterations = [done["newton_iterations"]]
+        info = {}               # that of the last output strain reached
 
-    def report(e, record):
-        solid = record["solver"].solid
-        if before is not None and not info and not np.allclose(solid.mesh.p, before.solid.mesh.p,
-                                                                rtol=0, atol=1e-12 * max(L, H)):
-            raise RuntimeError(f"cache file {before.info['cache_file']} holds another imperfect cell than "
-                               f"the one these parameters build: delete it")
-        iterations[0] += record["newton_iterations"]
-        e = named(e)
-        info.update(
-            n_waves=int(n_waves), strain=e, x_reference=np.asarray(record["x_reference"]),
-            surface_x=np.asarray(record["surface_x"]), surface_y=np.asarray(record["surface_y"]),
-            dofs=int(record["solver"].n_unknowns), newton_iterations=int(iterations[0]),
-            rescues=done["rescues"] + int(record["rescues"]),
-            compression_wall_time_s=done["compression_wall_time_s"] + float(record["wall_time_s"]),
-            continued_from=done["continued_from"], from_cache=False,
-            cache_file=None if cache_dir is None else str(cache_file(e)[0]))
-        if cache_dir is not None:
-            _save(*cache_file(e), solid, record["state"], info)
-        if progress is not None:
-            progress(dict(phase="compression", strain=e, newton_iterations=record["newton_iterations"]))
+        def report(e, record):
+            solid = record["solver"].solid
+            if before is not None and not info and not np.allclose(solid.mesh.p, before.solid.mesh.p,
+                                                                    rtol=0, atol=1e-12 * max(L, H)):
+                raise _AnotherCell
+            iterations[0] += record["newton_iterations"]
+            e = named(e)
+            info.update(
+                n_waves=int(n_waves), strain=e, x_reference=np.asarray(record["x_reference"]),
+                surface_x=np.asarray(record["surface_x"]), surface_y=np.asarray(record["surface_y"]),
+                dofs=int(record["solver"].n_unknowns), newton_iterations=int(iterations[0]),
+                rescues=done["rescues"] + int(record["rescues"]),
+                compression_wall_time_s=done["compression_wall_time_s"] + float(record["wall_time_s"]),
+                continued_from=done["continued_from"], from_cache=False,
+                cache_file=None if cache_dir is None else str(cache_file(e)[0]))
+            if cache_dir is not None:
+                _save(*cache_file(e), solid, record["state"], info)
+            if progress is not None:
+                progress(dict(phase="compression", strain=e, newton_iterations=record["newton_iterations"]))
 
-    path = compress_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, _path_strains(strain), n_waves=int(n_waves),
-                            seed_amplitude=seed_amplitude, progress=report,
-                            options=newton_options(indentation=False),
-                            start=None if before is None else before.state, **mesh)
-    solver, state = path["solver"], path["final_state"]
-    if abs(state.t - strain) > 1e-12:
-        raise RuntimeError(f"compress_bilayer ended at strain {state.t}, not at {strain}")
-    return WrinkledState(solver.solid, solver.constraints, state, strain, info)
+        path = compress_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, _path_strains(strain), n_waves=int(n_waves),
+                                seed_amplitude=seed_amplitude, progress=report,
+                                options=newton_options(indentation=False),
+                                start=None if before is None else before.state, **mesh)
+        solver, state = path["solver"], path["final_state"]
+        if abs(state.t - strain) > 1e-12:
+            raise RuntimeError(f"compress_bilayer ended at strain {state.t}, not at {strain}")
+        return WrinkledState(solver.solid, solver.constraints, state, strain, info)
+
+    cached = load(strain)
+    if cached is not None:
+        return cached
+    # the highest readable cached strain on the way (an unreadable one is named and passed over)
+    before = next((s for s in map(load, reversed([named(e) for e in _path_strains(strain)[:-1]]))
+                   if s is not None), None)
+    try:
+        return compress(before)
+    except _AnotherCell:
+        say_unreadable(before.info["cache_file"], "another imperfect cell than the one these parameters build",
+                       "recomputing from strain 0")
+        return compress(None)
+
+
+class _AnotherCell(Exception):
+    """The cached state a compression went on from holds another imperfect mesh than it builds."""
 
 
 def _save(cache_file, key_params, solid, state, info):
     """One compressed state to the cache (atomically)."""
     scalars = {k: v for k, v in info.items() if not isinstance(v, np.ndarray)}
-    _write_npz_atomic(cache_file, vertices=solid.mesh.p, u=state.u, p=state.p,
-                      n_x=len(solid.mesh.boundaries["top"]), x_reference=info["x_reference"],
-                      surface_x=info["surface_x"], surface_y=info["surface_y"], info=json.dumps(scalars),
-                      parameters=json.dumps(key_params, sort_keys=True, default=float))
+    write_npz(cache_file, vertices=solid.mesh.p, u=state.u, p=state.p,
+              n_x=len(solid.mesh.boundaries["top"]), x_reference=info["x_reference"],
+              surface_x=info["surface_x"], surface_y=info["surface_y"], info=json.dumps(scalars),
+              parameters=json.dumps(key_params, sort_keys=True, default=float))
 
 
-def _load(cache_file, Gs, lam_s, Gf, lam_f, h, L, H, strain, seed_amplitude, mesh):
+def _load(cache_file, key_params, Gs, lam_s, Gf, lam_f, h, L, H, strain, seed_amplitude, mesh):
     """The cached compressed cell: the flat mesh rebuilt, its vertices moved to the cached
-    imperfect positions, the cached state on it."""
-    with np.load(cache_file) as data:
-        arrays = {k: data[k] for k in data.files}
+    imperfect positions, the cached state on it. Raises :class:`fem.files.Unreadable` for a file
+    that is not the cell of ``key_params`` (damaged, other parameters, another mesh or size)."""
+    arrays = read_npz(cache_file, ("vertices", "u", "p", "n_x", "x_reference", "surface_x", "surface_y",
+                                   "info", "parameters"))
+    if str(arrays["parameters"]) != json.dumps(key_params, sort_keys=True, default=float):
+        raise Unreadable("it holds another parameter set")
+    try:
+        info = {"continued_from": [], **json.loads(str(arrays["info"]))}  # files of before it was kept lack it
+        n_x = int(arrays["n_x"])
+    except READ_ERRORS + (TypeError,) as exc:
+        raise Unreadable(f"info: {type(exc).__name__}: {exc}") from None
     layout = {k: v for k, v in mesh.items() if k not in ("cells_per_wavelength", "max_aspect")}
-    flat = bilayer_solid(Gs, lam_s, Gf, lam_f, h, L, H, int(arrays["n_x"]), **layout)
+    flat = bilayer_solid(Gs, lam_s, Gf, lam_f, h, L, H, n_x, **layout)
     vertices = arrays["vertices"]
     if vertices.shape != flat.mesh.p.shape or np.abs(vertices - flat.mesh.p).max() > 10 * seed_amplitude + 1e-9:
-        raise RuntimeError(f"cache file {cache_file} does not match the mesh of these parameters: delete it")
+        raise Unreadable("its vertices are not those of the mesh of these parameters")
     solid = _perturbed_solid(flat, (vertices - flat.mesh.p).T)
     if arrays["u"].shape != (solid.n_u,) or arrays["p"].shape != (solid.n_p,):
-        raise RuntimeError(f"cache file {cache_file} holds a state of another size: delete it")
-    info = {"continued_from": [], **json.loads(str(arrays["info"]))}    # files of before it was kept lack it
+        raise Unreadable(f"a state of another size ({arrays['u'].shape}, {arrays['p'].shape} for "
+                         f"{solid.n_u}, {solid.n_p} unknowns)")
+    surface = [arrays[k] for k in ("x_reference", "surface_x", "surface_y")]
+    if any(a.ndim != 1 or a.shape != surface[0].shape for a in surface):
+        raise Unreadable("surface arrays of different shapes")
     info.update(x_reference=arrays["x_reference"], surface_x=arrays["surface_x"],
                 surface_y=arrays["surface_y"], from_cache=True, cache_file=str(cache_file))
     return WrinkledState(solid, _periodic_constraints(solid), State(strain, arrays["u"], arrays["p"]),

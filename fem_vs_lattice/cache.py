@@ -5,12 +5,12 @@ Key: sha256 of (scene, solver, every resolved parameter, the solver's code versi
 version (`code_version`) hashes the sources a run of that solver executes (its package, the
 LAMMPS plugin, the scene and comparison modules) and the versions of the numerical libraries, so
 a record made by other code is never taken for a current one; the report and command-line
-modules are left out (they do not change results). Folder: `$FEM_VS_LATTICE_RUNS`, else
-`cache/runs` at the repository root (ignored by git).
+modules are left out (they do not change results). Folder: the cache root of `store`
+(`$FEM_VS_LATTICE_RUNS`, else `cache/runs` at the repository root), the records directly in it.
 
-Records are written atomically (`results.write_json`): a run interrupted at any point leaves
-either no record or a whole one. A record that cannot be read, or that is not the one its name
-says, is recomputed and replaced.
+Records are written atomically (`store.cached`): a run interrupted at any point leaves either no
+record or a whole one. A record that cannot be read, or that is not the one its name says, is
+named on stderr, recomputed and replaced.
 """
 from __future__ import annotations
 
@@ -21,23 +21,19 @@ import json
 import os
 from importlib import metadata
 
+from . import store
 from .registry import get_scene
-from .results import read_json, write_json
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
 _ROOT = os.path.join(_HERE, "..")
 
 #: modules of this package that present or schedule results but do not compute them
 _NOT_RESULT_CODE = ("__init__.py", "__main__.py", "artefacts.py", "cache.py", "cli.py",
-                    "ladder.py", "mpi_launch.py", "results.py", "stability.py", "sweep.py")
+                    "ladder.py", "mpi_launch.py", "results.py", "stability.py", "store.py", "sweep.py")
 _SOLVER_SOURCES = {"lattice": ("lattice/*.py", "lattice/plugin/*.cpp", "lattice/plugin/*.h"),
                    "fem": ("fem/*.py",)}
 _SOLVER_LIBRARIES = {"lattice": ("lammps", "mpich", "numpy", "scipy"),
                      "fem": ("scikit-fem", "numpy", "scipy", "meshio")}
-
-
-def runs_folder() -> str:
-    return os.environ.get("FEM_VS_LATTICE_RUNS", os.path.join(_ROOT, "cache", "runs"))
 
 
 def _version(dist):
@@ -72,22 +68,7 @@ def run_key(scene_name, solver, params) -> str:
 
 
 def record_path(scene_name, solver, params) -> str:
-    return os.path.join(runs_folder(), f"{scene_name}-{solver}-{run_key(scene_name, solver, params)}.json")
-
-
-def cached(path, is_current, compute, reuse=True):
-    """(record, from_cache): the JSON record at `path` if it can be read and `is_current(record)`
-    holds (and `reuse`), else `compute()`'s record, written there atomically."""
-    if reuse and os.path.exists(path):
-        try:
-            record = read_json(path)
-        except (OSError, ValueError):  # e.g. cut short by a writer that was not atomic
-            record = None
-        if isinstance(record, dict) and is_current(record):
-            return record, True
-    record = compute()
-    write_json(path, record)
-    return record, False
+    return os.path.join(store.root(), f"{scene_name}-{solver}-{run_key(scene_name, solver, params)}.json")
 
 
 def cached_run(scene_name, solver, overrides=None, refresh=False) -> dict:
@@ -102,4 +83,4 @@ def cached_run(scene_name, solver, overrides=None, refresh=False) -> dict:
 
     def run():
         return {**scene.run(solver, params), "code_version": code_version(solver)}
-    return cached(record_path(scene_name, solver, params), is_current, run, reuse=not refresh)[0]
+    return store.cached(record_path(scene_name, solver, params), is_current, run, reuse=not refresh)[0]

@@ -34,7 +34,10 @@ import time
 
 import numpy as np
 
-from .cache import cached_run, code_version, run_key, runs_folder
+from fem.files import READ_ERRORS, say_unreadable
+
+from . import store
+from .cache import cached_run, code_version, run_key
 from .registry import get_scene
 from .references import jkr_pull_off_force, wrinkle_onset_strain, wrinkle_wavelength
 from .report_tools import REPORTS
@@ -244,10 +247,11 @@ def _finished(prefix, same):
     the other engineers' edits of fem/ and lattice/ would otherwise restart the whole ladder
     on every resume."""
     best = None
-    for path in glob.glob(os.path.join(runs_folder(), f"{prefix}-*.json")):
+    for path in glob.glob(os.path.join(store.root(), f"{prefix}-*.json")):
         try:
             rec = read_json(path)
-        except (OSError, ValueError):
+        except READ_ERRORS as exc:
+            say_unreadable(path, f"{type(exc).__name__}: {exc}", "passed over")
             continue
         if same(rec) and (best is None or os.path.getmtime(path) > best[0]):
             best = (os.path.getmtime(path), rec)
@@ -271,7 +275,7 @@ def run_rung(scene, solver, route, knobs):
         rec = {"scene": scene, "solver": solver, "knobs": knobs, "fixed": fixed, "result": result,
                "size": size, "wall_time_s": time.perf_counter() - tic,
                "code_version": code_version(solver)}
-        write_json(os.path.join(runs_folder(), f"ladder-{scene}-{solver}-"
+        write_json(os.path.join(store.root(), f"ladder-{scene}-{solver}-"
                                 f"{run_key('ladder-' + scene, solver, {**fixed, **knobs})}.json"), rec)
     return rec["result"], rec["size"], rec["wall_time_s"]
 

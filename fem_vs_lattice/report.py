@@ -11,6 +11,8 @@ import os
 import platform
 from importlib import metadata
 
+from fem.files import write_atomic
+
 from . import (report_jkr, report_ladder, report_paths, report_pulloff, report_stability, report_summary,
                report_wrinkle)
 from .cache import cached_run
@@ -61,7 +63,5 @@ def build_report(quick=False) -> str:
     if not quick:
         text = text.replace("`../", "`")
     path = os.path.join(where, "REPORT.md")
-    with open(path + ".tmp", "w") as fh:
-        fh.write(text)
-    os.replace(path + ".tmp", path)
+    write_atomic(path, lambda fh: fh.write(text.encode()))
     return path

@@ -1,11 +1,12 @@
-"""Run records on disk: JSON written atomically (temporary file, fsync, rename): a reader sees the
-old file or the new one, never a part; an interrupted write removes its temporary file."""
+"""Run records on disk: JSON written atomically (`fem.files.write_atomic`: temporary file, fsync,
+rename): a reader sees the old file or the new one, never a part; an interrupted write removes
+its temporary file."""
 from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
+
+from fem.files import write_atomic
 
 
 def _check_finite(obj, where="result"):
@@ -22,20 +23,8 @@ def _check_finite(obj, where="result"):
 
 def write_json(path, record) -> None:
     _check_finite(record)
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{os.path.basename(path)}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(record, fh, indent=1, allow_nan=False)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:  # interrupted or failed: no half-written file stays behind
-        os.unlink(tmp)
-        raise
+    text = json.dumps(record, indent=1, allow_nan=False) + "\n"
+    write_atomic(path, lambda fh: fh.write(text.encode()))
 
 
 def read_json(path):

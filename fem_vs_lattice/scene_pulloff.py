@@ -21,7 +21,7 @@ import os
 
 import numpy as np
 
-from . import artefacts
+from . import artefacts, store
 from .adhesion import gap_to_cylinder, lattice_adhesion_law
 from .contact import contact_edge_gap, contact_segments
 from .paths.indentation import depth_controls, fem_pull_off, lattice_pull_off, print_progress
@@ -29,10 +29,6 @@ from .references import wrinkle_wavelength
 from .paths.measures import pull_off_index
 from .scene_parameters import adhesion_parameters, bilayer_parameters
 from .scenes import Parameter, Scene, SceneError
-
-_ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-#: compressed states, keyed by their parameters (ignored by git)
-CACHE = os.path.join(_ROOT, "cache", "pulloff")
 
 
 def check_parameters(p):
@@ -132,10 +128,10 @@ def _path_key(p, strain, settings):
 def _path_file(solver, p, name, strain, settings=None, suffix=".json"):
     """File of one path in the path cache (`_cached_path`); ``suffix`` ".checkpoint" names the
     FEM's record of the path so far, from which an interrupted path resumes."""
-    from .cache import run_key, runs_folder  # here: the cache module imports the scene registry
+    from .cache import run_key  # here: the cache module imports the scene registry
 
     key = run_key("pulloff-path", solver, _path_key(p, strain, settings))
-    return os.path.join(runs_folder(), "pulloff-paths", f"{solver}-{name}-{key}{suffix}")
+    return os.path.join(store.folder(store.PATHS), f"{solver}-{name}-{key}{suffix}")
 
 
 def _cached_path(solver, p, name, strain, compute, settings=None):
@@ -148,16 +144,14 @@ def _cached_path(solver, p, name, strain, compute, settings=None):
     artefacts (``--artefacts``) recomputes its paths, because the files come from the solver.
     ``settings``: solver settings that are not scene parameters (e.g. the FEM mesh of a ladder
     rung), part of the key."""
-    from .cache import cached
-
     key_params = _path_key(p, strain, settings)
     file = _path_file(solver, p, name, strain, settings)
 
     def run():
         path, size = _plain(compute())
         return {"solver": solver, "params": key_params, "run": path, "size": size}
-    record, hit = cached(file, lambda r: r.get("params") == key_params and "run" in r and "size" in r,
-                         run, reuse=artefacts.folder() is None)
+    record, hit = store.cached(file, lambda r: r.get("params") == key_params and "run" in r and "size" in r,
+                               run, reuse=artefacts.folder() is None)
     return record["run"], dict(record["size"], path_from_cache=hit)
 
 
@@ -172,7 +166,8 @@ def _run_lattice(p):
         out = lattice_pull_off(*(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H", "R", "eps",
                                                  "sigma", "rc")), strain,
                                initial_gap=p["initial_gap"], max_depth=p["max_depth"], controls=controls,
-                               force_tolerance=p["ftol"], min_style=p["min_style"], cache_dir=CACHE,
+                               force_tolerance=p["ftol"], min_style=p["min_style"],
+                               cache_dir=store.folder(store.LATTICE_CELLS),
                                progress=print_progress(f"pulloff/lattice/{name}"),
                                dump_path=artefacts.path(f"pulloff-lattice-{name}.dump"))
         c, counts = out["curve"], out["solver_counts"]
@@ -215,7 +210,7 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
             *(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H", "R")), law, strain,
             n_waves=n_waves, initial_gap=p["initial_gap"], max_depth=p["max_depth"], controls=controls,
             contact_edge_gap=contact_edge_gap(law), gap_function=gap_to_cylinder, wrinkle_mesh=mesh,
-            cache_dir=CACHE + "-fem", progress=print_progress(f"pulloff/fem/{name}"),
+            cache_dir=store.folder(store.FEM_CELLS), progress=print_progress(f"pulloff/fem/{name}"),
             vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"),
             # a path that writes artefacts is run whole (see _cached_path)
             checkpoint=None if folder else _path_file("fem", p, name, strain, settings, suffix=".checkpoint"))

@@ -7,9 +7,9 @@ Three stages:
    held in y) is compressed to ``strain`` by energy minimisation only (no MD): the flat state is
    compressed to just past the lattice's own onset strain, the critical mode is added as an
    imperfection (`seed_imperfection`, with its small period-doubling component), then the strain
-   is raised in increments. The result (positions, box length) is cached on disk as an ``.npz``
-   keyed by the bilayer parameters, the strain and the minimiser settings, so an eps sweep or a
-   resumed run never recomputes it. At strain 0 there is nothing to compute.
+   is raised in increments. At strain 0 there is nothing to compute. The result (positions, box
+   length) is decided by `compression_parameters` alone: the caller caches it under them, so an
+   eps sweep or a resumed run never recomputes it.
 2. **Indentation** and 3. **retraction** (`pull_off`): a new LAMMPS session holds the compressed
    solid (type 1, bottom row held in y, periodic in x) and a rigid arc of L-J particles spaced 1 on
    a circle of radius R (type 2). The solid is translated in x (a symmetry of the periodic cell)
@@ -30,11 +30,7 @@ full Hessian by default, CG where it finds no minimum).
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from typing import Callable
 
@@ -46,9 +42,10 @@ from .indent import MIN_RADIUS, indenter_pair_commands, interacting_reach
 from .relax import MIN_STYLES, IndenterRelaxation
 from .wrinkle import BilayerCompression, seed_imperfection
 
-__all__ = ["CompressedBilayer", "compressed_bilayer", "PulloffSession"]
+__all__ = ["CompressedBilayer", "compression_parameters", "compressed_bilayer", "PulloffSession"]
 
-#: Version of the compression protocol; part of the cache key (bump it when the protocol changes).
+#: Version of the compression protocol, one of `compression_parameters` (bump it when the
+#: protocol changes).
 COMPRESSION_PROTOCOL = 1
 
 
@@ -61,7 +58,6 @@ class CompressedBilayer:
     strain: float
     critical_strain: float | None  # the lattice's onset (None at strain 0: not computed)
     force_evaluations: int       # of the compression when it was computed
-    from_cache: bool
 
 
 def _bilayer_lattice(Gs, lam_s, Gf, lam_f, h, L, H):
@@ -75,45 +71,34 @@ def _wave_count(mode_y):
     return int(np.count_nonzero(s != np.roll(s, 1)) // 2)
 
 
-def _save_npz(path, **arrays):
-    """Atomic: a reader never sees half a file, a crash leaves the old one (or none)."""
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=directory, suffix=".npz.tmp")
-    with os.fdopen(fd, "wb") as fh:
-        np.savez(fh, **arrays)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+def compression_parameters(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, force_tolerance=1e-6,
+                           seed_amplitude=0.01, strain_step=0.01) -> dict:
+    """Everything that decides `compressed_bilayer`'s result (with its defaults): the key under
+    which a caller caches it."""
+    if not (isinstance(strain, (int, float)) and 0 <= strain < 0.5):
+        raise ValueError(f"compressive strain must be in [0, 0.5), got {strain!r}")
+    return dict(Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=int(h), L=int(L), H=int(H),
+                strain=float(strain), force_tolerance=force_tolerance,
+                seed_amplitude=seed_amplitude, strain_step=strain_step,
+                protocol=COMPRESSION_PROTOCOL)
 
 
-def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, force_tolerance=1e-6,
-                       seed_amplitude=0.01, strain_step=0.01, cache_dir=None,
-                       progress: Callable[[str], None] | None = None) -> CompressedBilayer:
-    """The bilayer compressed to ``strain`` by minimisation, from the cache if it is there.
+def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *,
+                       progress: Callable[[str], None] | None = None, **options) -> CompressedBilayer:
+    """The bilayer compressed to ``strain`` by minimisation; ``options``: ``force_tolerance``,
+    ``seed_amplitude``, ``strain_step`` (`compression_parameters`).
 
     Path: flat compression to 0.002 of strain past the lattice's onset (`critical_strain` of
     `BilayerCompression`), the critical mode added with largest vertical displacement
     ``seed_amplitude`` (plus 1 % of a period-doubling component), then increments of at most
     ``strain_step``. Below onset the flat state is the answer.
     """
-    if not (isinstance(strain, (int, float)) and 0 <= strain < 0.5):
-        raise ValueError(f"compressive strain must be in [0, 0.5), got {strain!r}")
-    params = dict(Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=int(h), L=int(L), H=int(H),
-                  strain=float(strain), force_tolerance=force_tolerance,
-                  seed_amplitude=seed_amplitude, strain_step=strain_step,
-                  protocol=COMPRESSION_PROTOCOL)
+    p = compression_parameters(Gs, lam_s, Gf, lam_f, h, L, H, strain, **options)
     if strain == 0:
         lat = _bilayer_lattice(Gs, lam_s, Gf, lam_f, h, L, H)
-        return CompressedBilayer(lat.positions.copy(), float(L), 0.0, None, 0, False)
-    key = hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:20]
-    path = None if cache_dir is None else os.path.join(os.fspath(cache_dir), f"bilayer-{key}.npz")
-    if path is not None and os.path.exists(path):
-        with np.load(path) as z:
-            return CompressedBilayer(z["positions"], float(z["box_length"]), float(strain),
-                                     float(z["critical_strain"]), int(z["force_evaluations"]), True)
+        return CompressedBilayer(lat.positions.copy(), float(L), 0.0, None, 0)
     say = progress or (lambda message: None)
-    with BilayerCompression(Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=force_tolerance) as cell:
+    with BilayerCompression(Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=p["force_tolerance"]) as cell:
         e_c, mode = cell.critical_strain()
         say(f"lattice onset strain {e_c:.5f}")
         cell.reset()
@@ -127,19 +112,14 @@ def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, force_tolerance
             cell.displace(cell.flat_state(first) / [1.0 - first, 1.0 / (1.0 - first)]
                           - cell.positions())
             cell.compress_to(first)
-            cell.displace(seed_imperfection(cell.lattice.positions, mode, seed_amplitude, L,
+            cell.displace(seed_imperfection(cell.lattice.positions, mode, p["seed_amplitude"], L,
                                             _wave_count(mode[cell.top, 1]), 0.01))
-            n = max(1, int(math.ceil((strain - first) / strain_step - 1e-9)))
+            n = max(1, int(math.ceil((strain - first) / p["strain_step"] - 1e-9)))
             for e in np.linspace(first, strain, n + 1):
                 cell.compress_to(float(e))
                 say(f"compressed to {e:.4f} ({cell.force_evaluations} force evaluations)")
-        out = CompressedBilayer(cell.positions(), cell.box_length(), float(strain), float(e_c),
-                                int(cell.force_evaluations), False)
-    if path is not None:
-        _save_npz(path, positions=out.positions, box_length=out.box_length,
-                  critical_strain=out.critical_strain, force_evaluations=out.force_evaluations,
-                  params=json.dumps(params))
-    return out
+        return CompressedBilayer(cell.positions(), cell.box_length(), float(strain), float(e_c),
+                                 int(cell.force_evaluations))
 
 
 class PulloffSession(Closing):

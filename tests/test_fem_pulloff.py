@@ -1,5 +1,12 @@
 """FEM pull-off of a wrinkled bilayer (paper Sec. 5): the flat homogeneous limit is the JKR
 cylinder, the compressed state is cached and reused, the wrinkled surface detaches in jumps."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
 import numpy as np
 import pytest
 
@@ -162,3 +169,31 @@ def test_a_checkpoint_of_another_path_is_refused(flat_cycle, tmp_path):
         _homogeneous_cycle(cache, progress=stop, checkpoint=file)    # saved at the end of the approach
     with pytest.raises(ValueError, match="is of another path"):
         _homogeneous_cycle(cache, max_force_change=2.0, checkpoint=file)
+
+
+def test_a_killed_path_resumes_from_its_checkpoint_to_the_same_pull_off(flat_cycle, tmp_path):
+    """The homogeneous cycle in a process of its own, saving after every step, killed (SIGKILL:
+    no handler runs) once its checkpoint exists; the same command again resumes there (says so
+    on stderr, the record lists the resume) and reaches the uninterrupted run's pull-off."""
+    r, cache = flat_cycle
+    file, out = tmp_path / "path.checkpoint", tmp_path / "out.json"
+    script = (f"import json, sys; sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
+              "from test_fem_pulloff import _homogeneous_cycle\n"
+              f"r = _homogeneous_cycle({str(cache)!r}, checkpoint={str(file)!r}, checkpoint_every=0.0)\n"
+              f"open({str(out)!r}, 'w').write(json.dumps({{k: r[k] for k in ('pull_off_force', 'resumed', 'curve')}}))\n")
+    first = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not file.exists() and first.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)                                 # a few depth steps further on
+    first.send_signal(signal.SIGKILL)
+    assert first.wait() == -signal.SIGKILL and file.exists() and not out.exists()
+    again = subprocess.run([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert f"checkpoint {file}: resumed at " in again.stderr
+    resumed = json.loads(out.read_text())
+    (where,) = resumed["resumed"]
+    assert where["depth"] in resumed["curve"]["depth"] and where["wall_time_s"] > 0
+    assert resumed["pull_off_force"] == pytest.approx(r["pull_off_force"], rel=1e-9)
+    assert resumed["curve"]["depth"] == pytest.approx(r["curve"]["depth"], abs=1e-12)
+    assert not file.exists()

@@ -7,8 +7,7 @@ from fem_vs_lattice.adhesion import lattice_adhesion_law
 from fem_vs_lattice.references import jkr_pull_off_force
 from fem_vs_lattice.scene_pulloff import measure_path
 from fem_vs_lattice.contact import contact_edge_gap
-from fem_vs_lattice.paths.indentation import lattice_pull_off
-from lattice.pulloff import compressed_bilayer
+from fem_vs_lattice.paths.indentation import lattice_compression, lattice_pull_off
 
 EPS, SIGMA, RC = 0.5, 1.5, 6.0
 #: two wrinkles of the paper's bilayer (h = 2, Gf/Gs = 100) on a shallow cell
@@ -60,9 +59,8 @@ def test_compressed_state_is_wrinkled_and_cached(wrinkled, cache):
     # two rows of film compressed 8 % (3.4 x the onset strain): amplitude of order h
     assert 0.5 * (y.max() - y.min()) > 1.5
     assert wrinkled["compression_force_evaluations"] > 0
-    again = compressed_bilayer(**{k: WRINKLED[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L",
-                                                            "H")}, strain=0.08, cache_dir=cache)
-    assert again.from_cache
+    again, from_cache = lattice_compression(**WRINKLED, strain=0.08, cache_dir=cache)
+    assert from_cache and not wrinkled["compression_from_cache"]
     assert again.box_length == pytest.approx(84 * 0.92)
     assert again.critical_strain == pytest.approx(wrinkled["critical_strain"])
 

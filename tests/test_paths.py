@@ -9,7 +9,9 @@ d = x1 + (a/k)(x1^3 - x1); the branch x1 < 0 ends at the fold x1 = -sqrt((1 - k/
 d* = 2 (a/k) |x1|^3 ... (computed below), and the state snaps to x1 > 0. By symmetry the branch
 x1 > 0 ends at -d* on the way back: hysteresis between +-d*.
 """
+import json
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -111,7 +113,7 @@ def test_a_smooth_branch_has_no_jump_and_steps_grow():
     assert path.counts["descents"] == 0
 
 
-def test_checkpoint_resumes_to_the_same_path(tmp_path):
+def test_checkpoint_resumes_to_the_same_path(tmp_path, capfd):
     solver = SnapSpring()
     start = solver.equilibrate(-1.0, np.array([-1.2, -0.6]), descent=True)
     phases = (Phase("forward", 1.0, 1.0), Phase("back", -1.0, -1.0))
@@ -132,10 +134,56 @@ def test_checkpoint_resumes_to_the_same_path(tmp_path):
     with pytest.raises(Stop):
         follow_path(solver, start, phases, controls, checkpoint=file, key="k", progress=stop_in_second_phase)
     assert file.exists()
+    capfd.readouterr()
     resumed = follow_path(solver, start, phases, controls, checkpoint=file, key="k")
+    assert f"checkpoint {file}: resumed at forward 1 (" in capfd.readouterr().err
     assert [p.load for p in resumed.points] == pytest.approx([p.load for p in whole.points])
+    assert [p.force for p in resumed.points] == [p.force for p in whole.points]
+    assert [(r["phase"], r["load"]) for r in resumed.resumed] == [("forward", 1.0)] and whole.resumed == []
     with pytest.raises(ValueError, match="another path"):
         follow_path(solver, start, phases, controls, checkpoint=_saved(file, solver, start, phases, controls), key="other")
+
+
+class _Marker:
+    """Unpickling this creates the file ``path``."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+@pytest.mark.parametrize("damage", ["truncated", "garbage", "pickle", "foreign type", "other format"])
+def test_an_unreadable_checkpoint_is_named_and_the_path_starts_afresh(tmp_path, capfd, damage):
+    """Cut short, garbage, a pickle (never loaded: it would leave a marker file), a dataclass the
+    driver does not build, a layout of another version: one line on stderr, then the whole path
+    from the start, the same as without a checkpoint."""
+    from fem.files import write_npz
+
+    solver = SnapSpring()
+    start = solver.equilibrate(-1.0, np.array([-1.2, -0.6]), descent=True)
+    phases = (Phase("forward", 1.0, 1.0), Phase("back", -1.0, -1.0))
+    controls = PathControls(initial=0.1, tolerance=0.01, max=0.2)
+    whole = follow_path(solver, start, phases, controls)
+    file = _saved(tmp_path / "path.checkpoint", solver, start, phases, controls)
+    data = file.read_bytes()
+    if damage == "truncated":
+        file.write_bytes(data[: len(data) // 2])
+    elif damage == "garbage":
+        file.write_bytes(b"\x00" * 100)
+    elif damage == "pickle":
+        file.write_bytes(pickle.dumps(_Marker(str(tmp_path / "unpickled"))))
+    else:
+        tree = {"object": "os.system", "fields": {}} if damage == "foreign type" else None
+        write_npz(file, tree=json.dumps({"format": 1 if damage == "foreign type" else 99, "tree": tree}))
+    capfd.readouterr()
+    again = follow_path(solver, start, phases, controls, checkpoint=file, key="k")
+    err = capfd.readouterr().err
+    assert err.startswith(f"checkpoint {file} unreadable (") and err.endswith("): starting the path afresh\n")
+    assert again.resumed == [] and not file.exists() and not (tmp_path / "unpickled").exists()
+    assert [p.load for p in again.points] == [p.load for p in whole.points]
+    assert [p.force for p in again.points] == [p.force for p in whole.points]
 
 
 def _saved(file, solver, start, phases, controls):

@@ -105,11 +105,10 @@ def test_an_interrupted_write_leaves_the_old_file_and_no_temporary(tmp_path, mon
     path = tmp_path / "record.json"
     write_json(path, {"a": 1.0})
 
-    def cut(obj, fh, **kw):
-        fh.write('{"a": ')
+    def cut(fd):        # interrupted after the new text was written, before it is on disk
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("fem_vs_lattice.results.json.dump", cut)
+    monkeypatch.setattr("fem.files.os.fsync", cut)
     with pytest.raises(KeyboardInterrupt):
         write_json(path, {"a": 2.0})
     assert read_json(path) == {"a": 1.0}

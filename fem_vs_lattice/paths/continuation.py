@@ -40,19 +40,26 @@ through its three points (:func:`fem_vs_lattice.paths.measures.parabola_vertex`)
 The driver never returns a half-followed path: :class:`PathFailed` carries what was reached.
 It keeps the solver states that later steps and snapshots need and drops the others
 (:func:`_release_states`).
-A path can be saved to a checkpoint file (pickle, written atomically by `fem.files`) at intervals
-and resumed.
+A path can be saved to a checkpoint file at intervals and resumed (:func:`follow_path`): an
+``.npz`` of the points' arrays and JSON of the rest (:mod:`.checkpoint`, no pickle), written
+atomically. A checkpoint that cannot be read is named on stderr and the path starts afresh.
 """
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path as FilePath
 from typing import Callable
 
-from fem.files import read_pickle, write_pickle
+import numpy as np
 
+from fem.files import Unreadable, say_unreadable
+
+from .checkpoint import load as load_checkpoint, save as save_checkpoint
 from .equilibrium import Equilibrium, NotConverged, PathSolver, SolverRefused
 from .measures import detached, parabola_vertex
 
@@ -147,7 +154,8 @@ class Path:
     """The followed path: ``points`` in path order, ``jumps`` (dicts: phase, load before and
     after, force before and after, descent), ``counts`` (corrector runs, rejected trials by
     reason, descents; the solver's evaluations and factorisations), ``wall_time_s``,
-    ``complete`` and ``message``."""
+    ``complete``, ``message`` and ``resumed`` (per resume from a checkpoint: the ``phase`` and
+    ``load`` of its last point and the path's ``wall_time_s`` up to it)."""
 
     points: list = field(default_factory=list)
     jumps: list = field(default_factory=list)
@@ -156,6 +164,7 @@ class Path:
     wall_time_s: float = 0.0
     complete: bool = False
     message: str = ""
+    resumed: list = field(default_factory=list)
 
 
 class PathFailed(RuntimeError):
@@ -175,26 +184,33 @@ def follow_path(solver: PathSolver, start: Equilibrium, phases, controls: PathCo
     """Follow the stable path of ``solver`` from the equilibrium ``start`` through ``phases``
     (see the module docstring). ``progress(point)`` is called for every accepted point.
     ``checkpoint``: a file the path is saved to every ``checkpoint_every`` seconds and at the
-    end of each phase, resumed from if it exists (its ``key``, anything picklable that decides
-    the path, must equal this call's) and removed when the path is complete.
+    end of each phase, resumed from if it exists (its ``key``, JSON-ready data that decides the
+    path, and the controls must equal this call's, else ValueError; an unreadable one is named
+    on stderr and replaced by a fresh path) and removed when the path is complete. The
+    solver's states must be arrays, numbers or dataclasses of those of ``start.state``'s type.
     Returns the :class:`Path`; raises :class:`PathFailed`."""
     controls.check()
     tic = time.perf_counter()
     path = Path(points=[PathPoint(start, phases[0].name, 0.0)])
     path.counts = dict(correctors=0, descents=0, refinements=0, **{f"rejected_{r}": 0 for r in _REASONS})
     first_phase, elapsed_before = 0, 0.0
-    if checkpoint is not None and FilePath(checkpoint).exists():
-        saved = read_pickle(checkpoint)
-        if saved["key"] != key or saved["controls"] != asdict(controls):
+    identity = json.dumps({"key": key, "controls": asdict(controls)}, sort_keys=True, default=_plain_number)
+    saved = _read_checkpoint(checkpoint, start) if checkpoint is not None and FilePath(checkpoint).exists() else None
+    if saved is not None:
+        if saved["identity"] != identity:
             raise ValueError(f"checkpoint {checkpoint} is of another path: delete it or pass another file")
         path, first_phase, elapsed_before = saved["path"], saved["phase_index"], saved["wall_time_s"]
+        last = path.points[-1]
+        path.resumed.append(dict(phase=last.phase, load=last.load, wall_time_s=elapsed_before))
+        print(f"checkpoint {checkpoint}: resumed at {last.phase} {last.load:.6g} ({len(path.points)} points, "
+              f"{elapsed_before:.0f} s before)", file=sys.stderr, flush=True)
     last_save = [time.perf_counter()]
 
     def save(phase_index):
         if checkpoint is not None:
             path.wall_time_s = elapsed_before + time.perf_counter() - tic
-            write_pickle(checkpoint, dict(key=key, controls=asdict(controls), path=path,
-                                           phase_index=phase_index, wall_time_s=path.wall_time_s))
+            save_checkpoint(checkpoint, dict(identity=identity, path=path, phase_index=phase_index,
+                                             wall_time_s=path.wall_time_s))
             last_save[0] = time.perf_counter()
 
     def finish(complete, message=""):
@@ -216,6 +232,31 @@ def follow_path(solver: PathSolver, start: Equilibrium, phases, controls: PathCo
     if checkpoint is not None and FilePath(checkpoint).exists():
         FilePath(checkpoint).unlink()
     return finish(True)
+
+
+def _plain_number(x):
+    """A numpy scalar of a path's key as a JSON number."""
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"a path's key holds JSON-ready data only, not a {type(x).__name__}")
+
+
+def _read_checkpoint(file, start):
+    """The saved dict (``identity``, ``path``, ``phase_index``, ``wall_time_s``) of ``file``, or
+    None when it cannot be read (named on stderr)."""
+    types = [Path, PathPoint, Equilibrium]
+    if dataclasses.is_dataclass(start.state):
+        types.append(type(start.state))
+    try:
+        saved = load_checkpoint(file, types)
+        if not (isinstance(saved, dict) and isinstance(saved.get("path"), Path)
+                and isinstance(saved.get("identity"), str) and isinstance(saved.get("phase_index"), int)
+                and isinstance(saved.get("wall_time_s"), float) and saved["path"].points):
+            raise Unreadable("not a path checkpoint")
+    except Unreadable as exc:
+        say_unreadable(file, exc, "starting the path afresh", what="checkpoint")
+        return None
+    return saved
 
 
 def _branch(path, order):

@@ -10,7 +10,8 @@ force scale of an adhesive cylinder), :func:`indentation_record` turns a followe
 ``force_before``, ``force_after``, ``descent``), ``pull_off_force`` (magnitude of the most
 tensile retraction force), ``pull_off_depth``, ``pull_off_contact_radius``, ``pull_in_depth``,
 ``pull_in_force`` (the last stable state before the first approach jump), ``max_force``,
-``max_contact_radius``, ``counts``, ``snapshots``, ``wall_time_s``, ``complete``.
+``max_contact_radius``, ``counts``, ``snapshots``, ``wall_time_s``, ``complete``, ``resumed``
+(per resume from a checkpoint: ``phase``, ``depth`` and ``wall_time_s`` up to it).
 """
 from __future__ import annotations
 
@@ -22,7 +23,8 @@ from .continuation import PathControls, PathFailed, depth_phases, follow_path
 from .measures import pull_off_index
 
 __all__ = ["depth_controls", "follow_indentation", "indentation_record", "IndentationFailed",
-           "print_progress", "fem_indentation", "lattice_indentation", "lattice_pull_off", "fem_pull_off"]
+           "print_progress", "fem_indentation", "lattice_indentation", "lattice_compression", "lattice_pull_off",
+           "fem_pull_off"]
 
 #: The smallest depth step of each solver, to which every branch end is located. The lattice's
 #: contact edge snaps site by site, each snap a small fold, and the pull-off force is the most
@@ -131,7 +133,8 @@ def indentation_record(path) -> dict:
                   force_after=j["force_after"], descent=j["descent"], index=j["index"]) for j in path.jumps]
     out = {"curve": curve, "surfaces": [x.get("surface") for x in m], "jumps": jumps,
            "counts": dict(path.counts), "accepted_steps": len(pts) - 1, "wall_time_s": path.wall_time_s,
-           "complete": path.complete, "message": path.message, "snapshots": []}
+           "complete": path.complete, "message": path.message, "snapshots": [],
+           "resumed": [dict(phase=r["phase"], depth=r["load"], wall_time_s=r["wall_time_s"]) for r in path.resumed]}
     retraction = [i for i, p in enumerate(pts) if p.phase == "retraction"]
     if retraction:
         i = pull_off_index(curve["force"], curve["phase"])
@@ -209,15 +212,46 @@ def lattice_indentation(G, lam, R, eps, sigma, rc, L=400, H=200, *, max_depth, m
     return out
 
 
+def lattice_compression(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, cache_dir=None, progress=None, **options):
+    """(:class:`lattice.pulloff.CompressedBilayer`, from_cache): `lattice.pulloff.compressed_bilayer`
+    (``options`` as there), cached in the folder ``cache_dir`` (`fem_vs_lattice.store.cached_arrays`,
+    keyed by `lattice.pulloff.compression_parameters`; strain 0, nothing to compute, is not
+    cached). A stored file of another shape than the bilayer's is recomputed."""
+    from fem.files import Unreadable
+    from lattice.pulloff import CompressedBilayer, compressed_bilayer, compression_parameters
+
+    from ..store import cached_arrays
+
+    bilayer = (Gs, lam_s, Gf, lam_f, h, L, H)
+    params = compression_parameters(*bilayer, strain, **options)
+    if strain == 0:
+        return compressed_bilayer(*bilayer, 0.0), False
+
+    def compute():
+        c = compressed_bilayer(*bilayer, strain, progress=progress, **options)
+        return dict(positions=c.positions, box_length=c.box_length, critical_strain=c.critical_strain,
+                    force_evaluations=c.force_evaluations)
+
+    def check(a):
+        shape = compressed_bilayer(*bilayer, 0.0).positions.shape     # the flat bilayer: no work
+        shapes = {k: v.shape for k, v in a.items()}
+        if shapes != dict(positions=shape, box_length=(), critical_strain=(), force_evaluations=()):
+            raise Unreadable(f"arrays of shapes {shapes}, not a compressed bilayer of {shape[0]} atoms")
+
+    a, hit = cached_arrays(cache_dir, "bilayer", params, compute, check)
+    return CompressedBilayer(a["positions"], float(a["box_length"]), float(strain), float(a["critical_strain"]),
+                             int(a["force_evaluations"])), hit
+
+
 def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *, max_depth, initial_gap=6.0,
                      controls: PathControls | None = None, force_tolerance=1e-6, min_style="newton",
                      cache_dir=None, progress=None, dump_path=None, keep_surfaces=True) -> dict:
     """The lattice pull-off path of the periodic bilayer compressed to ``strain``
-    (`lattice.pulloff.compressed_bilayer`, cached in ``cache_dir``; `lattice.pulloff.PulloffSession`)
+    (:func:`lattice_compression`, cached in ``cache_dir``; `lattice.pulloff.PulloffSession`)
     through the driver: :func:`follow_indentation`'s record plus ``atoms``, ``x_axis``,
     ``box_length``, ``centers`` (indenter centre per point), ``critical_strain``,
     ``compression_from_cache``, ``compression_force_evaluations`` and the solver's counts."""
-    from lattice.pulloff import PulloffSession, compressed_bilayer
+    from lattice.pulloff import PulloffSession
 
     from ..adhesion import gap_to_cylinder, lattice_adhesion_law
     from ..contact import contact_edge_gap
@@ -227,8 +261,9 @@ def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *
     controls = controls or depth_controls("lattice", Gs, law.gamma, R)
     controls.check()
     bilayer = (Gs, lam_s, Gf, lam_f, h, L, H)
-    compressed = compressed_bilayer(*bilayer, strain, force_tolerance=1e-6, cache_dir=cache_dir,
-                                    progress=lambda m: progress and print(f"compression: {m}", file=sys.stderr))
+    compressed, from_cache = lattice_compression(
+        *bilayer, strain, force_tolerance=1e-6, cache_dir=cache_dir,
+        progress=lambda m: progress and print(f"compression: {m}", file=sys.stderr))
     with PulloffSession(compressed, *bilayer, R, eps, sigma, rc, initial_gap=initial_gap, max_depth=max_depth,
                         force_tolerance=force_tolerance, min_style=min_style) as s:
         solver = LatticeIndentation(s, s.surface, gap_function=gap_to_cylinder, contact_edge_gap=contact_edge_gap(law),
@@ -237,7 +272,7 @@ def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *
                                  snapshot=solver.snapshot(dump_path) if dump_path else None)
         out.update(atoms=s.atoms, x_axis=float(s.x_axis), box_length=s.box_length, solver_counts=solver.counts(),
                    centers=[tuple(float(v) for v in s.center(d)) for d in out["curve"]["depth"]])
-    out.update(critical_strain=compressed.critical_strain, compression_from_cache=compressed.from_cache,
+    out.update(critical_strain=compressed.critical_strain, compression_from_cache=from_cache,
                compression_force_evaluations=compressed.force_evaluations)
     return out
 
