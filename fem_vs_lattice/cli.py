@@ -10,13 +10,14 @@ import time
 import traceback
 
 from . import artefacts, memory
-from .cache import code_version, lookup, record_path
+from .cache import code_version, record_path
 from .mpi_launch import check_ranks, relaunch, relaunched_ranks
 from .paths import PathFailed
 from .paths.indentation import IndentationFailed
 from .registry import SCENES, get_scene
 from .results import write_json
 from .scenes import SOLVERS, NoResult, NotImplementedForSolver, SceneError, parse_assignments
+from .store import lookup
 
 #: exit code of a sweep in which some point failed (each failure is in its output)
 SWEEP_POINT_FAILED = 4

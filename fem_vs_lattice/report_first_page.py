@@ -15,7 +15,7 @@ from .report_jkr import branch_offsets
 from .report_pulloff import QUICK as PULLOFF_QUICK
 from .report_pulloff import doubling_reading, sec51_reading
 from .report_summary import committed_records, paper_crossover_reading, paper_pulloff_reading
-from .report_tools import PAPER, fmt, load_record, rel, run_quick, table
+from .report_tools import PAPER, fmt, load_record, run_quick, table
 from .report_wrinkle import QUICK as WRINKLE_QUICK
 
 #: lattice against FEM on the same domain: the largest relative difference that counts as
