@@ -23,10 +23,11 @@ import numpy as np
 
 from . import artefacts, store
 from .adhesion import gap_to_cylinder, lattice_adhesion_law
-from .contact import contact_edge_gap, contact_segments
-from .paths.indentation import depth_controls, fem_pull_off, lattice_pull_off, print_progress
-from .references import wrinkle_wavelength
+from .contact import contact_edge_gap, contact_segments, max_contact_half_width
+from .paths.indentation import (depth_controls, fem_pull_off, lattice_compression, lattice_pull_off,
+                               print_progress)
 from .paths.measures import pull_off_index
+from .references import wrinkle_wavelength
 from .scene_parameters import adhesion_parameters, bilayer_parameters
 from .scenes import NoResult, Parameter, Scene, SceneError
 
@@ -44,6 +45,14 @@ def check_parameters(solver, p):
         raise SceneError(f"max_depth = {p['max_depth']} never brings the indenter within the cutoff "
                          f"rc = {p['rc']} of the surface: need max_depth > initial_gap - rc = "
                          f"{p['initial_gap'] - p['rc']:g} (contact needs about max_depth > initial_gap)")
+    if p["protocol"] == "published":
+        gap = published_start_gap(_estimated_rise(p))
+        if not 0 < gap < PUBLISHED["travel"]:
+            raise SceneError(f"protocol=published replays the published cell's history (H = 1000: "
+                             f"6 + 102 above the flat surface, travel {PUBLISHED['travel']:g}); on "
+                             f"H = {p['H']} the indenter would start about {gap:.0f} above the "
+                             f"crest (from the homogeneous rise), so never touch or start inside it: "
+                             f"use the default protocol")
     if solver == "lattice":
         from lattice.indent import MIN_RADIUS
         from lattice.pulloff import cell_arc
@@ -55,6 +64,54 @@ def check_parameters(solver, p):
             raise SceneError(f"indenter radius R = {p['R']:g} is too small for the lattice: need "
                              f"R >= {MIN_RADIUS:g} lattice spacings")
         cell_arc(p["R"], p["rc"], p["initial_gap"], p["max_depth"], p["L"] * (1.0 - p["strain"]))
+
+
+#: the published input's indentation (h = 4, strain 0.1, R = 2000, cell 2022 x 1000): the
+#: indenter's lowest point starts 6 above the undeformed flat surface and is lifted by 102 before
+#: the cell is compressed to 0.1 (25 increments of 0.004); then 150 increments of 0.1 down and
+#: 275 up, relaxing at each. The driver follows the same quasi-static path with its own steps.
+PUBLISHED = {"above_flat": 6.0, "lift": 102.0, "strain": 0.1, "travel": 15.0, "retraction": 27.5}
+
+
+def published_start_gap(crest_rise):
+    """The published start gap above the highest crest: 6 + 102 above the flat surface, less the
+    rise ``crest_rise`` of the highest crest of the cell compressed to the published strain. Every
+    strain (the flat reference too) starts this far above its own highest crest."""
+    return PUBLISHED["above_flat"] + PUBLISHED["lift"] - crest_rise
+
+
+def _estimated_rise(p):
+    """The top's rise at the published strain if the cell stayed flat (the substrate's
+    homogeneous lateral stretch, `references.uniaxial_plane_strain`): the rule's estimate."""
+    from .references import uniaxial_plane_strain
+
+    t = uniaxial_plane_strain(p["Gs"], p["lam_s"], 1.0 - PUBLISHED["strain"])["lateral_stretch"]
+    return p["H"] * (t - 1.0)
+
+
+def protocol(p, crest_rise):
+    """(initial_gap, max_depth, retract_to) of the scene's ``protocol``: the parameters' own
+    (retraction past pull-off), or the published one (`PUBLISHED`; ``crest_rise()`` gives the
+    rise of this bilayer's highest crest at the published strain, from its compressed cell)."""
+    if p["protocol"] == "default":
+        return p["initial_gap"], p["max_depth"], None
+    gap = published_start_gap(crest_rise())
+    if not 0 < gap < PUBLISHED["travel"]:
+        raise NoResult(f"the published protocol starts the indenter {gap:.3g} above the highest "
+                       f"crest of this cell at strain {PUBLISHED['strain']}: it needs a start "
+                       f"between 0 and the travel {PUBLISHED['travel']:g} (the published cell, "
+                       f"H = 1000, gives a few)")
+    return gap, PUBLISHED["travel"], PUBLISHED["travel"] - PUBLISHED["retraction"]
+
+
+def protocol_record(p, gap, wrinkled):
+    """What the record states of the protocol: the start gap above the highest crest, the
+    deepest point below it, the largest compressive force and the largest contact half-width
+    (of the wrinkled path, ``wrinkled``: `measure_path`'s)."""
+    depth = p["max_depth"] if p["protocol"] == "default" else PUBLISHED["travel"]
+    return {"name": p["protocol"], "start_gap": gap, "deepest_below_crest": depth - gap,
+            "largest_compressive_force": max(wrinkled["curve"]["force"]),
+            "largest_contact_half_width": max_contact_half_width(wrinkled)}
 
 
 def problem_size(solver, p):
@@ -110,7 +167,7 @@ def measure_path(raw, R, edge_gap):
             "pull_off_surface": pull_off_surface}
 
 
-def _summarise(p, wrinkled, flat):
+def _summarise(p, wrinkled, flat, gap):
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     edge = contact_edge_gap(law)
     w, f = measure_path(wrinkled, p["R"], edge), measure_path(flat, p["R"], edge)
@@ -130,6 +187,7 @@ def _summarise(p, wrinkled, flat):
             "flat": {k: f[k] for k in ("pull_off_force", "pull_off_depth", "pull_off_contacts",
                                        "force_jumps", "curve", "x_axis")},
             "gamma_predicted": law.gamma, "contact_edge_gap": edge,
+            "protocol": protocol_record(p, gap, w),
             "checks": [f"contact reached on both paths (up to {w['max_contacts']} contacts on the "
                        f"wrinkled one)", "flat path pulled off under tension",
                        "both paths complete: approach to max_depth and retraction past pull-off, "
@@ -190,10 +248,18 @@ def _run_lattice(p):
                               max_force_change=p["force_change"], max_force_deviation=p["force_deviation"],
                               jump_force=p["force_deviation"])
 
+    bilayer = tuple(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H"))
+
+    def crest_rise():
+        cell = lattice_compression(*bilayer, PUBLISHED["strain"], force_tolerance=1e-6,
+                                   cache_dir=store.folder(store.LATTICE_CELLS))[0]
+        return float(cell.positions[:, 1].max()) - p["H"]
+
+    gap, max_depth, retract_to = protocol(p, crest_rise)
+
     def path(name, strain):
-        out = lattice_pull_off(*(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H", "R", "eps",
-                                                 "sigma", "rc")), strain,
-                               initial_gap=p["initial_gap"], max_depth=p["max_depth"], controls=controls,
+        out = lattice_pull_off(*bilayer, *(p[k] for k in ("R", "eps", "sigma", "rc")), strain,
+                               initial_gap=gap, max_depth=max_depth, retract_to=retract_to, controls=controls,
                                force_tolerance=p["ftol"], min_style=p["min_style"],
                                cache_dir=store.folder(store.LATTICE_CELLS),
                                progress=print_progress(f"pulloff/lattice/{name}"),
@@ -214,7 +280,7 @@ def _run_lattice(p):
         runs[name], size[name] = _cached_path("lattice", p, name, strain, lambda: path(name, strain))
     runs.setdefault("wrinkled", runs["flat"])
     size["atoms"] = size["flat"]["atoms"]
-    return _summarise(p, runs["wrinkled"], runs["flat"]), size
+    return _summarise(p, runs["wrinkled"], runs["flat"], gap), size
 
 
 def run_fem(p, wrinkle_mesh=None, depth_steps=None):
@@ -232,10 +298,20 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
     controls = depth_controls("fem", p["Gs"], law.gamma, p["R"], **(depth_steps or {}))
     settings = {k: v for k, v in (("wrinkle_mesh", wrinkle_mesh), ("depth_steps", depth_steps)) if v}
 
+    def crest_rise():
+        from fem.pulloff import wrinkled_state
+
+        cell = wrinkled_state(*(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H")),
+                              PUBLISHED["strain"], n_waves=n_waves, wrinkle_mesh=mesh,
+                              cache_dir=store.folder(store.FEM_CELLS))
+        return float(np.max(cell.info["surface_y"])) - p["H"]
+
+    gap, max_depth, retract_to = protocol(p, crest_rise)
+
     def path(name, strain):
         out = fem_pull_off(
             *(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H", "R")), law, strain,
-            n_waves=n_waves, initial_gap=p["initial_gap"], max_depth=p["max_depth"], controls=controls,
+            n_waves=n_waves, initial_gap=gap, max_depth=max_depth, retract_to=retract_to, controls=controls,
             contact_edge_gap=contact_edge_gap(law), gap_function=gap_to_cylinder, wrinkle_mesh=mesh,
             cache_dir=store.folder(store.FEM_CELLS), progress=print_progress(f"pulloff/fem/{name}"),
             vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"),
@@ -257,7 +333,7 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
                                               settings=settings)
     runs.setdefault("wrinkled", runs["flat"])
     size["dofs"] = size["flat"]["dofs"]
-    return _summarise(p, runs["wrinkled"], runs["flat"]), size
+    return _summarise(p, runs["wrinkled"], runs["flat"], gap), size
 
 
 PULLOFF = Scene(
@@ -273,6 +349,12 @@ PULLOFF = Scene(
         Parameter("strain", 0.1, "", "compressive strain of the wrinkled cell (0 = flat)"),
         Parameter("initial_gap", 6.0, "r0", "start gap above the highest surface point", minimum=0),
         Parameter("max_depth", 12.0, "r0", "deepest indenter travel from the start", minimum=0),
+        Parameter("protocol", "default", "", "indentation protocol: default (start initial_gap above "
+                  "the highest crest, travel max_depth, retract past pull-off) or published (the "
+                  "published input's history for its cell: the start gap of 6 + 102 above the flat "
+                  "surface less the crest's rise at strain 0.1, kept for every strain; 15 down, "
+                  "27.5 up; initial_gap and max_depth unused)", kind=str,
+                  choices=("default", "published")),
         Parameter("cells_per_wavelength", 16, "", "FEM cell mesh: x intervals per wrinkle "
                   "wavelength along the whole top (P2, two element rows through the film). At the "
                   "paper's size 16 moves the normalized pull-off by 0.2 % or less against 32 at "

@@ -70,6 +70,8 @@ CASES = [
     (["pulloff", "--solver", "fem", "--set", "cells_per_wavelength=2"], BAD_INPUT,
      "cells_per_wavelength must be > 3"),
     (["pulloff", "--solver", "fem", "--set", "eps=0.1,0.2"], BAD_INPUT, "eps must be float"),
+    (["pulloff", "--solver", "fem", "--set", "protocol=published", "--set", "H=20", "--set", "L=84",
+      "--set", "h=2"], BAD_INPUT, "would start about 106 above the crest"),
 ]
 
 

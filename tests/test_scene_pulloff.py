@@ -103,3 +103,18 @@ def test_the_fem_cell_mesh_is_a_scene_parameter_checked_before_any_work(monkeypa
             scene_pulloff.run_fem(p, wrinkle_mesh=mesh)
     # the paper-size default, then a ladder rung's mesh over it
     assert meshes == [{"cells_per_wavelength": 16}, {"cells_per_wavelength": 12, "film_layers": 3}]
+
+
+def test_the_published_protocol_starts_108_above_the_flat_surface_less_the_crest_s_rise():
+    from fem_vs_lattice.scene_pulloff import PUBLISHED, protocol, published_start_gap
+    from fem_vs_lattice.scenes import NoResult
+
+    assert published_start_gap(100.0) == pytest.approx(8.0)
+    p = get_scene("pulloff").resolve("fem", {"protocol": "published"})
+    assert protocol(p, lambda: 101.5) == (pytest.approx(6.5), 15.0, -12.5)
+    assert PUBLISHED["travel"] - PUBLISHED["retraction"] == -12.5
+    # the default protocol takes the parameters' own and never asks for the crest
+    q = get_scene("pulloff").resolve("fem", {"initial_gap": 4.0, "max_depth": 9.0})
+    assert protocol(q, lambda: 1 / 0) == (4.0, 9.0, None)
+    with pytest.raises(NoResult, match="starts the indenter -2 above the highest crest"):
+        protocol(p, lambda: 110.0)

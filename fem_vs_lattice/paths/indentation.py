@@ -246,6 +246,7 @@ def lattice_compression(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, cache_dir=None
 
 
 def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *, max_depth, initial_gap=6.0,
+                     retract_to=None,
                      controls: PathControls | None = None, force_tolerance=1e-6, min_style="newton",
                      cache_dir=None, progress=None, dump_path=None, keep_surfaces=True) -> dict:
     """The lattice pull-off path of the periodic bilayer compressed to ``strain``
@@ -270,7 +271,8 @@ def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *
                         force_tolerance=force_tolerance, min_style=min_style) as s:
         solver = LatticeIndentation(s, s.surface, gap_function=gap_to_cylinder, contact_edge_gap=contact_edge_gap(law),
                                     x_axis=s.x_axis, keep_surfaces=keep_surfaces)
-        out = follow_indentation(solver, solver.start(), controls, max_depth=max_depth, progress=progress,
+        out = follow_indentation(solver, solver.start(), controls, max_depth=max_depth, retract_to=retract_to,
+                                 progress=progress,
                                  snapshot=solver.snapshot(dump_path) if dump_path else None)
         out.update(atoms=s.atoms, x_axis=float(s.x_axis), box_length=s.box_length, solver_counts=solver.counts(),
                    centers=[tuple(float(v) for v in s.center(d)) for d in out["curve"]["depth"]])
@@ -280,6 +282,7 @@ def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *
 
 
 def fem_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves, max_depth, initial_gap=6.0,
+                 retract_to=None,
                  controls: PathControls | None = None, contact_edge_gap=None, contact_half_width=None,
                  gap_function=None, wrinkle_mesh=None, seed_amplitude=1e-3, cache_dir=None, progress=None, vtu_dir=None,
                  checkpoint=None, checkpoint_every=300.0, keep_surfaces=True) -> dict:
@@ -303,7 +306,7 @@ def fem_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves, max_
     if progress is not None:
         print(f"FEM pull-off: {problem.solver.n_unknowns:,} unknowns", file=sys.stderr, flush=True)
     first = solver.measure(start, 0, problem.solver.unstable_directions(start))
-    out = follow_indentation(solver, first, controls, max_depth=max_depth, progress=progress,
+    out = follow_indentation(solver, first, controls, max_depth=max_depth, retract_to=retract_to, progress=progress,
                              snapshot=solver.snapshot(vtu_dir) if vtu_dir else None, checkpoint=checkpoint,
                              key=dict(parameters, n_unknowns=problem.solver.n_unknowns),
                              checkpoint_every=checkpoint_every)
