@@ -64,9 +64,10 @@ from typing import Callable, Sequence
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import eigsh, splu
+from scipy.sparse.linalg import eigsh
 
 from .constraints import Constraints
+from .linalg import Permuted, symmetric_lu
 from .ordering import nested_dissection
 from .solid import Solid
 
@@ -207,18 +208,6 @@ class _StepFailed(Exception):
     pass
 
 
-class _Permuted:
-    """A factorisation of P A P^T that solves with A."""
-
-    def __init__(self, lu, perm):
-        self.lu, self.perm = lu, perm
-        self.inverse = np.empty_like(perm)
-        self.inverse[perm] = np.arange(len(perm))
-
-    def solve(self, b):
-        return self.lu.solve(b[self.perm])[self.inverse]
-
-
 class NewtonSolver:
     """Follows the equilibrium path of ``solid`` under ``constraints`` and extra ``terms``
     as the load parameter goes from the state's ``t`` to ``t_end``.
@@ -332,31 +321,17 @@ class NewtonSolver:
 
     # ------------------------------------------------------------------ linear algebra
     def _factorize(self, A):
-        """Sparse LU of the symmetric matrix A with symmetric (diagonal) pivoting, so that it
-        is an LDL^T in disguise and its inertia is available: returns (lu, inertia) where
-        ``inertia()`` (computed on demand: it copies U) is the number of negative eigenvalues
-        of the energy Hessian (tangent count minus n_p, Haynsworth), or None if SuperLU had to
-        pivot off the diagonal (then a partial-pivoting LU is used). ``lu.solve`` works in the
-        original numbering (the fill-reducing permutation is applied inside)."""
+        """`fem.linalg.symmetric_lu` of A in the fill-reducing order of `_ordering`: returns
+        (lu, inertia) where ``inertia()`` is the number of negative eigenvalues of the energy
+        Hessian (the tangent's count minus n_p, Haynsworth), or None where SuperLU pivoted off
+        the diagonal. ``lu.solve`` works in the original numbering."""
         tic = time.perf_counter()
         perm = self._ordering(A)
-        A = self._permuted(A, perm)
-        spec = "NATURAL"
-        lu = splu(A, permc_spec=spec, diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
-        if np.array_equal(lu.perm_r, lu.perm_c):
-            n_p = self.solid.n_p
-            cache = []
-
-            def inertia():
-                if not cache:
-                    cache.append(int(np.count_nonzero(lu.U.diagonal() < 0)) - n_p)
-                return cache[0]
-        else:
-            lu = splu(A, permc_spec=spec)
-            inertia = lambda: None
+        lu, negative = symmetric_lu(self._permuted(A, perm), permc_spec="NATURAL")
+        n_p = self.solid.n_p
         self.timings["factorization"] += time.perf_counter() - tic
         self.counts["factorization"] += 1
-        return _Permuted(lu, perm), inertia
+        return Permuted(lu, perm), lambda: None if negative() is None else negative() - n_p
 
     def _permuted(self, A, perm):
         """P A P^T as CSC; for a matrix with the cached pattern only its data is gathered."""
@@ -386,9 +361,7 @@ class NewtonSolver:
                 xy_p = self.solid.mesh.p[:, self.solid.p_vertex].T
                 self._perm = nested_dissection(A, np.vstack([xy_u, xy_p]))
             else:
-                lu = splu(A.tocsc(), permc_spec=self.options.ordering, diag_pivot_thresh=0.0,
-                          options=dict(SymmetricMode=True))
-                self._perm = np.argsort(lu.perm_c)
+                self._perm = np.argsort(symmetric_lu(A, permc_spec=self.options.ordering)[0].perm_c)
         return self._perm
 
     def _solve(self, lu, b):

@@ -115,28 +115,20 @@ def _path_strains(strain):
 
 def newton_options(**changes):
     """Newton settings of this module: those of :mod:`fem.indent` (``indentation=True``) or of
-    :func:`fem.wrinkle.compress_bilayer` with 300 iterations a step
-    (``indentation=False``), with SuperLU's minimum-degree ordering of A^T + A. The compression
-    of the paper-size cell (h = 4, 25 waves) passes a nearly neutral mode at strain 0.18 (lowest
-    Hessian eigenvalue 1.9e-9 of the mean diagonal): one Newton run from 0.18 to 0.19 slides
-    along it for 197 iterations (103 s), with |R| rising and falling by 100x and E falling all
-    the way, while a stall test (flat |R| and E over 10 iterations, since removed) cut every step
-    longer than 1e-4 and the path crawled 0.0018 in 840 s. On the 5-wave cell (9,270 unknowns)
-    that test had saved iterations in failed steps at period doubling (154 against about 450,
-    at 100 iterations a step): seconds on that cell. Minimum-degree ordering: on the periodic
-    cell it fills a third of what the geometric nested dissection does (paper
-    cell h = 4, 58,000 unknowns: 9.3e6 against 2.7e7 entries, 6x faster). The depth steps
-    converge to |R| <= 3e-5 of the force scale: with the stiff film in contact the residual
-    stalls at a round-off floor (Gf/Gs = 100, h = 2, R = 200, measured: |R| = 6e-6 to 1.4e-5 with
-    force scales 44-75, where 1e-9 asked for 7.5e-8 and 1e-7 for 4.4e-6; h = 4, R = 2000 on a
-    4-wave cell: |R| stalled at 1.2e-4 with force scale 86, above the 8.6e-5 that 1e-6 asked for,
-    so a regular step and the snap at depth 4.43 failed; the paper's Sec. 5.1 cell, h = 2, 53,816
-    unknowns, force scale 290: Newton runs of its retraction ended their 12 iterations at
-    |R| = 3.0e-3 to 5.1e-3 against the 2.9e-3 that 1e-5 asked for, and the step was cut; with
-    3e-5 a few still end just above it, at 8.8e-3 to 9.7e-3 against 8.7e-3: there Newton
-    converges slowly rather than stalling at a fixed floor). The unbalanced force left, below
-    9e-3 there, is 4e-4 of that cell's forces on retraction (above 25); on the small cells
-    (force scales up to 75) it is below 2.3e-3, 1e-4 of their pull-off forces (about 20)."""
+    :func:`fem.wrinkle.compress_bilayer` with 300 iterations a step (``indentation=False``), with
+    SuperLU's minimum-degree ordering of A^T + A. The rules and their reasons:
+
+    * no stall test: near a nearly neutral mode (period doubling of the compressed cell) a Newton
+      run slides along it for a couple of hundred iterations, |R| rising and falling while E
+      falls all the way, and converges; a test of flat |R| and E cut such runs and made the path
+      crawl;
+    * minimum-degree ordering: on the periodic cell it fills a third of what geometric nested
+      dissection does (reports/fem-timing.md);
+    * the depth steps converge to |R| <= 3e-5 of the force scale: with the stiff film in contact
+      the residual stalls at a round-off floor that a tighter tolerance cannot pass (the step
+      would be cut for nothing); the force left unbalanced is then at most about 1e-4 of the
+      pull-off forces.
+    """
     indentation = changes.pop("indentation", True)
     base = (dataclasses.replace(default_newton_options(), rtol=3e-5) if indentation
             else dataclasses.replace(compression_newton_options(), max_iterations=300))

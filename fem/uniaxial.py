@@ -11,7 +11,7 @@ P2 / P1 spaces), so the nominal stress
     P_{xx} = \frac{1}{H} \sum_{a \in \text{right edge}} f^{int}_{a,x}
 
 (reaction of the right edge per unit reference height) and the lateral stretch (mean
-``1 + u_y / y`` on the top edge) must match ``fem_vs_lattice.references.uniaxial_plane_strain``
+``1 + u_y / y`` on the top edge) must match ``fem_vs_lattice.physics.references.uniaxial_plane_strain``
 to the solver tolerance.
 """
 from __future__ import annotations

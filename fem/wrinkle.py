@@ -54,7 +54,7 @@ with :class:`PathStopped`. Both carry the last good strain and state; no overlap
 (J <= 0: the solver's guard) or non-finite state is ever recorded.
 
 Only raw surface data leave this module; amplitudes, spectra, onset fits and period doubling are
-defined once in the comparison layer (``fem_vs_lattice.surface``).
+defined once in the comparison layer (``fem_vs_lattice.physics.surface``).
 """
 from __future__ import annotations
 
@@ -67,10 +67,10 @@ from typing import Callable
 import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import brentq, minimize_scalar
-from scipy.sparse.linalg import splu
 
 from .constraints import Constraints
 from .export import write_vtu
+from .linalg import symmetric_lu
 from .material import NeoHookean, invariant_derivatives
 from .mesh import BodyMesh, graded_rectangle
 from .newton import NewtonOptions, NewtonSolver, SolverFailed, State
@@ -216,14 +216,12 @@ def _periodic_constraints(solid):
 
 # ---------------------------------------------------------------------------------- linear algebra
 def _inertia_lu(A, n_p):
-    """LU of the symmetric matrix A with diagonal pivoting (an LDL^T in disguise) and the number
-    of negative eigenvalues of its u-Schur complement (negative pivots minus n_p, Haynsworth);
-    None for the count if SuperLU pivoted off the diagonal."""
-    A = A.tocsc()
-    lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
-    if np.array_equal(lu.perm_r, lu.perm_c):
-        return lu, int(np.count_nonzero(lu.U.diagonal() < 0)) - n_p
-    return splu(A, permc_spec="MMD_AT_PLUS_A"), None
+    """`fem.linalg.symmetric_lu` of the saddle matrix A and the number of negative eigenvalues of
+    its u-Schur complement (negative pivots minus n_p, Haynsworth); None for the count if SuperLU
+    pivoted off the diagonal."""
+    lu, negative = symmetric_lu(A)
+    n = negative()
+    return lu, None if n is None else n - n_p
 
 
 def _lowest_eigenpairs(A, n_u, k=1, block=None, rtol=1e-12, max_iterations=300):
@@ -641,22 +639,13 @@ def _perturbed_solid(solid: Solid, delta):
 
 def compression_newton_options():
     """Default Newton settings of :func:`compress_bilayer`: a snap (to the period-doubled branch,
-    a fold closing) is one long descent, so Newton gets room for it before the step is cut. No
-    test cuts a run that only creeps: near period doubling runs that look stalled for tens of
-    iterations converge (paper-size pull-off cell, strain 0.18 -> 0.19: 197 iterations). Such a
-    test (flat |R| and E over 10 iterations) crawled that cell 0.0018 in 840 s and stopped the
-    paper's 8-wave path at strain 0.2623, short of the self-contact its slow test expected.
-
-    What bounds a creep instead is a budget of 2,000 Newton iterations per solve (one segment
-    between output strains, and once more its rescue): without one, the paper's 8-wave cell
-    (L = 337, h = 2, H = 300) reached strain 0.26 in 881 s, where the gap across its closing
-    folds was 2.9 (film thickness 2), and then did not reach 0.265 in another 45 minutes of
-    Newton runs (measured at f6514bb on the path of ``pytest -m slow tests/test_fem_wrinkle.py -k
-    paper_path``, run with progress by a session's script; killed). With the budget
-    (a8f034f), from that path's equilibrium at 0.26 it stopped with PathStopped at 0.2622, gap
-    2.34, after its rescue's 2,000 iterations on 5 load steps of 400 each (2,470 s in all, beside
-    two other jobs). The largest segments that converge take a tenth of it (the pull-off cell's
-    0.18 -> 0.2: 197 + 40)."""
+    a fold closing) is one long descent, so Newton gets room for it (100 iterations a step, steps
+    cut down to 1e-6) before the step is cut. No test cuts a run that only creeps: near period
+    doubling, runs that look stalled for tens of iterations converge. What bounds a creep instead
+    is a budget of 2,000 Newton iterations per solve (one segment between output strains, and
+    once more its rescue): a path into a closing fold otherwise creeps on without end, while the
+    largest segments that converge take about a tenth of it. A path that exhausts the budget
+    stops with :class:`PathStopped` at its last good strain."""
     return NewtonOptions(on_unstable="perturb", max_iterations=100, dt_min=1e-6, iteration_budget=2000)
 
 

@@ -1,5 +1,5 @@
 import sys
 
-from .cli import main
+from fem_vs_lattice.cli import main
 
 sys.exit(main())

@@ -9,15 +9,15 @@ import tempfile
 import time
 import traceback
 
-from . import artefacts, memory
-from .cache import code_version, record_path
-from .mpi_launch import check_ranks, relaunch, relaunched_ranks
-from .paths import PathFailed
-from .paths.indentation import IndentationFailed
-from .registry import SCENES, get_scene
-from .results import write_json
-from .scenes import SOLVERS, NoResult, NotImplementedForSolver, SceneError, parse_assignments
-from .store import lookup
+from fem_vs_lattice import artefacts, memory
+from fem_vs_lattice.store import code_version, record_path
+from fem_vs_lattice.mpi_launch import check_ranks, relaunch, relaunched_ranks
+from fem_vs_lattice.paths import PathFailed
+from fem_vs_lattice.paths.indentation import IndentationFailed
+from fem_vs_lattice.scenes.registry import SCENES, get_scene
+from fem_vs_lattice.results import write_json
+from fem_vs_lattice.scenes.base import SOLVERS, NoResult, NotImplementedForSolver, SceneError, parse_assignments
+from fem_vs_lattice.store import lookup
 
 #: exit code of a sweep in which some point failed (each failure is in its output)
 SWEEP_POINT_FAILED = 4
@@ -180,7 +180,7 @@ def _chain_holds(exc, kind) -> bool:
 
 
 def _cmd_sweep(args, argv):
-    from .sweep import grid, run_sweep
+    from fem_vs_lattice.studies.sweep import grid, run_sweep
 
     varied = {}
     for item in args.vary:
@@ -205,7 +205,7 @@ def _cmd_sweep(args, argv):
 
 
 def _cmd_report(args, argv):
-    from .report import build_report
+    from fem_vs_lattice.report.build import build_report
 
     print(f"report written to {build_report(quick=args.quick)}")
     return 0

@@ -3,7 +3,7 @@
 The lattice's memory is ruled by the sparse LU factors of its Hessian (the Newton minimiser
 factorises it at every step): fill-in of a 2D grid under nested dissection grows like
 N log N, so the bytes per atom grow with the lattice. The estimate is the measured peak of a
-lattice session plus one factorisation at two sizes (`python -m fem_vs_lattice.benchmarks.memory`,
+lattice session plus one factorisation at two sizes (`python -m fem_vs_lattice.studies.benchmarks.memory`,
 ``reports/data/memory-benchmark.json``), extended by that N log N law, with a factor 2 for the
 Newton step's second factor and work arrays. It guards against runs that cannot finish; it is
 not a result.

@@ -12,7 +12,7 @@ import subprocess
 import sys
 from importlib import metadata
 
-from .scenes import SceneError
+from fem_vs_lattice.scenes.base import SceneError
 
 RANKS_ENV = "FEM_VS_LATTICE_MPI_RANKS"
 

@@ -5,8 +5,15 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
 from fem.files import write_atomic
+
+#: the repository's root, its reports folder (the report's pages and figures) and the committed
+#: data the report reads
+REPOSITORY = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+REPORTS = os.path.join(REPOSITORY, "reports")
+DATA = os.path.join(REPORTS, "data")
 
 
 def _check_finite(obj, where="result"):

@@ -14,18 +14,29 @@ Every entry is written atomically (`fem.files.write_atomic`) and read without un
 or ``.npz`` of plain arrays read with ``allow_pickle=False``). One that cannot be read, or is
 not what its name says, is named on stderr with the reason (`fem.files.say_unreadable`),
 recomputed and replaced: a damaged entry costs its recomputation, never a failed run.
+
+Run records are keyed (`run_key`) by sha256 of (scene, solver, every resolved parameter, the
+solver's code version). The code version (`code_version`) hashes the code a run of that solver
+executes (its package, the LAMMPS plugin, the physics, path and scene modules) and the versions
+of the numerical libraries, so a record made by other code is never taken for a current one;
+Python files are hashed as parsed code without their docstrings (`code_text`; comments never
+reach the parser), so an edit of the documentation keeps the cache.
 """
 from __future__ import annotations
 
+import ast
+import functools
+import glob
 import hashlib
 import json
 import os
+from importlib import metadata
 
 from fem.files import READ_ERRORS, Unreadable, read_npz, say_unreadable, write_npz
 
-from .results import read_json, write_json
+from fem_vs_lattice.results import REPOSITORY, read_json, write_json
 
-_ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+_HERE = os.path.dirname(os.path.abspath(__file__))
 
 #: subfolders of the root, one per cache
 PATHS = "pulloff-paths"
@@ -35,7 +46,7 @@ LATTICE_CELLS = "pulloff-lattice-cells"
 
 def root() -> str:
     """The cache root (module docstring), read from the environment at each call."""
-    return os.environ.get("FEM_VS_LATTICE_RUNS", os.path.join(_ROOT, "cache", "runs"))
+    return os.environ.get("FEM_VS_LATTICE_RUNS", os.path.join(REPOSITORY, "cache", "runs"))
 
 
 def folder(name) -> str:
@@ -98,3 +109,65 @@ def cached_arrays(where, prefix, params, compute, check=None):
     arrays = compute()
     write_npz(path, params=text, **arrays)
     return arrays, False
+
+
+#: the subpackages of this package whose code computes results (the report, the studies, the
+#: command line and this store present or schedule them)
+_RESULT_PACKAGES = ("physics", "paths", "scenes")
+_SOLVER_SOURCES = {"lattice": ("lattice/*.py", "lattice/plugin/*.cpp", "lattice/plugin/*.h"),
+                   "fem": ("fem/*.py",)}
+_SOLVER_LIBRARIES = {"lattice": ("lammps", "mpich", "numpy", "scipy"),
+                     "fem": ("scikit-fem", "numpy", "scipy", "meshio")}
+
+
+def _version(dist):
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def code_text(source: str) -> str:
+    """The parsed code of a Python source without its docstrings (module, class and function
+    docstrings dropped; comments never reach the parser): what a run executes, not how it reads."""
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+                    and isinstance(body[0].value.value, str):
+                node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree, annotate_fields=False, include_attributes=False)
+
+
+def _result_modules():
+    """This package's modules that compute results: those of `_RESULT_PACKAGES`."""
+    for package in _RESULT_PACKAGES:
+        yield from glob.glob(os.path.join(_HERE, package, "**", "*.py"), recursive=True)
+
+
+@functools.lru_cache(maxsize=None)
+def code_version(solver) -> str:
+    """Hash of the code a run of `solver` executes and the versions of its libraries."""
+    root = REPOSITORY
+    files = [f for pattern in _SOLVER_SOURCES[solver] for f in glob.glob(os.path.join(root, pattern))]
+    files += list(_result_modules())
+    digest = hashlib.sha256()
+    for f in sorted(files):
+        digest.update(os.path.relpath(f, root).encode() + b"\0")
+        with open(f, "rb") as fh:
+            data = fh.read()
+        digest.update((code_text(data.decode()).encode() if f.endswith(".py") else data) + b"\0")
+    digest.update(json.dumps({d: _version(d) for d in _SOLVER_LIBRARIES[solver]},
+                             sort_keys=True).encode())
+    return digest.hexdigest()[:16]
+
+
+def run_key(scene_name, solver, params) -> str:
+    text = json.dumps({"scene": scene_name, "solver": solver, "params": params,
+                       "code": code_version(solver)}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def record_path(scene_name, solver, params) -> str:
+    return os.path.join(root(), f"{scene_name}-{solver}-{run_key(scene_name, solver, params)}.json")

@@ -17,7 +17,7 @@ top rows of the solid plus the indenter enter the pair neighbour lists at all
 ``pair_modify shift yes`` changes the reported energy only (forces are the paper's): lj/cut's
 energy jumps by V(rc) when a pair crosses the cutoff, and those jumps stall CG's line search
 ("linesearch alpha is zero"); the shifted energy is the potential of LAMMPS's forces
-(`fem_vs_lattice.adhesion`, Eq. A1).
+(`fem_vs_lattice.physics.adhesion`, Eq. A1).
 
 Loading: the indenter is rigid, moved in displacement control by ``displace_atoms`` and held with
 ``fix setforce 0 0 0``, whose vector is the force the solid exerts on it (read as the published

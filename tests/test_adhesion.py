@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-from fem_vs_lattice.adhesion import (
+from fem_vs_lattice.physics.adhesion import (
     continuum_adhesion_law, cylinder_interaction, discrete_exact_energy, gap_to_cylinder,
     lattice_adhesion_law, lj_cut_energy,
 )
-from fem_vs_lattice.references import (
+from fem_vs_lattice.physics.references import (
     fit_jkr_gamma, jkr_force, jkr_pull_off_contact_radius, jkr_pull_off_force,
     wrinkle_onset_strain, wrinkle_wavelength,
 )

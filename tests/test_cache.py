@@ -1,5 +1,5 @@
 """The run cache's code version: what a run executes, not how its source reads."""
-from fem_vs_lattice.cache import _result_modules, code_text
+from fem_vs_lattice.store import _result_modules, code_text
 
 
 def test_docstrings_and_comments_do_not_change_the_code_version_but_code_does():
@@ -14,5 +14,6 @@ def test_docstrings_and_comments_do_not_change_the_code_version_but_code_does():
 
 def test_the_path_driver_is_part_of_the_code_version_and_the_report_is_not():
     names = {f.replace("\\", "/").split("fem_vs_lattice/", 1)[1] for f in _result_modules()}
-    assert {"paths/continuation.py", "paths/fem_indentation.py", "scene_jkr.py"} <= names
-    assert not any(n.startswith(("report", "benchmarks/")) or n in ("cli.py", "memory.py") for n in names)
+    assert {"paths/continuation.py", "paths/fem_indentation.py", "scenes/jkr.py",
+            "physics/adhesion.py"} <= names
+    assert not any(n.startswith(("report/", "studies/")) or "/" not in n for n in names)

@@ -6,8 +6,8 @@ import pytest
 
 from fem_vs_lattice import artefacts
 from fem_vs_lattice.cli import SWEEP_POINT_FAILED, main
-from fem_vs_lattice.references import uniaxial_plane_strain
-from fem_vs_lattice.registry import SCENES, get_scene
+from fem_vs_lattice.physics.references import uniaxial_plane_strain
+from fem_vs_lattice.scenes.registry import SCENES, get_scene
 from fem_vs_lattice.results import read_json
 
 

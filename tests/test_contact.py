@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from fem_vs_lattice.adhesion import lattice_adhesion_law
-from fem_vs_lattice.contact import contact_edge_gap, contact_half_width
+from fem_vs_lattice.physics.adhesion import lattice_adhesion_law
+from fem_vs_lattice.physics.contact import contact_edge_gap, contact_half_width
 
 
 def test_edge_gap_is_the_most_tensile_gap():

@@ -6,10 +6,10 @@ import pytest
 from fem import NeoHookean, Solid, graded_rectangle
 from fem.adhesion_term import CylinderAdhesion, circle_gap
 from fem.indent import IndentationMesh
-from fem_vs_lattice.adhesion import gap_to_cylinder, lattice_adhesion_law
-from fem_vs_lattice.contact import contact_edge_gap, contact_half_width
+from fem_vs_lattice.physics.adhesion import gap_to_cylinder, lattice_adhesion_law
+from fem_vs_lattice.physics.contact import contact_edge_gap, contact_half_width
 from fem_vs_lattice.paths.indentation import depth_controls, fem_indentation
-from fem_vs_lattice.references import jkr_force, jkr_pull_off_contact_radius, jkr_pull_off_force
+from fem_vs_lattice.physics.references import jkr_force, jkr_pull_off_contact_radius, jkr_pull_off_force
 
 LAW = lattice_adhesion_law(0.5, 1.5, 6.0)
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from fem.material import NeoHookean, invariant_derivatives
-from fem_vs_lattice.references import first_piola_stress, neo_hookean_energy_density
+from fem_vs_lattice.physics.references import first_piola_stress, neo_hookean_energy_density
 
 
 def random_F(rng, shape=(7, 3)):

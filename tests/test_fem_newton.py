@@ -5,7 +5,7 @@ import scipy.sparse as sp
 
 from fem import (Constraints, EnergyTerm, LinearLoad, NeoHookean, NewtonOptions, NewtonSolver,
                  Solid, SolverFailed, State, rectangle)
-from fem_vs_lattice.references import uniaxial_plane_strain
+from fem_vs_lattice.physics.references import uniaxial_plane_strain
 
 
 class QuarticSurfaceSpring(EnergyTerm):

@@ -12,10 +12,10 @@ import pytest
 
 from fem.pulloff import wrinkled_state
 from fem_vs_lattice.paths.indentation import depth_controls, fem_pull_off
-from fem_vs_lattice.adhesion import gap_to_cylinder, lattice_adhesion_law
-from fem_vs_lattice.contact import contact_edge_gap, contact_half_width
-from fem_vs_lattice.references import jkr_pull_off_contact_radius, jkr_pull_off_force
-from fem_vs_lattice.surface import surface_amplitude
+from fem_vs_lattice.physics.adhesion import gap_to_cylinder, lattice_adhesion_law
+from fem_vs_lattice.physics.contact import contact_edge_gap, contact_half_width
+from fem_vs_lattice.physics.references import jkr_pull_off_contact_radius, jkr_pull_off_force
+from fem_vs_lattice.physics.surface import surface_amplitude
 
 LAW = lattice_adhesion_law(0.5, 1.5, 6.0)
 EDGE = contact_edge_gap(LAW)

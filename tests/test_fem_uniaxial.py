@@ -2,7 +2,7 @@
 import pytest
 
 from fem.uniaxial import solve_uniaxial
-from fem_vs_lattice.references import uniaxial_plane_strain
+from fem_vs_lattice.physics.references import uniaxial_plane_strain
 
 
 @pytest.mark.parametrize("lam", [40.0, 2e5])          # lam/G = 20 and 1e5 with G = 2

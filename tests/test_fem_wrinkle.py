@@ -7,9 +7,9 @@ from fem.wrinkle import (DEFAULT_STRAINS, FlatCellStability, PathStopped, Surfac
                          bilayer_solid, cell_critical_strain, compress_bilayer, flat_displacement,
                          flat_lateral_stretch, neutral_stability_curve, surface_self_gap,
                          surface_self_intersects, _periodic_constraints)
-from fem_vs_lattice.references import (uniaxial_plane_strain, wrinkle_onset_strain,
+from fem_vs_lattice.physics.references import (uniaxial_plane_strain, wrinkle_onset_strain,
                                        wrinkle_wavelength)
-from fem_vs_lattice.surface import (dominant_wave_count, onset_from_amplitude,
+from fem_vs_lattice.physics.surface import (dominant_wave_count, onset_from_amplitude,
                                     period_doubling_ratio, surface_amplitude)
 
 PAPER = dict(Gs=2.0, lam_s=40.0, Gf=200.0, lam_f=4000.0, h=2.0, H=300.0)

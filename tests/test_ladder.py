@@ -4,9 +4,9 @@ import os
 
 import pytest
 
-from fem_vs_lattice import ladder
-from fem_vs_lattice.references import wrinkle_onset_strain
-from fem_vs_lattice.report_tools import REPORTS
+from fem_vs_lattice.studies import ladder
+from fem_vs_lattice.physics.references import wrinkle_onset_strain
+from fem_vs_lattice.report.tools import REPORTS
 from fem_vs_lattice.results import read_json
 
 EQ3 = wrinkle_onset_strain(2.0, 200.0)
@@ -98,7 +98,7 @@ def test_a_jkr_record_from_before_min_style_is_the_cg_run():
 
 
 def test_every_scene_rung_names_only_parameters_its_scene_and_solver_read():
-    from fem_vs_lattice.registry import get_scene
+    from fem_vs_lattice.scenes.registry import get_scene
 
     for scene, rungs in ladder.RUNGS.items():
         for solver, route, knobs in rungs:

@@ -3,7 +3,7 @@ affine deformation (U = W(F) A for every element)."""
 import numpy as np
 import pytest
 
-from fem_vs_lattice.references import neo_hookean_energy_density, uniaxial_plane_strain
+from fem_vs_lattice.physics.references import neo_hookean_energy_density, uniaxial_plane_strain
 from lattice.builders import Material, bilayer, block, indenter_arc
 from lattice.engine import LatticeSession
 from lattice.uniaxial import stretch_block

@@ -3,10 +3,10 @@ JKR, a wrinkled surface detaches through force jumps, and the compressed state i
 import numpy as np
 import pytest
 
-from fem_vs_lattice.adhesion import lattice_adhesion_law
-from fem_vs_lattice.references import jkr_pull_off_force
-from fem_vs_lattice.scene_pulloff import measure_path
-from fem_vs_lattice.contact import contact_edge_gap
+from fem_vs_lattice.physics.adhesion import lattice_adhesion_law
+from fem_vs_lattice.physics.references import jkr_pull_off_force
+from fem_vs_lattice.scenes.pulloff import measure_path
+from fem_vs_lattice.physics.contact import contact_edge_gap
 from fem_vs_lattice.paths.indentation import lattice_compression, lattice_pull_off
 
 EPS, SIGMA, RC = 0.5, 1.5, 6.0

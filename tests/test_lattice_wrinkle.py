@@ -1,8 +1,8 @@
 """Wrinkling of the lattice bilayer: the Hessian onset and the amplitude growth agree."""
 import pytest
 
-from fem_vs_lattice.registry import get_scene
-from fem_vs_lattice.references import wrinkle_onset_strain
+from fem_vs_lattice.scenes.registry import get_scene
+from fem_vs_lattice.physics.references import wrinkle_onset_strain
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +31,7 @@ def test_no_period_doubling_right_after_onset(small_wrinkle):
 # -- the Newton minimiser and the path predictor ---------------------------------------------------
 import numpy as np  # noqa: E402
 
-from fem_vs_lattice.surface import surface_amplitude  # noqa: E402
+from fem_vs_lattice.physics.surface import surface_amplitude  # noqa: E402
 from lattice.wrinkle import BilayerCompression, PathPredictor  # noqa: E402
 
 

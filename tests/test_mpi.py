@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from fem_vs_lattice.mpi_launch import available_cores, check_ranks
-from fem_vs_lattice.references import uniaxial_plane_strain
-from fem_vs_lattice.scenes import SceneError
+from fem_vs_lattice.physics.references import uniaxial_plane_strain
+from fem_vs_lattice.scenes.base import SceneError
 
 needs_two_cores = pytest.mark.skipif(available_cores() < 2, reason="needs 2 cores for 2 MPI ranks")
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fem_vs_lattice.references import first_piola_stress, neo_hookean_energy_density
+from fem_vs_lattice.physics.references import first_piola_stress, neo_hookean_energy_density
 from lattice import plugin_build
 from lattice.lammps_library import new_lammps
 

@@ -2,7 +2,7 @@
 
 
 def test_a_design_curve_points_wall_adds_the_runs_before_a_resume_and_not_cached_paths():
-    from fem_vs_lattice.report_pulloff import _wall
+    from fem_vs_lattice.report.pulloff import _wall
     rec = {"wall_time_s": 100.0,
            "size": {"dofs": 10,
                     "wrinkled": {"path_from_cache": False, "wall_time_s": 95.0,
@@ -17,7 +17,7 @@ def test_a_design_curve_points_wall_adds_the_runs_before_a_resume_and_not_cached
 
 
 def test_the_mesh_check_takes_its_16_mesh_values_from_the_design_curve_point_of_the_same_strain_and_eps(monkeypatch):
-    import fem_vs_lattice.report_pulloff as rp
+    import fem_vs_lattice.report.pulloff as rp
     coarse = {"pull_off_force": 10.0, "flat_pull_off_force": 20.0, "normalized_pull_off": 0.5,
               "contact_jumps": 3, "wall_time_s": 50.0}
     mesh = {"what": "w", "command_32": "c", "rows": [{"strain": 0.1, "eps": 0.25, "cells_per_wavelength_32": coarse}]}

@@ -1,8 +1,8 @@
 """The agreement summary reads every committed record kind and compares like with like."""
 import json
 
-from fem_vs_lattice.references import jkr_pull_off_force
-from fem_vs_lattice.report_summary import _jkr_rows, committed_records
+from fem_vs_lattice.physics.references import jkr_pull_off_force
+from fem_vs_lattice.report.summary import _jkr_rows, committed_records
 
 
 def _jkr(solver, R, L, H, force):
@@ -37,7 +37,7 @@ def test_lattice_and_fem_are_paired_only_on_the_same_domain():
 
 
 def test_the_papers_design_curve_readings_are_checked_against_the_number():
-    from fem_vs_lattice.report_summary import paper_pulloff_reading
+    from fem_vs_lattice.report.summary import paper_pulloff_reading
 
     assert paper_pulloff_reading("strain", 0.05, 1.12) == "> 1 (enhanced): agrees (1.120)"
     assert paper_pulloff_reading("strain", 0.1, 1.05) == "< 1 (weakened): DISAGREES (1.050)"
@@ -48,7 +48,7 @@ def test_the_papers_design_curve_readings_are_checked_against_the_number():
 
 
 def test_the_eps_crossover_is_interpolated_and_read_against_the_papers_critical_eps():
-    from fem_vs_lattice.report_summary import crossover, paper_crossover_reading
+    from fem_vs_lattice.report.summary import crossover, paper_crossover_reading
 
     assert crossover([0.1, 0.25, 0.5], [0.5, 0.75, 1.25]) == 0.375
     assert abs(crossover([0.1, 0.5], [1.2, 0.8]) - 0.3) < 1e-12   # from above, too
@@ -66,7 +66,7 @@ def _jump(phase, before, after, size):
 
 
 def test_the_papers_section_5_1_statements_are_read_off_a_result():
-    from fem_vs_lattice.report_pulloff import sec51_reading
+    from fem_vs_lattice.report.pulloff import sec51_reading
 
     wrinkled = [_jump("approach", 0, 1, -2.0), _jump("approach", 1, 3, -3.0),
                 _jump("retraction", 3, 2, 5.0), _jump("retraction", 2, 1, 6.0), _jump("retraction", 1, 0, 7.0)]
@@ -87,7 +87,7 @@ def test_the_papers_section_5_1_statements_are_read_off_a_result():
 
 
 def test_the_travel_study_is_read_per_strain_at_its_deepest_travel():
-    from fem_vs_lattice import report_pulloff
+    from fem_vs_lattice.report import pulloff as report_pulloff
 
     def case(strain, travel, normalized, flat):
         return {"strain": strain, "travel": travel, "pull_off_force": normalized * flat,
@@ -107,7 +107,7 @@ def test_the_travel_study_is_read_per_strain_at_its_deepest_travel():
 
 
 def test_first_page_gives_each_scene_its_verdicts_and_the_paper_s_claims():
-    from fem_vs_lattice.report_first_page import TARGETS, _verdict, claims, page
+    from fem_vs_lattice.report.first_page import TARGETS, _verdict, claims, page
 
     assert _verdict(0.059, TARGETS["pull-off force"]) == "agrees (+5.9%, target 8%)"
     assert _verdict(-0.081, 0.08) == "DIFFERS (-8.1%, target 8%)"

@@ -3,12 +3,12 @@ the approach/retraction gamma fits, and the moduli behind the Tabor parameter.""
 import numpy as np
 import pytest
 
-from fem_vs_lattice.adhesion import _fixed_registry_profile
-from fem_vs_lattice.references import (jkr_force, neo_hookean_energy_density, plane_strain_modulus,
+from fem_vs_lattice.physics.adhesion import _fixed_registry_profile
+from fem_vs_lattice.physics.references import (jkr_force, neo_hookean_energy_density, plane_strain_modulus,
                                        tabor_parameter)
-from fem_vs_lattice.registry import get_scene
-from fem_vs_lattice.scene_jkr import branch_gamma_fits
-from fem_vs_lattice.scenes import SceneError
+from fem_vs_lattice.scenes.registry import get_scene
+from fem_vs_lattice.scenes.jkr import branch_gamma_fits
+from fem_vs_lattice.scenes.base import SceneError
 from lattice.indent import IndentationSession
 
 G, LAM, EPS, SIGMA, RC = 2.0, 40.0, 0.5, 1.5, 6.0
@@ -93,7 +93,7 @@ def _two_branch_curve(shift_retraction, teeth=0):
 
 
 def test_branch_offsets_measure_the_shift_of_each_branch():
-    from fem_vs_lattice.report_jkr import branch_offsets
+    from fem_vs_lattice.report.jkr import branch_offsets
 
     off = branch_offsets(_two_branch_curve(-1.5), _two_branch_curve(0.0))
     assert off["approach"][0] == pytest.approx(0.0, abs=1e-12)
@@ -102,7 +102,7 @@ def test_branch_offsets_measure_the_shift_of_each_branch():
 
 
 def test_sawtooth_reports_the_tooth_height_at_the_snaps():
-    from fem_vs_lattice.report_jkr import sawtooth
+    from fem_vs_lattice.report.jkr import sawtooth
 
     t = sawtooth(_two_branch_curve(0.0, teeth=True))
     # the snap's rise is the tooth (1) plus the smooth curve's change over one step (< 0.06)

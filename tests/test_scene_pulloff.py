@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from fem_vs_lattice.contact import contact_segments
-from fem_vs_lattice.registry import get_scene
-from fem_vs_lattice.scene_pulloff import describe_jumps
-from fem_vs_lattice.scenes import SceneError
+from fem_vs_lattice.physics.contact import contact_segments
+from fem_vs_lattice.scenes.registry import get_scene
+from fem_vs_lattice.scenes.pulloff import describe_jumps
+from fem_vs_lattice.scenes.base import SceneError
 
 
 @pytest.mark.parametrize("solver", ["lattice", "fem"])
@@ -57,7 +57,7 @@ def test_the_lattice_minimiser_is_a_choice_newton_by_default():
 
 
 def test_the_flat_path_is_computed_once_for_every_strain_of_a_sweep(tmp_path, monkeypatch):
-    from fem_vs_lattice import scene_pulloff
+    from fem_vs_lattice.scenes import pulloff as scene_pulloff
 
     monkeypatch.setenv("FEM_VS_LATTICE_RUNS", str(tmp_path))
     calls = []
@@ -83,7 +83,7 @@ def test_the_flat_path_is_computed_once_for_every_strain_of_a_sweep(tmp_path, mo
 
 def test_the_fem_cell_mesh_is_a_scene_parameter_checked_before_any_work(monkeypatch):
     from fem import pulloff
-    from fem_vs_lattice import scene_pulloff
+    from fem_vs_lattice.scenes import pulloff as scene_pulloff
 
     with pytest.raises(ValueError, match="cells_per_wavelength must be an even integer >= 4, got 15"):
         get_scene("pulloff").run("fem", {"cells_per_wavelength": 15})
@@ -106,8 +106,8 @@ def test_the_fem_cell_mesh_is_a_scene_parameter_checked_before_any_work(monkeypa
 
 
 def test_the_published_protocol_starts_108_above_the_flat_surface_less_the_crest_s_rise():
-    from fem_vs_lattice.scene_pulloff import PUBLISHED, protocol, published_start_gap
-    from fem_vs_lattice.scenes import NoResult
+    from fem_vs_lattice.scenes.pulloff import PUBLISHED, protocol, published_start_gap
+    from fem_vs_lattice.scenes.base import NoResult
 
     assert published_start_gap(100.0) == pytest.approx(8.0)
     p = get_scene("pulloff").resolve("fem", {"protocol": "published"})

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fem.newton import SolverFailed
-from fem_vs_lattice.stability import _invert_fem, _invert_lattice, run_case
+from fem_vs_lattice.studies.stability import _invert_fem, _invert_lattice, run_case
 from fem_vs_lattice.paths.indentation import lattice_indentation
 
 
@@ -61,7 +61,7 @@ def test_committed_matrix_is_finite_and_violent_adhesion_pulls_off_harder():
     every cell a known outcome, and eps = 2 pulls off harder than eps = 0.5 in both solvers."""
     import os
 
-    from fem_vs_lattice.report_tools import REPORTS
+    from fem_vs_lattice.report.tools import REPORTS
     from fem_vs_lattice.results import read_json
 
     path = os.path.join(REPORTS, "data", "stability.json")
@@ -84,7 +84,7 @@ def test_committed_matrix_is_finite_and_violent_adhesion_pulls_off_harder():
 
 
 def test_rerunning_one_solver_keeps_the_other_solvers_committed_cell(tmp_path, monkeypatch):
-    from fem_vs_lattice import stability
+    from fem_vs_lattice.studies import stability
     from fem_vs_lattice.results import read_json, write_json
 
     (tmp_path / "data").mkdir()
@@ -103,11 +103,11 @@ def test_rerunning_one_solver_keeps_the_other_solvers_committed_cell(tmp_path, m
 def test_committed_r4000_row_pulls_off_near_eq5_after_the_contact_outgrew_eq6():
     """The R = 4000 FEM cell (paper domain, travel 4): the contact grew past Eq. 6's pull-off
     half-width on approach, so the most tensile force on retraction is the JKR pull-off. Measured
-    (fem_vs_lattice.stability --solver fem "jkr R=4000"): 79.82 against Eq. 5's 78.22 (+2.0 %),
+    (fem_vs_lattice.studies.stability --solver fem "jkr R=4000"): 79.82 against Eq. 5's 78.22 (+2.0 %),
     at a half-width 139.7 against Eq. 6's 128.8 (+8.4 %), largest contact 225.4."""
     import os
 
-    from fem_vs_lattice.report_tools import REPORTS
+    from fem_vs_lattice.report.tools import REPORTS
     from fem_vs_lattice.results import read_json
 
     path = os.path.join(REPORTS, "data", "stability.json")

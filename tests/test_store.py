@@ -13,10 +13,12 @@ import pytest
 from fem.files import Unreadable, read_npz, write_npz
 from fem.newton import State
 from fem.pulloff import wrinkled_state
-from fem_vs_lattice import cache, scene_pulloff, store
+from fem_vs_lattice import store
+from fem_vs_lattice.scenes import pulloff as scene_pulloff
+from fem_vs_lattice.studies import runs
 from fem_vs_lattice.paths import checkpoint
 from fem_vs_lattice.paths.indentation import lattice_compression
-from fem_vs_lattice.registry import get_scene
+from fem_vs_lattice.scenes.registry import get_scene
 from fem_vs_lattice.results import read_json
 
 #: a homogeneous periodic FEM cell (3,657 unknowns) and a lattice bilayer of 440 atoms
@@ -85,7 +87,7 @@ def test_one_variable_moves_every_cache(tmp_path, monkeypatch):
     root = tmp_path / "shared"
     monkeypatch.setenv("FEM_VS_LATTICE_RUNS", str(root))
     assert store.root() == str(root) and store.folder(store.FEM_CELLS) == str(root / "pulloff-fem-cells")
-    record = cache.cached_run("uniaxial", "fem", {"stretch": 1.1})
+    record = runs.cached_run("uniaxial", "fem", {"stretch": 1.1})
     assert [p.name for p in root.glob("uniaxial-fem-*.json")] != [] and record["params"]["stretch"] == 1.1
 
     class Stop(Exception):
@@ -122,15 +124,15 @@ def test_one_variable_moves_every_cache(tmp_path, monkeypatch):
                                      '{"scene": "uniaxial", "result": {}}'])
 def test_an_unreadable_run_record_is_named_and_recomputed(tmp_path, monkeypatch, capfd, content):
     monkeypatch.setenv("FEM_VS_LATTICE_RUNS", str(tmp_path))
-    fresh = cache.cached_run("uniaxial", "fem", {"stretch": 1.1})
+    fresh = runs.cached_run("uniaxial", "fem", {"stretch": 1.1})
     (path,) = tmp_path.glob("uniaxial-fem-*.json")
     path.write_text(content)
     capfd.readouterr()
-    again = cache.cached_run("uniaxial", "fem", {"stretch": 1.1})
+    again = runs.cached_run("uniaxial", "fem", {"stretch": 1.1})
     err = capfd.readouterr().err
     assert f"cache entry {path} unreadable (" in err and err.endswith(": recomputing\n")
     assert again["result"] == fresh["result"] and read_json(path)["result"] == fresh["result"]
-    cache.cached_run("uniaxial", "fem", {"stretch": 1.1})
+    runs.cached_run("uniaxial", "fem", {"stretch": 1.1})
     assert capfd.readouterr().err == ""                      # replaced by a whole record
 
 

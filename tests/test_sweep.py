@@ -4,11 +4,12 @@ import os
 
 import pytest
 
-from fem_vs_lattice import cache, sweep
-from fem_vs_lattice.references import uniaxial_plane_strain
-from fem_vs_lattice.registry import get_scene
+from fem_vs_lattice import store
+from fem_vs_lattice.studies import runs as run_cache, sweep
+from fem_vs_lattice.physics.references import uniaxial_plane_strain
+from fem_vs_lattice.scenes.registry import get_scene
 from fem_vs_lattice.results import read_json, write_json
-from fem_vs_lattice.scenes import SceneError
+from fem_vs_lattice.scenes.base import SceneError
 
 G, LAM = 2.0, 40.0
 
@@ -84,21 +85,21 @@ def test_interrupted_sweep_resumes_from_the_cache(runs, counted, monkeypatch):
 
 
 def test_cached_record_is_reused_and_a_broken_one_recomputed(runs, counted):
-    first = cache.cached_run("uniaxial", "fem", {"stretch": "1.1"})
-    again = cache.cached_run("uniaxial", "fem", {"stretch": 1.1})
+    first = run_cache.cached_run("uniaxial", "fem", {"stretch": "1.1"})
+    again = run_cache.cached_run("uniaxial", "fem", {"stretch": 1.1})
     assert counted == [1.1] and again == first
     (path,) = runs.iterdir()
     path.write_text(path.read_text()[:50])  # a record cut short (not by our atomic writer)
-    cache.cached_run("uniaxial", "fem", {"stretch": 1.1})
+    run_cache.cached_run("uniaxial", "fem", {"stretch": 1.1})
     assert counted == [1.1, 1.1] and read_json(path)["result"] == first["result"]
 
 
 def test_the_key_holds_the_code_version(monkeypatch):
     params = get_scene("uniaxial").resolve("fem", {})
-    before = cache.record_path("uniaxial", "fem", params)
-    assert cache.code_version("fem") != cache.code_version("lattice")
-    monkeypatch.setattr(cache, "code_version", lambda solver: "other code")
-    assert cache.record_path("uniaxial", "fem", params) != before
+    before = store.record_path("uniaxial", "fem", params)
+    assert store.code_version("fem") != store.code_version("lattice")
+    monkeypatch.setattr(store, "code_version", lambda solver: "other code")
+    assert store.record_path("uniaxial", "fem", params) != before
 
 
 def test_an_interrupted_write_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):

@@ -59,9 +59,9 @@ import numpy as np
 
 from fem.files import Unreadable, say_unreadable
 
-from .checkpoint import load as load_checkpoint, save as save_checkpoint
-from .equilibrium import Equilibrium, NotConverged, PathSolver, SolverRefused
-from .measures import detached, parabola_vertex
+from fem_vs_lattice.paths.checkpoint import load as load_checkpoint, save as save_checkpoint
+from fem_vs_lattice.paths.equilibrium import Equilibrium, NotConverged, PathSolver, SolverRefused
+from fem_vs_lattice.paths.measures import detached, parabola_vertex
 
 __all__ = ["PathControls", "Phase", "PathPoint", "Path", "PathFailed", "follow_path", "depth_phases"]
 

@@ -19,8 +19,8 @@ from fem.export import write_vtu
 from fem.indent import IndentationProblem
 from fem.newton import NewtonOptions, SolverFailed, State, StepRecord
 
-from .equilibrium import Equilibrium, NotConverged, extrapolation_weights
-from .measures import count_runs
+from fem_vs_lattice.paths.equilibrium import Equilibrium, NotConverged, extrapolation_weights
+from fem_vs_lattice.paths.measures import count_runs
 
 __all__ = ["FemIndentation", "descent_options"]
 

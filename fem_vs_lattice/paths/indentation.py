@@ -19,8 +19,8 @@ import math
 import sys
 import time
 
-from .continuation import PathControls, PathFailed, depth_phases, follow_path
-from .measures import pull_off_index
+from fem_vs_lattice.paths.continuation import PathControls, PathFailed, depth_phases, follow_path
+from fem_vs_lattice.paths.measures import pull_off_index
 
 __all__ = ["depth_controls", "follow_indentation", "indentation_record", "IndentationFailed",
            "print_progress", "fem_indentation", "lattice_indentation", "lattice_compression", "lattice_pull_off",
@@ -163,7 +163,7 @@ def fem_indentation(G, lam, R, law, L=1000.0, H=800.0, *, max_depth, max_force=N
     (the equilibria's signature) and, with ``contact_half_width``, the half-width per point."""
     from fem.indent import indentation_problem
 
-    from .fem_indentation import FemIndentation
+    from fem_vs_lattice.paths.fem_indentation import FemIndentation
 
     controls = controls or depth_controls("fem", G, getattr(law, "gamma", None), R)
     controls.check()
@@ -193,9 +193,9 @@ def lattice_indentation(G, lam, R, eps, sigma, rc, L=400, H=200, *, max_depth, m
     ``dump_path``: a LAMMPS dump of the headline states."""
     from lattice.indent import IndentationSession
 
-    from ..adhesion import gap_to_cylinder, lattice_adhesion_law
-    from ..contact import contact_edge_gap as edge_of
-    from .lattice_indentation import LatticeIndentation
+    from fem_vs_lattice.physics.adhesion import gap_to_cylinder, lattice_adhesion_law
+    from fem_vs_lattice.physics.contact import contact_edge_gap as edge_of
+    from fem_vs_lattice.paths.lattice_indentation import LatticeIndentation
 
     law = lattice_adhesion_law(eps, sigma, rc)
     controls = controls or depth_controls("lattice", G, law.gamma, R)
@@ -222,7 +222,7 @@ def lattice_compression(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, cache_dir=None
     from fem.files import Unreadable
     from lattice.pulloff import CompressedBilayer, compressed_bilayer, compression_parameters
 
-    from ..store import cached_arrays
+    from fem_vs_lattice.store import cached_arrays
 
     bilayer = (Gs, lam_s, Gf, lam_f, h, L, H)
     params = compression_parameters(*bilayer, strain, **options)
@@ -256,9 +256,9 @@ def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *
     ``compression_from_cache``, ``compression_force_evaluations`` and the solver's counts."""
     from lattice.pulloff import PulloffSession
 
-    from ..adhesion import gap_to_cylinder, lattice_adhesion_law
-    from ..contact import contact_edge_gap
-    from .lattice_indentation import LatticeIndentation
+    from fem_vs_lattice.physics.adhesion import gap_to_cylinder, lattice_adhesion_law
+    from fem_vs_lattice.physics.contact import contact_edge_gap
+    from fem_vs_lattice.paths.lattice_indentation import LatticeIndentation
 
     law = lattice_adhesion_law(eps, sigma, rc)
     controls = controls or depth_controls("lattice", Gs, law.gamma, R)
@@ -293,7 +293,7 @@ def fem_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves, max_
     ``checkpoint``: the path is saved there and resumed from it (keyed by the parameters)."""
     from fem.pulloff import wrinkled_indentation
 
-    from .fem_indentation import FemIndentation
+    from fem_vs_lattice.paths.fem_indentation import FemIndentation
 
     controls = controls or depth_controls("fem", Gs, getattr(law, "gamma", None), R)
     controls.check()

@@ -18,8 +18,8 @@ import numpy as np
 
 from lattice.engine import MinimizationFailed
 
-from .equilibrium import Equilibrium, NotConverged, SolverRefused, extrapolation_weights
-from .measures import count_runs
+from fem_vs_lattice.paths.equilibrium import Equilibrium, NotConverged, SolverRefused, extrapolation_weights
+from fem_vs_lattice.paths.measures import count_runs
 
 __all__ = ["LatticeIndentation", "CORRECTOR_ITERATIONS"]
 
@@ -34,7 +34,7 @@ def lattice_ordering(lattice, free, box_length=None):
     ordering, written once in the project) of the lattice Hessian's ``free`` dofs (``box_length``:
     of a periodic cell), from the lattice's positions: fewer entries in the factors and a faster
     factorisation than SuperLU's minimum degree, recomputed for every matrix (the case
-    ``lattice-ordering-200x100`` of `fem_vs_lattice.benchmarks.paths`)."""
+    ``lattice-ordering-200x100`` of `fem_vs_lattice.studies.benchmarks.paths`)."""
     from fem.ordering import nested_dissection
     from lattice.hessian import stiffness_matrix
 

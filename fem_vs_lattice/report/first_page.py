@@ -1,0 +1,261 @@
+"""The report's first page: per scene one short table, lattice against FEM against the closed form
+and the paper, each row with its verdict against the project's target; one headline figure per
+scene; the paper's claims as a checklist. Everything else is on the detail pages it links.
+
+Verdicts compare the lattice with the FEM on the same domain (the project's question: can the
+lattice be trusted where the continuum holds?) against `TARGETS`; a row that misses its target,
+or a claim this project's numbers do not bear out, gets the one-line reason its detail page
+measures.
+"""
+from __future__ import annotations
+
+from fem_vs_lattice.physics.references import jkr_pull_off_force, wrinkle_onset_strain, wrinkle_wavelength
+from fem_vs_lattice.report.jkr import QUICK as JKR_QUICK
+from fem_vs_lattice.report.jkr import branch_offsets
+from fem_vs_lattice.report.pulloff import QUICK as PULLOFF_QUICK
+from fem_vs_lattice.report.pulloff import doubling_reading, sec51_reading
+from fem_vs_lattice.report.summary import committed_records, paper_crossover_reading, paper_pulloff_reading
+from fem_vs_lattice.report.tools import PAPER, fmt, load_record, run_quick, table
+from fem_vs_lattice.report.wrinkle import QUICK as WRINKLE_QUICK
+
+#: lattice against FEM on the same domain: the largest relative difference that counts as
+#: agreement, per quantity (the project's targets for the cross-check)
+TARGETS = {"onset strain": 0.06, "pull-off force": 0.08, "approach branch": 0.02,
+           "normalized pull-off": 0.10}
+
+
+def _verdict(difference, target):
+    if difference is None:
+        return "-"
+    return (f"agrees ({difference:+.1%}, target {target:.0%})" if abs(difference) <= target
+            else f"DIFFERS ({difference:+.1%}, target {target:.0%})")
+
+
+def _ratio(a, b):
+    return None if a is None or not b else a / b - 1.0
+
+
+# ---------------------------------------------------------------------------- wrinkling
+
+def wrinkle_table(lattice, fem_same, fem_paper=None):
+    """Onset, waves and period doubling: the lattice and the FEM on the lattice's cell (and the
+    FEM on the paper's depth, when given)."""
+    p = lattice["params"]
+    eq_e = wrinkle_onset_strain(p["Gs"], p["Gf"])
+    # waves of the reference cell: its compressed length at onset over the deformed wavelength
+    eq_waves = p["L"] * (1 - eq_e) / wrinkle_wavelength(p["h"], p["Gs"], p["Gf"])
+    paper_waves = p["L"] * (1 - PAPER["wrinkle_strain"]) / PAPER["wrinkle_wavelength"]
+    lr, fr = lattice["result"], fem_same["result"]
+    pr = fem_paper["result"] if fem_paper else {}
+    last = lr["amplitude_curve"]["strain"][-1]
+    doubled = lr["period_doubling_strain"]
+    rows = [
+        ("onset strain", fmt(lr["critical_strain"]), fmt(fr["critical_strain"]),
+         fmt(pr.get("critical_strain")), fmt(eq_e), fmt(PAPER["wrinkle_strain"]),
+         _verdict(_ratio(lr["critical_strain"], fr["critical_strain"]), TARGETS["onset strain"])),
+        (f"waves in the {p['L']} cell", lr["n_waves"], fr["n_waves"], pr.get("n_waves", "-"),
+         f"{eq_waves:.1f}", f"{paper_waves:.1f}", "agrees (same count)" if lr["n_waves"] == fr["n_waves"] else "DIFFERS"),
+        ("period-doubling strain", fmt(doubled) if doubled else f"none up to {last:.3f}",
+         fmt(fr["period_doubling_strain"]), fmt(pr.get("period_doubling_strain")), "-", "about 0.2",
+         "-" if doubled or fr["period_doubling_strain"] is None or fr["period_doubling_strain"] > last
+         else "DIFFERS: the lattice's path did not double"),
+    ]
+    domain = f"{p['L']} x {p['lattice_H']}"
+    fem_domain = f"{fem_same['params']['L']} x {fem_same['params']['H']}"
+    header = ["quantity", f"lattice {domain}", f"FEM {fem_domain}"]
+    if fem_paper:
+        header.append(f"FEM {fem_paper['params']['L']} x {fem_paper['params']['H']}")
+    else:
+        rows = [r[:3] + r[4:] for r in rows]
+    return table(header + ["Eq. 3", "paper", "lattice vs FEM"], rows)
+
+
+# ---------------------------------------------------------------------------------- JKR
+
+def jkr_table(pairs):
+    """``pairs``: (R, lattice record, FEM record on the same domain, FEM record on the paper's
+    domain or None). Pull-off and the approach branch, lattice against FEM."""
+    rows = []
+    for R, lat, fem, paper in pairs:
+        gamma = fem["result"]["gamma_predicted"]
+        lf, ff = lat["result"]["pull_off_force"], fem["result"]["pull_off_force"]
+        approach = branch_offsets(lat["result"], fem["result"]).get("approach")
+        shift = None if approach is None else -approach[0] / ff   # tension < 0: more tension > 0
+        rows.append((f"{R:g}", f"{lat['params']['L']} x {lat['params']['H']}", fmt(lf), fmt(ff),
+                     fmt(paper["result"]["pull_off_force"]) if paper else "-",
+                     fmt(jkr_pull_off_force(2.0, R, gamma)),
+                     _verdict(_ratio(lf, ff), TARGETS["pull-off force"]),
+                     _verdict(shift, TARGETS["approach branch"])))
+    return table(["R", "domain", "lattice pull-off", "FEM pull-off (same domain)",
+                  "FEM, paper domain", "Eq. 5 (predicted gamma)", "pull-off: lattice vs FEM",
+                  "approach branch: lattice vs FEM"], rows)
+
+
+# ------------------------------------------------------------------------------ pull-off
+
+def _pulloff_groups(records):
+    """Committed pull-off records paired by solver, grouped by scene family (all but strain and
+    eps equal): {label: [(lattice, FEM), ...]}."""
+    pairs = {}
+    for _, rec in records:
+        if rec["scene"] != "pulloff":
+            continue
+        p = rec["params"]
+        key = tuple(float(p[k]) for k in ("h", "R", "Gf", "Gs", "L", "H", "strain", "eps", "max_depth")) \
+            + (p.get("protocol", "default"),)
+        pairs.setdefault(key, {})[rec["solver"]] = rec
+    groups = {}
+    for key, by in sorted(pairs.items()):
+        if {"lattice", "fem"} <= by.keys():
+            h, R, Gf, Gs, L, H = key[:6]
+            label = f"{L:g} x {H:g}, h {h:g}, R {R:g}"
+            groups.setdefault(label, []).append((by["lattice"], by["fem"]))
+    return groups
+
+
+def pulloff_table(groups):
+    rows = []
+    for label, pairs in groups.items():
+        strains = sorted({lat["params"]["strain"] for lat, _ in pairs})
+        eps = sorted({lat["params"]["eps"] for lat, _ in pairs})
+        travels = sorted({lat["params"]["max_depth"] for lat, _ in pairs})
+        force = [_ratio(lat["result"]["pull_off_force"], fem["result"]["pull_off_force"])
+                 for lat, fem in pairs]
+        norm = [_ratio(lat["result"]["normalized_pull_off"], fem["result"]["normalized_pull_off"])
+                for lat, fem in pairs]
+        worst = max(norm, key=abs)
+        rows.append((label, ", ".join(f"{e:g}" for e in strains), ", ".join(f"{e:g}" for e in eps),
+                     ", ".join(f"{e:g}" for e in travels), len(pairs), f"{max(force, key=abs):+.1%}",
+                     _verdict(worst, TARGETS["normalized pull-off"])))
+    return table(["cell", "strains", "eps", "travels", "points", "pull-off force: largest lattice vs FEM",
+                  "normalized pull-off: largest lattice vs FEM"], rows)
+
+
+# ------------------------------------------------------------------------ paper's claims
+
+def _sweep_points(name):
+    data = load_record(name)
+    return [r for r in (data or {}).get("points", []) if "result" in r]
+
+
+def claims():
+    """(claim, this project's number, verdict, protocol and data) for each statement of the paper
+    the committed runs can test."""
+    rows = []
+    lat, fem = load_record("wrinkle-lattice"), load_record("wrinkle-fem")
+    if lat and fem:
+        e_f, e_l = fem["result"]["critical_strain"], lat["result"]["critical_strain"]
+        d = _ratio(e_f, PAPER["wrinkle_strain"])
+        rows.append(("Sec. 3: wrinkles appear at 2.4 % strain (Eq. 3)",
+                     f"FEM {e_f:.4f} (337 x 300), lattice {e_l:.4f} (337 x 30)",
+                     _verdict(d, TARGETS["onset strain"]), "`wrinkle-fem`, `wrinkle-lattice`"))
+        w = fem["result"]["wavelength"]
+        rows.append(("Sec. 3: wavelength 41.1 at onset", f"FEM {w:.2f}, lattice {lat['result']['wavelength']:.2f}",
+                     _verdict(_ratio(w, PAPER["wrinkle_wavelength"]), TARGETS["onset strain"]),
+                     "`wrinkle-fem`, `wrinkle-lattice`"))
+        doubling = fem["result"]["period_doubling_strain"]
+        rows.append(("Sec. 3: period doubling near 20 % strain",
+                     f"FEM {fmt(doubling)} (337 x 300); lattice none up to "
+                     f"{lat['result']['amplitude_curve']['strain'][-1]:.3f} (depth 30)",
+                     _verdict(_ratio(doubling, 0.2), 0.10) + "; lattice not reached (its depth 30 holds "
+                     "the doubling back: the FEM on that cell doubles at 0.225)",
+                     "`wrinkle-fem`, `wrinkle-fem-H30-seed1`"))
+    jkr = load_record("jkr-lattice")
+    if jkr:
+        g = jkr["result"]["gamma_fit"]
+        rows.append(("Sec. 4: Eq. 4 fits the lattice's P(a) with gamma = 1.76",
+                     f"lattice gamma {g:.3f} (R = 200, 200 x 100)",
+                     _verdict(_ratio(g, PAPER["gamma_fit"]), TARGETS["pull-off force"]), "`jkr-lattice`"))
+    for R, name in ((90, "jkr-fem-R90"), (200, "jkr-fem"), (400, "jkr-fem-R400")):
+        rec = load_record(name)
+        if rec:
+            P = rec["result"]["pull_off_force"]
+            paper = jkr_pull_off_force(2.0, R, PAPER["gamma_fit"])
+            rows.append((f"Sec. 4, Fig. 3e: pull-off follows Eq. 5, R = {R}",
+                         f"FEM {P:.2f} on 1000 x 800, Eq. 5 with gamma 1.76: {paper:.2f}",
+                         _verdict(_ratio(P, paper), TARGETS["pull-off force"]), f"`{name}`"))
+    protocol = "FEM, 2022 x 1000, h 4, R 2000, the scene's default travel (12 from 6 above the highest crest)"
+    for name, key, fixed in (("pulloff-strain-sweep-fem", "strain", ("eps", 0.1)),
+                             ("pulloff-eps-sweep-fem", "eps", ("strain", 0.1))):
+        points = sorted(_sweep_points(name), key=lambda r: r["params"][key])
+        for rec in points:
+            reading = paper_pulloff_reading(key, rec["params"][key], rec["result"]["normalized_pull_off"])
+            if reading:
+                text, _, verdict = reading.rpartition(": ")
+                rows.append((f"Sec. 5: normalized pull-off {text} at {key} {rec['params'][key]:g} "
+                             f"({fixed[0]} {fixed[1]:g})", f"{rec['result']['normalized_pull_off']:.3f}",
+                             verdict.split(" ")[0] + ("" if verdict.startswith("agrees") else
+                                                     ": the reading depends on the travel, which the "
+                                                     "paper does not state (travel study, pull-off page)"),
+                             f"{protocol}; `{name}`"))
+        if key == "eps" and len(points) >= 2:
+            shown, holds = paper_crossover_reading([r["params"]["eps"] for r in points],
+                                                   [r["result"]["normalized_pull_off"] for r in points])
+            rows.append(("Sec. 5.3: crossover from weakening to enhancing near eps 0.5", shown,
+                         "-" if holds is None else "agrees" if holds else "DISAGREES", f"{protocol}; `{name}`"))
+        if key == "strain":
+            reading = doubling_reading(points)
+            if reading:
+                shown, holds = reading
+                rows.append(("Sec. 5.2: period doubling changes the adhesion little", shown,
+                             "agrees" if holds else "DISAGREES", f"{protocol}; `{name}`"))
+    sec51 = load_record("pulloff-fem-sec51")
+    if sec51:
+        for claim, shown, holds in sec51_reading(sec51["result"]):
+            rows.append((f"Sec. 5.1: {claim}", shown, "agrees" if holds else
+                         "DISAGREES: the contact is smaller than the paper's at the scene's travel, "
+                         "which the paper does not state (travel study, pull-off page)",
+                         "FEM, 2022 x 1000, h 2, eps 0.5, strain 0.15; `pulloff-fem-sec51`"))
+    return rows
+
+
+# ---------------------------------------------------------------------------------- page
+
+def _jkr_pairs():
+    out = []
+    for R, lat, fem, paper in ((90, "jkr-lattice-R90-200x100", "jkr-fem-R90-200x100", "jkr-fem-R90"),
+                               (200, "jkr-lattice", "jkr-fem-same-domain", "jkr-fem"),
+                               (400, "jkr-lattice-R400-200x100", "jkr-fem-R400-200x100", "jkr-fem-R400")):
+        recs = [load_record(n) for n in (lat, fem, paper)]
+        if recs[0] and recs[1]:
+            out.append((R, *recs))
+    return out
+
+
+def page(quick, links):
+    """The first page's Markdown; ``links``: (file, title) of the detail pages."""
+    index = " · ".join(f"[{title}]({name})" for name, title in links)
+    if quick:
+        wrinkle = wrinkle_table(run_quick("wrinkle", "lattice", WRINKLE_QUICK),
+                                run_quick("wrinkle", "fem", WRINKLE_QUICK))
+        jkr_rec = {s: run_quick("jkr", s, JKR_QUICK) for s in ("lattice", "fem")}
+        jkr = jkr_table([(JKR_QUICK["R"], jkr_rec["lattice"], jkr_rec["fem"], None)])
+        pull = {s: run_quick("pulloff", s, PULLOFF_QUICK) for s in ("lattice", "fem")}
+        p = pull["lattice"]["params"]
+        pulloff = pulloff_table({f"{p['L']} x {p['H']}, h {p['h']}, R {p['R']:g}":
+                                 [(pull["lattice"], pull["fem"])]})
+        scope = ("Small scenes, run (and cached) on the spot in a few minutes: they test that both "
+                 "solvers agree, not the paper's numbers, which need the paper's sizes "
+                 "(`fem-vs-lattice report`).")
+        claim_text = ""
+    else:
+        lat, same, paper = (load_record(n) for n in ("wrinkle-lattice", "wrinkle-fem-H30-seed1", "wrinkle-fem"))
+        wrinkle = wrinkle_table(lat, same, paper) if lat and same else "No committed wrinkle runs.\n"
+        jkr = jkr_table(_jkr_pairs())
+        pulloff = pulloff_table(_pulloff_groups(committed_records()))
+        scope = ("The committed runs in `reports/data/`, each made by the command its detail page "
+                 "gives. The lattice runs reduced domains (its cost at the paper's sizes is the open "
+                 "problem); the FEM runs both, so the FEM on the paper's domain links the two.")
+        claim_text = ("\n## The paper's claims\n\n"
+                      + table(["claim", "this project", "verdict", "protocol, data"], claims()))
+    targets = ", ".join(f"{k} {v:.0%}" for k, v in TARGETS.items())
+    return (f"Can a lattice simulation of a soft adhesive be trusted? Per scene: the lattice (LAMMPS) "
+            f"against the FEM on the same domain, the closed form and the paper. {scope} Targets, "
+            f"lattice against FEM: {targets} (approach branch: mean force offset in contact over the "
+            f"FEM's pull-off).\n\nDetail pages: {index}.\n\n"
+            "## Wrinkling of a stiff film (paper Sec. 3, Fig. 2)\n\n" + wrinkle
+            + "\n![amplitude against strain, both solvers](wrinkle-amplitude.png)\n\n"
+            "## Cylindrical JKR adhesion (Sec. 4, Fig. 3)\n\n" + jkr
+            + "\n![force against depth and contact half-width, both solvers](jkr-curves.png)\n\n"
+            "## Pull-off of a wrinkled surface (Sec. 5, Fig. 5)\n\n" + pulloff
+            + "\n![force against depth, both solvers](pulloff-curves.png)\n" + claim_text)

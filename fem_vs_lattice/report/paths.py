@@ -1,0 +1,75 @@
+"""Report section: the path-following core, this checkout's against the one before it, from
+the committed benchmark ``reports/data/paths-benchmark.json``
+(``python -m fem_vs_lattice.studies.benchmarks.paths``)."""
+from __future__ import annotations
+
+from fem_vs_lattice.report.tools import load_record, table
+
+COMMAND = "python -m fem_vs_lattice.studies.benchmarks.paths"
+
+
+def _number(v, fmt="{:.4f}"):
+    return fmt.format(v) if isinstance(v, (int, float)) and v is not None else "-"
+
+
+def _rel(new, old):
+    if not all(isinstance(v, (int, float)) for v in (new, old)) or old == 0:
+        return "-"
+    return f"{new / old - 1:+.3%}"
+
+
+def _work(run):
+    """Factorisations and evaluations of a run record's size, summed over its paths."""
+    size = run.get("size", {})
+    parts = [size[k] for k in ("wrinkled", "flat") if isinstance(size.get(k), dict)] or [size]
+    total = {}
+    for part in parts:
+        for key in ("factorizations", "force_evaluations", "evaluations", "newton_iterations"):
+            if isinstance(part.get(key), (int, float)):
+                total[key] = total.get(key, 0) + part[key]
+    return total
+
+
+def section(quick, where):
+    data = load_record("paths-benchmark")
+    head = ("## Path-following core\n\n"
+            "Every scene's path is followed by one driver (`fem_vs_lattice/paths/`): secant predictor, "
+            "the solver's Newton corrector, stability by the inertia of the factorisation, the end of a "
+            "stable branch located by bisection on the load to the smallest step, the jump to the other "
+            "branch by a descent from the last stable state. Below: each case run with this checkout's "
+            f"core and, where affordable, the core before it, side by side (`{COMMAND}`; each run in its "
+            "own process with an empty run cache). The machine is shared and the old and new runs of a case "
+            "did not run at the same time, each beside another job: the iteration, factorisation and "
+            "evaluation counts are the comparable measure, the wall times only roughly (the old core's "
+            "Newton iterations are those of its accepted steps; its factorisations were not counted).\n\n")
+    if not data:
+        return head + "No benchmark record committed yet.\n"
+    rows = []
+    for name, entry in data["cases"].items():
+        new, old = entry.get("new", {}), entry.get("old", {})
+        key = "normalized_pull_off" if "normalized_pull_off" in new else "pull_off_force"
+        wn, wo = _work(new), _work(old)
+        rows.append((name, f"`{entry['command']}`",
+                     _number(old.get("wall_time_s"), "{:.0f}"), _number(new.get("wall_time_s"), "{:.0f}"),
+                     (f"{old['wall_time_s'] / new['wall_time_s']:.1f}x" if old.get("wall_time_s") and new.get("wall_time_s")
+                      and "failed" not in old and "failed" not in new else "-"),
+                     key.replace("_", " "), _number(old.get(key)), _number(new.get(key)), _rel(new.get(key), old.get(key)),
+                     _number(wo.get("newton_iterations"), "{:.0f}") + " / " + _number(wn.get("newton_iterations"), "{:.0f}"),
+                     _number(wo.get("factorizations"), "{:.0f}") + " / " + _number(wn.get("factorizations"), "{:.0f}"),
+                     _number(wo.get("force_evaluations", wo.get("evaluations")), "{:.0f}") + " / "
+                     + _number(wn.get("force_evaluations", wn.get("evaluations")), "{:.0f}"),
+                     "; ".join(x for x in (f"old failed: {old['failed']}" if "failed" in old else "",
+                                           f"new failed: {new['failed']}" if "failed" in new else "") if x)))
+    o = data.get("ordering")
+    ordering = ("" if not o else
+                f"\nOne factorisation of the lattice JKR block's Hessian ({o['dofs']:,} free dofs, case "
+                f"`lattice-ordering-200x100`): SuperLU's minimum degree {o['minimum_degree']['factorization_s']:.2f} s "
+                f"with {o['minimum_degree']['factor_entries']:.2e} entries in the factors; the nested dissection "
+                f"the lattice's Newton uses {o['nested_dissection']['factorization_s']:.2f} s with "
+                f"{o['nested_dissection']['factor_entries']:.2e} (its ordering, once per path: "
+                f"{o['nested_dissection_ordering_s']:.2f} s).\n")
+    return head + table(["case", "command", "old wall (s)", "new wall (s)", "wall old / new", "number", "old", "new",
+                         "new vs old", "Newton iterations old / new", "factorisations old / new",
+                         "evaluations old / new", "note"], rows) + \
+        (f"\nOld core: commit `{next(iter(data['cases'].values())).get('old', {}).get('commit', '-')}`; "
+         f"{data.get('machine', '')}.\n") + ordering

@@ -1,0 +1,166 @@
+"""Scene `jkr`: cylindrical (2D) JKR adhesion of a rigid cylinder of particles on a neo-Hookean
+substrate (paper Sec. 4, Fig. 3), both solvers.
+
+The lattice feels the Lennard-Jones particles themselves; the FEM feels the distributed traction
+derived from the lattice's own structure (`adhesion.lattice_adhesion_law`), whose depth is the
+predicted adhesion energy gamma. Contact half-width, pull-off and the Eq. 4 fit are measured here,
+identically for both solvers.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from fem_vs_lattice import artefacts
+from fem_vs_lattice.physics.adhesion import lattice_adhesion_law
+from fem_vs_lattice.physics.contact import contact_edge_gap, contact_half_width
+from fem_vs_lattice.paths.indentation import depth_controls, fem_indentation, lattice_indentation, print_progress
+from fem_vs_lattice.paths.measures import pull_off_index
+from fem_vs_lattice.physics.references import fit_jkr_gamma, jkr_pull_off_contact_radius, jkr_pull_off_force
+from fem_vs_lattice.scenes.parameters import adhesion_parameters
+from fem_vs_lattice.scenes.base import NoResult, Parameter, Scene, SceneError
+
+
+def check_parameters(solver, p):
+    """Rules between the parameters (`Scene.rules`): rc > sigma; the indenter's travel must bring
+    it within the cutoff of the surface; the lattice's block rules (`lattice.indent.check_block`:
+    even L, R, depth of H, the interacting arc inside the block)."""
+    if not p["rc"] > p["sigma"]:
+        raise SceneError(f"cutoff rc = {p['rc']} must exceed sigma = {p['sigma']}")
+    if not p["max_depth"] > p["initial_gap"] - p["rc"]:
+        raise SceneError(f"max_depth = {p['max_depth']} never brings the indenter within the cutoff "
+                         f"rc = {p['rc']} of the surface, which starts initial_gap = "
+                         f"{p['initial_gap']} below it: need max_depth > initial_gap - rc = "
+                         f"{p['initial_gap'] - p['rc']:g} (contact needs about max_depth > initial_gap)")
+    if solver == "lattice":
+        from lattice.indent import check_block
+
+        check_block(p["R"], p["sigma"], p["rc"], p["L"], p["H"], p["initial_gap"], p["max_depth"])
+
+
+def problem_size(solver, p):
+    """Atoms of the lattice's block (the indenter's few hundred left out); {} for the FEM."""
+    return {"atoms": (p["L"] + 1) * (p["H"] + 1)} if solver == "lattice" else {}
+
+
+def contact_checks(depth, radii, max_depth):
+    """The checks an indentation result needs: contact was reached (else `NoResult`, with the
+    depth reached and what to change). Returns the checks' descriptions."""
+    a = np.asarray(radii, dtype=float)
+    if not np.any(a > 0):
+        raise NoResult(f"no contact reached: the indenter went to depth {max(depth):.3g} "
+                       f"(max_depth = {max_depth:g}) and never touched the surface, so there is no "
+                       f"pull-off to report; raise max_depth (it must exceed initial_gap)")
+    k = int(np.argmax(a))
+    return [f"contact reached: largest contact half-width {a[k]:.4g} at depth {depth[k]:.4g}",
+            "path complete: approach to max_depth and retraction past pull-off, every point a "
+            "stable equilibrium"]
+
+
+def branch_gamma_fits(result, G, R):
+    """gamma from Eq. 4 fitted separately to the in-contact points of approach and of retraction
+    (a > 0). An ideal
+    reversible interface gives the same gamma on both; contact-edge pinning (lattice trapping)
+    lowers it on approach and raises it on retraction. Returns {"approach", "retraction"}."""
+    c = result["curve"]
+    a, P, phase = np.asarray(c["contact_radius"]), np.asarray(c["force"]), np.asarray(c["phase"])
+    fits = {}
+    for name in ("approach", "retraction"):
+        on = (phase == name) & (a > 0)
+        fits[name] = fit_jkr_gamma(a[on], P[on], G, R) if on.sum() >= 3 else None
+    return fits
+
+
+def _summarise(p, depth, force, phase, radii, jumps):
+    law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
+    i = pull_off_index(force, phase)
+    checks = contact_checks(depth, radii, p["max_depth"])
+    a, P = np.asarray(radii), np.asarray(force)
+    touching = a > 0
+    gamma_fit = fit_jkr_gamma(a[touching], P[touching], p["G"], p["R"]) if touching.sum() >= 3 else None
+    return {
+        "pull_off_force": float(-P[i]),
+        "pull_off_depth": float(depth[i]),
+        "pull_off_contact_radius": float(a[i]),
+        "gamma_predicted": law.gamma,
+        "gamma_fit": gamma_fit,
+        "eq5_pull_off_force": jkr_pull_off_force(p["G"], p["R"], law.gamma),
+        "eq6_pull_off_contact_radius": jkr_pull_off_contact_radius(p["G"], p["R"], law.gamma),
+        "contact_edge_gap": contact_edge_gap(law),
+        "jumps": jumps,
+        "curve": {"depth": [float(d) for d in depth], "force": [float(f) for f in P],
+                  "contact_radius": [float(r) for r in a], "phase": list(phase)},
+        "checks": checks,
+    }
+
+
+def run_lattice(p, *, controls=None, registry_shift=0.0, dump_path="default", progress="default"):
+    """The lattice run of resolved scene parameters ``p``
+    (`paths.indentation.lattice_indentation`); ``controls``: the path's step settings,
+    ``registry_shift``: of `lattice.indent.IndentationSession`, ``dump_path``: a LAMMPS dump of
+    the headline states (default: the artefacts folder's, if any). Returns (result, size, raw
+    record)."""
+    out = lattice_indentation(
+        p["G"], p["lam"], p["R"], p["eps"], p["sigma"], p["rc"], p["L"], p["H"],
+        initial_gap=p["initial_gap"], max_depth=p["max_depth"], controls=controls,
+        force_tolerance=p["ftol"], registry_shift=registry_shift, min_style=p["min_style"],
+        contact_half_width=contact_half_width,
+        dump_path=artefacts.path("jkr-lattice.dump") if dump_path == "default" else dump_path,
+        progress=print_progress("jkr/lattice") if progress == "default" else progress)
+    c, counts = out["curve"], out["solver_counts"]
+    result = _summarise(p, c["depth"], c["force"], c["phase"], c["contact_radius"], out["jumps"])
+    size = {"atoms": out["atoms"], "force_evaluations": counts["evaluations"],
+            "factorizations": counts["factorizations"], "accepted_steps": out["accepted_steps"],
+            "correctors": out["counts"]["correctors"], "descents": out["counts"]["descents"]}
+    return result, size, out
+
+
+def run_fem(p, law=None, *, controls=None, mesh=None, formulation="mixed", degree=2, vtu_dir="default",
+            progress="default"):
+    """The FEM run of resolved scene parameters ``p`` (`paths.indentation.fem_indentation`);
+    ``law`` replaces the registry-averaged adhesion law (the contact definition and Eqs. 5-6 keep
+    the averaged one); ``controls``: the path's step settings; ``mesh``, ``formulation``,
+    ``degree``: of `fem.indent.indentation_problem`; ``vtu_dir``: VTU files of the headline
+    states (default: the artefacts folder, if any). Returns (result, size, raw record)."""
+    averaged = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
+    out = fem_indentation(
+        p["G"], p["lam"], p["R"], law or averaged, p["L"], p["H"], initial_gap=p["initial_gap"],
+        max_depth=p["max_depth"], mesh=mesh, formulation=formulation, degree=degree,
+        controls=controls or depth_controls("fem", p["G"], averaged.gamma, p["R"]),
+        contact_edge_gap=contact_edge_gap(averaged), contact_half_width=contact_half_width,
+        vtu_dir=artefacts.folder() if vtu_dir == "default" else vtu_dir,
+        progress=print_progress("jkr/fem") if progress == "default" else progress)
+    c, counts = out["curve"], out["solver_counts"]
+    result = _summarise(p, c["depth"], c["force"], c["phase"], c["contact_radius"], out["jumps"])
+    size = {"dofs": out["mesh"]["n_unknowns"], "newton_iterations": int(sum(c["iterations"])),
+            "evaluations": counts["evaluations"], "factorizations": counts["factorizations"],
+            "accepted_steps": out["accepted_steps"], "correctors": out["counts"]["correctors"],
+            "descents": out["counts"]["descents"]}
+    return result, size, out
+
+
+JKR = Scene(
+    name="jkr",
+    doc="Rigid cylinder of L-J particles indenting and retracting from a substrate (no film).",
+    parameters=(
+        Parameter("G", 2.0, "e/r0^2", "substrate shear modulus", minimum=0),
+        Parameter("lam", 40.0, "e/r0^2", "substrate Lame lambda", minimum=0),
+        Parameter("R", 200.0, "r0", "indenter radius", minimum=0),
+        *adhesion_parameters(eps=0.5),
+        Parameter("L", 1000, "r0", "substrate width (the lattice needs a reduced one, e.g. 200)",
+                  kind=int, minimum=0),
+        Parameter("H", 800, "r0", "substrate depth (the lattice needs a reduced one, e.g. 100)",
+                  kind=int, minimum=0),
+        Parameter("initial_gap", 6.0, "r0", "start gap between indenter and surface", minimum=0),
+        Parameter("max_depth", 9.0, "r0", "deepest indenter travel from the start", minimum=0),
+        Parameter("ftol", 1e-5, "e/r0", "minimiser tolerance on the largest force component",
+                  minimum=0, solvers=("lattice",)),
+        Parameter("min_style", "newton", "", "depth steps' minimiser: newton (Hessian of lattice "
+                  "and indenter pairs on LAMMPS forces, CG where it fails) or cg (CG, then FIRE)",
+                  kind=str, choices=("newton", "cg"), solvers=("lattice",)),
+    ),
+    result_keys=("pull_off_force", "pull_off_contact_radius", "gamma_predicted", "gamma_fit",
+                 "curve"),
+    runners={"lattice": lambda p: run_lattice(p)[:2], "fem": lambda p: run_fem(p)[:2]},
+    rules=check_parameters,
+    size=problem_size,
+)

@@ -1,0 +1,162 @@
+"""Benchmark of the path-following core: the scenes' paths with this checkout's core against an
+older checkout's, side by side on the same machine.
+
+    python -m fem_vs_lattice.studies.benchmarks.paths [--old COMMIT] [--cases NAME,...] [--no-old]
+
+Each case is one `fem-vs-lattice run` command, run in a subprocess with an empty run cache, once
+with this checkout and once (unless the case says the old core is too slow to run here, or
+``--no-old``) with ``COMMIT`` checked out into a temporary git worktree. Per run: wall time,
+the scene's headline numbers (pull-off force, normalized pull-off, gamma fit) and the counts the
+run record gives (evaluations, factorisations, Newton iterations, accepted steps). Results go to
+``reports/data/paths-benchmark.json`` (written atomically after every run; a case already there
+with the same commits is not run again). The machine is shared: compare counts and ratios.
+The case ``lattice-ordering-200x100`` times one factorisation of the lattice JKR block's Hessian
+in SuperLU's minimum-degree order and in the nested dissection the lattice's Newton now uses.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+from fem_vs_lattice.results import REPOSITORY, read_json, write_json
+
+ROOT = REPOSITORY
+OUT = os.path.join(ROOT, "reports", "data", "paths-benchmark.json")
+
+#: the core before `fem_vs_lattice.paths`
+OLD_COMMIT = "4a397fa"
+
+SMALL_PULLOFF = ["h=2", "L=84", "H=20", "R=30", "eps=0.5", "strain=0.08", "max_depth=4.5"]
+
+#: name -> (scene, solver, --set overrides, run the old core too)
+CASES = {
+    "fem-jkr-R200": ("jkr", "fem", [], True),
+    "fem-jkr-R90": ("jkr", "fem", ["R=90"], True),
+    "fem-jkr-R400": ("jkr", "fem", ["R=400"], False),
+    "lattice-jkr-R50-100x50": ("jkr", "lattice", ["R=50", "L=100", "H=50"], True),
+    "fem-pulloff-small": ("pulloff", "fem", SMALL_PULLOFF + ["cells_per_wavelength=32"], True),
+    "lattice-pulloff-small": ("pulloff", "lattice", SMALL_PULLOFF, True),
+    "fem-pulloff-paper": ("pulloff", "fem", [], False),
+    "lattice-jkr-R200-200x100": ("jkr", "lattice", ["L=200", "H=100"], False),
+    "lattice-pulloff-337x30": ("pulloff", "lattice", ["h=2", "L=337", "H=30", "R=1000", "eps=0.5",
+                                                       "strain=0.1", "max_depth=10"], False),
+}
+
+#: the factorisation of one lattice Hessian in either ordering (`paths.lattice_indentation.lattice_ordering`)
+ORDERING_CASE = "lattice-ordering-200x100"
+
+
+def _ordering_case(L=200, H=100, repeats=3):
+    """Seconds and factor entries of one factorisation of the JKR block's Hessian (its free dofs,
+    at the start) with SuperLU's minimum degree of A^T + A against the nested dissection."""
+    import numpy as np
+    from scipy.sparse.linalg import splu
+
+    from lattice.hessian import stiffness_matrix
+    from lattice.indent import IndentationSession
+
+    from fem_vs_lattice.paths.lattice_indentation import lattice_ordering
+
+    with IndentationSession(2.0, 40.0, 200.0, 0.5, 1.5, 6.0, L, H, max_depth=9.0, min_style="newton") as s:
+        lattice, free = s.session.lattice, s.session.free_dofs()
+        K = stiffness_matrix(lattice, lattice.positions, None).tocsr()[free][:, free].tocsc()
+        tic = time.perf_counter()
+        perm = lattice_ordering(lattice, free)
+        ordering_s = time.perf_counter() - tic
+    out = {"dofs": int(K.shape[0]), "nested_dissection_ordering_s": ordering_s}
+    for name, A, spec in (("minimum_degree", K, "MMD_AT_PLUS_A"),
+                          ("nested_dissection", K[perm][:, perm].tocsc(), "NATURAL")):
+        times = []
+        for _ in range(repeats):
+            tic = time.perf_counter()
+            lu = splu(A, permc_spec=spec, diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+            times.append(time.perf_counter() - tic)
+        out[name] = {"factorization_s": min(times), "factor_entries": int(lu.L.nnz + lu.U.nnz),
+                     "negative_pivots": int(np.count_nonzero(lu.U.diagonal() < 0))}
+    return out
+
+
+HEADLINE = ("pull_off_force", "flat_pull_off_force", "normalized_pull_off", "gamma_fit",
+            "pull_off_contact_radius")
+
+
+def _commit(tree):
+    return subprocess.run(["git", "-C", tree, "rev-parse", "--short", "HEAD"], capture_output=True,
+                          text=True, check=True).stdout.strip()
+
+
+def _run(tree, scene, solver, overrides, python):
+    """One scene run in ``tree`` with an empty run cache; returns the measured record."""
+    with tempfile.TemporaryDirectory() as runs:
+        out = os.path.join(runs, "record.json")
+        cmd = [python, "-m", "fem_vs_lattice", "run", scene, "--solver", solver, "--json", out]
+        for o in overrides:
+            cmd += ["--set", o]
+        env = dict(os.environ, PYTHONPATH=tree, FEM_VS_LATTICE_RUNS=runs, OMP_NUM_THREADS="1")
+        tic = time.perf_counter()
+        proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
+        wall = time.perf_counter() - tic
+        if proc.returncode != 0:
+            return {"failed": proc.stderr.strip().splitlines()[-1:] or ["exit " + str(proc.returncode)],
+                    "wall_time_s": wall}
+        record = read_json(out)
+    result, size = record["result"], record["size"]
+    return {"wall_time_s": wall, **{k: result[k] for k in HEADLINE if k in result},
+            "jumps": len(result.get("jumps") or result.get("force_jumps") or []), "size": size}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--old", default=OLD_COMMIT, help="commit of the old core (default %(default)s)")
+    ap.add_argument("--cases", default=",".join([*CASES, ORDERING_CASE]), help="comma-separated case names")
+    ap.add_argument("--no-old", action="store_true", help="run this checkout's core only")
+    args = ap.parse_args(argv)
+    names = [n for n in args.cases.split(",") if n]
+    unknown = [n for n in names if n not in CASES and n != ORDERING_CASE]
+    if unknown:
+        raise SystemExit(f"unknown case(s) {unknown}; allowed: {', '.join(CASES)}")
+    data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
+    new_commit = _commit(ROOT)
+    python = sys.executable
+    worktree = None
+    try:
+        for name in names:
+            if name == ORDERING_CASE:
+                ordering = _ordering_case()
+                data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
+                data["ordering"] = ordering
+                write_json(OUT, data)
+                continue
+            scene, solver, overrides, old_affordable = CASES[name]
+            entry = (read_json(OUT) if os.path.exists(OUT) else data)["cases"].get(name, {})
+            command = f"fem-vs-lattice run {scene} --solver {solver}" + "".join(f" --set {o}" for o in overrides)
+            print(f"paths benchmark: {name}: {command}", file=sys.stderr, flush=True)
+            if entry.get("new", {}).get("commit") != new_commit:
+                entry["new"] = dict(_run(ROOT, scene, solver, overrides, python), commit=new_commit)
+            if old_affordable and not args.no_old and entry.get("old", {}).get("commit") != args.old:
+                if worktree is None:
+                    worktree = tempfile.mkdtemp(prefix="fvl-old-core-")
+                    subprocess.run(["git", "-C", ROOT, "worktree", "add", "--detach", worktree, args.old],
+                                   check=True, capture_output=True)
+                entry["old"] = dict(_run(worktree, scene, solver, overrides, python), commit=args.old)
+            entry["command"] = command
+            # read again before writing: another benchmark process may have added its cases
+            data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
+            data["cases"][name] = entry
+            data["machine"] = "2 cores, shared; OMP_NUM_THREADS=1; each run in its own process, empty run cache"
+            write_json(OUT, data)
+            print(json.dumps({name: entry}, default=str)[:400], file=sys.stderr, flush=True)
+    finally:
+        if worktree is not None:
+            subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", worktree], capture_output=True)
+            shutil.rmtree(worktree, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
