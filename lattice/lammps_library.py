@@ -11,15 +11,15 @@ Errors. The wheel is built with C++ exceptions, so a LAMMPS error inside ``lmp.c
 (``file``, ``commands_list``, ``commands_string``) raises a Python exception whose text is
 LAMMPS' error message, e.g. for an inverted element::
 
-    Exception: ERROR on proc 0: Improper neohookean: element with atoms 5 9 8 6 has
+    Exception: ERROR: Improper neohookean: element with atoms 5 9 8 6 has
     non-positive area -0.25 (inverted) on step 0; ... (../improper_neohookean.cpp:NNN)
 
-Errors raised with ``error->all`` (bad input) and, in a serial run, ``error->one`` (e.g. the
-inverted element) arrive as a plain ``Exception``. With more than one MPI rank an
-``error->one`` arrives as ``lammps.MPIAbortException`` (a subclass of ``Exception``) on the rank
-that hit it, and the other ranks are stuck in communication: the caller must then
-``MPI_Abort``. So catch ``Exception`` (see `LAMMPS_ERRORS`) and, for ``MPIAbortException``,
-abort. After an error inside ``run``/``minimize`` the instance's state is the half-finished
+Errors raised with ``error->all`` (bad input; the inverted element, which the plugin reports on
+every rank) and, in a serial run, ``error->one`` arrive as a plain ``Exception``. With more than
+one MPI rank an ``error->one`` arrives as ``lammps.MPIAbortException`` (a subclass of
+``Exception``) on the rank that hit it, and the other ranks are stuck in communication: the
+caller must then ``MPI_Abort``. So catch ``Exception`` (see `LAMMPS_ERRORS`) and, for
+``MPIAbortException``, abort. After an error inside ``run``/``minimize`` the instance's state is the half-finished
 step: discard it (``lmp.close()``) rather than continue.
 """
 from __future__ import annotations

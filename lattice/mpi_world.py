@@ -8,9 +8,15 @@ MPI liblammps.so is linked against), so no mpi4py is required. The constants are
 (``mpi.h`` of the wheel: ``MPI_Comm`` and ``MPI_Datatype`` are ints).
 
 On one process (no mpiexec) MPI runs as a singleton: rank 0 of 1, and every call is a no-op.
+
+A rank that leaves without MPI_Finalize counts as failed for MPICH's launcher (hydra), which then
+kills the others with SIGKILL: a rank with nothing left to do would end rank 0 while it still
+writes the record. So every rank of a world of several finalizes at exit, which waits for the
+others, or, leaving on an uncaught exception, ends them all (`_finalize`).
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
 import os
 import pickle
@@ -25,14 +31,37 @@ _BYTE = 0x4C00010D        # MPI_BYTE
 _LONG_LONG = 0x4C000809   # MPI_LONG_LONG_INT
 
 
+_finalize_registered = False
+
+
 def _mpi():
-    """libmpi, initialised (LAMMPS would initialise it on its first instance anyway)."""
+    """libmpi, initialised (LAMMPS would initialise it on its first instance anyway), with
+    `_finalize` registered to run at exit."""
+    global _finalize_registered
     lib = libmpi()
     flag = ctypes.c_int(0)
     lib.MPI_Initialized(ctypes.byref(flag))
     if not flag.value:
         lib.MPI_Init(None, None)
+    if not _finalize_registered:
+        atexit.register(_finalize)
+        _finalize_registered = True
     return lib
+
+
+def _finalize():
+    """At exit of a rank of a world of several (see the module docstring): MPI_Finalize, which
+    waits for the other ranks, after a normal end; after an uncaught exception (the interpreter
+    has printed it) `abort`, since the others may be waiting for this rank in a collective call.
+    A singleton needs neither and is left alone."""
+    lib = libmpi()
+    finalized = ctypes.c_int(0)
+    lib.MPI_Finalized(ctypes.byref(finalized))
+    if finalized.value or size() == 1:
+        return
+    if getattr(sys, "last_value", None) is not None:
+        abort(1)
+    lib.MPI_Finalize()
 
 
 def rank() -> int:

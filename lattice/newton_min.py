@@ -14,6 +14,13 @@ not rise (backtracking). The result is a minimum: the
 largest force component at or below the tolerance with a Hessian that is positive definite up to
 round-off (see NEUTRAL).
 Anything else returns None and the caller falls back to LAMMPS's own minimiser.
+
+On several MPI ranks (`mpi_world`) every rank runs this loop and every force evaluation is
+collective, so every rank must take the same branches. LAMMPS's energies and gathered forces are
+the same on every rank; what numpy, SuperLU and ARPACK compute here is each rank's own (ARPACK
+starts from a random vector; a sum may round differently). So everything computed here that
+steers the loop or moves the atoms is rank 0's, broadcast (`mpi_world`): the inertia counts
+(`_factor`), the Hessian's scale (`_scale`), the steps (`_solve`) and the mode of a saddle.
 """
 from __future__ import annotations
 
@@ -23,6 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from . import mpi_world
 from .engine import LatticeError
 from .hessian import stiffness_matrix
 
@@ -53,19 +61,21 @@ def _descend_along_lowest_mode(K, x, free, energy, evaluate, ordered=False, max_
     """From a near-saddle x, move along the eigenvector of K's lowest eigenvalue (shift-invert
     about a shift below the spectrum) towards the energy minimum along it: doubling from 1e-3
     (largest atom move) while the energy falls. Returns (x, energy, forces) or None if the energy
-    does not fall either way."""
+    does not fall either way. The eigenvector is rank 0's (module docstring), from a fixed start
+    vector so that a run repeats itself."""
     eye = sp.identity(K.shape[0], format="csc")
-    mu = 1e-3 * float(np.abs(K.diagonal()).mean())
+    scale = _scale(K)
+    mu = 1e-3 * scale
     while True:
         lu, n_negative = _factor(K + mu * eye, ordered)
         if n_negative == 0:
             break
         mu *= 4.0
-        if mu > 1e3 * float(np.abs(K.diagonal()).mean()):
+        if mu > 1e3 * scale:
             return None
     inverse = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
-    _, vec = spla.eigsh(K, k=1, sigma=-mu, which="LM", OPinv=inverse)
-    phi = vec[:, 0] / np.abs(vec[:, 0]).max()
+    _, vec = spla.eigsh(K, k=1, sigma=-mu, which="LM", OPinv=inverse, v0=start_vector(K.shape[0]))
+    phi = mpi_world.bcast_array(vec[:, 0] / np.abs(vec[:, 0]).max())
 
     def at(t):
         trial = x.copy()
@@ -101,17 +111,35 @@ class NewtonStats:
     negative_curvature_steps: int
 
 
+def start_vector(n):
+    """ARPACK's start vector for an n-dof eigenproblem: fixed (ARPACK's own is drawn afresh for
+    every call, so the mode, and a run's path through its branches, would differ between runs)."""
+    return np.random.default_rng(0).uniform(-1.0, 1.0, n)
+
+
 def _factor(K, natural=False):
     """SuperLU of the symmetric K with diagonal pivots (LDL^T-like) and its negative pivot count
-    (Sylvester's inertia); count None if SuperLU pivoted off the diagonal. ``natural``: K's
-    unknowns are already in a fill-reducing order (the caller listed the free dofs in one, e.g.
-    a nested dissection of the lattice), else SuperLU's minimum degree of A^T + A, recomputed
-    for every matrix."""
+    (Sylvester's inertia), rank 0's count on every rank; count None if SuperLU pivoted off the
+    diagonal. ``natural``: K's unknowns are already in a fill-reducing order (the caller listed
+    the free dofs in one, e.g. a nested dissection of the lattice), else SuperLU's minimum degree
+    of A^T + A, recomputed for every matrix."""
     lu = spla.splu(K, permc_spec="NATURAL" if natural else "MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                    options={"SymmetricMode": True})
-    if not np.array_equal(lu.perm_r, lu.perm_c):
-        return lu, None
-    return lu, int(np.count_nonzero(lu.U.diagonal() < 0))
+    count = None
+    if np.array_equal(lu.perm_r, lu.perm_c):
+        count = int(np.count_nonzero(lu.U.diagonal() < 0))
+    return lu, mpi_world.bcast_object(count)
+
+
+def _solve(lu, r):
+    """The factorised system's solution for r, rank 0's on every rank (a step that moves atoms)."""
+    return mpi_world.bcast_array(lu.solve(r))
+
+
+def _scale(K):
+    """Mean |diagonal| of K, rank 0's on every rank: the shifts are multiples of it and are
+    compared with multiples of it, so a rounding difference could end a loop on one rank only."""
+    return mpi_world.bcast_object(float(np.abs(K.diagonal()).mean()))
 
 
 def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,
@@ -153,6 +181,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             evaluations += used
             K = K + K_extra
         K = K.tocsr()[free][:, free].tocsc()
+        scale = _scale(K)
         lu, n_negative = _factor(K, ordered)
         factorizations += 1
         if n_negative != 0 and fmax <= NEUTRAL_CHECK * force_tolerance:
@@ -161,8 +190,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             # mean diagonal of 350); a real soft mode is orders of magnitude stiffer. Only
             # looked at near convergence: further away the shifted step below goes downhill
             # along such a mode as well
-            if _factor(K + NEUTRAL * float(np.abs(K.diagonal()).mean())
-                       * sp.identity(K.shape[0], format="csc"), ordered)[1] == 0:
+            if _factor(K + NEUTRAL * scale * sp.identity(K.shape[0], format="csc"), ordered)[1] == 0:
                 n_negative = 0
             factorizations += 1
         if fmax <= force_tolerance and n_negative == 0:
@@ -181,7 +209,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             # shift K by mu I until it is positive definite (inertia): a Levenberg-Marquardt step,
             # which goes downhill along the negative modes (their component is r.phi / (lam + mu))
             bends += 1
-            mu = 1e-3 * float(np.abs(K.diagonal()).mean()) if shift is None else shift
+            mu = 1e-3 * scale if shift is None else shift
             eye = sp.identity(K.shape[0], format="csc")
             while True:
                 lu, n_negative = _factor(K + mu * eye, ordered)
@@ -189,22 +217,22 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
                 if n_negative == 0:
                     break
                 mu *= SHIFT_GROWTH
-                if mu > 1e3 * float(np.abs(K.diagonal()).mean()):
+                if mu > 1e3 * scale:
                     return stats(False, iteration, fmax)
             shift = mu / SHIFT_GROWTH  # the next shift starts one growth below this one
-        step = lu.solve(r)
+        step = _solve(lu, r)
         if np.abs(step).max() < 1e-12:  # a saddle with no force off it: Newton stays there
             return stats(False, iteration, fmax)
         # a nearly singular direction (the wrinkles' phase along a periodic cell, neutral but for
         # the lattice's discreteness) makes the step huge along it. Damp it with a shift that
         # leaves the stiffer modes' Newton steps nearly as they are, until no atom moves more
         # than max_move (scaling the whole step down instead stalls Newton near convergence)
-        damping = DAMPING * float(np.abs(K.diagonal()).mean())
+        damping = DAMPING * scale
         if np.abs(step).max() > max_move:
             lu, n_shifted = _factor(K + (mu + damping) * sp.identity(K.shape[0], format="csc"), ordered)
             factorizations += 1
             if n_shifted == 0:
-                step = lu.solve(r)
+                step = _solve(lu, r)
         alpha = min(1.0, max_move / float(np.abs(step).max()))
         for _ in range(max_backtracks):
             trial = x.copy()

@@ -24,10 +24,11 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.optimize import minimize_scalar
 
+from . import mpi_world
 from .builders import Material, bilayer
 from .engine import DEFAULT_FORCE_TOLERANCE, Closing, LatticeError, LatticeSession, MinimizationFailed
 from .hessian import energy_and_forces, stiffness_matrix
-from .newton_min import newton_minimize
+from .newton_min import newton_minimize, start_vector
 
 
 class SurfaceSelfContact(RuntimeError):
@@ -365,7 +366,7 @@ class BilayerCompression(Closing):
         # A^T + A: COLAMD, the default inside eigsh, fills these lattices twice as much.
         lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A")
         inverse = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
-        vals, vecs = spla.eigsh(K, k=k, sigma=0.0, which="LM", OPinv=inverse)
+        vals, vecs = spla.eigsh(K, k=k, sigma=0.0, which="LM", OPinv=inverse, v0=start_vector(K.shape[0]))
         order = np.argsort(vals)
         modes = np.zeros((k, 2 * self.atoms))
         modes[:, free] = vecs[:, order].T
@@ -390,7 +391,9 @@ class BilayerCompression(Closing):
         """Strain where the flat state first loses positive definiteness (bisection on the
         inertia), and the critical mode: the eigenvector whose eigenvalue vanishes there.
 
-        A geometric grid finds the first unstable strain, bisection narrows it to xtol.
+        A geometric grid finds the first unstable strain, bisection narrows it to xtol. On several
+        MPI ranks both are rank 0's: they set the path's strains and its seed, and each rank's
+        own inertia counts and eigenvectors may differ in round-off.
         """
         lo, hi = strain_bracket
         if self.negative_eigenvalue_count(lo):
@@ -407,7 +410,7 @@ class BilayerCompression(Closing):
             lo, hi = (lo, mid) if self.negative_eigenvalue_count(mid) else (mid, hi)
         root = 0.5 * (lo + hi)
         vals, modes = self.lowest_modes(self.flat_state(root), root)
-        return root, modes[int(np.argmin(np.abs(vals)))]
+        return mpi_world.bcast_object((root, modes[int(np.argmin(np.abs(vals)))]))
 
     def close(self):
         self.session.close()

@@ -1,26 +1,60 @@
-"""`run --np N`: LAMMPS on N MPI ranks of the mpich wheel gives the numbers of one rank."""
+"""`run --np N`: LAMMPS on N MPI ranks of the mpich wheel gives the numbers of one rank, and a
+parallel run finishes or fails, never hangs: every run here is a subprocess with a time limit."""
 import json
+import os
+import re
+import signal
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from fem_vs_lattice.mpi_launch import available_cores, check_ranks
-from fem_vs_lattice.references import uniaxial_plane_strain
+from fem_vs_lattice.adhesion import lattice_adhesion_law
+from fem_vs_lattice.mpi_launch import available_cores, check_ranks, mpiexec_path
+from fem_vs_lattice.references import jkr_pull_off_force, uniaxial_plane_strain
 from fem_vs_lattice.scenes import SceneError
 
 needs_two_cores = pytest.mark.skipif(available_cores() < 2, reason="needs 2 cores for 2 MPI ranks")
 
+#: time limit of one subprocess (each takes 1 to 100 s on 2 shared cores): a hang fails the test
+TIMEOUT_S = 300
+
+
+def _command(cmd, timeout=TIMEOUT_S, **kwargs):
+    """CompletedProcess of `cmd`, started in a process group of its own. Past `timeout` seconds
+    the whole group is killed (a relaunch's mpiexec, and with it its ranks, is a grandchild that
+    killing the child alone would leave running) and the test fails."""
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          start_new_session=True, **kwargs) as proc:
+        try:
+            out, err = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            out, err = proc.communicate()
+            pytest.fail(f"{' '.join(map(str, cmd))} did not finish in {timeout} s; stderr ends:\n"
+                        f"{err[-3000:]}")
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
 
 def _run(tmp_path, scene, ranks, *sets):
+    """`run SCENE --solver lattice --np ranks` with its own run cache (a two-rank run must not
+    reuse the paths of the one-rank run): (process, record or None)."""
     out = tmp_path / f"{scene}-{ranks}.json"
     cmd = [sys.executable, "-m", "fem_vs_lattice", "run", scene, "--solver", "lattice",
            "--np", str(ranks), "--json", str(out)]
     for s in sets:
         cmd += ["--set", s]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+    env = dict(os.environ, FEM_VS_LATTICE_RUNS=str(tmp_path / f"runs-{scene}-{ranks}"))
+    proc = _command(cmd, env=env)
     return proc, (json.loads(out.read_text()) if out.exists() else None)
+
+
+def _on_two_ranks(tmp_path, script, *args):
+    """`script` (Python source) run by mpiexec on 2 ranks; the process."""
+    path = tmp_path / "script.py"
+    path.write_text(script)
+    return _command([mpiexec_path(), "-n", "2", sys.executable, str(path), *map(str, args)])
 
 
 @needs_two_cores
@@ -40,7 +74,7 @@ def test_uniaxial_on_two_ranks_is_the_one_rank_patch_test(tmp_path):
 
 
 @needs_two_cores
-def test_an_error_on_one_rank_ends_all_ranks_with_lammps_message(tmp_path):
+def test_a_lammps_error_ends_all_ranks_with_its_message(tmp_path):
     # stretch 0.05 from the volume-preserving guess inverts an element during the minimisation
     proc, record = _run(tmp_path, "uniaxial", 2, "stretch=0.05")
     assert proc.returncode != 0 and record is None
@@ -54,9 +88,10 @@ def test_rank_count_outside_the_cores_is_refused():
     assert check_ranks(1) == 1
 
 
-@pytest.mark.slow
 @needs_two_cores
 def test_wrinkle_on_two_ranks_matches_one_rank(tmp_path):
+    # the Newton path through the onset: its descent from the saddle along the critical mode
+    # once hung two ranks (each moved along its own ARPACK eigenvector)
     sets = ("L=84", "lattice_H=20", "strain_max=0.03", "strain_step=0.004")
     _, one = _run(tmp_path, "wrinkle", 1, *sets)
     proc, two = _run(tmp_path, "wrinkle", 2, *sets)
@@ -73,23 +108,50 @@ def test_wrinkle_on_two_ranks_matches_one_rank(tmp_path):
                                                                 abs=1e-6)
 
 
-@pytest.mark.slow
+def _assert_same_path(a, b):
+    """Two records of one indentation path: the same steps (depths to 1e-3: the adaptive step
+    lengths follow the forces), forces at the minimiser's tolerance (1e-5 per component, summed
+    over the atoms in contact; measured: 1e-9 on the small cells, 2e-3 on the 46 x 24 block)."""
+    assert np.allclose(b["curve"]["depth"], a["curve"]["depth"], atol=1e-3)
+    assert np.allclose(b["curve"]["force"], a["curve"]["force"], atol=1e-2)
+    assert b["pull_off_force"] == pytest.approx(a["pull_off_force"], rel=1e-5)
+
+
 @needs_two_cores
-def test_jkr_on_two_ranks_matches_one_rank(tmp_path):
-    sets = ("R=20", "L=46", "H=24", "max_depth=4.5", "ftol=1e-5")
+@pytest.mark.parametrize("sets", [
+    pytest.param(("R=6", "L=30", "H=12", "initial_gap=3", "max_depth=1.5", "ftol=1e-5"), id="R6-30x12"),
+    pytest.param(("R=20", "L=46", "H=24", "max_depth=4.5", "ftol=1e-5"), id="R20-46x24",
+                 marks=pytest.mark.slow),
+])
+def test_jkr_on_two_ranks_matches_one_rank(tmp_path, sets):
     _, one = _run(tmp_path, "jkr", 1, *sets)
     proc, two = _run(tmp_path, "jkr", 2, *sets)
     assert proc.returncode == 0, proc.stderr
     a, b = one["result"], two["result"]
-    # the same path (steps; depths to 1e-4: the adaptive step lengths follow the forces), forces
-    # at the minimiser's tolerance (1e-5 per component, summed over the atoms in contact;
-    # measured: 2e-3 at most, pull-off force to 2e-6 of 14.26)
     assert one["size"]["accepted_steps"] == two["size"]["accepted_steps"]
-    assert np.allclose(b["curve"]["depth"], a["curve"]["depth"], atol=1e-3)
-    assert b["pull_off_force"] > 10.0
-    assert b["pull_off_force"] == pytest.approx(a["pull_off_force"], rel=1e-5)
+    _assert_same_path(a, b)
     assert b["pull_off_contact_radius"] == pytest.approx(a["pull_off_contact_radius"], abs=1e-4)
-    assert np.allclose(b["curve"]["force"], a["curve"]["force"], atol=1e-2)
+    # the lattice's JKR: Eq. 5 with the predicted gamma to +4.5 % (R = 6), +6.6 % (R = 20)
+    assert b["pull_off_force"] == pytest.approx(b["eq5_pull_off_force"], rel=0.1)
+
+
+@needs_two_cores
+def test_pulloff_of_a_flat_bilayer_on_two_ranks_matches_one_rank(tmp_path):
+    # a one-row film twice as stiff as the substrate: the body is the substrate (G = 2); no
+    # compression (strain 0), so each run follows the flat reference path and only that, in
+    # coarse steps (36 of them)
+    sets = ("Gf=4", "lam_f=80", "h=1", "L=30", "H=12", "R=6", "strain=0", "initial_gap=3",
+            "max_depth=1.5", "eps=0.5", "ftol=1e-5", "min_step=0.04", "force_deviation=0.3")
+    _, one = _run(tmp_path, "pulloff", 1, *sets)
+    proc, two = _run(tmp_path, "pulloff", 2, *sets)
+    assert proc.returncode == 0, proc.stderr
+    a, b = one["result"], two["result"]
+    assert not two["size"]["flat"]["path_from_cache"]
+    assert one["size"]["flat"]["accepted_steps"] == two["size"]["flat"]["accepted_steps"]
+    _assert_same_path(a, b)
+    # JKR's pull-off, Eq. 5 (measured +1.1 % on this small periodic cell)
+    gamma = lattice_adhesion_law(0.5, 1.5, 6.0).gamma
+    assert b["pull_off_force"] == pytest.approx(jkr_pull_off_force(2.0, 6.0, gamma), rel=0.05)
 
 
 _GATHER_SCRIPT = """
@@ -117,16 +179,146 @@ if mpi_world.rank() == 0:
 
 @needs_two_cores
 def test_per_atom_data_and_dumps_hold_every_rank_s_atoms(tmp_path):
-    from fem_vs_lattice.mpi_launch import mpiexec_path
-
-    script = tmp_path / "gather.py"
-    script.write_text(_GATHER_SCRIPT)
     out = tmp_path / "out.json"
-    proc = subprocess.run([mpiexec_path(), "-n", "2", sys.executable, str(script),
-                           str(tmp_path / "state.dump"), str(out)],
-                          capture_output=True, text=True, timeout=300)
+    proc = _on_two_ranks(tmp_path, _GATHER_SCRIPT, tmp_path / "state.dump", out)
     assert proc.returncode == 0, proc.stderr
     r = json.loads(out.read_text())
     assert r["dump_atoms"] == r["atoms"] == 91
     assert r["set_is_rank0"] and r["dump_x"] and r["dump_f"]
     assert r["max_force"] > 0.01  # a perturbed state: forces are not trivially zero
+
+
+_LAST_WRITER_SCRIPT = """
+import sys, time
+from lattice import mpi_world
+
+if mpi_world.rank() == 0:
+    time.sleep(1.0)  # rank 1 has long left its script by now
+    open(sys.argv[1], "w").write(str(mpi_world.size()))
+"""
+
+
+@needs_two_cores
+def test_rank_zero_writes_its_output_after_the_other_ranks_have_finished(tmp_path):
+    # a rank leaving without MPI_Finalize makes hydra kill the others (SIGKILL, exit code 9)
+    out = tmp_path / "out.txt"
+    proc = _on_two_ranks(tmp_path, _LAST_WRITER_SCRIPT, out)
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_text() == "2"
+
+
+_ONE_RANK_FAILS_SCRIPT = """
+import numpy as np
+from lattice import mpi_world
+
+if mpi_world.rank() == 1:
+    raise RuntimeError("rank 1 fails alone")
+mpi_world.bcast_array(np.zeros(3))  # rank 0 waits here for rank 1
+"""
+
+
+@needs_two_cores
+def test_an_uncaught_exception_on_one_rank_ends_every_rank(tmp_path):
+    proc = _on_two_ranks(tmp_path, _ONE_RANK_FAILS_SCRIPT)
+    assert proc.returncode != 0
+    assert "rank 1 fails alone" in proc.stderr + proc.stdout
+
+
+_INVERTED_SCRIPT = """
+import json, sys
+from lattice import mpi_world
+from lattice.builders import Material, block
+from lattice.engine import LatticeError, LatticeSession
+
+lat = block(12, 6, Material(2.0, 40.0))
+folded = lat.positions.copy()
+folded[3 * 13 + 9, 0] += 3.0  # atom (9, 3), on rank 1's half, pushed past its right neighbours
+with LatticeSession(lat) as s:
+    try:
+        s.set_positions(folded)
+        message = None
+    except LatticeError as exc:
+        message = str(exc)
+    s.set_positions(lat.positions)  # the next evaluation, on every rank
+    energy = s.energy()
+json.dump({"message": message, "energy": energy},
+          open(f"{sys.argv[1]}-{mpi_world.rank()}.json", "w"))
+"""
+
+
+@needs_two_cores
+def test_an_inverted_element_is_an_error_on_every_rank_and_the_session_goes_on(tmp_path):
+    # the rank holding the element tells the others: a caller that catches the error (Newton's
+    # trial steps take it as infinite energy) goes on on every rank, none waits for the others
+    proc = _on_two_ranks(tmp_path, _INVERTED_SCRIPT, tmp_path / "rank")
+    assert proc.returncode == 0, proc.stderr
+    r0, r1 = (json.loads((tmp_path / f"rank-{k}.json").read_text()) for k in (0, 1))
+    assert r0["message"] == r1["message"] and "non-positive area" in r0["message"]
+    assert "49" in re.search(r"element with atoms (\d+) (\d+) (\d+) (\d+)", r0["message"]).groups()
+    assert r0["energy"] == r1["energy"] and abs(r0["energy"]) < 1e-10  # the reference state
+
+
+_DIVERGENT_NUMERICS_SCRIPT = """
+import json, sys
+import numpy as np
+import scipy.sparse.linalg as spla
+from lattice import mpi_world
+from lattice.newton_min import newton_minimize
+from lattice.wrinkle import BilayerCompression
+
+# each rank's own linear algebra, as it may differ: ARPACK's eigenvector of one sign on rank 0
+# and of the other on rank 1; on rank 1 solutions off by round-off
+eigsh, splu = spla.eigsh, spla.splu
+sign = 1.0 if mpi_world.rank() == 0 else -1.0
+
+
+def eigsh_of_this_ranks_sign(*args, **kwargs):
+    values, vectors = eigsh(*args, **kwargs)
+    largest = vectors[np.argmax(np.abs(vectors), axis=0), np.arange(vectors.shape[1])]
+    return values, vectors * sign * np.sign(largest)
+
+
+class RoundedDifferently:
+    def __init__(self, lu):
+        self.lu = lu
+
+    def __getattr__(self, name):
+        return getattr(self.lu, name)
+
+    def solve(self, r):
+        return self.lu.solve(r) * (1.0 + 1e-12 * mpi_world.rank())
+
+
+spla.eigsh = eigsh_of_this_ranks_sign
+spla.splu = lambda *args, **kwargs: RoundedDifferently(splu(*args, **kwargs))
+
+with BilayerCompression(2.0, 40.0, 200.0, 4000.0, 2, 42, 12, force_tolerance=1e-6) as cell:
+    e_c, _ = cell.critical_strain()
+    strain = 1.2 * e_c
+    cell.change_box(strain)
+    cell.session.set_positions(cell.flat_state(strain))  # past onset the flat state is a saddle
+    flat_energy = cell.session.energy()
+    stats = newton_minimize(cell.session, cell.lattice, cell._free_dofs(), cell.box_length(), 1e-6)
+    _, _, y = cell.surface()
+    out = dict(converged=stats.converged, iterations=stats.iterations,
+               evaluations=stats.force_evaluations, factorizations=stats.factorizations,
+               bends=stats.negative_curvature_steps, max_force=stats.max_force,
+               energy_drop=flat_energy - cell.session.energy(),
+               amplitude=float(0.5 * (y.max() - y.min())))
+json.dump(out, open(f"{sys.argv[1]}-{mpi_world.rank()}.json", "w"))
+"""
+
+
+@needs_two_cores
+def test_newton_takes_rank_zeros_branches_where_the_ranks_linear_algebra_differs(tmp_path):
+    # from the flat saddle Newton leaves along the lowest mode (ARPACK) and shifts the Hessian
+    # until its inertia is positive: were each rank to follow its own mode and inertia, they
+    # would move to different states and wait in different collective calls
+    proc = _on_two_ranks(tmp_path, _DIVERGENT_NUMERICS_SCRIPT, tmp_path / "rank")
+    assert proc.returncode == 0, proc.stderr
+    r0, r1 = (json.loads((tmp_path / f"rank-{k}.json").read_text()) for k in (0, 1))
+    assert r0 == r1
+    # a minimum: the wrinkled state below the saddle (amplitude ~ sqrt(strain - onset) of
+    # order one here: measured 1.01 at 1.2 x onset)
+    assert r0["converged"] and r0["max_force"] <= 1e-6 and r0["bends"] > 0
+    assert r0["energy_drop"] > 0.1 and 0.5 < r0["amplitude"] < 2.0

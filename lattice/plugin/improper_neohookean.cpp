@@ -32,7 +32,11 @@
 
    An element with A <= 0 (inverted, or degenerate) has no finite energy:
    the style stops with an error naming the element's atom IDs instead of
-   producing NaN.
+   producing NaN.  The error is raised on every MPI rank (error->all after
+   a reduction of the ranks' findings): a caller that catches it and tries
+   another state then goes on on every rank, where an error on the one
+   rank holding the element (error->one) leaves the others waiting in the
+   next collective call.
 ------------------------------------------------------------------------- */
 
 #include "improper_neohookean.h"
@@ -86,6 +90,8 @@ void ImproperNeoHookean::compute(int eflag, int vflag)
 
   double f1[3], f3[3], f4[3];
   f1[2] = f3[2] = f4[2] = 0.0;
+  int inverted = -1;    // this rank's first inverted element (index into improperlist)
+  double inverted_area = 0.0;
 
   for (int n = 0; n < nimproperlist; n++) {
     const int i1 = improperlist[n][0];
@@ -109,7 +115,13 @@ void ImproperNeoHookean::compute(int eflag, int vflag)
     const double area = 0.5 * (dx * ey - dy * ex);
 
     // "!(area > 0)" also catches NaN coordinates
-    if (!(area > 0.0)) inverted_element(i1, i2, i3, i4, area);
+    if (!(area > 0.0)) {
+      if (inverted < 0) {
+        inverted = n;
+        inverted_area = area;
+      }
+      continue;
+    }
 
     const double a0 = area0[type];
     const double J = area / a0;
@@ -156,20 +168,32 @@ void ImproperNeoHookean::compute(int eflag, int vflag)
                vb2z, ex, ey, ez);
     }
   }
+
+  int found = inverted >= 0 ? 1 : 0, found_anywhere = 0;
+  MPI_Allreduce(&found, &found_anywhere, 1, MPI_INT, MPI_MAX, world);
+  if (found_anywhere) inverted_element(inverted, inverted_area);
 }
 
 /* ----------------------------------------------------------------------
-   stop on an inverted or degenerate element, naming its atoms
+   stop on every rank on an inverted or degenerate element, naming the
+   atoms of the first one found on the lowest rank that found one
+   (n: its index in this rank's improperlist, -1 if this rank found none)
 ------------------------------------------------------------------------- */
 
-void ImproperNeoHookean::inverted_element(int i1, int i2, int i3, int i4, double area)
+void ImproperNeoHookean::inverted_element(int n, double area)
 {
-  const tagint *tag = atom->tag;
-  error->one(FLERR,
+  int mine = n >= 0 ? comm->me : comm->nprocs, reporter = 0;
+  MPI_Allreduce(&mine, &reporter, 1, MPI_INT, MPI_MIN, world);
+  tagint ids[4] = {0, 0, 0, 0};
+  if (comm->me == reporter)
+    for (int k = 0; k < 4; k++) ids[k] = atom->tag[neighbor->improperlist[n][k]];
+  MPI_Bcast(ids, 4, MPI_LMP_TAGINT, reporter, world);
+  MPI_Bcast(&area, 1, MPI_DOUBLE, reporter, world);
+  error->all(FLERR,
              "Improper neohookean: element with atoms {} {} {} {} has non-positive area {:.8g} "
              "(inverted) on step {}; the area term ln(A/A0) is undefined. Check the atom order "
              "(bottom-left, top-right, top-left, bottom-right) or reduce the load/time step",
-             tag[i1], tag[i2], tag[i3], tag[i4], area + 0.0, update->ntimestep);    // -0 -> 0
+             ids[0], ids[1], ids[2], ids[3], area + 0.0, update->ntimestep);    // -0 -> 0
 }
 
 /* ---------------------------------------------------------------------- */

@@ -38,7 +38,7 @@ class ImproperNeoHookean : public Improper {
 
   virtual void allocate();
   void set_type(int type, double G, double lam, double A0);
-  [[noreturn]] void inverted_element(int i1, int i2, int i3, int i4, double area);
+  [[noreturn]] void inverted_element(int n, double area);
 };
 
 }    // namespace LAMMPS_NS
