@@ -93,29 +93,34 @@ def _small_sweeps(where):
     return text
 
 
-#: the preload study of the small cross-check scene: one sweep over the travel per solver
-PRELOAD = ("pulloff-small-preload-fem", "pulloff-small-preload-lattice")
+#: the preload study of the small cross-check scene: sweeps over the travel (the lattice's in two
+#: files, its two shallowest travels run apart)
+PRELOAD = ("pulloff-small-preload-fem", "pulloff-small-preload-lattice", "pulloff-small-preload-lattice-shallow")
 
 
 def _preload(where):
-    """Normalized pull-off against the preload (the largest compressive force before
-    retraction), both solvers on the small cross-check scene, the travel varied."""
+    """Normalized pull-off against how deep the cylinder went (the deepest point below the
+    highest crest; the table adds the preload, the largest compressive force before retraction),
+    both solvers on the small cross-check scene, the travel varied."""
     runs, failures = {}, []
     for name in PRELOAD:
         data = load_record(name)
         if data:
-            runs[data["solver"]] = sorted((r for r in data["points"] if "result" in r),
+            runs[data["solver"]] = sorted(runs.get(data["solver"], []) + [r for r in data["points"] if "result" in r],
                                           key=lambda r: r["params"]["max_depth"])
-            failures += [f"{data['solver']} at travel {r['overrides']['max_depth']}: {r['error']}"
+            failures += [(data["solver"], float(r["overrides"]["max_depth"]), r["error"])
                          for r in data["points"] if "error" in r]
     if not runs:
         return ""
+    # a travel that failed in one file and was run again in another is a result
+    failures = [f"{solver} at travel {travel:g}: {error}" for solver, travel, error in failures
+                if not any(r["params"]["max_depth"] == travel for r in runs.get(solver, []))]
     fig, ax = plt.subplots(figsize=(5, 3.5))
     for solver, recs in runs.items():
-        ax.plot([r["result"]["protocol"]["largest_compressive_force"] for r in recs],
+        ax.plot([r["result"]["protocol"]["deepest_below_crest"] for r in recs],
                 [r["result"]["normalized_pull_off"] for r in recs], "o-", label=solver)
     ax.axhline(1.0, color="k", lw=0.5)
-    ax.set_xlabel("preload: largest compressive force before retraction")
+    ax.set_xlabel("deepest point below the highest crest (r0)")
     ax.set_ylabel("normalized pull-off")
     ax.legend(fontsize=8)
     save(fig, where, "pulloff-small-preload.png")
@@ -127,8 +132,9 @@ def _preload(where):
     for travel, by in sorted(by_travel.items()):
         lat, fem = by.get("lattice"), by.get("fem")
         cells = []
-        for k in ("largest_compressive_force", "largest_contact_half_width"):
-            cells += [fmt(r["protocol"][k]) if r else "-" for r in (lat, fem)]
+        # a contact that stayed tensile: its largest force is the start's round-off, below 0
+        cells += [fmt(max(0.0, r["protocol"]["largest_compressive_force"])) if r else "-" for r in (lat, fem)]
+        cells += [fmt(r["protocol"]["largest_contact_half_width"]) if r else "-" for r in (lat, fem)]
         d = (lat["normalized_pull_off"] / fem["normalized_pull_off"] - 1) if lat and fem else None
         if d is not None:
             apart.append(abs(d))
@@ -138,9 +144,10 @@ def _preload(where):
     verdict = (f"Where both solvers reached a travel, their normalized pull-offs differ by at most "
                f"{max(apart):.1%} (target 10 %)." if apart else "No travel was reached by both solvers.")
     command = run_command("pulloff", {**SMALL, "max_depth": "T"}).replace("--set max_depth=T", "--vary max_depth=...")
-    return ("\n### Preload: normalized pull-off against how hard the cylinder pressed (small "
+    return ("\n### Preload: normalized pull-off against how deep the cylinder went (small "
             "cross-check scene)\n\n" + verdict + " The travel from the start (6 above the highest "
-            "crest) sets the preload; files " + ", ".join(f"`reports/data/{n}.json`" for n in PRELOAD)
+            "crest) sets how deep the cylinder goes and the preload (the largest compressive force "
+            "before retraction; 0 where the contact stayed tensile throughout); files " + ", ".join(f"`reports/data/{n}.json`" for n in PRELOAD)
             + f", command `{command.replace('run pulloff', 'sweep pulloff')}` (the FEM's with "
             f"`--set cells_per_wavelength=32`).\n\n"
             + table(["travel", "deepest below crest", "preload lattice", "FEM", "largest contact "
