@@ -31,8 +31,13 @@ def descent_options(corrector: NewtonOptions):
     indefinite) and up to 6 doublings of a full step while the energy keeps falling (a contact
     zipping shut or open moves far; the shifted model is too stiff for it), 300 iterations; a
     descent that converges onto a saddle (a crest of a wrinkled surface between letting go and
-    holding on) is pushed along its lowest mode and descends again (``on_unstable="perturb"``)."""
-    return replace(corrector, max_iterations=300, max_shifts=8, expansions=6, on_unstable="perturb")
+    holding on) is pushed along its lowest mode and descends again (``on_unstable="perturb"``),
+    up to 12 times: a snap of a wrinkled surface can pass a saddle for each crest that lets go
+    or holds on on its way, and each switch lowers the energy (three were too few for the
+    four-wrinkle cell of ``tests/test_fem_pulloff.py`` and the small cross-check scene past
+    travel 5.15)."""
+    return replace(corrector, max_iterations=300, max_shifts=8, expansions=6, on_unstable="perturb",
+                   max_branch_switches=12)
 
 
 class FemIndentation:
