@@ -11,6 +11,14 @@ LAMMPS's harmonic bond is E = K r^2 with r0 = 0, so K is half the spring constan
 
 Bond types are numbered by distinct stiffness; each lattice records the stiffness of every type.
 Nothing here knows LAMMPS beyond these conventions.
+
+A graded lattice (`graded_block`, `graded_bilayer`) keeps this spacing-1 lattice in the top rows and
+coarser square elements of the same energy below (spacing 2, 4, ...). An element of side a stores
+W(F) a^2 under an affine map with the same spring constants and the area term's A0 = a^2
+(PHYSICS.md), so only A0 changes with the spacing. The nodes of a fine row that have no coarse
+partner below ("hanging nodes") are tied to the linear interpolation of their two coarse
+neighbours (`Ties`): without the tie such a node has elements on one side only and the affine
+patch test fails.
 """
 from __future__ import annotations
 
@@ -33,6 +41,36 @@ class Material:
             raise ValueError(f"Lame constant lam must be positive and finite, got {self.lam}")
 
 
+@dataclass(frozen=True)
+class Ties:
+    """Hanging nodes and their masters: x[hanging[k]] = sum_j weights[k, j] x[masters[k, j]].
+
+    hanging: (m,) zero-based atom indices; masters: (m, 2) zero-based; weights: (m, 2), each row
+    summing to 1 (an interpolation, so that affine fields are reproduced)."""
+
+    hanging: np.ndarray
+    masters: np.ndarray
+    weights: np.ndarray
+
+
+@dataclass(frozen=True)
+class Grading:
+    """Layout of a graded lattice, from the top down: `fine_rows` element rows of spacing 1, then
+    `transition_rows` rows of each spacing 2, 4, ... below `coarsest_spacing` (a power of two),
+    then rows of `coarsest_spacing` down to the bottom."""
+
+    fine_rows: int
+    coarsest_spacing: int
+    transition_rows: int = 4
+
+    def __post_init__(self):
+        _check_count("fine_rows", self.fine_rows)
+        _check_count("transition_rows", self.transition_rows)
+        c = _check_count("coarsest_spacing", self.coarsest_spacing)
+        if c & (c - 1):
+            raise ValueError(f"coarsest_spacing must be a power of two, got {c}")
+
+
 @dataclass
 class Lattice:
     """Atoms, springs and area elements of a lattice model, as plain arrays.
@@ -43,6 +81,8 @@ class Lattice:
     one-based, materials[type-1] is that type's material.
     atom_type: (n,) one-based (1 = solid, 2 = indenter).
     box: ((xlo, xhi), (ylo, yhi)); periodic_x says whether x wraps.
+    element_area: (types,) reference area A0 of each element type (None: all 1, spacing 1).
+    ties: hanging nodes of a graded lattice (None: there are none).
     """
 
     positions: np.ndarray
@@ -56,6 +96,15 @@ class Lattice:
     box: tuple
     periodic_x: bool
     groups: dict = field(default_factory=dict)
+    element_area: np.ndarray | None = None
+    ties: Ties | None = None
+
+    @property
+    def type_area(self) -> np.ndarray:
+        """A0 of every element type."""
+        if self.element_area is None:
+            return np.ones(len(self.materials))
+        return np.asarray(self.element_area, dtype=float)
 
     @property
     def n_atoms(self) -> int:
@@ -164,6 +213,142 @@ def bilayer(nx: int, substrate_rows: int, film_rows: int, substrate: Material, f
             periodic_x: bool = True) -> Lattice:
     """A film of film_rows element rows (type 2) on a substrate of substrate_rows rows (type 1)."""
     return layered_block(nx, [substrate_rows, film_rows], [substrate, film], periodic_x)
+
+
+def graded_bands(H: int, grading: Grading) -> list:
+    """(spacing, element rows) of every band of a graded lattice H high, from the bottom.
+
+    The height left below the fine and transition bands is filled with rows of the coarsest
+    spacing c; what is left of it (less than c) is made up by one more row of each spacing 2^k
+    whose bit k is set in it, so the layout fits any H and no band is more than one row longer
+    than asked."""
+    c = grading.coarsest_spacing
+    finer = [1 << k for k in range(c.bit_length() - 1)]  # 1, 2, ..., c / 2
+    rows = {s: grading.fine_rows if s == 1 else grading.transition_rows for s in finer}
+    rest = H - sum(s * r for s, r in rows.items())
+    if rest < c:
+        raise ValueError(f"H = {H} is too small for {grading}: the fine and transition bands "
+                         f"take {H - rest} rows and at least one row of spacing {c} is needed")
+    for s in finer:
+        rows[s] += bool((rest % c) & s)
+    rows[c] = rest // c
+    return [(s, rows[s]) for s in sorted(rows, reverse=True)]
+
+
+def graded_layered_block(L: int, H: int, layer_rows, layer_materials, grading: Grading,
+                         periodic_x: bool = False) -> Lattice:
+    """A graded block L wide, H high: layers stacked from the bottom as in `layered_block`
+    (layer_rows[k] rows of height 1 of layer_materials[k]), meshed in the bands of
+    `graded_bands`. Only the bottom layer may reach below the fine band, so a coarse element
+    never straddles two materials.
+
+    Element types are (spacing, layer) pairs, ordered by spacing then layer (the spacing-1 types
+    come first, numbered as in `layered_block` when every layer has spacing-1 elements); each
+    type's A0 = spacing^2 (`Lattice.element_area`). Springs follow the rule of the uniform
+    lattice per element (diagonals G_e / 6, edges G_e / 12 summed over the elements sharing the
+    node pair), so a coarse edge along a fine-coarse interface is a spring of its own next to the
+    fine edges over the same span. Nodes are ordered row by row from the bottom, each row by x.
+    """
+    c = grading.coarsest_spacing
+    L = _check_count("L", L, 3 * c if periodic_x else c)
+    H = _check_count("H", H)
+    if L % c:
+        raise ValueError(f"L = {L} must be a multiple of the coarsest spacing {c}")
+    layer_rows = [_check_count("layer rows", r) for r in layer_rows]
+    if len(layer_rows) != len(layer_materials):
+        raise ValueError("one material per layer is needed")
+    if sum(layer_rows) != H:
+        raise ValueError(f"the layers' rows {layer_rows} must add up to H = {H}")
+    bands = graded_bands(H, grading)
+    coarse_height = sum(s * r for s, r in bands if s > 1)
+    if layer_rows[0] < coarse_height:
+        raise ValueError(f"the bottom layer ({layer_rows[0]} rows) must reach the fine band "
+                         f"({coarse_height} rows of coarser spacing below it): raise fine_rows")
+    layer_top = np.cumsum(layer_rows)
+
+    corners, spacing, layer = [], [], []
+    y0 = 0
+    for s, rows in bands:
+        yj, xi = np.meshgrid(y0 + s * np.arange(rows), s * np.arange(L // s), indexing="ij")
+        xi, yj = xi.ravel(), yj.ravel()
+        corners.append(np.stack([np.column_stack(p) for p in
+                                 ((xi, yj), (xi + s, yj + s), (xi, yj + s), (xi + s, yj))], axis=1))
+        spacing.append(np.full(len(xi), s))
+        layer.append(np.searchsorted(layer_top, yj, side="right"))
+        y0 += s * rows
+    corners, spacing, layer = np.concatenate(corners), np.concatenate(spacing), np.concatenate(layer)
+
+    # nodes: unique integer coordinates, keyed row-major from the bottom
+    width = L + 1
+    if periodic_x:
+        corners[..., 0] %= L
+    node_keys, elements = np.unique(corners[..., 1] * width + corners[..., 0], return_inverse=True)
+    elements = elements.reshape(-1, 4)
+    positions = np.column_stack([node_keys % width, node_keys // width]).astype(float)
+    n = len(positions)
+
+    n_layers = len(layer_rows)
+    type_keys, element_type = np.unique(spacing * n_layers + layer, return_inverse=True)
+    materials = tuple(layer_materials[k % n_layers] for k in type_keys)
+    element_area = (type_keys // n_layers).astype(float) ** 2
+    G_elem = np.array([m.G for m in layer_materials])[layer]
+
+    diag = np.vstack([elements[:, [0, 1]], elements[:, [2, 3]]])
+    diag_K = np.concatenate([G_elem, G_elem]) / 6.0
+    edge_pairs = np.sort(np.vstack([elements[:, [0, 3]], elements[:, [3, 1]],
+                                    elements[:, [1, 2]], elements[:, [2, 0]]]), axis=1)
+    edge_keys, edge_index = np.unique(edge_pairs[:, 0] * n + edge_pairs[:, 1], return_inverse=True)
+    edge_K = np.bincount(edge_index, weights=np.tile(G_elem, 4) / 12.0)
+    edges = np.column_stack([edge_keys // n, edge_keys % n])
+    bonds = np.vstack([diag, edges])
+    K = np.concatenate([diag_K, edge_K])
+    _, first, bond_type = np.unique(np.round(K, 12), return_index=True, return_inverse=True)
+
+    # hanging nodes: on each interface, the fine nodes between two coarse ones
+    hanging, masters = [], []
+    y0 = 0
+    for (s_lo, rows), (s_hi, _) in zip(bands[:-1], bands[1:]):
+        y0 += s_lo * rows
+        x = s_hi * (2 * np.arange(L // s_lo) + 1)
+        right = (x + s_hi) % L if periodic_x else x + s_hi
+        for xs, out in ((x, hanging), (x - s_hi, masters), (right, masters)):
+            out.append(np.searchsorted(node_keys, y0 * width + xs))
+    ties = None
+    if hanging:
+        m = np.concatenate(hanging)
+        ties = Ties(hanging=m, masters=np.column_stack([np.concatenate(masters[0::2]),
+                                                        np.concatenate(masters[1::2])]),
+                    weights=np.full((len(m), 2), 0.5))
+
+    lattice = Lattice(
+        positions=positions,
+        atom_type=np.ones(n, dtype=int),
+        bonds=bonds,
+        bond_type=bond_type + 1,
+        bond_K=K[first],
+        elements=elements,
+        element_type=element_type + 1,
+        materials=materials,
+        box=((0.0, float(L)), (0.0, float(H))),
+        periodic_x=periodic_x,
+        element_area=element_area,
+        ties=ties,
+    )
+    lattice.groups.update(_edge_groups(positions, L, H, periodic_x))
+    return lattice
+
+
+def graded_block(L: int, H: int, material: Material, grading: Grading,
+                 periodic_x: bool = False) -> Lattice:
+    """A single-material graded block L wide, H high (`graded_layered_block`)."""
+    return graded_layered_block(L, H, [H], [material], grading, periodic_x)
+
+
+def graded_bilayer(L: int, H: int, h: int, substrate: Material, film: Material, grading: Grading,
+                   periodic_x: bool = True) -> Lattice:
+    """A graded bilayer L wide, H high, the top h rows film (type 2, as in `bilayer`), the film
+    and the substrate's top rows at spacing 1 (`graded_layered_block`)."""
+    return graded_layered_block(L, H, [H - h, h], [substrate, film], grading, periodic_x)
 
 
 def indenter_arc(R: float, center, reach: float, spacing: float = 1.0) -> np.ndarray:

@@ -56,8 +56,9 @@ def write_data_file(path, lattice: Lattice, box=None) -> None:
 
 
 def coefficient_commands(lattice: Lattice) -> list[str]:
-    """`bond_coeff` and `improper_coeff` lines: harmonic K with r0 = 0; neohookean G lam A0."""
+    """`bond_coeff` and `improper_coeff` lines: harmonic K with r0 = 0; neohookean G lam A0
+    (A0 = 1 on the uniform lattice, the element's spacing squared on a graded one)."""
     cmds = [f"bond_coeff {t} {K:.15g} 0.0" for t, K in enumerate(lattice.bond_K, start=1)]
-    cmds += [f"improper_coeff {t} {m.G:.15g} {m.lam:.15g} 1.0"
-             for t, m in enumerate(lattice.materials, start=1)]
+    cmds += [f"improper_coeff {t} {m.G:.15g} {m.lam:.15g} {A0:.15g}"
+             for t, (m, A0) in enumerate(zip(lattice.materials, lattice.type_area), start=1)]
     return cmds

@@ -8,6 +8,8 @@ minimisations whose convergence is checked on the force norm, not only on energy
 A minimisation that stops for any reason other than meeting the force tolerance raises
 `MinimizationFailed` with its statistics; a LAMMPS error (e.g. an inverted element) raises
 `LatticeError` carrying LAMMPS's message. No half-converged state is returned as a result.
+A graded lattice's hanging nodes are tied to their masters (`ties`), which LAMMPS's minimisers
+cannot keep: `minimize` refuses such a lattice, which `newton_min` minimises instead.
 
 On several MPI ranks (`mpi_world`) every rank builds the same session and makes the same calls:
 per-atom data are gathered to (and scattered from) every rank by LAMMPS's collective
@@ -28,6 +30,7 @@ from . import mpi_world
 from .builders import Lattice
 from .datafile import coefficient_commands, write_data_file
 from .lammps_library import new_lammps
+from .ties import has_ties, hanging_dofs
 
 #: Default tolerance on the largest force component, in units of G r0 (substrate G).
 DEFAULT_FORCE_TOLERANCE = 1e-8
@@ -66,6 +69,15 @@ def _id_ranges(ids):
     starts = np.concatenate([[ids[0]], ids[breaks + 1]])
     ends = np.concatenate([ids[breaks], [ids[-1]]])
     return [f"{a}" if a == b else f"{a}:{b}" for a, b in zip(starts, ends)]
+
+
+def _longest_bond(lattice: Lattice) -> float:
+    """Longest bond of the reference lattice, periodic images taken nearest."""
+    d = lattice.positions[lattice.bonds[:, 0]] - lattice.positions[lattice.bonds[:, 1]]
+    if lattice.periodic_x:
+        length = lattice.box[0][1] - lattice.box[0][0]
+        d[:, 0] -= length * np.round(d[:, 0] / length)
+    return float(np.hypot(d[:, 0], d[:, 1]).max()) if len(d) else 0.0
 
 
 class Closing:
@@ -125,8 +137,9 @@ class LatticeSession(Closing):
             *extra_setup,
             f"read_data {data_path}",
             *coefficient_commands(lattice),
-            # bonded neighbours one or two spacings apart must be ghost atoms
-            "comm_modify cutoff 3.0",
+            # bonded neighbours must be ghost atoms: 3 covers the uniform lattice's diagonals
+            # (sqrt 2) stretched by half; a graded lattice's coarse ones need more
+            f"comm_modify cutoff {max(3.0, 1.5 * _longest_bond(lattice)):.6g}",
             "neighbor 0.5 bin",
             "neigh_modify delay 0 every 1 check yes",
             "thermo_style custom step pe fmax fnorm",
@@ -231,11 +244,12 @@ class LatticeSession(Closing):
 
     def free_dofs(self) -> np.ndarray:
         """Indices into the (2n,) position vector (dof 2i + c: atom i, axis c) of the dofs that no
-        `hold` fixes: the unknowns of a minimisation done outside LAMMPS (newton_min)."""
+        `hold` fixes and no tie makes follow others (a graded lattice's hanging nodes): the
+        unknowns of a minimisation done outside LAMMPS (newton_min)."""
         if self._untracked_holds:
             raise LatticeError(f"held groups {self._untracked_holds} were not defined through "
                                f"define_group: their dofs are unknown")
-        return np.flatnonzero(~self._held.ravel())
+        return np.setdiff1d(np.flatnonzero(~self._held.ravel()), hanging_dofs(self.lattice))
 
     def held_force(self, fix_id) -> np.ndarray:
         """(fx, fy) exerted on the held group at the last force evaluation."""
@@ -283,7 +297,16 @@ class LatticeSession(Closing):
         in round-off before the forces are small ("linesearch alpha is zero"). A fresh start of
         the minimiser (new search direction, fresh line search) then still makes progress, so up
         to `restarts` restarts are made while the largest force keeps falling.
+
+        Refused (LatticeError) on a lattice with hanging nodes: LAMMPS's minimisers would move
+        them off their masters' interpolation, where the graded lattice is no longer the
+        discretisation of the continuum (its affine patch test fails).
         """
+        if has_ties(self.lattice):
+            raise LatticeError(f"LAMMPS's min_style {self.min_style} cannot keep the "
+                               f"{len(self.lattice.ties.hanging)} hanging nodes of this graded "
+                               f"lattice tied to their masters: minimise it with "
+                               f"lattice.newton_min.newton_minimize")
         ftol = self.force_tolerance if force_tolerance is None else force_tolerance
         max_eval = max_force_evaluations or 10 * max_iterations
         total_iter = total_eval = 0

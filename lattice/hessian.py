@@ -6,7 +6,8 @@ plugin does not provide. The energy is the one the LAMMPS styles compute (PHYSIC
   springs   E = K |x_a - x_b|^2                 (harmonic, r0 = 0): Hessian 2K [[I, -I], [-I, I]],
                                                  the same in every configuration;
   area      E = A0 [lam/2 (ln J)^2 - G ln J - G], J = A / A0, A = 1/2 a x b,
-            a = x1 - x2, b = x4 - x3 (published atom order):
+            a = x1 - x2, b = x4 - x3 (published atom order), A0 of the element's type
+            (1 on the uniform lattice, spacing^2 on a graded one):
             Hessian = E''(A) dA (x) dA + E'(A) d2A, with E'(A) = (lam ln J - G)/J and
             E''(A) = (lam + G - lam ln J) / (J^2 A0).
 
@@ -46,10 +47,12 @@ def _area_law(lattice: Lattice, A):
         bad = int(np.argmin(A))
         raise ValueError(f"element {bad} (atoms {lattice.elements[bad] + 1}) has non-positive "
                          f"area {A[bad]:.3g}")
-    lnJ = np.log(A)  # A0 = 1
-    energy = 0.5 * lam * lnJ**2 - G * lnJ - G
-    dE = (lam * lnJ - G) / A
-    d2E = (lam + G - lam * lnJ) / A**2
+    A0 = lattice.type_area[lattice.element_type - 1]
+    J = A / A0
+    lnJ = np.log(J)
+    energy = A0 * (0.5 * lam * lnJ**2 - G * lnJ - G)
+    dE = (lam * lnJ - G) / J
+    d2E = (lam + G - lam * lnJ) / (J**2 * A0)
     return energy, dE, d2E
 
 

@@ -1,0 +1,155 @@
+"""The graded lattice (spacing 1 on top, coarser elements of the same energy below, hanging nodes
+tied to their masters) is the same discretisation as the uniform one: exact for affine deformation
+once the ties are eliminated (x = T q, forces T^T f, Hessian T^T K T)."""
+import numpy as np
+import pytest
+
+from fem_vs_lattice.references import neo_hookean_energy_density
+from lattice.builders import Grading, Material, graded_bands, graded_bilayer, graded_block
+from lattice.datafile import coefficient_commands
+from lattice.engine import LatticeError, LatticeSession
+from lattice.hessian import energy_and_forces, stiffness_matrix
+from lattice.ties import hanging_dofs, tie_matrix, tie_positions
+
+SUBSTRATE, FILM = Material(2.0, 40.0), Material(200.0, 4000.0)
+GRADING = Grading(fine_rows=4, coarsest_spacing=4, transition_rows=2)
+
+
+def _interior_unknowns(lat):
+    """Dofs of the nodes off the block's outer boundary, hanging nodes left out."""
+    X, Y = lat.positions.T
+    (xlo, xhi), (ylo, yhi) = lat.box
+    inside = (X > xlo) & (X < xhi) & (Y > ylo) & (Y < yhi)
+    return np.setdiff1d(np.flatnonzero(np.repeat(inside, 2)), hanging_dofs(lat))
+
+
+def test_bands_fill_the_height_with_doubling_spacings():
+    assert graded_bands(20, GRADING) == [(4, 3), (2, 2), (1, 4)]
+    assert graded_bands(300, Grading(20, 16, 4)) == [(16, 14), (8, 4), (4, 4), (2, 4), (1, 20)]
+    # 279 - 20 - 4 x (2 + 4 + 8) = 203 = 12 x 16 + 11, and 11 = 1 + 2 + 8: one more row of
+    # spacing 1, 2 and 8
+    assert graded_bands(279, Grading(20, 16, 4)) == [(16, 12), (8, 5), (4, 4), (2, 5), (1, 21)]
+    for H, g in ((300, Grading(10, 16, 4)), (97, Grading(7, 8, 3))):
+        assert sum(s * r for s, r in graded_bands(H, g)) == H
+    with pytest.raises(ValueError, match="too small"):
+        graded_bands(10, GRADING)
+    with pytest.raises(ValueError, match="power of two"):
+        Grading(4, 6)
+
+
+def test_graded_block_layout_and_ties():
+    lat = graded_block(8, 20, SUBSTRATE, GRADING)
+    # rows y = 0, 4, 8 of 3 nodes, y = 12 (interface) and 14 of 5, y = 16 (interface) to 20 of 9
+    assert lat.n_atoms == 9 + 5 + 5 + 5 * 9
+    assert len(lat.elements) == 2 * 3 + 4 * 2 + 8 * 4
+    assert np.array_equal(lat.type_area, [1.0, 4.0, 16.0])
+    t = lat.ties
+    # hanging nodes: x = 2, 6 on y = 12; x = 1, 3, 5, 7 on y = 16, each midway between its masters
+    assert sorted(map(tuple, lat.positions[t.hanging])) == [
+        (1, 16), (2, 12), (3, 16), (5, 16), (6, 12), (7, 16)]
+    assert np.allclose(lat.positions[t.hanging], 0.5 * lat.positions[t.masters].sum(axis=1))
+    assert np.allclose(t.weights, 0.5)
+    # a hanging node is a corner of the fine elements above it only; a master of coarse ones too
+    area = lat.type_area[lat.element_type - 1]
+    for node in t.hanging:
+        fine = 4.0 if lat.positions[node, 1] == 12 else 1.0
+        assert set(area[np.any(lat.elements == node, axis=1)]) == {fine}
+    assert set(area[np.any(lat.elements == t.masters[0, 0], axis=1)]) == {4.0, 16.0}
+    # columns x = 0 and 8: y = 0, 4, 8, 12, 14, 16, 17, 18, 19, 20
+    assert {k: len(v) for k, v in lat.groups.items()} == {"bottom": 3, "top": 9, "left": 10,
+                                                          "right": 10}
+    # same spring rule as the uniform lattice: interior fine edge G/6, outer edge G/12
+    assert np.allclose(lat.bond_K, [2 / 12, 2 / 6])
+    assert coefficient_commands(lat)[-3:] == ["improper_coeff 1 2 40 1", "improper_coeff 2 2 40 4",
+                                              "improper_coeff 3 2 40 16"]
+
+
+def test_graded_bilayer_types_and_periodic_ties():
+    lat = graded_bilayer(12, 20, 2, SUBSTRATE, FILM, GRADING)
+    # spacing-1 substrate and film first, as the uniform bilayer's types 1 and 2
+    assert lat.materials == (SUBSTRATE, FILM, SUBSTRATE, SUBSTRATE)
+    assert np.array_equal(lat.type_area, [1.0, 1.0, 4.0, 16.0])
+    film = lat.element_type == 2
+    assert np.count_nonzero(film) == 2 * 12
+    # the last hanging node of the fine interface wraps onto x = 0
+    last = int(np.argmax(lat.positions[lat.ties.hanging, 0] + 100 * lat.positions[lat.ties.hanging, 1]))
+    assert tuple(lat.positions[lat.ties.hanging[last]]) == (11.0, 16.0)
+    assert [tuple(p) for p in lat.positions[lat.ties.masters[last]]] == [(10.0, 16.0), (0.0, 16.0)]
+    assert np.allclose(lat.bond_K, [2 / 12, 2 / 6, 200 / 12, 202 / 12, 200 / 6])
+    with pytest.raises(ValueError, match="multiple of the coarsest spacing"):
+        graded_bilayer(14, 20, 2, SUBSTRATE, FILM, GRADING)
+    with pytest.raises(ValueError, match="must reach the fine band"):
+        graded_bilayer(12, 20, 6, SUBSTRATE, FILM, GRADING)
+
+
+AFFINE = {"stretch": [[1.2, 0.0], [0.0, 0.9]],
+          "shear": [[1.0, 0.4], [0.0, 1.0]],
+          "compression": [[0.8, 0.0], [0.0, 1.15]],
+          "general": [[1.1, 0.3], [-0.1, 0.9]]}
+
+
+@pytest.mark.parametrize("name", sorted(AFFINE))
+def test_graded_block_is_exact_for_affine_deformation(name):
+    F = np.array(AFFINE[name])
+    lat = graded_block(8, 20, SUBSTRATE, GRADING)
+    x = lat.positions @ F.T    # hanging nodes included: they lie on the interpolation
+    assert np.allclose(tie_positions(lat, x), x, rtol=0, atol=1e-14)
+    expected = neo_hookean_energy_density(F, 2.0, 40.0) * 8 * 20
+    T = tie_matrix(lat, _interior_unknowns(lat))
+    energy, f = energy_and_forces(lat, x)
+    with LatticeSession(lat) as s:
+        s.set_positions(x)
+        assert s.energy() == pytest.approx(expected, rel=1e-10)
+        f_lammps = s.forces()
+    assert energy == pytest.approx(expected, rel=1e-10)
+    scale = np.abs(f).max()
+    # without the ties a hanging node is out of balance (elements on one side only) ...
+    assert np.abs(f[lat.ties.hanging]).max() > 0.1 * scale
+    # ... with them (T^T f) every free node is
+    for forces in (f, f_lammps):
+        assert np.abs(T.T @ forces.ravel()).max() < 1e-12 * scale
+
+
+@pytest.mark.parametrize("F", [[[0.97, 0.0], [0.0, 1.04]], [[1.05, 0.3], [0.0, 0.95]]])
+def test_periodic_graded_bilayer_is_exact_for_affine_deformation(F):
+    F = np.array(F)
+    lat = graded_bilayer(12, 20, 2, SUBSTRATE, FILM, GRADING)
+    length = 12 * F[0, 0]
+    x = lat.positions @ F.T
+    expected = (neo_hookean_energy_density(F, 2.0, 40.0) * 12 * 18
+                + neo_hookean_energy_density(F, 200.0, 4000.0) * 12 * 2)
+    with LatticeSession(lat) as s:
+        s.commands(f"change_box all x final 0.0 {length:.17g} units box")
+        s.set_positions(x)
+        assert s.energy() == pytest.approx(expected, rel=1e-10)
+    assert energy_and_forces(lat, x, length)[0] == pytest.approx(expected, rel=1e-10)
+
+
+def test_reduced_hessian_is_the_derivative_of_lammps_reduced_forces():
+    lat = graded_block(8, 20, SUBSTRATE, GRADING)
+    rng = np.random.default_rng(4)
+    x = tie_positions(lat, lat.positions + 0.08 * rng.standard_normal(lat.positions.shape))
+    free = np.setdiff1d(np.arange(2 * lat.n_atoms), hanging_dofs(lat))
+    T = tie_matrix(lat, free)
+    K = (T.T @ stiffness_matrix(lat, x) @ T).toarray()
+    h = 1e-6
+    K_fd = np.empty_like(K)
+    with LatticeSession(lat) as s:
+        for k in range(len(free)):
+            step = h * T[:, k].toarray().reshape(x.shape)
+            s.set_positions(x + step)
+            plus = T.T @ s.last_forces().ravel()
+            s.set_positions(x - step)
+            K_fd[:, k] = -(plus - T.T @ s.last_forces().ravel()) / (2 * h)
+    assert K.shape == (2 * (lat.n_atoms - 6),) * 2
+    assert np.abs(K - K_fd).max() < 1e-6 * np.abs(K).max()
+    assert np.abs(K - K.T).max() < 1e-10 * np.abs(K).max()
+
+
+def test_lammps_minimisers_refuse_a_tied_lattice():
+    lat = graded_block(8, 20, SUBSTRATE, GRADING)
+    with LatticeSession(lat) as s:
+        s.hold("bottom")
+        assert len(s.free_dofs()) == 2 * (lat.n_atoms - 6 - 3)   # no hanging, no bottom dof
+        with pytest.raises(LatticeError, match="cannot keep the 6 hanging nodes"):
+            s.minimize()
