@@ -14,6 +14,11 @@ not rise (backtracking). The result is a minimum: the
 largest force component at or below the tolerance with a Hessian that is positive definite up to
 round-off (see NEUTRAL).
 Anything else returns None and the caller falls back to LAMMPS's own minimiser.
+
+A graded lattice is minimised in its reduced unknowns q (`ties`): positions x = x0 + T dq keep
+every hanging node on its masters' interpolation, the forces are T^T f and the Hessian T^T K T.
+On a lattice without ties T selects the free dofs and nothing changes. LAMMPS's minimisers cannot
+keep the ties: for a tied lattice there is no fallback, the caller gets the unconverged stats.
 """
 from __future__ import annotations
 
@@ -25,6 +30,7 @@ import scipy.sparse.linalg as spla
 
 from .engine import LatticeError
 from .hessian import stiffness_matrix
+from .ties import Reduction, tie_positions
 
 
 #: eigenvalues above -NEUTRAL x (mean |diagonal| of the Hessian) count as zero at a minimum
@@ -49,11 +55,11 @@ SHIFT_GROWTH = 10.0
 SADDLE_FORCE = 1e-3
 
 
-def _descend_along_lowest_mode(K, x, free, energy, evaluate, ordered=False, max_doublings=16):
+def _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered=False, max_doublings=16):
     """From a near-saddle x, move along the eigenvector of K's lowest eigenvalue (shift-invert
     about a shift below the spectrum) towards the energy minimum along it: doubling from 1e-3
     (largest atom move) while the energy falls. Returns (x, energy, forces) or None if the energy
-    does not fall either way."""
+    does not fall either way. K is the Hessian in the unknowns of `reduction` (`ties.Reduction`)."""
     eye = sp.identity(K.shape[0], format="csc")
     mu = 1e-3 * float(np.abs(K.diagonal()).mean())
     while True:
@@ -68,8 +74,7 @@ def _descend_along_lowest_mode(K, x, free, energy, evaluate, ordered=False, max_
     phi = vec[:, 0] / np.abs(vec[:, 0]).max()
 
     def at(t):
-        trial = x.copy()
-        trial.reshape(-1)[free] += t * phi
+        trial = x + reduction.expand(t * phi).reshape(x.shape)
         return trial, *evaluate(trial)
 
     best = (x, energy, None)
@@ -117,9 +122,10 @@ def _factor(K, natural=False):
 def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,
                     max_backtracks=8, max_move=0.2, extra_hessian=None, ordered=False):
     """Minimise the energy of `session` (a LatticeSession holding `lattice`) over the dofs `free`
-    (indices into the (2n,) position vector; the others stay where they are) from its current
-    positions. Returns NewtonStats; not ``converged`` (the session then holds the last accepted
-    state) when no shift makes the Hessian positive definite, the backtracking finds no descent,
+    (indices into the (2n,) position vector; the others stay where they are, but for hanging
+    nodes, which follow their masters and must not be listed) from its current positions, the
+    hanging nodes first put on their masters' interpolation. Returns NewtonStats; not
+    ``converged`` (the session then holds the last accepted state) when no shift makes the Hessian positive definite, the backtracking finds no descent,
     or the iterations run out.
 
     ``extra_hessian(x) -> (sparse (2n, 2n) matrix, force evaluations it made)``: the Hessian of
@@ -129,6 +135,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     fill-reducing order, which every Hessian is factorised in (`_factor`)."""
     lmp = session.lmp
     evaluations = factorizations = bends = 0
+    reduction = Reduction(lattice, free)
 
     def evaluate(x):
         nonlocal evaluations
@@ -137,12 +144,12 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             session.set_positions(x)
         except LatticeError:  # an element inverted: no energy there
             return np.inf, None
-        return float(lmp.get_thermo("pe")), session.last_forces().ravel()[free]
+        return float(lmp.get_thermo("pe")), reduction.force(session.last_forces())
 
     def stats(converged, iteration, fmax):
         return NewtonStats(converged, iteration, evaluations, factorizations, fmax, bends)
 
-    x = session.positions()
+    x = tie_positions(lattice, session.positions(), box_length)
     shift = None
     energy, r = evaluate(x)
     for iteration in range(max_iterations):
@@ -152,7 +159,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             K_extra, used = extra_hessian(x)
             evaluations += used
             K = K + K_extra
-        K = K.tocsr()[free][:, free].tocsc()
+        K = reduction.matrix(K)
         lu, n_negative = _factor(K, ordered)
         factorizations += 1
         if n_negative != 0 and fmax <= NEUTRAL_CHECK * force_tolerance:
@@ -171,7 +178,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         if n_negative and fmax < SADDLE_FORCE:
             # near an unstable equilibrium (the wrinkles past period doubling, seen 8 -> 4 waves):
             # shifted steps are tiny there; leave it along the most negative mode instead
-            moved = _descend_along_lowest_mode(K, x, free, energy, evaluate, ordered)
+            moved = _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered)
             if moved is None:
                 return stats(False, iteration, fmax)
             bends += 1
@@ -207,8 +214,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
                 step = lu.solve(r)
         alpha = min(1.0, max_move / float(np.abs(step).max()))
         for _ in range(max_backtracks):
-            trial = x.copy()
-            trial.reshape(-1)[free] += alpha * step
+            trial = x + reduction.expand(alpha * step).reshape(x.shape)
             e_trial, r_trial = evaluate(trial)
             # round-off of the total energy: accept a rise below it when the force falls
             if e_trial <= energy + 1e-12 * abs(energy) and (

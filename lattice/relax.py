@@ -26,6 +26,10 @@ site by site, coarse depth steps), the two may land in different ones: Newton st
 extrapolated start, CG's line search may step over a barrier (seen: 14.06 against 13.83 on a
 46 x 24 block with steps of 0.2).
 
+A graded lattice (hanging nodes tied to their masters, `lattice.ties`) is Newton's only: LAMMPS's
+minimisers cannot keep the ties, so ``min_style="cg"`` is refused for it and a Newton run without
+a minimum raises `MinimizationFailed` instead of falling back.
+
 Either way a state already in equilibrium is not handed to a minimiser: from forces at round-off
 (2e-13, the flat reference bilayer, Gf = 200) CG's line search took steps that inverted an
 element within 16 iterations. No unconverged state is returned: the last minimiser's
@@ -38,6 +42,7 @@ import scipy.sparse as sp
 
 from .engine import LatticeSession, MinimizationFailed
 from .newton_min import newton_minimize
+from .ties import has_ties
 
 __all__ = ["MIN_STYLES", "PAIR_STEP", "NEWTON_ITERATIONS", "pair_hessian", "IndenterRelaxation"]
 
@@ -101,6 +106,10 @@ class IndenterRelaxation:
                  box_length=None, cg_restarts=0):
         if min_style not in MIN_STYLES:
             raise ValueError(f"min_style must be one of {MIN_STYLES}, got {min_style!r}")
+        self.tied = has_ties(session.lattice)
+        if self.tied and min_style != "newton":
+            raise ValueError(f"min_style {min_style!r} is LAMMPS's, which cannot keep a graded "
+                             f"lattice's hanging nodes tied: use 'newton'")
         self.session, self.min_style = session, min_style
         self.solid, self.in_reach = np.asarray(solid), np.asarray(in_reach)
         self.box_length, self.cg_restarts = box_length, int(cg_restarts)
@@ -124,8 +133,8 @@ class IndenterRelaxation:
         residual force, minimiser used: "none" (already in equilibrium), "newton" (a minimum:
         its Hessian positive definite), "newton+cg" / "newton+cg+fire" (Newton found none in
         ``newton_iterations``; LAMMPS's minimiser went on), "cg" / "cg+fire"). With
-        ``fallback=False`` a Newton run without a minimum raises `MinimizationFailed` instead
-        (the session holds its last state)."""
+        ``fallback=False``, or on a tied lattice, a Newton run without a minimum raises
+        `MinimizationFailed` instead (the session holds its last state)."""
         s = self.session
         self.counts["calls"] += 1
         self.evaluations += 1
@@ -143,7 +152,7 @@ class IndenterRelaxation:
         if stats.converged:
             self.counts["newton"] += 1
             return 1 + stats.force_evaluations, stats.iterations, stats.max_force, "newton"
-        if not fallback:
+        if not fallback or self.tied:
             raise MinimizationFailed(f"Newton found no minimum in {stats.iterations} iterations "
                                      f"(largest force {stats.max_force:.3g})", stats)
         self.counts["cg_fallbacks"] += 1

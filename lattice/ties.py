@@ -4,8 +4,10 @@ A hanging node's position is the interpolation of its two masters' (`builders.Ti
 q are the free dofs of all other nodes; the full increment of positions is T dq, with T the
 identity on those dofs and the tie weights on a hanging node's rows. The energy of the tied
 lattice as a function of q is E(x(q)), so its forces are T^T f and its Hessian T^T K T (exact:
-x is linear in q). On a lattice without ties T only selects the free dofs, T^T f = f[free] and
-T^T K T = K[free][:, free].
+x is linear in q). On a lattice without ties T only selects the free dofs: `Reduction` then
+indexes (T^T f = f[free], T^T K T = K[free][:, free]), which keeps the matrices' stored pattern
+and so the factorisations' orderings of the uniform lattice as they were (a sparse product drops
+stored zeros and changes them).
 
 LAMMPS's own minimisers move every atom along its own force and cannot keep these ties, so a tied
 lattice is minimised by `newton_min` alone.
@@ -67,3 +69,34 @@ def tie_positions(lattice: Lattice, x, box_length=None) -> np.ndarray:
         d[:, 0] -= length * np.round(d[:, 0] / length)
     x[t.hanging] = first + t.weights[:, 1, None] * d
     return x
+
+
+class Reduction:
+    """The unknowns `free` of a minimisation or a stability analysis (no hanging dof among them):
+    increments of positions from theirs, and forces and Hessians reduced to them."""
+
+    def __init__(self, lattice: Lattice, free):
+        self.free = np.asarray(free, dtype=np.int64)
+        self.n_dofs = 2 * lattice.n_atoms
+        self.T = tie_matrix(lattice, self.free) if has_ties(lattice) else None
+        self._Tt = None if self.T is None else self.T.T.tocsr()
+
+    def expand(self, dq) -> np.ndarray:
+        """(2n,) increment of all positions from the unknowns' increments dq."""
+        if self.T is None:
+            full = np.zeros(self.n_dofs)
+            full[self.free] = dq
+            return full
+        return self.T @ dq
+
+    def force(self, f) -> np.ndarray:
+        """T^T f of the (2n,) (or (n, 2)) forces f."""
+        f = np.asarray(f).ravel()
+        return f[self.free] if self.T is None else self._Tt @ f
+
+    def matrix(self, K) -> sp.csc_matrix:
+        """T^T K T of a sparse (2n, 2n) K."""
+        K = K.tocsr()
+        if self.T is None:
+            return K[self.free][:, self.free].tocsc()
+        return (self._Tt @ K @ self.T).tocsc()

@@ -14,6 +14,10 @@ Protocol (instead of the published hot-MD + FIRE + long MD at every 0.001 of str
   * the model has no self-contact: every equilibrium's top row is checked, and a surface that
     crosses itself (a fold closed past contact) stops the path with SurfaceSelfContact.
 
+A graded bilayer (`builders.graded_bilayer`: spacing 1 in the film and the substrate's top rows,
+coarser below, hanging nodes tied) is relaxed by Newton alone (LAMMPS's minimisers cannot keep
+the ties), and its stability is that of the reduced Hessian T^T K T (`ties.Reduction`).
+
 Only configurations and counts come out of here; amplitudes, spectra and the onset fit are defined
 once in the comparison layer.
 """
@@ -24,10 +28,11 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.optimize import minimize_scalar
 
-from .builders import Material, bilayer
+from .builders import Grading, Material, bilayer, graded_bilayer
 from .engine import DEFAULT_FORCE_TOLERANCE, Closing, LatticeError, LatticeSession, MinimizationFailed
 from .hessian import energy_and_forces, stiffness_matrix
 from .newton_min import newton_minimize
+from .ties import Reduction, hanging_dofs
 
 
 class SurfaceSelfContact(RuntimeError):
@@ -107,18 +112,30 @@ def surface_crossing(x, y, period):
 
 
 class BilayerCompression(Closing):
-    """A periodic bilayer L elements wide, H rows deep of which h are film, in one LAMMPS session."""
+    """A periodic bilayer L elements wide, H rows deep of which h are film, in one LAMMPS session.
+
+    ``grading``: a `builders.Grading` for a graded lattice (min_style "newton" only), None for
+    the uniform one."""
 
     def __init__(self, Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=DEFAULT_FORCE_TOLERANCE,
-                 min_style="cg"):
+                 min_style="cg", grading: Grading | None = None):
         for name, v in (("h", h), ("L", L), ("H", H)):
             if v != int(v) or v < 1:
                 raise ValueError(f"{name} must be a whole number of lattice spacings >= 1, got {v}")
         if h >= H:
             raise ValueError(f"film thickness h = {h} must be smaller than the body height H = {H}")
         self.L, self.H, self.h = int(L), int(H), int(h)
-        self.lattice = bilayer(self.L, self.H - self.h, self.h, Material(Gs, lam_s),
-                               Material(Gf, lam_f), periodic_x=True)
+        self.substrate, self.film = Material(Gs, lam_s), Material(Gf, lam_f)
+        if grading is None:
+            self.lattice = bilayer(self.L, self.H - self.h, self.h, self.substrate, self.film,
+                                   periodic_x=True)
+        elif min_style != "newton":
+            raise ValueError(f"a graded bilayer is relaxed by Newton only (min_style 'newton'): "
+                             f"LAMMPS's {min_style} cannot keep its hanging nodes tied")
+        else:
+            self.lattice = graded_bilayer(self.L, self.H, self.h, self.substrate, self.film,
+                                          grading, periodic_x=True)
+        self.grading = grading
         self.onset_force_evaluations = 0  # Newton iterations on the flat column (numpy)
         # "newton": Newton with the lattice's Hessian on LAMMPS's energy and forces (newton_min),
         # LAMMPS's CG where it does not reach a minimum
@@ -192,6 +209,9 @@ class BilayerCompression(Closing):
             s["negative_curvature_steps"] += stats.negative_curvature_steps
             if stats.converged:
                 return stats
+            if self.grading is not None:
+                raise MinimizationFailed("Newton found no minimum of the graded bilayer, and "
+                                         "LAMMPS's minimisers cannot keep its ties", stats)
             s["fallbacks"] += 1  # CG goes on from Newton's last state (lower energy than start)
         try:  # CG's budget: a few times what it needs on a smooth increment of this path
             stats = self.session.minimize(max_iterations=20000 if self.newton else 100000)
@@ -298,7 +318,7 @@ class BilayerCompression(Closing):
         iterations, where LAMMPS's CG, slowed by the film/substrate stiffness contrast, stalls
         (seen at strain 1e-4: max force 0.018 after 1e5 iterations).
         """
-        column = bilayer(10, self.H - self.h, self.h, *self.lattice.materials, periodic_x=True)
+        column = bilayer(10, self.H - self.h, self.h, self.substrate, self.film, periodic_x=True)
         ref = column.positions
         x = ref * [1.0 - strain, 1.0 / (1.0 - strain)]
         fixed = np.zeros(2 * column.n_atoms, dtype=bool)
@@ -352,14 +372,13 @@ class BilayerCompression(Closing):
         fixed = np.zeros(2 * n, dtype=bool)
         fixed[2 * self.lattice.groups["bottom"] + 1] = True  # held in y
         fixed[0] = True  # x translation of the periodic cell
-        return np.flatnonzero(~fixed)
+        return np.setdiff1d(np.flatnonzero(~fixed), hanging_dofs(self.lattice))
 
     def lowest_modes(self, x, strain, k=2):
         """Lowest k eigenpairs of the lattice Hessian at positions x in the cell compressed to
         `strain`. (Holding one atom in x leaves a soft, never-negative near-translation mode.)"""
-        free = self._free_dofs()
-        K = stiffness_matrix(self.lattice, x, self.box_length(strain))
-        K = K[free][:, free].tocsc()
+        reduction = Reduction(self.lattice, self._free_dofs())
+        K = reduction.matrix(stiffness_matrix(self.lattice, x, self.box_length(strain)))
         # shift-invert about zero: the eigenvalues nearest zero, negative ones included (K is
         # singular only exactly at a crossing). SuperLU with the minimum-degree ordering on
         # A^T + A: COLAMD, the default inside eigsh, fills these lattices twice as much.
@@ -367,8 +386,7 @@ class BilayerCompression(Closing):
         inverse = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
         vals, vecs = spla.eigsh(K, k=k, sigma=0.0, which="LM", OPinv=inverse)
         order = np.argsort(vals)
-        modes = np.zeros((k, 2 * self.atoms))
-        modes[:, free] = vecs[:, order].T
+        modes = np.array([reduction.expand(vecs[:, j]) for j in order])
         return vals[order], modes.reshape(k, self.atoms, 2)
 
     def negative_eigenvalue_count(self, strain):
@@ -378,9 +396,9 @@ class BilayerCompression(Closing):
         of U's diagonal are then the signs of D. Shift-invert eigenvalues alone cannot tell:
         they are the ones nearest zero, not the lowest.
         """
-        free = self._free_dofs()
+        reduction = Reduction(self.lattice, self._free_dofs())
         K = stiffness_matrix(self.lattice, self.flat_state(strain), self.box_length(strain))
-        lu = spla.splu(K[free][:, free].tocsc(), permc_spec="MMD_AT_PLUS_A",
+        lu = spla.splu(reduction.matrix(K), permc_spec="MMD_AT_PLUS_A",
                        diag_pivot_thresh=0.0, options={"SymmetricMode": True})
         if not np.array_equal(lu.perm_r, lu.perm_c):
             raise RuntimeError("the symmetric factorisation pivoted off the diagonal: no inertia")
@@ -413,9 +431,11 @@ class BilayerCompression(Closing):
         self.session.close()
 
 
-def mirror_symmetric(lattice_positions, mode, L):
+def mirror_symmetric(lattice_positions, mode, L, spacing=1):
     """`mode` made mirror symmetric about the vertical line through its largest top-surface |u_y|:
     (u + mirror image) / 2, with u_x odd and u_y even about that line; returns (mode, x of the line).
+    On a graded lattice whose coarsest spacing is `spacing` the line is the nearest multiple of
+    spacing / 2, about which the lattice is its own mirror image.
 
     A critical mode of the periodic cell comes as a sin/cos pair; an arbitrary combination puts
     the wrinkles at an arbitrary phase along the lattice, where the phase is neutral but for the
@@ -424,20 +444,22 @@ def mirror_symmetric(lattice_positions, mode, L):
     """
     X, Y = np.round(lattice_positions).astype(np.int64).T
     top = Y == Y.max()
-    c = int(X[top][np.argmax(np.abs(mode[top, 1]))])
+    crest = int(X[top][np.argmax(np.abs(mode[top, 1]))])
+    two_c = int(spacing * np.round(2 * crest / spacing)) if spacing > 1 else 2 * crest
     index = {(x, y): i for i, (x, y) in enumerate(zip(X % L, Y))}
-    image = np.array([index[((2 * c - x) % L, y)] for x, y in zip(X, Y)])
+    image = np.array([index[((two_c - x) % L, y)] for x, y in zip(X, Y)])
     sym = 0.5 * (mode + mode[image] * [-1.0, 1.0])
-    return sym, float(c)
+    return sym, 0.5 * two_c
 
 
 def seed_imperfection(lattice_positions, mode, amplitude, L, n_waves, subharmonic_fraction,
-                      symmetric=False):
-    """Imperfection: `mode` (made mirror symmetric if `symmetric`, see mirror_symmetric) scaled so
-    its largest y displacement is `amplitude`, plus a vertical cos(pi n (x - x_c) / L) field
-    (period 2L/n; x_c the symmetry line, else 0) of relative size `subharmonic_fraction`, decaying
-    with depth."""
-    mode, x_c = mirror_symmetric(lattice_positions, mode, L) if symmetric else (mode, 0.0)
+                      symmetric=False, spacing=1):
+    """Imperfection: `mode` (made mirror symmetric if `symmetric`, see mirror_symmetric, whose
+    `spacing` it passes on) scaled so its largest y displacement is `amplitude`, plus a vertical
+    cos(pi n (x - x_c) / L) field (period 2L/n; x_c the symmetry line, else 0) of relative size
+    `subharmonic_fraction`, decaying with depth."""
+    mode, x_c = (mirror_symmetric(lattice_positions, mode, L, spacing) if symmetric
+                 else (mode, 0.0))
     u = mode / np.abs(mode[:, 1]).max() * amplitude
     if n_waves >= 2 and subharmonic_fraction > 0:
         x, y = lattice_positions[:, 0], lattice_positions[:, 1]

@@ -153,3 +153,73 @@ def test_lammps_minimisers_refuse_a_tied_lattice():
         assert len(s.free_dofs()) == 2 * (lat.n_atoms - 6 - 3)   # no hanging, no bottom dof
         with pytest.raises(LatticeError, match="cannot keep the 6 hanging nodes"):
             s.minimize()
+
+
+# -- Newton in the reduced unknowns -------------------------------------------------------------
+from fem_vs_lattice.surface import surface_amplitude  # noqa: E402
+from lattice.ties import Reduction  # noqa: E402
+from lattice.wrinkle import BilayerCompression, mirror_symmetric  # noqa: E402
+
+BILAYER = (2.0, 40.0, 200.0, 4000.0, 2, 40, 40)   # one wrinkle of the paper's bilayer, 40 deep
+WRINKLE_GRADING = Grading(fine_rows=16, coarsest_spacing=4, transition_rows=4)
+
+
+def _wrinkled(grading, strain=None):
+    """Onset, and the equilibrium at `strain` (default 1.3 x onset) from the flat state plus the
+    mirror-symmetric critical mode at amplitude 0.3 (Newton; the uniform cell may end in CG)."""
+    with BilayerCompression(*BILAYER, force_tolerance=1e-7, min_style="newton",
+                            grading=grading) as cell:
+        e_c, mode = cell.critical_strain()
+        strain = 1.3 * e_c if strain is None else strain
+        spacing = 1 if grading is None else grading.coarsest_spacing
+        mode, _ = mirror_symmetric(cell.lattice.positions, mode, cell.L, spacing)
+        stats = cell.compress_to(strain, cell.flat_state(strain) + 0.3 * mode / np.abs(mode[:, 1]).max())
+        x = cell.positions()
+        residual = Reduction(cell.lattice, cell._free_dofs()).force(cell.session.forces())
+        lowest = cell.lowest_modes(x, strain, k=1)[0][0]
+        return dict(e_c=e_c, strain=strain, stats=stats, x=x, lattice=cell.lattice,
+                    residual=float(np.abs(residual).max()), lowest=lowest,
+                    energy=cell.session.energy(), amplitude=surface_amplitude(cell.surface()[2]),
+                    atoms=cell.atoms, box=cell.box_length())
+
+
+@pytest.fixture(scope="module")
+def wrinkled_pair():
+    uniform = _wrinkled(None)
+    return uniform, _wrinkled(WRINKLE_GRADING, uniform["strain"])
+
+
+def test_newton_brings_a_graded_bilayer_past_onset_to_a_tied_minimum(wrinkled_pair):
+    _, graded = wrinkled_pair
+    assert graded["atoms"] == 800
+    assert graded["stats"].converged and graded["stats"].iterations < 25
+    assert graded["residual"] < 1e-7
+    # the minimum keeps its ties and is stable in the reduced unknowns (the lowest eigenvalue is
+    # the nearly neutral slide of the periodic cell, ~1e-11)
+    off = tie_positions(graded["lattice"], graded["x"], graded["box"]) - graded["x"]
+    off[:, 0] -= graded["box"] * np.round(off[:, 0] / graded["box"])   # x wrapped by LAMMPS
+    assert np.abs(off).max() < 1e-12
+    assert graded["lowest"] > -1e-9
+    assert graded["amplitude"] > 1.0
+
+
+def test_graded_bilayer_wrinkles_as_the_uniform_one(wrinkled_pair):
+    uniform, graded = wrinkled_pair
+    # measured: onset 0.0230409 against 0.0230319, amplitude 1.05862 against 1.05925
+    assert graded["e_c"] == pytest.approx(uniform["e_c"], rel=1e-3)
+    assert graded["amplitude"] == pytest.approx(uniform["amplitude"], rel=2e-3)
+    assert graded["energy"] == pytest.approx(uniform["energy"], rel=3e-4)
+
+
+def test_a_graded_bilayer_refuses_lammps_minimisers():
+    with pytest.raises(ValueError, match="Newton only"):
+        BilayerCompression(*BILAYER, min_style="cg", grading=WRINKLE_GRADING)
+
+
+def test_mirror_line_of_a_graded_lattice_is_a_multiple_of_half_its_coarsest_spacing():
+    lat = graded_bilayer(24, 20, 2, SUBSTRATE, FILM, Grading(4, 8, 1))
+    X, Y = lat.positions.T
+    mode = np.column_stack([np.sin(2 * np.pi * (X - 7) / 24), np.cos(2 * np.pi * (X - 7) / 24)])
+    sym, c = mirror_symmetric(lat.positions, mode * (Y[:, None] / 20), 24, spacing=8)
+    assert c == 8.0   # the crest at x = 7, the nearest multiple of 4
+    assert np.abs(sym[:, 1]).max() == pytest.approx(np.cos(2 * np.pi / 24))
