@@ -276,7 +276,7 @@ def graded_layered_block(L: int, H: int, layer_rows, layer_materials, grading: G
         spacing.append(np.full(len(xi), s))
         layer.append(np.searchsorted(layer_top, yj, side="right"))
         y0 += s * rows
-    corners, spacing, layer = np.concatenate(corners), np.concatenate(spacing), np.concatenate(layer)
+    corners, spacing, layer = (np.concatenate(a) for a in (corners, spacing, layer))
 
     # nodes: unique integer coordinates, keyed row-major from the bottom
     width = L + 1

@@ -125,8 +125,8 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     (indices into the (2n,) position vector; the others stay where they are, but for hanging
     nodes, which follow their masters and must not be listed) from its current positions, the
     hanging nodes first put on their masters' interpolation. Returns NewtonStats; not
-    ``converged`` (the session then holds the last accepted state) when no shift makes the Hessian positive definite, the backtracking finds no descent,
-    or the iterations run out.
+    ``converged`` (the session then holds the last accepted state) when no shift makes the
+    Hessian positive definite, the backtracking finds no descent, or the iterations run out.
 
     ``extra_hessian(x) -> (sparse (2n, 2n) matrix, force evaluations it made)``: the Hessian of
     the energy terms LAMMPS adds to the lattice's own (an indenter's pair interaction,

@@ -313,7 +313,9 @@ class BilayerCompression(Closing):
         """Positions of the flat cell homogeneously compressed to `strain`, in equilibrium.
 
         The flat state is invariant under x-translation by one spacing: it is solved on a periodic
-        column 10 elements wide (the same rows) and replicated. On that column Newton's method on
+        column 10 elements wide (the same rows) and replicated. It is homogeneous in each layer,
+        which a graded lattice holds exactly, so the uniform column also gives a graded cell's
+        nodes their heights (every node sits at a whole reference height). On that column Newton's method on
         the lattice energy (hessian.py, checked against LAMMPS by the tests) converges in a few
         iterations, where LAMMPS's CG, slowed by the film/substrate stiffness contrast, stalls
         (seen at strain 1e-4: max force 0.018 after 1e5 iterations).

@@ -72,7 +72,8 @@ def test_graded_bilayer_types_and_periodic_ties():
     film = lat.element_type == 2
     assert np.count_nonzero(film) == 2 * 12
     # the last hanging node of the fine interface wraps onto x = 0
-    last = int(np.argmax(lat.positions[lat.ties.hanging, 0] + 100 * lat.positions[lat.ties.hanging, 1]))
+    X, Y = lat.positions[lat.ties.hanging].T
+    last = int(np.argmax(X + 100 * Y))
     assert tuple(lat.positions[lat.ties.hanging[last]]) == (11.0, 16.0)
     assert [tuple(p) for p in lat.positions[lat.ties.masters[last]]] == [(10.0, 16.0), (0.0, 16.0)]
     assert np.allclose(lat.bond_K, [2 / 12, 2 / 6, 200 / 12, 202 / 12, 200 / 6])
@@ -173,7 +174,8 @@ def _wrinkled(grading, strain=None):
         strain = 1.3 * e_c if strain is None else strain
         spacing = 1 if grading is None else grading.coarsest_spacing
         mode, _ = mirror_symmetric(cell.lattice.positions, mode, cell.L, spacing)
-        stats = cell.compress_to(strain, cell.flat_state(strain) + 0.3 * mode / np.abs(mode[:, 1]).max())
+        seed = 0.3 * mode / np.abs(mode[:, 1]).max()
+        stats = cell.compress_to(strain, cell.flat_state(strain) + seed)
         x = cell.positions()
         residual = Reduction(cell.lattice, cell._free_dofs()).force(cell.session.forces())
         lowest = cell.lowest_modes(x, strain, k=1)[0][0]
