@@ -40,9 +40,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .builders import Lattice, Material, block, indenter_arc
+from .builders import Grading, Lattice, Material, block, graded_block, indenter_arc
 from .engine import Closing, LatticeSession
-from .relax import MIN_STYLES, IndenterRelaxation
+from .relax import IndenterRelaxation, check_min_style
 
 __all__ = ["IndentationLattice", "indentation_lattice", "interacting_reach", "indenter_pair_commands",
            "IndentationSession", "MIN_RADIUS"]
@@ -145,10 +145,12 @@ def indenter_pair_commands(eps, sigma, neighbor_skin):
 
 
 def indentation_lattice(G, lam, R, L, H, *, initial_gap=6.0, reach, interacting_rows,
-                        registry_shift=0.0):
-    """Build the block and the kept arc (axis at x = L/2 + registry_shift); groups: bottom, left,
-    right, top, indenter, interacting."""
-    solid = block(L, H, Material(G, lam))
+                        registry_shift=0.0, grading: Grading | None = None):
+    """Build the block (graded by `grading` if given, `builders.graded_block`) and the kept arc
+    (axis at x = L/2 + registry_shift); groups: bottom, left, right, top, indenter,
+    interacting."""
+    material = Material(G, lam)
+    solid = block(L, H, material) if grading is None else graded_block(L, H, material, grading)
     x_axis = 0.5 * L + registry_shift
     arc = indenter_arc(R, (x_axis, H + initial_gap + R), reach)
     n0 = solid.n_atoms
@@ -164,20 +166,23 @@ def indentation_lattice(G, lam, R, L, H, *, initial_gap=6.0, reach, interacting_
     lattice = Lattice(positions=positions, atom_type=atom_type, bonds=solid.bonds,
                       bond_type=solid.bond_type, bond_K=solid.bond_K, elements=solid.elements,
                       element_type=solid.element_type, materials=solid.materials,
-                      box=solid.box, periodic_x=False, groups=groups)
+                      box=solid.box, periodic_x=False, groups=groups,
+                      element_area=solid.element_area, ties=solid.ties)
     arc_top = float(arc[:, 1].max() - arc[:, 1].min())
     box = ((0.0, float(L)), (0.0, float(H + initial_gap + arc_top + 1.0)))
     return IndentationLattice(lattice, n0, indenter, surface, x_axis, arc_top, box)
 
 
 class IndentationSession(Closing):
-    """One LAMMPS session with the block and the rigid indenter, moved by depth."""
+    """One LAMMPS session with the block and the rigid indenter, moved by depth.
+
+    ``grading``: a graded block (`builders.Grading`), relaxed by Newton only (min_style
+    "newton"; `lattice.relax`)."""
 
     def __init__(self, G, lam, R, eps, sigma, rc, L, H, *, initial_gap=6.0, max_depth=12.0,
                  force_tolerance=1e-6, neighbor_skin=1.0, registry_shift=0.0, min_style="cg",
-                 workdir=None):
-        if min_style not in MIN_STYLES:
-            raise ValueError(f"min_style must be one of {MIN_STYLES}, got {min_style!r}")
+                 workdir=None, grading: Grading | None = None):
+        check_min_style(min_style, tied=grading is not None)   # before LAMMPS starts
         self.G, self.lam = _positive("G", G), _positive("lam", lam)
         self.R = _positive("R", R)
         self.eps, self.sigma, self.rc = (_positive("eps", eps), _positive("sigma", sigma),
@@ -195,7 +200,8 @@ class IndentationSession(Closing):
         rows = int(math.ceil(2.0 * (self.rc + self.skin)))
         self.model = indentation_lattice(self.G, self.lam, self.R, self.L, self.H,
                                          initial_gap=self.initial_gap, reach=self.reach,
-                                         interacting_rows=rows, registry_shift=self.registry_shift)
+                                         interacting_rows=rows, registry_shift=self.registry_shift,
+                                         grading=grading)
         m = self.model
         self.session = LatticeSession(
             m.lattice, box=m.box, workdir=workdir, min_style="cg",

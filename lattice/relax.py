@@ -44,7 +44,8 @@ from .engine import LatticeSession, MinimizationFailed
 from .newton_min import newton_minimize
 from .ties import has_ties
 
-__all__ = ["MIN_STYLES", "PAIR_STEP", "NEWTON_ITERATIONS", "pair_hessian", "IndenterRelaxation"]
+__all__ = ["MIN_STYLES", "PAIR_STEP", "NEWTON_ITERATIONS", "check_min_style", "pair_hessian",
+           "IndenterRelaxation"]
 
 #: minimisers of the depth steps
 MIN_STYLES = ("newton", "cg")
@@ -61,6 +62,16 @@ PAIR_STEP = 1e-5
 #: ~1e-3 (measured: the Hessian predicts the force change of a random 1e-3 move to 0.3 %, of a
 #: 1e-2 move to 2 %). LAMMPS's CG needed 5.5e4 force evaluations (110 s) for that step, Newton 400.
 NEWTON_ITERATIONS = 100
+
+
+def check_min_style(min_style, tied=False):
+    """ValueError unless `min_style` is one of MIN_STYLES, and "newton" on a tied (graded)
+    lattice, whose hanging nodes LAMMPS's minimisers cannot keep tied."""
+    if min_style not in MIN_STYLES:
+        raise ValueError(f"min_style must be one of {MIN_STYLES}, got {min_style!r}")
+    if tied and min_style != "newton":
+        raise ValueError(f"min_style {min_style!r} is LAMMPS's, which cannot keep a graded "
+                         f"lattice's hanging nodes tied: use 'newton'")
 
 
 def pair_hessian(session: LatticeSession, x, solid, in_reach, delta=PAIR_STEP):
@@ -104,12 +115,8 @@ class IndenterRelaxation:
 
     def __init__(self, session: LatticeSession, solid, in_reach, *, min_style="newton",
                  box_length=None, cg_restarts=0):
-        if min_style not in MIN_STYLES:
-            raise ValueError(f"min_style must be one of {MIN_STYLES}, got {min_style!r}")
         self.tied = has_ties(session.lattice)
-        if self.tied and min_style != "newton":
-            raise ValueError(f"min_style {min_style!r} is LAMMPS's, which cannot keep a graded "
-                             f"lattice's hanging nodes tied: use 'newton'")
+        check_min_style(min_style, self.tied)
         self.session, self.min_style = session, min_style
         self.solid, self.in_reach = np.asarray(solid), np.asarray(in_reach)
         self.box_length, self.cg_restarts = box_length, int(cg_restarts)

@@ -225,3 +225,35 @@ def test_mirror_line_of_a_graded_lattice_is_a_multiple_of_half_its_coarsest_spac
     sym, c = mirror_symmetric(lat.positions, mode * (Y[:, None] / 20), 24, spacing=8)
     assert c == 8.0   # the crest at x = 7, the nearest multiple of 4
     assert np.abs(sym[:, 1]).max() == pytest.approx(np.cos(2 * np.pi / 24))
+
+
+# -- a graded block under the adhesive indenter -----------------------------------------------
+from lattice.indent import IndentationSession  # noqa: E402
+
+JKR_BLOCK = (2.0, 40.0, 10.0, 0.5, 1.5, 6.0, 40, 24)   # G lam R eps sigma rc L H
+
+
+def _indented(grading):
+    """Contact force and minimiser after relaxing at two depths (gap 1.8, then 1.0 deeper)."""
+    with IndentationSession(*JKR_BLOCK, max_depth=6.0, min_style="newton", grading=grading) as s:
+        out = []
+        for dy in (-4.2, -1.0):
+            s.move_indenter(dy)
+            _, _, residual, used = s.relax()
+            out.append((s.contact_force(), residual, used))
+        return s.atoms, out
+
+
+def test_graded_block_under_the_indenter_relaxes_as_the_uniform_one():
+    atoms, uniform = _indented(None)
+    graded_atoms, graded = _indented(Grading(fine_rows=12, coarsest_spacing=4, transition_rows=2))
+    assert (atoms, graded_atoms) == (1054, 626)
+    for (P, _, _), (P_graded, residual, used) in zip(uniform, graded):
+        assert used == "newton" and residual <= 1e-6
+        # measured: -7.88390 against -7.88389, then -0.80508 against -0.80461
+        assert P_graded == pytest.approx(P, rel=1e-3)
+
+
+def test_a_graded_indentation_block_refuses_lammps_minimisers():
+    with pytest.raises(ValueError, match="cannot keep a graded lattice's hanging nodes"):
+        IndentationSession(*JKR_BLOCK, max_depth=6.0, min_style="cg", grading=GRADING)
