@@ -18,7 +18,8 @@ Anything else returns None and the caller falls back to LAMMPS's own minimiser.
 A graded lattice is minimised in its reduced unknowns q (`ties`): positions x = x0 + T dq keep
 every hanging node on its masters' interpolation, the forces are T^T f and the Hessian T^T K T.
 On a lattice without ties T selects the free dofs and nothing changes. LAMMPS's minimisers cannot
-keep the ties: for a tied lattice there is no fallback, the caller gets the unconverged stats.
+keep the ties; where Newton finds no minimum of a tied lattice, `lbfgs_minimize` (scipy's L-BFGS
+in the same reduced unknowns, on LAMMPS's energy and forces) stands in for LAMMPS's CG.
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.optimize import minimize
 
 from .engine import LatticeError
 from .hessian import stiffness_matrix
@@ -226,3 +228,48 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             return stats(False, iteration, fmax)
         x, energy, r = trial, e_trial, r_trial
     return stats(False, max_iterations, float(np.abs(r).max()))
+
+
+def lbfgs_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=20000,
+                   restarts=5):
+    """Minimise as `newton_minimize` does (same unknowns `free`, hanging nodes tied) by L-BFGS:
+    the fallback of a tied lattice, where LAMMPS's CG cannot go. A gradient method needs no
+    Hessian and so also passes where Newton's shifted steps stall (a near-neutral mode at a
+    branch's end). Stops at the force tolerance on the largest reduced force component (scipy's
+    gtol is on the largest gradient component) or when the line search finds no more descent:
+    energy differences drowned in round-off, which a fresh start (new curvature memory) often
+    gets past, as the engine restarts CG, so up to `restarts` restarts while the largest force
+    keeps falling. Like LAMMPS's CG it can stall on a stiff-film bilayer (seen: largest force
+    2e-5 against a tolerance of 1e-7, Gf/Gs = 100). Returns NewtonStats (no factorisations)."""
+    reduction = Reduction(lattice, free)
+    evaluations = iterations = 0
+    best = np.inf
+    for _ in range(restarts + 1):
+        x0 = tie_positions(lattice, session.positions(), box_length)
+        accepted = {}
+
+        def energy_and_gradient(q):
+            nonlocal evaluations
+            evaluations += 1
+            x = x0 + reduction.expand(q).reshape(x0.shape)
+            try:
+                session.set_positions(x)
+            except LatticeError:   # an element inverted: the line search backs off
+                return np.inf, np.zeros_like(q)
+            r = reduction.force(session.last_forces())
+            energy = float(session.lmp.get_thermo("pe"))
+            if energy <= accepted.get("energy", np.inf):
+                accepted.update(q=q.copy(), energy=energy, fmax=float(np.abs(r).max()))
+            return energy, -r
+
+        res = minimize(energy_and_gradient, np.zeros(len(free)), jac=True, method="L-BFGS-B",
+                       options=dict(gtol=force_tolerance, ftol=0.0, maxiter=max_iterations,
+                                    maxfun=10 * max_iterations, maxcor=20))
+        iterations += int(res.nit)
+        session.set_positions(x0 + reduction.expand(accepted["q"]).reshape(x0.shape))
+        evaluations += 1
+        fmax = accepted["fmax"]
+        if fmax <= force_tolerance or fmax >= best:
+            break
+        best = fmax
+    return NewtonStats(fmax <= force_tolerance, iterations, evaluations, 0, fmax, 0)

@@ -26,9 +26,9 @@ site by site, coarse depth steps), the two may land in different ones: Newton st
 extrapolated start, CG's line search may step over a barrier (seen: 14.06 against 13.83 on a
 46 x 24 block with steps of 0.2).
 
-A graded lattice (hanging nodes tied to their masters, `lattice.ties`) is Newton's only: LAMMPS's
-minimisers cannot keep the ties, so ``min_style="cg"`` is refused for it and a Newton run without
-a minimum raises `MinimizationFailed` instead of falling back.
+A graded lattice (hanging nodes tied to their masters, `lattice.ties`) never reaches LAMMPS's
+minimisers, which cannot keep the ties: ``min_style="cg"`` is refused for it, and where Newton
+finds no minimum L-BFGS in the reduced unknowns (`newton_min.lbfgs_minimize`) goes on instead.
 
 Either way a state already in equilibrium is not handed to a minimiser: from forces at round-off
 (2e-13, the flat reference bilayer, Gf = 200) CG's line search took steps that inverted an
@@ -41,8 +41,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .engine import LatticeSession, MinimizationFailed
-from .newton_min import newton_minimize
-from .ties import has_ties
+from .newton_min import lbfgs_minimize, newton_minimize
+from .ties import Reduction, has_ties
 
 __all__ = ["MIN_STYLES", "PAIR_STEP", "NEWTON_ITERATIONS", "check_min_style", "pair_hessian",
            "IndenterRelaxation"]
@@ -121,10 +121,11 @@ class IndenterRelaxation:
         self.solid, self.in_reach = np.asarray(solid), np.asarray(in_reach)
         self.box_length, self.cg_restarts = box_length, int(cg_restarts)
         self.free = session.free_dofs() if min_style == "newton" else None
+        self.reduction = Reduction(session.lattice, self.free) if self.tied else None
         self.ordered = False
         self.evaluations = 0
         self.counts = {"calls": 0, "newton": 0, "cg_fallbacks": 0, "fire_fallbacks": 0,
-                       "factorizations": 0}
+                       "lbfgs_fallbacks": 0, "factorizations": 0}
 
     def use_ordering(self, permutation):
         """List the free dofs in this fill-reducing permutation (of ``free``), in which every
@@ -139,13 +140,18 @@ class IndenterRelaxation:
         """Relax from the session's positions. Returns (force evaluations, iterations, largest
         residual force, minimiser used: "none" (already in equilibrium), "newton" (a minimum:
         its Hessian positive definite), "newton+cg" / "newton+cg+fire" (Newton found none in
-        ``newton_iterations``; LAMMPS's minimiser went on), "cg" / "cg+fire"). With
-        ``fallback=False``, or on a tied lattice, a Newton run without a minimum raises
-        `MinimizationFailed` instead (the session holds its last state)."""
+        ``newton_iterations``; LAMMPS's minimiser went on), "newton+lbfgs" (the same on a tied
+        lattice, `newton_min.lbfgs_minimize`), "cg" / "cg+fire"). With ``fallback=False`` a
+        Newton run without a minimum raises `MinimizationFailed` instead (the session holds its
+        last state), as does a tied lattice's L-BFGS that does not reach one. The residual is
+        the largest component of the forces on the unknowns (T^T f on a tied lattice: a hanging
+        node's own force is not zero at a tied equilibrium)."""
         s = self.session
         self.counts["calls"] += 1
         self.evaluations += 1
-        residual = float(np.abs(s.forces()).max())
+        forces = s.forces()
+        residual = float(np.abs(forces if self.reduction is None
+                                else self.reduction.force(forces)).max())
         if residual <= s.force_tolerance:
             return 1, 0, residual, "none"
         if self.min_style == "cg":
@@ -159,9 +165,18 @@ class IndenterRelaxation:
         if stats.converged:
             self.counts["newton"] += 1
             return 1 + stats.force_evaluations, stats.iterations, stats.max_force, "newton"
-        if not fallback or self.tied:
+        if not fallback:
             raise MinimizationFailed(f"Newton found no minimum in {stats.iterations} iterations "
                                      f"(largest force {stats.max_force:.3g})", stats)
+        if self.tied:
+            self.counts["lbfgs_fallbacks"] += 1
+            more = lbfgs_minimize(s, s.lattice, self.free, self.box_length, s.force_tolerance)
+            self.evaluations += more.force_evaluations
+            if not more.converged:
+                raise MinimizationFailed(f"neither Newton nor L-BFGS found a minimum of the tied "
+                                         f"lattice (largest force {more.max_force:.3g})", more)
+            return (1 + stats.force_evaluations + more.force_evaluations,
+                    stats.iterations + more.iterations, more.max_force, "newton+lbfgs")
         self.counts["cg_fallbacks"] += 1
         evals, iters, residual, used = self._lammps()
         return (1 + stats.force_evaluations + evals, stats.iterations + iters, residual,

@@ -15,8 +15,9 @@ Protocol (instead of the published hot-MD + FIRE + long MD at every 0.001 of str
     crosses itself (a fold closed past contact) stops the path with SurfaceSelfContact.
 
 A graded bilayer (`builders.graded_bilayer`: spacing 1 in the film and the substrate's top rows,
-coarser below, hanging nodes tied) is relaxed by Newton alone (LAMMPS's minimisers cannot keep
-the ties), and its stability is that of the reduced Hessian T^T K T (`ties.Reduction`).
+coarser below, hanging nodes tied) is relaxed by Newton, L-BFGS in the same reduced unknowns
+where Newton finds no minimum (LAMMPS's minimisers cannot keep the ties), and its stability is
+that of the reduced Hessian T^T K T (`ties.Reduction`).
 
 Only configurations and counts come out of here; amplitudes, spectra and the onset fit are defined
 once in the comparison layer.
@@ -31,7 +32,7 @@ from scipy.optimize import minimize_scalar
 from .builders import Grading, Material, bilayer, graded_bilayer
 from .engine import DEFAULT_FORCE_TOLERANCE, Closing, LatticeError, LatticeSession, MinimizationFailed
 from .hessian import energy_and_forces, stiffness_matrix
-from .newton_min import newton_minimize
+from .newton_min import lbfgs_minimize, newton_minimize
 from .ties import Reduction, hanging_dofs
 
 
@@ -114,8 +115,8 @@ def surface_crossing(x, y, period):
 class BilayerCompression(Closing):
     """A periodic bilayer L elements wide, H rows deep of which h are film, in one LAMMPS session.
 
-    ``grading``: a `builders.Grading` for a graded lattice (min_style "newton" only), None for
-    the uniform one."""
+    ``grading``: a `builders.Grading` for a graded lattice (min_style "newton" only, with
+    `newton_min.lbfgs_minimize` behind it), None for the uniform one."""
 
     def __init__(self, Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=DEFAULT_FORCE_TOLERANCE,
                  min_style="cg", grading: Grading | None = None):
@@ -209,10 +210,16 @@ class BilayerCompression(Closing):
             s["negative_curvature_steps"] += stats.negative_curvature_steps
             if stats.converged:
                 return stats
+            s["fallbacks"] += 1  # CG (L-BFGS if tied) goes on from Newton's last state
             if self.grading is not None:
-                raise MinimizationFailed("Newton found no minimum of the graded bilayer, and "
-                                         "LAMMPS's minimisers cannot keep its ties", stats)
-            s["fallbacks"] += 1  # CG goes on from Newton's last state (lower energy than start)
+                stats = lbfgs_minimize(self.session, self.lattice, self._free_dofs(),
+                                       self.box_length(), self.force_tolerance)
+                self.force_evaluations += stats.force_evaluations
+                if not stats.converged:
+                    raise MinimizationFailed("neither Newton nor L-BFGS found a minimum of the "
+                                             "graded bilayer (LAMMPS's minimisers cannot keep "
+                                             "its ties)", stats)
+                return stats
         try:  # CG's budget: a few times what it needs on a smooth increment of this path
             stats = self.session.minimize(max_iterations=20000 if self.newton else 100000)
         except MinimizationFailed as exc:
@@ -315,8 +322,8 @@ class BilayerCompression(Closing):
         The flat state is invariant under x-translation by one spacing: it is solved on a periodic
         column 10 elements wide (the same rows) and replicated. It is homogeneous in each layer,
         which a graded lattice holds exactly, so the uniform column also gives a graded cell's
-        nodes their heights (every node sits at a whole reference height). On that column Newton's method on
-        the lattice energy (hessian.py, checked against LAMMPS by the tests) converges in a few
+        nodes their heights (every node sits at a whole reference height). On that column
+        Newton's method on the lattice energy (hessian.py, checked against LAMMPS by the tests) converges in a few
         iterations, where LAMMPS's CG, slowed by the film/substrate stiffness contrast, stalls
         (seen at strain 1e-4: max force 0.018 after 1e5 iterations).
         """

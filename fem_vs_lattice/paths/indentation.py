@@ -182,12 +182,13 @@ def fem_indentation(G, lam, R, law, L=1000.0, H=800.0, *, max_depth, max_force=N
 def lattice_indentation(G, lam, R, eps, sigma, rc, L=400, H=200, *, max_depth, max_force=None, retract_to=None,
                         initial_gap=6.0, controls: PathControls | None = None, force_tolerance=1e-6,
                         registry_shift=0.0, min_style="newton", contact_edge_gap=None, contact_half_width=None,
-                        progress=None, dump_path=None, keep_surfaces=True) -> dict:
+                        progress=None, dump_path=None, keep_surfaces=True, grading=None) -> dict:
     """The lattice indentation path of the block (`lattice.indent.IndentationSession`) through
     the driver: :func:`follow_indentation`'s record plus ``atoms``, ``x_axis`` and the solver's
     ``counts``. ``controls``: default :func:`depth_controls` ("lattice", with the gamma of the
     registry-averaged law). ``contact_edge_gap``: default that of the registry-averaged law;
-    ``dump_path``: a LAMMPS dump of the headline states."""
+    ``dump_path``: a LAMMPS dump of the headline states; ``grading``: a graded block
+    (`lattice.builders.Grading`, Newton only)."""
     from lattice.indent import IndentationSession
 
     from ..adhesion import gap_to_cylinder, lattice_adhesion_law
@@ -200,7 +201,7 @@ def lattice_indentation(G, lam, R, eps, sigma, rc, L=400, H=200, *, max_depth, m
     edge = edge_of(law) if contact_edge_gap is None else contact_edge_gap
     with IndentationSession(G, lam, R, eps, sigma, rc, L, H, initial_gap=initial_gap, max_depth=max_depth,
                             force_tolerance=force_tolerance, registry_shift=registry_shift,
-                            min_style=min_style) as session:
+                            min_style=min_style, grading=grading) as session:
         solver = LatticeIndentation(session, session.model.surface, gap_function=gap_to_cylinder,
                                     contact_edge_gap=edge, contact_half_width=contact_half_width,
                                     x_axis=session.model.x_axis, keep_surfaces=keep_surfaces)

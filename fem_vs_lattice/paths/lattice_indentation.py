@@ -34,12 +34,15 @@ def lattice_ordering(lattice, free, box_length=None):
     ordering, written once in the project) of the lattice Hessian's ``free`` dofs (``box_length``:
     of a periodic cell), from the lattice's positions: fewer entries in the factors and a faster
     factorisation than SuperLU's minimum degree, recomputed for every matrix (the case
-    ``lattice-ordering-200x100`` of `fem_vs_lattice.benchmarks.paths`)."""
+    ``lattice-ordering-200x100`` of `fem_vs_lattice.benchmarks.paths`). On a graded lattice the
+    pattern is that of the reduced Hessian T^T K T (`lattice.ties.Reduction`), which Newton
+    factorises."""
     from fem.ordering import nested_dissection
     from lattice.hessian import stiffness_matrix
+    from lattice.ties import Reduction
 
     x = lattice.positions
-    K = stiffness_matrix(lattice, x, box_length).tocsr()[free][:, free]
+    K = Reduction(lattice, free).matrix(stiffness_matrix(lattice, x, box_length))
     return nested_dissection(K, x.reshape(-1, 2)[np.asarray(free) // 2])
 
 
@@ -139,4 +142,4 @@ class LatticeIndentation:
         c = self.relaxation.counts
         return {"evaluations": int(self.session.force_evaluations), "factorizations": int(c["factorizations"]),
                 "newton_minima": int(c["newton"]), "cg_fallbacks": int(c["cg_fallbacks"]),
-                "fire_fallbacks": int(c["fire_fallbacks"])}
+                "fire_fallbacks": int(c["fire_fallbacks"]), "lbfgs_fallbacks": int(c["lbfgs_fallbacks"])}

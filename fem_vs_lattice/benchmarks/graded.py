@@ -1,0 +1,130 @@
+"""The graded lattice against the uniform one on the same domain (issue #22).
+
+``onset``: wrinkle onset of the paper's bilayer (Gs = 2, lam_s = 40, Gf = 200, lam_f = 4000,
+h = 2), H = 300 deep, periodic cell L = 336: the paper's L = 337 is prime, so no coarse spacing
+divides it; 336 = 21 x 16 holds the same eight wrinkles. The onset is the lattice's critical
+strain from the Hessian's inertia (`lattice.wrinkle.BilayerCompression.critical_strain`, bisection
+to XTOL in strain), for the uniform lattice and for graded ones (`lattice.builders.Grading`: fine
+rows of spacing 1 on top, `transition_rows` rows of each spacing 2 to 8, spacing 16 below) over a
+range of fine rows.
+
+``jkr``: the lattice JKR path (`fem_vs_lattice.paths.indentation.lattice_indentation`) of R = 90
+on the 200 x 100 block, graded (spacing 1 in the top JKR_GRADING.fine_rows rows, coarsest 8:
+200 = 25 x 8), against the uniform lattice's record of the same parameters
+(reports/data/jkr-lattice-R90-200x100.json; the uniform path takes about 15 minutes here, so it
+is read, not rerun). A graded path that stops (no LAMMPS minimiser behind Newton and L-BFGS)
+is recorded with where it stopped and the pull-off it had reached.
+
+Atoms and wall time (one core) of every case are recorded.
+
+Run:  python -m fem_vs_lattice.benchmarks.graded [onset-uniform] [onset-graded] [jkr]
+(all by default; each part replaces its own entries in the record).
+Writes reports/data/graded-lattice.json.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from ..results import write_json
+
+ROOT = Path(__file__).resolve().parents[2]
+OUT = ROOT / "reports" / "data" / "graded-lattice.json"
+COMMAND = "python -m fem_vs_lattice.benchmarks.graded"
+BILAYER = (2.0, 40.0, 200.0, 4000.0, 2)
+L, H = 336, 300
+XTOL = 1e-8
+COARSEST = 16
+#: (fine_rows, transition_rows) of the graded onset cases
+GRADINGS = ((5, 4), (10, 4), (20, 4), (40, 4), (10, 2), (20, 2), (10, 8), (20, 8))
+JKR_UNIFORM = ROOT / "reports" / "data" / "jkr-lattice-R90-200x100.json"
+#: (fine_rows, coarsest_spacing, transition_rows) of the graded JKR block
+JKR_GRADING = (20, 8, 4)
+
+
+def onset_case(grading) -> dict:
+    """Critical strain, atoms and wall time of one lattice (None: the uniform one)."""
+    from lattice.wrinkle import BilayerCompression
+
+    tic = time.perf_counter()
+    with BilayerCompression(*BILAYER, L, H, min_style="newton", grading=grading) as cell:
+        e_c, _ = cell.critical_strain(xtol=XTOL)
+        atoms = cell.atoms
+    case = {"atoms": atoms, "critical_strain": float(e_c), "wall_time_s": time.perf_counter() - tic}
+    if grading is not None:
+        case.update(fine_rows=grading.fine_rows, transition_rows=grading.transition_rows,
+                    coarsest_spacing=grading.coarsest_spacing)
+    return case
+
+
+def jkr_case() -> dict:
+    """The graded JKR path with the uniform record's parameters, beside that record."""
+    from lattice.builders import Grading
+
+    from lattice.indent import IndentationSession
+
+    from ..paths.indentation import IndentationFailed, lattice_indentation
+    from ..paths.measures import pull_off_index
+
+    uniform = json.loads(JKR_UNIFORM.read_text())
+    p = uniform["params"]
+    grading = Grading(*JKR_GRADING)
+    tic = time.perf_counter()
+    failure = None
+    try:
+        out = lattice_indentation(p["G"], p["lam"], p["R"], p["eps"], p["sigma"], p["rc"],
+                                  p["L"], p["H"], initial_gap=p["initial_gap"],
+                                  max_depth=p["max_depth"], force_tolerance=p["ftol"],
+                                  min_style="newton", grading=grading, keep_surfaces=False)
+    except IndentationFailed as exc:   # the record of what was reached, and where it stopped
+        out, failure = exc.result, str(exc)
+    wall = time.perf_counter() - tic
+    with IndentationSession(p["G"], p["lam"], p["R"], p["eps"], p["sigma"], p["rc"], p["L"],
+                            p["H"], max_depth=p["max_depth"], min_style="newton",
+                            grading=grading) as s:
+        atoms = s.atoms
+    c = out["curve"]
+    i = pull_off_index(c["force"], c["phase"])
+    graded = {"fine_rows": JKR_GRADING[0], "coarsest_spacing": JKR_GRADING[1],
+              "transition_rows": JKR_GRADING[2], "atoms": atoms,
+              "pull_off_force": -float(c["force"][i]), "pull_off_depth": float(c["depth"][i]),
+              "last_depth": float(c["depth"][-1]), "failure": failure, "wall_time_s": wall}
+    reference = uniform["result"]["pull_off_force"]
+    return {"params": p,
+            "uniform": {"source": str(JKR_UNIFORM.relative_to(ROOT)),
+                        "atoms": uniform["size"]["atoms"], "pull_off_force": reference,
+                        "pull_off_depth": uniform["result"]["pull_off_depth"],
+                        "wall_time_s": uniform["wall_time_s"]},
+            "graded": graded,
+            "relative_error": graded["pull_off_force"] / reference - 1.0}
+
+
+def main(parts):
+    from lattice.builders import Grading
+
+    record = json.loads(OUT.read_text()) if OUT.exists() else {}
+    record["command"] = COMMAND
+    onset = record.setdefault("onset", {})
+    onset.update(L=L, H=H, bilayer=dict(zip(("Gs", "lam_s", "Gf", "lam_f", "h"), BILAYER)),
+                 xtol=XTOL)
+    if "onset-uniform" in parts:
+        onset["uniform"] = onset_case(None)
+        print(f"onset, uniform: {onset['uniform']}", file=sys.stderr)
+    if "onset-graded" in parts:
+        onset["graded"] = []
+        for fine, transition in GRADINGS:
+            onset["graded"].append(onset_case(Grading(fine, COARSEST, transition)))
+            print(f"onset, graded: {onset['graded'][-1]}", file=sys.stderr)
+    if "uniform" in onset:
+        for case in onset.get("graded", []):
+            case["relative_error"] = case["critical_strain"] / onset["uniform"]["critical_strain"] - 1.0
+    if "jkr" in parts:
+        record["jkr"] = jkr_case()
+        print(f"jkr: {record['jkr']['graded']}", file=sys.stderr)
+    write_json(OUT, record)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:] or ("onset-uniform", "onset-graded", "jkr"))
