@@ -21,6 +21,12 @@ the same on every rank; what numpy, SuperLU and ARPACK compute here is each rank
 starts from a random vector; a sum may round differently). So everything computed here that
 steers the loop or moves the atoms is rank 0's, broadcast (`mpi_world`): the inertia counts
 (`_factor`), the Hessian's scale (`_scale`), the steps (`_solve`) and the mode of a saddle.
+
+A graded lattice is minimised in its reduced unknowns q (`ties`): positions x = x0 + T dq keep
+every hanging node on its masters' interpolation, the forces are T^T f and the Hessian T^T K T.
+On a lattice without ties T selects the free dofs and nothing changes. LAMMPS's minimisers cannot
+keep the ties; where Newton finds no minimum of a tied lattice, `lbfgs_minimize` (scipy's L-BFGS
+in the same reduced unknowns, on LAMMPS's energy and forces) stands in for LAMMPS's CG.
 """
 from __future__ import annotations
 
@@ -29,10 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.optimize import minimize
 
 from . import mpi_world
 from .engine import LatticeError
 from .hessian import stiffness_matrix
+from .ties import Reduction, tie_positions
 
 
 #: eigenvalues above -NEUTRAL x (mean |diagonal| of the Hessian) count as zero at a minimum
@@ -57,12 +65,13 @@ SHIFT_GROWTH = 10.0
 SADDLE_FORCE = 1e-3
 
 
-def _descend_along_lowest_mode(K, x, free, energy, evaluate, ordered=False, max_doublings=16):
+def _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered=False, max_doublings=16):
     """From a near-saddle x, move along the eigenvector of K's lowest eigenvalue (shift-invert
     about a shift below the spectrum) towards the energy minimum along it: doubling from 1e-3
     (largest atom move) while the energy falls. Returns (x, energy, forces) or None if the energy
     does not fall either way. The eigenvector is rank 0's (module docstring), from a fixed start
-    vector so that a run repeats itself."""
+    vector so that a run repeats itself. K is the Hessian in the unknowns of `reduction`
+    (`ties.Reduction`)."""
     eye = sp.identity(K.shape[0], format="csc")
     scale = _scale(K)
     mu = 1e-3 * scale
@@ -78,8 +87,7 @@ def _descend_along_lowest_mode(K, x, free, energy, evaluate, ordered=False, max_
     phi = mpi_world.bcast_array(vec[:, 0] / np.abs(vec[:, 0]).max())
 
     def at(t):
-        trial = x.copy()
-        trial.reshape(-1)[free] += t * phi
+        trial = x + reduction.expand(t * phi).reshape(x.shape)
         return trial, *evaluate(trial)
 
     best = (x, energy, None)
@@ -145,10 +153,11 @@ def _scale(K):
 def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,
                     max_backtracks=8, max_move=0.2, extra_hessian=None, ordered=False):
     """Minimise the energy of `session` (a LatticeSession holding `lattice`) over the dofs `free`
-    (indices into the (2n,) position vector; the others stay where they are) from its current
-    positions. Returns NewtonStats; not ``converged`` (the session then holds the last accepted
-    state) when no shift makes the Hessian positive definite, the backtracking finds no descent,
-    or the iterations run out.
+    (indices into the (2n,) position vector; the others stay where they are, but for hanging
+    nodes, which follow their masters and must not be listed) from its current positions, the
+    hanging nodes first put on their masters' interpolation. Returns NewtonStats; not
+    ``converged`` (the session then holds the last accepted state) when no shift makes the
+    Hessian positive definite, the backtracking finds no descent, or the iterations run out.
 
     ``extra_hessian(x) -> (sparse (2n, 2n) matrix, force evaluations it made)``: the Hessian of
     the energy terms LAMMPS adds to the lattice's own (an indenter's pair interaction,
@@ -157,6 +166,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     fill-reducing order, which every Hessian is factorised in (`_factor`)."""
     lmp = session.lmp
     evaluations = factorizations = bends = 0
+    reduction = Reduction(lattice, free)
 
     def evaluate(x):
         nonlocal evaluations
@@ -165,12 +175,12 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             session.set_positions(x)
         except LatticeError:  # an element inverted: no energy there
             return np.inf, None
-        return float(lmp.get_thermo("pe")), session.last_forces().ravel()[free]
+        return float(lmp.get_thermo("pe")), reduction.force(session.last_forces())
 
     def stats(converged, iteration, fmax):
         return NewtonStats(converged, iteration, evaluations, factorizations, fmax, bends)
 
-    x = session.positions()
+    x = tie_positions(lattice, session.positions(), box_length)
     shift = None
     energy, r = evaluate(x)
     for iteration in range(max_iterations):
@@ -180,7 +190,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             K_extra, used = extra_hessian(x)
             evaluations += used
             K = K + K_extra
-        K = K.tocsr()[free][:, free].tocsc()
+        K = reduction.matrix(K)
         scale = _scale(K)
         lu, n_negative = _factor(K, ordered)
         factorizations += 1
@@ -199,7 +209,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         if n_negative and fmax < SADDLE_FORCE:
             # near an unstable equilibrium (the wrinkles past period doubling, seen 8 -> 4 waves):
             # shifted steps are tiny there; leave it along the most negative mode instead
-            moved = _descend_along_lowest_mode(K, x, free, energy, evaluate, ordered)
+            moved = _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered)
             if moved is None:
                 return stats(False, iteration, fmax)
             bends += 1
@@ -235,8 +245,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
                 step = _solve(lu, r)
         alpha = min(1.0, max_move / float(np.abs(step).max()))
         for _ in range(max_backtracks):
-            trial = x.copy()
-            trial.reshape(-1)[free] += alpha * step
+            trial = x + reduction.expand(alpha * step).reshape(x.shape)
             e_trial, r_trial = evaluate(trial)
             # round-off of the total energy: accept a rise below it when the force falls
             if e_trial <= energy + 1e-12 * abs(energy) and (
@@ -248,3 +257,48 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             return stats(False, iteration, fmax)
         x, energy, r = trial, e_trial, r_trial
     return stats(False, max_iterations, float(np.abs(r).max()))
+
+
+def lbfgs_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=20000,
+                   restarts=5):
+    """Minimise as `newton_minimize` does (same unknowns `free`, hanging nodes tied) by L-BFGS:
+    the fallback of a tied lattice, where LAMMPS's CG cannot go. A gradient method needs no
+    Hessian and so also passes where Newton's shifted steps stall (a near-neutral mode at a
+    branch's end). Stops at the force tolerance on the largest reduced force component (scipy's
+    gtol is on the largest gradient component) or when the line search finds no more descent:
+    energy differences drowned in round-off, which a fresh start (new curvature memory) often
+    gets past, as the engine restarts CG, so up to `restarts` restarts while the largest force
+    keeps falling. Like LAMMPS's CG it can stall on a stiff-film bilayer (seen: largest force
+    2e-5 against a tolerance of 1e-7, Gf/Gs = 100). Returns NewtonStats (no factorisations)."""
+    reduction = Reduction(lattice, free)
+    evaluations = iterations = 0
+    best = np.inf
+    for _ in range(restarts + 1):
+        x0 = tie_positions(lattice, session.positions(), box_length)
+        accepted = {}
+
+        def energy_and_gradient(q):
+            nonlocal evaluations
+            evaluations += 1
+            x = x0 + reduction.expand(q).reshape(x0.shape)
+            try:
+                session.set_positions(x)
+            except LatticeError:   # an element inverted: the line search backs off
+                return np.inf, np.zeros_like(q)
+            r = reduction.force(session.last_forces())
+            energy = float(session.lmp.get_thermo("pe"))
+            if energy <= accepted.get("energy", np.inf):
+                accepted.update(q=q.copy(), energy=energy, fmax=float(np.abs(r).max()))
+            return energy, -r
+
+        res = minimize(energy_and_gradient, np.zeros(len(free)), jac=True, method="L-BFGS-B",
+                       options=dict(gtol=force_tolerance, ftol=0.0, maxiter=max_iterations,
+                                    maxfun=10 * max_iterations, maxcor=20))
+        iterations += int(res.nit)
+        session.set_positions(x0 + reduction.expand(accepted["q"]).reshape(x0.shape))
+        evaluations += 1
+        fmax = accepted["fmax"]
+        if fmax <= force_tolerance or fmax >= best:
+            break
+        best = fmax
+    return NewtonStats(fmax <= force_tolerance, iterations, evaluations, 0, fmax, 0)
