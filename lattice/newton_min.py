@@ -20,7 +20,8 @@ collective, so every rank must take the same branches. LAMMPS's energies and gat
 the same on every rank; what numpy, SuperLU and ARPACK compute here is each rank's own (ARPACK
 starts from a random vector; a sum may round differently). So everything computed here that
 steers the loop or moves the atoms is rank 0's, broadcast (`mpi_world`): the inertia counts
-(`_factor`), the Hessian's scale (`_scale`), the steps (`_solve`) and the mode of a saddle.
+(`linalg.symmetric_lu`), the Hessian's scale (`_scale`), the steps (`_solve`) and the mode of a
+saddle.
 
 A graded lattice is minimised in its reduced unknowns q (`ties`): positions x = x0 + T dq keep
 every hanging node on its masters' interpolation, the forces are T^T f and the Hessian T^T K T.
@@ -40,6 +41,7 @@ from scipy.optimize import minimize
 from . import mpi_world
 from .engine import LatticeError
 from .hessian import stiffness_matrix
+from .linalg import symmetric_lu
 from .ties import Reduction, tie_positions
 
 
@@ -76,7 +78,7 @@ def _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered=False,
     scale = _scale(K)
     mu = 1e-3 * scale
     while True:
-        lu, n_negative = _factor(K + mu * eye, ordered)
+        lu, n_negative = symmetric_lu(K + mu * eye, ordered)
         if n_negative == 0:
             break
         mu *= 4.0
@@ -125,20 +127,6 @@ def start_vector(n):
     return np.random.default_rng(0).uniform(-1.0, 1.0, n)
 
 
-def _factor(K, natural=False):
-    """SuperLU of the symmetric K with diagonal pivots (LDL^T-like) and its negative pivot count
-    (Sylvester's inertia), rank 0's count on every rank; count None if SuperLU pivoted off the
-    diagonal. ``natural``: K's unknowns are already in a fill-reducing order (the caller listed
-    the free dofs in one, e.g. a nested dissection of the lattice), else SuperLU's minimum degree
-    of A^T + A, recomputed for every matrix."""
-    lu = spla.splu(K, permc_spec="NATURAL" if natural else "MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                   options={"SymmetricMode": True})
-    count = None
-    if np.array_equal(lu.perm_r, lu.perm_c):
-        count = int(np.count_nonzero(lu.U.diagonal() < 0))
-    return lu, mpi_world.bcast_object(count)
-
-
 def _solve(lu, r):
     """The factorised system's solution for r, rank 0's on every rank (a step that moves atoms)."""
     return mpi_world.bcast_array(lu.solve(r))
@@ -163,7 +151,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     the energy terms LAMMPS adds to the lattice's own (an indenter's pair interaction,
     `lattice.relax.pair_hessian`); it must leave the session at x with its forces evaluated.
     Its evaluations are counted in the stats. ``ordered``: ``free`` lists the dofs in a
-    fill-reducing order, which every Hessian is factorised in (`_factor`)."""
+    fill-reducing order, which every Hessian is factorised in (`linalg.symmetric_lu`)."""
     lmp = session.lmp
     evaluations = factorizations = bends = 0
     reduction = Reduction(lattice, free)
@@ -192,7 +180,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             K = K + K_extra
         K = reduction.matrix(K)
         scale = _scale(K)
-        lu, n_negative = _factor(K, ordered)
+        lu, n_negative = symmetric_lu(K, ordered)
         factorizations += 1
         if n_negative != 0 and fmax <= NEUTRAL_CHECK * force_tolerance:
             # a negative eigenvalue within round-off of zero: the wrinkles' phase along the
@@ -200,7 +188,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             # mean diagonal of 350); a real soft mode is orders of magnitude stiffer. Only
             # looked at near convergence: further away the shifted step below goes downhill
             # along such a mode as well
-            if _factor(K + NEUTRAL * scale * sp.identity(K.shape[0], format="csc"), ordered)[1] == 0:
+            if symmetric_lu(K + NEUTRAL * scale * sp.identity(K.shape[0], format="csc"), ordered)[1] == 0:
                 n_negative = 0
             factorizations += 1
         if fmax <= force_tolerance and n_negative == 0:
@@ -222,7 +210,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             mu = 1e-3 * scale if shift is None else shift
             eye = sp.identity(K.shape[0], format="csc")
             while True:
-                lu, n_negative = _factor(K + mu * eye, ordered)
+                lu, n_negative = symmetric_lu(K + mu * eye, ordered)
                 factorizations += 1
                 if n_negative == 0:
                     break
@@ -239,7 +227,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         # than max_move (scaling the whole step down instead stalls Newton near convergence)
         damping = DAMPING * scale
         if np.abs(step).max() > max_move:
-            lu, n_shifted = _factor(K + (mu + damping) * sp.identity(K.shape[0], format="csc"), ordered)
+            lu, n_shifted = symmetric_lu(K + (mu + damping) * sp.identity(K.shape[0], format="csc"), ordered)
             factorizations += 1
             if n_shifted == 0:
                 step = _solve(lu, r)

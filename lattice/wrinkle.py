@@ -32,6 +32,7 @@ from . import mpi_world
 from .builders import Grading, Material, bilayer, graded_bilayer
 from .engine import DEFAULT_FORCE_TOLERANCE, Closing, LatticeError, LatticeSession, MinimizationFailed
 from .hessian import energy_and_forces, stiffness_matrix
+from .linalg import symmetric_lu
 from .newton_min import lbfgs_minimize, newton_minimize, start_vector
 from .ties import Reduction, hanging_dofs
 
@@ -401,17 +402,15 @@ class BilayerCompression(Closing):
     def negative_eigenvalue_count(self, strain):
         """Number of negative eigenvalues of the flat state's Hessian (Sylvester's inertia).
 
-        SuperLU in symmetric mode with diagonal pivots only factors K = L D L^T-like; the signs
-        of U's diagonal are then the signs of D. Shift-invert eigenvalues alone cannot tell:
-        they are the ones nearest zero, not the lowest.
+        `linalg.symmetric_lu`: shift-invert eigenvalues alone cannot tell, they are the ones
+        nearest zero, not the lowest.
         """
         reduction = Reduction(self.lattice, self._free_dofs())
         K = stiffness_matrix(self.lattice, self.flat_state(strain), self.box_length(strain))
-        lu = spla.splu(reduction.matrix(K), permc_spec="MMD_AT_PLUS_A",
-                       diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-        if not np.array_equal(lu.perm_r, lu.perm_c):
+        count = symmetric_lu(reduction.matrix(K))[1]
+        if count is None:
             raise RuntimeError("the symmetric factorisation pivoted off the diagonal: no inertia")
-        return int(np.count_nonzero(lu.U.diagonal() < 0))
+        return count
 
     def critical_strain(self, strain_bracket=(1e-4, 0.3), xtol=1e-6):
         """Strain where the flat state first loses positive definiteness (bisection on the

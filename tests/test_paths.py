@@ -312,13 +312,26 @@ def _symmetric_matrices(n=40, count=6):
         yield M, k
 
 
+def test_the_fem_s_inertia_count_is_that_of_dense_eigenvalues():
+    from fem.linalg import symmetric_lu
+
+    counts = []
+    for M, negative in _symmetric_matrices():
+        lu, n = symmetric_lu(M)
+        if n() is not None:
+            assert n() == negative
+            counts.append(n())
+        assert np.allclose(M @ lu.solve(np.ones(M.shape[0])), 1.0, atol=1e-8)
+    assert len(set(counts)) >= 3
+
+
 def test_the_lattice_newtons_inertia_count_is_that_of_dense_eigenvalues():
-    from lattice.newton_min import _factor
+    from lattice.linalg import symmetric_lu
 
     counts = []
     for M, negative in _symmetric_matrices():
         for natural in (False, True):
-            lu, n = _factor(M, natural)
+            lu, n = symmetric_lu(M, natural)
             if n is not None:                    # diagonal pivots held: the count is exact
                 assert n == negative
                 counts.append(n)
