@@ -197,8 +197,9 @@ def _run_fem(p):
                             seed_amplitude=p["seed_amplitude"],
                             subharmonic_fraction=p["subharmonic_fraction"], vtu_dir=artefacts.folder(),
                             vtu_strains=_headline_strains(strains, onset["critical_strain"]),
-                            progress=lambda e, rec: print(f"wrinkle/fem: strain {e:.4f}", file=sys.stderr,
-                                                         flush=True))
+                            progress=lambda e, rec: print(f"wrinkle/fem: strain {e:.4f} "
+                                                         f"({rec['solver'].n_unknowns:,} unknowns)",
+                                                         file=sys.stderr, flush=True))
     profiles = [(np.asarray(path["x_reference"]), np.asarray(x), np.asarray(y))
                 for x, y in zip(path["surface_x"], path["surface_y"])]
     result = {
