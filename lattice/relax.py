@@ -16,23 +16,21 @@ start), LAMMPS's CG goes on from Newton's last state (as below).
 ``min_style="cg"``: LAMMPS's CG (restarted by the engine while it stalls), restarted
 ``cg_restarts`` more times, then finished by FIRE.
 
-Which to use (measured). Both reach the same minima on a smooth branch (forces within the
-tolerance). On the pull-off cross-check cell (84 x 20 bilayer, Gf/Gs = 100, R = 30) Newton needed
-4,718 force evaluations against CG's 808,196 and 76 s against 270 s, pull-off 12.489 against
-12.486, jumps at the same depths (within the 0.01 step). On a small soft block (JKR, 34 x 14) Newton needs 8x fewer evaluations but several
-times the wall time: a LAMMPS evaluation there costs less than the Python and SuperLU work of a
-Newton iteration. Where several minima exist at one depth (the lattice's contact edge snapping
-site by site, coarse depth steps), the two may land in different ones: Newton stays nearest the
-extrapolated start, CG's line search may step over a barrier (seen: 14.06 against 13.83 on a
-46 x 24 block with steps of 0.2).
+Which to use. Both reach the same minima on a smooth branch (forces within the tolerance).
+Newton needs orders of magnitude fewer force evaluations where the film is stiff (the pull-off
+scenes: the Hessian carries the stiffness contrast that slows CG), CG can be faster in wall time
+on a small soft block (a LAMMPS evaluation there costs less than a Newton iteration's Python and
+SuperLU work): `reports/lattice-minimizers.md` and the pull-off cross-check's counts in the
+report. Where several minima exist at one depth (the contact edge snapping site by site, coarse
+depth steps), the two may land in different ones: Newton stays nearest the extrapolated start,
+CG's line search may step over a barrier.
 
 A graded lattice (hanging nodes tied to their masters, `lattice.ties`) never reaches LAMMPS's
 minimisers, which cannot keep the ties: ``min_style="cg"`` is refused for it, and where Newton
 finds no minimum L-BFGS in the reduced unknowns (`newton_min.lbfgs_minimize`) goes on instead.
 
 Either way a state already in equilibrium is not handed to a minimiser: from forces at round-off
-(2e-13, the flat reference bilayer, Gf = 200) CG's line search took steps that inverted an
-element within 16 iterations. No unconverged state is returned: the last minimiser's
+CG's line search can take steps that invert an element. No unconverged state is returned: the last minimiser's
 `MinimizationFailed` propagates.
 """
 from __future__ import annotations
@@ -56,11 +54,10 @@ MIN_STYLES = ("newton", "cg")
 PAIR_STEP = 1e-5
 
 
-#: Newton's iteration budget per depth step. A smooth step takes 2-15; a wrinkle crest snapping
-#: into contact (R = 1000 on a 337 x 30 bilayer, Gf/Gs = 100) took 60, most of them after the snap:
-#: the stiff film's area terms are so nonlinear that the quadratic model holds only for moves of
-#: ~1e-3 (measured: the Hessian predicts the force change of a random 1e-3 move to 0.3 %, of a
-#: 1e-2 move to 2 %). LAMMPS's CG needed 5.5e4 force evaluations (110 s) for that step, Newton 400.
+#: Newton's iteration budget per depth step. A smooth step takes a handful; a wrinkle crest
+#: snapping into contact takes tens, most of them after the snap: the stiff film's area terms
+#: are so nonlinear that the quadratic model holds only for moves of about 1e-3, so Newton gets
+#: room for the snap before CG (far more force evaluations for the same step) takes over.
 NEWTON_ITERATIONS = 100
 
 
