@@ -8,6 +8,7 @@ do not relaunch again.
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from importlib import metadata
@@ -55,10 +56,36 @@ def mpiexec_path() -> str:
 
 def relaunch(argv, n, module="fem_vs_lattice") -> int:
     """Run `python -m module argv` (the command line by default) on n ranks; returns the
-    launcher's exit code."""
+    launcher's exit code. The launcher runs in a process group of its own, which this process
+    ends as a whole when it is interrupted (Ctrl-C) or terminated (SIGTERM, turned into the
+    same interruption): mpiexec and its ranks do not outlive the command that started them."""
     env = {**_RANK_DEFAULTS, **os.environ, RANKS_ENV: str(n)}
     cmd = [mpiexec_path(), "-n", str(n), sys.executable, "-m", module, *argv]
-    return subprocess.run(cmd, env=env).returncode
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True)
+    previous = signal.signal(signal.SIGTERM, _interrupted)
+    try:
+        return proc.wait()
+    except BaseException:
+        _end_group(proc)
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupted(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _end_group(proc, grace=5.0):
+    """SIGTERM to the launcher's process group, SIGKILL if it is still there after ``grace`` s."""
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(grace)
+    except ProcessLookupError:
+        return
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
 
 
 def relaunched_ranks() -> int | None:

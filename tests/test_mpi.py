@@ -6,6 +6,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -322,3 +323,31 @@ def test_newton_takes_rank_zeros_branches_where_the_ranks_linear_algebra_differs
     # order one here: measured 1.01 at 1.2 x onset)
     assert r0["converged"] and r0["max_force"] <= 1e-6 and r0["bends"] > 0
     assert r0["energy_drop"] > 0.1 and 0.5 < r0["amplitude"] < 2.0
+
+
+@needs_two_cores
+def test_a_terminated_two_rank_run_ends_its_ranks_too(tmp_path):
+    """SIGTERM to the command that relaunched itself on two ranks: one line, exit 130, and
+    neither mpiexec nor a rank left running (they run in a process group the command ends)."""
+    out = tmp_path / "wrinkle-2.json"
+    cmd = [sys.executable, "-m", "fem_vs_lattice", "run", "wrinkle", "--solver", "lattice", "--np", "2",
+           "--set", "L=84", "--set", "lattice_H=20", "--set", "strain_max=0.2", "--set", "strain_step=0.002",
+           "--json", str(out)]
+    env = {**os.environ, "FEM_VS_LATTICE_RUNS": str(tmp_path / "runs")}
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            start_new_session=True)
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline:            # the ranks are computing: a strain was reached
+            if "wrinkle/lattice: strain" in proc.stderr.readline():
+                break
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err[-2000:]
+    assert err.strip().splitlines()[-1].startswith("fem-vs-lattice: interrupted")
+    time.sleep(1.0)
+    left = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout.split()
+    assert left == [] and not out.exists()
