@@ -93,9 +93,10 @@ def _small_sweeps(where):
     return text
 
 
-#: the preload study of the small cross-check scene: sweeps over the travel (the lattice's in two
-#: files, its two shallowest travels run apart)
-PRELOAD = ("pulloff-small-preload-fem", "pulloff-small-preload-lattice", "pulloff-small-preload-lattice-shallow")
+#: the preload study of the small cross-check scene: sweeps over the travel (more than one file
+#: per solver: travels run apart)
+PRELOAD = ("pulloff-small-preload-fem", "pulloff-small-preload-fem-deep", "pulloff-small-preload-lattice",
+           "pulloff-small-preload-lattice-shallow", "pulloff-small-preload-lattice-deep")
 
 
 def _preload(where):
