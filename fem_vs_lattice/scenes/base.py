@@ -11,7 +11,7 @@ Three rules make every answer a result (issue of refusals):
   ``rules``), stop `resolve` with a `SceneError` naming the rule, before any work;
 * a runner whose run did not reach what its result needs raises `NoResult`, never returns a number;
 * ``size`` gives the problem's size from the parameters alone (`estimate`), so a caller can say it
-  before a long run and refuse one this machine cannot hold (`memory.check_fits`).
+  before a long run and refuse one this machine cannot hold (`memory.fits`).
 """
 from __future__ import annotations
 
