@@ -16,21 +16,15 @@ from fem_vs_lattice.physics.contact import contact_edge_gap, contact_half_width
 from fem_vs_lattice.paths.indentation import depth_controls, fem_indentation, lattice_indentation, print_progress
 from fem_vs_lattice.paths.measures import pull_off_index
 from fem_vs_lattice.physics.references import fit_jkr_gamma, jkr_pull_off_contact_radius, jkr_pull_off_force
-from fem_vs_lattice.scenes.parameters import adhesion_parameters
-from fem_vs_lattice.scenes.base import NoResult, Parameter, Scene, SceneError
+from fem_vs_lattice.scenes.parameters import adhesion_parameters, check_adhesion
+from fem_vs_lattice.scenes.base import NoResult, Parameter, Scene
 
 
 def check_parameters(solver, p):
-    """Rules between the parameters (`Scene.rules`): rc > sigma; the indenter's travel must bring
-    it within the cutoff of the surface; the lattice's block rules (`lattice.indent.check_block`:
+    """Rules between the parameters (`Scene.rules`): the adhesion scenes' own
+    (`parameters.check_adhesion`); the lattice's block rules (`lattice.indent.check_block`:
     even L, R, depth of H, the interacting arc inside the block)."""
-    if not p["rc"] > p["sigma"]:
-        raise SceneError(f"cutoff rc = {p['rc']} must exceed sigma = {p['sigma']}")
-    if not p["max_depth"] > p["initial_gap"] - p["rc"]:
-        raise SceneError(f"max_depth = {p['max_depth']} never brings the indenter within the cutoff "
-                         f"rc = {p['rc']} of the surface, which starts initial_gap = "
-                         f"{p['initial_gap']} below it: need max_depth > initial_gap - rc = "
-                         f"{p['initial_gap'] - p['rc']:g} (contact needs about max_depth > initial_gap)")
+    check_adhesion(p)
     if solver == "lattice":
         from lattice.indent import check_block
 

@@ -1,7 +1,7 @@
 """Parameter groups that several scenes declare identically (paper symbols, units, bounds)."""
 from __future__ import annotations
 
-from fem_vs_lattice.scenes.base import Parameter
+from fem_vs_lattice.scenes.base import Parameter, SceneError
 
 
 def bilayer_parameters(h):
@@ -22,3 +22,16 @@ def adhesion_parameters(eps):
         Parameter("sigma", 1.5, "r0", "L-J length", minimum=0),
         Parameter("rc", 6.0, "r0", "L-J cutoff", minimum=0),
     )
+
+
+def check_adhesion(p):
+    """The rules between the indenter's parameters that every adhesion scene shares: rc > sigma,
+    and a travel that brings the indenter within the cutoff of the surface it starts
+    ``initial_gap`` above (contact itself needs about max_depth > initial_gap)."""
+    if not p["rc"] > p["sigma"]:
+        raise SceneError(f"cutoff rc = {p['rc']} must exceed sigma = {p['sigma']}")
+    if not p["max_depth"] > p["initial_gap"] - p["rc"]:
+        raise SceneError(f"max_depth = {p['max_depth']} never brings the indenter within the cutoff "
+                         f"rc = {p['rc']} of the surface, which it starts initial_gap = "
+                         f"{p['initial_gap']} above: need max_depth > initial_gap - rc = "
+                         f"{p['initial_gap'] - p['rc']:g} (contact needs about max_depth > initial_gap)")

@@ -28,7 +28,7 @@ from fem_vs_lattice.paths.indentation import (depth_controls, fem_pull_off, latt
                                print_progress)
 from fem_vs_lattice.paths.measures import pull_off_index
 from fem_vs_lattice.physics.references import wrinkle_wavelength
-from fem_vs_lattice.scenes.parameters import adhesion_parameters, bilayer_parameters
+from fem_vs_lattice.scenes.parameters import adhesion_parameters, bilayer_parameters, check_adhesion
 from fem_vs_lattice.scenes.base import NoResult, Parameter, Scene, SceneError
 
 
@@ -39,12 +39,7 @@ def check_parameters(solver, p):
                          f"H = {p['H']}")
     if not 0 <= p["strain"] < 0.5:
         raise SceneError(f"strain must be in [0, 0.5) (compressive), got {p['strain']}")
-    if not p["rc"] > p["sigma"]:
-        raise SceneError(f"cutoff rc = {p['rc']} must exceed sigma = {p['sigma']}")
-    if not p["max_depth"] > p["initial_gap"] - p["rc"]:
-        raise SceneError(f"max_depth = {p['max_depth']} never brings the indenter within the cutoff "
-                         f"rc = {p['rc']} of the surface: need max_depth > initial_gap - rc = "
-                         f"{p['initial_gap'] - p['rc']:g} (contact needs about max_depth > initial_gap)")
+    check_adhesion(p)
     if p["protocol"] == "published":
         gap = published_start_gap(_estimated_rise(p))
         if not 0 < gap < PUBLISHED["travel"]:
