@@ -10,14 +10,14 @@ import time
 import traceback
 
 from fem_vs_lattice import artefacts, memory
-from fem_vs_lattice.store import code_version, record_path
 from fem_vs_lattice.mpi_launch import check_ranks, relaunch, relaunched_ranks
 from fem_vs_lattice.paths import PathFailed
 from fem_vs_lattice.paths.indentation import IndentationFailed
-from fem_vs_lattice.scenes.registry import SCENES, get_scene
 from fem_vs_lattice.results import write_json
-from fem_vs_lattice.scenes.base import SOLVERS, NoResult, NotImplementedForSolver, SceneError, parse_assignments
-from fem_vs_lattice.store import lookup
+from fem_vs_lattice.scenes.base import (SOLVERS, NoResult, NotImplementedForSolver, SceneError,
+                                        parse_assignments, solver_failures)
+from fem_vs_lattice.scenes.registry import SCENES, get_scene
+from fem_vs_lattice.store import code_version, lookup, record_path
 
 #: exit code of a sweep in which some point failed (each failure is in its output)
 SWEEP_POINT_FAILED = 4
@@ -25,18 +25,6 @@ SWEEP_POINT_FAILED = 4
 NO_RESULT = 1
 #: exit code of Ctrl-C (128 + SIGINT), as a shell gives it
 INTERRUPTED = 130
-
-#: the exceptions by which a solver says it could not reach a state (not a bug): module -> names.
-#: Looked up in the modules already loaded, since only a loaded module can have raised one.
-_SOLVER_FAILURES = {"fem.newton": ("SolverFailed",), "fem.wrinkle": ("PathStopped",),
-                    "lattice.engine": ("LatticeError", "MinimizationFailed"),
-                    "lattice.wrinkle": ("SurfaceSelfContact",)}
-
-
-def _solver_failures() -> tuple:
-    return tuple(getattr(sys.modules[m], name) for m, names in _SOLVER_FAILURES.items()
-                 if m in sys.modules for name in names)
-
 
 def check_writable(path, what):
     """Refuse, before any work, an output file that cannot be written: a folder, or a file in a
@@ -271,7 +259,7 @@ def main(argv=None):
         print("fem-vs-lattice: interrupted; nothing written for the unfinished run", file=sys.stderr)
         return INTERRUPTED
     except RuntimeError as exc:
-        if not isinstance(exc, _solver_failures()):
+        if not isinstance(exc, solver_failures(loaded_only=True)):
             raise
         print(f"fem-vs-lattice: the solver failed, no result: {exc}", file=sys.stderr)
         return NO_RESULT

@@ -16,6 +16,7 @@ Three rules make every answer a result (issue of refusals):
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -29,6 +30,23 @@ class SceneError(ValueError):
 
 class NotImplementedForSolver(SceneError):
     pass
+
+
+#: the exceptions by which a solver says it could not reach a state (not a bug): module -> names
+SOLVER_FAILURES = {"fem.newton": ("SolverFailed",), "fem.wrinkle": ("PathStopped",),
+                   "lattice.engine": ("LatticeError", "MinimizationFailed"),
+                   "lattice.wrinkle": ("SurfaceSelfContact",)}
+
+
+def solver_failures(loaded_only=False) -> tuple:
+    """The exception classes of `SOLVER_FAILURES`. ``loaded_only``: only those of modules already
+    imported (only a loaded module can have raised one), so that handling an error imports no
+    solver."""
+    import importlib
+
+    return tuple(getattr(sys.modules[m] if loaded_only else importlib.import_module(m), name)
+                 for m, names in SOLVER_FAILURES.items() if not loaded_only or m in sys.modules
+                 for name in names)
 
 
 class NoResult(RuntimeError):

@@ -46,16 +46,10 @@ PULLOFF_SMALL = {**cases.PULLOFF_SMALL, **CROSSCHECK_FEM}
 
 def _documented_errors():
     """Exception types the solvers document as a refusal or a stop (anything else is 'failed')."""
-    from fem.newton import SolverFailed
-    from fem.wrinkle import PathStopped
-    from lattice.engine import LatticeError, MinimizationFailed
-    from lattice.wrinkle import SurfaceSelfContact
-
     from fem_vs_lattice.paths import PathFailed
     from fem_vs_lattice.paths.indentation import IndentationFailed
-    from fem_vs_lattice.scenes.base import NoResult, SceneError
-    return (SolverFailed, PathStopped, IndentationFailed, PathFailed, LatticeError, MinimizationFailed,
-            SurfaceSelfContact, SceneError, NoResult, ValueError)
+    from fem_vs_lattice.scenes.base import NoResult, SceneError, solver_failures
+    return (*solver_failures(), IndentationFailed, PathFailed, SceneError, NoResult, ValueError)
 
 
 # ---------------------------------------------------------------------------------- runners
