@@ -17,7 +17,7 @@ from fem_vs_lattice.results import write_json
 from fem_vs_lattice.scenes.base import (SOLVERS, NoResult, NotImplementedForSolver, SceneError,
                                         parse_assignments, solver_failures)
 from fem_vs_lattice.scenes.registry import SCENES, get_scene
-from fem_vs_lattice.store import code_version, lookup, record_path
+from fem_vs_lattice.store import code_version, is_current_record, lookup, record_path
 
 #: exit code of a sweep in which some point failed (each failure is in its output)
 SWEEP_POINT_FAILED = 4
@@ -97,17 +97,13 @@ def _cmd_run(args, argv):
         _announce_size(scene, args.solver, params, args.allow_large)
     # the record is kept in the run cache (keyed by the parameters and the rank count), so a run
     # whose --json could not be written is recovered by the same command
-    cache_file = record_path(args.scene, args.solver,
-                             params if args.np == 1 else {**params, "mpi_ranks": args.np})
-
-    def is_current(record):
-        return (record.get("params") == params and record.get("mpi_ranks", 1) == args.np
-                and record.get("code_version") == code_version(args.solver) and "result" in record)
+    cache_file = record_path(args.scene, args.solver, params, ranks=args.np)
 
     # artefacts need the run itself; the ranks of a relaunch always run (their parent looked)
     record = None
     if not args.refresh and folder is None and not relaunched:
-        record = lookup(cache_file, is_current)
+        record = lookup(cache_file, lambda r: is_current_record(r, args.scene, args.solver, params,
+                                                                 ranks=args.np))
     hit = record is not None
     if not hit:
         if args.np > 1 and not relaunched:

@@ -169,5 +169,16 @@ def run_key(scene_name, solver, params) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-def record_path(scene_name, solver, params) -> str:
-    return os.path.join(root(), f"{scene_name}-{solver}-{run_key(scene_name, solver, params)}.json")
+def record_path(scene_name, solver, params, ranks=1) -> str:
+    """The run record's file: keyed by the parameters, and by the MPI rank count where it is not
+    one (a one-rank record is the one sweeps and reports share)."""
+    keyed = params if ranks == 1 else {**params, "mpi_ranks": ranks}
+    return os.path.join(root(), f"{scene_name}-{solver}-{run_key(scene_name, solver, keyed)}.json")
+
+
+def is_current_record(record, scene_name, solver, params, ranks=1) -> bool:
+    """Is ``record`` the run record of these parameters, made by the current code on ``ranks``
+    MPI ranks (a record without a rank count was made on one)?"""
+    return (record.get("scene") == scene_name and record.get("solver") == solver
+            and record.get("params") == params and record.get("mpi_ranks", 1) == ranks
+            and record.get("code_version") == code_version(solver) and "result" in record)

@@ -11,11 +11,8 @@ def cached_run(scene_name, solver, overrides=None, refresh=False) -> dict:
     scene = get_scene(scene_name)
     params = scene.resolve(solver, overrides)
 
-    def is_current(record):
-        return (record.get("scene") == scene_name and record.get("solver") == solver
-                and record.get("params") == params and record.get("code_version") == store.code_version(solver)
-                and "result" in record)
-
     def run():
         return {**scene.run(solver, params), "code_version": store.code_version(solver)}
-    return store.cached(store.record_path(scene_name, solver, params), is_current, run, reuse=not refresh)[0]
+    return store.cached(store.record_path(scene_name, solver, params),
+                        lambda record: store.is_current_record(record, scene_name, solver, params),
+                        run, reuse=not refresh)[0]
