@@ -83,7 +83,7 @@ def jkr_table(pairs):
         shift = None if approach is None else -approach[0] / ff   # tension < 0: more tension > 0
         rows.append((f"{R:g}", f"{lat['params']['L']} x {lat['params']['H']}", fmt(lf), fmt(ff),
                      fmt(paper["result"]["pull_off_force"]) if paper else "-",
-                     fmt(jkr_pull_off_force(2.0, R, gamma)),
+                     fmt(jkr_pull_off_force(fem["params"]["G"], R, gamma)),
                      _verdict(_ratio(lf, ff), TARGETS["pull-off force"]),
                      _verdict(shift, TARGETS["approach branch"])))
     return table(["R", "domain", "lattice pull-off", "FEM pull-off (same domain)",
@@ -170,7 +170,7 @@ def claims():
         rec = load_record(name)
         if rec:
             P = rec["result"]["pull_off_force"]
-            paper = jkr_pull_off_force(2.0, R, PAPER["gamma_fit"])
+            paper = jkr_pull_off_force(rec["params"]["G"], R, PAPER["gamma_fit"])
             rows.append((f"Sec. 4, Fig. 3e: pull-off follows Eq. 5, R = {R}",
                          f"FEM {P:.2f} on 1000 x 800, Eq. 5 with gamma 1.76: {paper:.2f}",
                          _verdict(_ratio(P, paper), TARGETS["pull-off force"]), f"`{name}`"))
