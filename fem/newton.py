@@ -16,7 +16,9 @@ One Newton iteration at fixed ``t``:
 1. gradient ``R = dE/dz`` and a tangent ``K``: the symmetric u-p saddle-point matrix in the
    mixed case, linearised at (u, p_hat) with p_hat the pressure carried along by the Newton
    updates (SQP style, see :meth:`NewtonSolver._newton`; at p_hat = p*(u) its u-Schur
-   complement is the Hessian of ``E``, the fallback model);
+   complement is the Hessian of ``E``, the fallback model); one assembly at (u, p_hat) gives
+   ``E`` and ``R`` at p*(u) too, exactly, since the energy is quadratic in p
+   (:meth:`NewtonSolver._reduced_from_sqp`);
 2. direction ``d`` from ``(K + mu D) d = -R`` with ``D = |diag K_uu|`` and ``mu = 0`` first;
    if ``d`` is not a descent direction (``R . d >= 0``: indefinite tangent, e.g. past a limit
    point) or the line search fails, ``mu`` grows by ``shift_factor`` until the shifted model is
@@ -370,6 +372,34 @@ class NewtonSolver:
         self.timings["solve"] += time.perf_counter() - tic
         return x
 
+    def follow_moves(self, u, p, dofs, moves):
+        """``(u, p)`` with the displacement dofs ``dofs`` (full numbering) moved by ``moves`` and
+        every other unknown following by the linear response of the last factorised tangent (the
+        minimiser of its quadratic model under those prescribed moves; the pressure included).
+        A predictor's local correction that would otherwise distort the elements around the moved
+        dofs. Unchanged where no factorisation is held; prescribed dofs are skipped."""
+        lu = self._lu_converged
+        m = self.constraints.dof_map[np.asarray(dofs)]
+        keep = m >= 0
+        m, moves = m[keep], np.asarray(moves, dtype=float)[keep]
+        m, first = np.unique(m, return_index=True)
+        if lu is None or not len(m):
+            return u, p
+        E = np.zeros((self.n_unknowns, len(m)))
+        E[m, np.arange(len(m))] = 1.0
+        columns = np.column_stack([self._solve(lu, E[:, j]) for j in range(len(m))])
+        try:
+            multipliers = np.linalg.solve(columns[m], moves[first])
+        except np.linalg.LinAlgError:
+            return u, p
+        d = columns @ multipliers
+        if not np.all(np.isfinite(d)):
+            return u, p
+        du = np.zeros(self.solid.n_u)
+        free = self.constraints.dof_map >= 0
+        du[free] = d[self.constraints.dof_map[free]]
+        return u + du, p + d[self.n_free_u:]
+
     def tangent(self, state):
         """Tangent (Hessian) matrix on the reduced unknowns [free u, p] at ``state``: the
         symmetric saddle-point matrix [[K_uu, K_up], [K_pu, K_pp]] for the mixed formulation
@@ -456,7 +486,7 @@ class NewtonSolver:
         mu_last = 0.0
         for it in range(o.max_iterations + 1):
             if mixed:
-                E, R, _, scale = self._evaluate(state, order=1)      # gradient of E(u)
+                E, R, K_sqp, R_sqp, scale = self._reduced_from_sqp(state, p_hat)
             else:
                 E, R, K, scale = self._evaluate(state, order=2)
             rnorm = float(np.linalg.norm(R[:self.n_free_u]))
@@ -480,8 +510,10 @@ class NewtonSolver:
             accepted = None
             models = ("sqp", "reduced") if mixed else ("reduced",)
             for model in models:
-                if mixed:
-                    p_model = p_hat if model == "sqp" else state.p
+                if mixed and model == "sqp":
+                    p_model, R_model, K = p_hat, R_sqp, K_sqp
+                elif mixed:
+                    p_model = state.p
                     _, R_model, K, _ = self._evaluate(State(t, state.u, p_model), order=2)
                 else:
                     p_model, R_model = state.p, R
@@ -528,6 +560,23 @@ class NewtonSolver:
             rec.shifts.append(mu)
         raise _StepFailed(f"not converged in {o.max_iterations} iterations "
                           f"(|R| = {rec.residuals[-1]:.3e}, target {o.rtol * scale + self.atol:.3e})")
+
+    def _reduced_from_sqp(self, state, p_hat):
+        """One assembly at (u, p_hat) gives both the SQP model (its gradient and tangent) and the
+        reduced energy at p*(u) = ``state.p`` with its gradient: the energy is quadratic in p,
+        Pi(u, p) = A(u) + p.b(u) - p.M p / 2, so with delta = p* - p_hat, exactly,
+        E(p*) = E(p_hat) + R_p.delta + delta.K_pp delta / 2 and R_u(p*) = R_u(p_hat) + K_up delta.
+        The force scale is that at p_hat (the same as at p* once converged). Returns
+        (E, R, K_sqp, R_sqp, scale), R with a zero pressure part."""
+        E_sqp, R_sqp, K_sqp, scale = self._evaluate(State(state.t, state.u, p_hat), order=2)
+        n = self.n_free_u
+        shift = np.zeros(self.n_unknowns)
+        shift[n:] = state.p - p_hat
+        K_shift = K_sqp @ shift
+        R = np.zeros_like(R_sqp)
+        R[:n] = R_sqp[:n] + K_shift[:n]
+        E = E_sqp + float(R_sqp[n:] @ shift[n:]) + 0.5 * float(K_shift[n:] @ shift[n:])
+        return E, R, K_sqp, R_sqp, scale
 
     def _second_order_correction(self, lu, z, p, d, t):
         """Mixed formulation: the Newton step satisfies the pressure equation

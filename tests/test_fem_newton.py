@@ -230,3 +230,44 @@ def test_on_unstable_perturb_continues_on_the_stable_branch():
     assert solver.unstable_directions(sol.state) == 0
     assert solver.total_energy(sol.state) < plain.total_energy(s_plain)
 
+
+
+def test_one_assembly_at_the_multiplier_estimate_gives_the_reduced_energy_and_gradient():
+    """The energy is quadratic in p: E and dE/du at p*(u) follow exactly from the SQP assembly at
+    any p_hat (`NewtonSolver._reduced_from_sqp`), as a direct assembly at p*(u) gives them."""
+    rng = np.random.default_rng(7)
+    solid = bilayer_solid("mixed")
+    c = Constraints(solid.n_u)
+    c.fix(solid.node_dofs(solid.boundary_nodes("bottom")), 0.0)
+    solver = NewtonSolver(solid, c, terms=[QuarticSurfaceSpring(solid, k=3.0, c=1.3)])
+    u = c.expand(0.01 * rng.standard_normal(solver.n_free_u), 1.0)
+    state = State(1.0, u, solid.pressure_for(u))
+    p_hat = state.p + 0.5 * rng.standard_normal(solid.n_p)
+    E, R, _, R_sqp, _ = solver._reduced_from_sqp(state, p_hat)
+    E_direct, R_direct, _, _ = solver._evaluate(state, order=1)
+    n = solver.n_free_u
+    assert E == pytest.approx(E_direct, rel=1e-12)
+    assert np.allclose(R[:n], R_direct[:n], rtol=0, atol=1e-10 * np.abs(R_direct[:n]).max())
+    assert not np.allclose(R_sqp[:n], R_direct[:n], atol=1e-3 * np.abs(R_direct[:n]).max())
+
+
+def test_moved_dofs_are_followed_by_the_linear_response_of_the_last_tangent():
+    """`NewtonSolver.follow_moves`: the moved dofs take their moves; the others follow as the
+    minimiser of the last factorised tangent's quadratic model does (checked on a converged
+    uniaxial state, where it is the linear elastic response)."""
+    solver = uniaxial_solver(40.0, 0.9)
+    state = solver.solve(1.0).state
+    top = solver.solid.node_dofs(solver.solid.boundary_nodes("top"), 1)
+    free_top = top[solver.constraints.dof_map[top] >= 0][:2]
+    u, p = solver.follow_moves(state.u, state.p, free_top, [1e-4, -2e-4])
+    assert np.allclose(u[free_top] - state.u[free_top], [1e-4, -2e-4], rtol=1e-9)
+    # the quadratic model's gradient vanishes on every other unknown (the model of the last
+    # factorisation, at the last-but-one iterate: the converged state's tangent to round-off)
+    K = solver.tangent(state)
+    d = np.concatenate([solver.constraints.restrict(u) - solver.constraints.restrict(state.u), p - state.p])
+    r = K @ d
+    m = np.ones(solver.n_unknowns, bool)
+    m[solver.constraints.dof_map[free_top]] = False
+    assert np.abs(r[m]).max() < 1e-4 * np.abs(r[~m]).max()
+    others = np.setdiff1d(np.nonzero(solver.constraints.dof_map >= 0)[0], free_top)
+    assert np.abs(u[others] - state.u[others]).max() > 1e-6       # the body did follow

@@ -356,3 +356,18 @@ def test_the_fem_newtons_inertia_count_is_that_of_dense_eigenvalues():
             counts.append(negative)
         assert np.allclose(M @ lu.solve(np.ones(M.shape[0])), 1.0, atol=1e-8)
     assert len(set(counts)) >= 3
+
+
+def test_the_predictor_keeps_points_entering_contact_out_of_the_wall():
+    """`keep_out_of_wall`: a point the extrapolation puts inside the wall gap, having been outside
+    it, is moved along the normal onto it; a point already in compressive contact is kept."""
+    from fem_vs_lattice.paths.equilibrium import keep_out_of_wall
+    points = np.array([[0.0, 1.0], [1.0, 1.0], [2.0, 1.0]])
+    normal = np.array([[0.0, -1.0], [0.6, -0.8], [0.0, -1.0]])
+    gap = np.array([1.2, 1.0, 1.4])
+    last_gap = np.array([1.55, 1.6, 1.3])
+    moved, count = keep_out_of_wall(points, gap, normal, last_gap, wall_gap=1.5)
+    assert count == 2
+    assert np.allclose(moved[0], [0.0, 1.0 - 0.3])
+    assert np.allclose(moved[1], [1.0 + 0.6 * 0.5, 1.0 - 0.8 * 0.5])
+    assert np.allclose(moved[2], points[2])          # it was already inside the wall gap

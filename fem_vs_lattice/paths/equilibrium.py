@@ -16,7 +16,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["Equilibrium", "NotConverged", "SolverRefused", "PathSolver", "extrapolation_weights"]
+__all__ = ["Equilibrium", "NotConverged", "SolverRefused", "PathSolver", "extrapolation_weights",
+           "keep_out_of_wall"]
 
 
 def extrapolation_weights(loads, load):
@@ -29,6 +30,23 @@ def extrapolation_weights(loads, load):
             if j != i:
                 w[i] *= (load - loads[j]) / (loads[i] - loads[j])
     return w
+
+
+def keep_out_of_wall(points, gap, normal, last_gap, wall_gap):
+    """The predictor's rule at the indenter's repulsive wall: a surface point that the
+    extrapolation puts closer to the indenter than ``wall_gap`` (the adhesion law's zero-traction
+    gap), having been farther in the last equilibrium, is moved back along the indenter's
+    ``normal`` to ``wall_gap``. Points already in compressive contact keep the extrapolation.
+
+    Why: the extrapolation carries a point entering contact along its last motion (pulled up by
+    the attraction) past the wall; its repulsion grows as a high power of the gap, where Newton
+    crawls out by a factor of about e in force per iteration. Moved to the wall it converges at
+    Newton's rate. ``points`` (n, 2), ``gap``, ``last_gap`` (n), ``normal`` (n, 2; unit, away from
+    the indenter). Returns (points, number moved)."""
+    move = (np.asarray(gap) < wall_gap) & (np.asarray(last_gap) >= wall_gap)
+    out = np.array(points, dtype=float, copy=True)
+    out[move] += (wall_gap - np.asarray(gap)[move])[:, None] * np.asarray(normal)[move]
+    return out, int(np.count_nonzero(move))
 
 
 @dataclass

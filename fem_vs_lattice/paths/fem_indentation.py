@@ -6,6 +6,10 @@ Corrector and descent are the body's energy-descent Newton (`fem.newton.NewtonSo
 fixed option sets, passed per call: the problem's own (`fem.indent.default_newton_options`,
 `fem.pulloff.newton_options`: a regular run that fails fast where the step is too long or
 crosses the end of the branch, so that the driver halves it) and :func:`descent_options`.
+The predictor is the driver's extrapolation with one rule at the indenter's wall
+(:func:`~fem_vs_lattice.paths.equilibrium.keep_out_of_wall`): surface nodes it would put inside
+the law's zero-traction gap are moved onto it and the rest of the body follows by the last
+factorised tangent (`fem.newton.NewtonSolver.follow_moves`), so that the move distorts no element.
 Stability is the inertia of the last factorisation of the run (at its last-but-one iterate,
 which the quadratic convergence puts within round-off of the equilibrium); where the run's
 last iteration was shifted (no inertia from it) it is counted afresh.
@@ -15,11 +19,13 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from fem.export import write_vtu
 from fem.indent import IndentationProblem
 from fem.newton import NewtonOptions, SolverFailed, State, StepRecord
 
-from fem_vs_lattice.paths.equilibrium import Equilibrium, NotConverged, extrapolation_weights
+from fem_vs_lattice.paths.equilibrium import Equilibrium, NotConverged, extrapolation_weights, keep_out_of_wall
 from fem_vs_lattice.paths.measures import count_runs
 
 __all__ = ["FemIndentation", "descent_options"]
@@ -46,18 +52,22 @@ class FemIndentation:
     ``contact_edge_gap``: surface points with a smaller gap are in contact; their runs are the
     contact segments (the equilibria's ``signature``). ``contact_half_width(x, gap, edge, x_axis)``
     (optional) adds ``contact_radius`` to the measures. ``keep_surfaces``: keep each
-    equilibrium's surface (reference X, current x, y, gap) in its measures."""
+    equilibrium's surface (reference X, current x, y, gap) in its measures. ``wall_gap``: the
+    adhesion law's zero-traction gap, below which the predictor puts no surface node that was
+    outside it (:func:`~fem_vs_lattice.paths.equilibrium.keep_out_of_wall`; None: no such rule)."""
 
     def __init__(self, problem: IndentationProblem, *, contact_edge_gap=None, contact_half_width=None,
                  corrector: NewtonOptions | None = None, descent: NewtonOptions | None = None,
-                 keep_surfaces=True):
+                 keep_surfaces=True, wall_gap=None):
         self.problem = problem
         self.solver = problem.solver
         self.edge, self.half_width = contact_edge_gap, contact_half_width
         self.corrector = corrector or problem.solver.options
         self.descent = descent or descent_options(self.corrector)
         self.keep_surfaces = keep_surfaces
+        self.wall_gap = wall_gap
         self.extra_factorizations = 0
+        self.wall_moves = 0
 
     def start(self):
         """The equilibrium at depth 0 (the indenter out of contact) from the reference state."""
@@ -94,8 +104,23 @@ class FemIndentation:
 
     def predict(self, load, branch):
         w = extrapolation_weights([e.load for e in branch], load)
-        return State(load, sum(wi * e.state.u for wi, e in zip(w, branch)),
-                     sum(wi * e.state.p for wi, e in zip(w, branch)))
+        u = sum(wi * e.state.u for wi, e in zip(w, branch))
+        p = sum(wi * e.state.p for wi, e in zip(w, branch))
+        if self.wall_gap is not None:
+            term = self.problem.adhesion
+            nodes, last = term.surface_nodes, branch[-1].state
+            X = self.problem.solid.node_positions[nodes]
+            last_gap = term.gap_function(X + last.u.reshape(-1, 2)[nodes], term.center(last.t), term.radius,
+                                         hessian=False)[0]
+            x = X + u.reshape(-1, 2)[nodes]
+            gap, normal = term.gap_function(x, term.center(load), term.radius, hessian=False)
+            moved_x, moved = keep_out_of_wall(x, gap, normal, last_gap, self.wall_gap)
+            if moved:
+                which = np.any(moved_x != x, axis=1)
+                dofs = (2 * nodes[which, None] + np.arange(2)).ravel()
+                u, p = self.solver.follow_moves(u, p, dofs, (moved_x - x)[which].ravel())
+                self.wall_moves += moved
+        return State(load, u, p)
 
     def snapshot(self, folder):
         """A snapshot writer for :func:`fem_vs_lattice.paths.indentation.follow_indentation`:
@@ -114,5 +139,5 @@ class FemIndentation:
     def counts(self):
         c = self.solver.counts
         return {"evaluations": c["assembly"], "factorizations": c["factorization"],
-                "stability_factorizations": self.extra_factorizations,
+                "stability_factorizations": self.extra_factorizations, "wall_moves": self.wall_moves,
                 **{f"seconds_{k}": v for k, v in self.solver.timings.items()}}

@@ -300,7 +300,10 @@ class AdhesionLaw:
         """(phi, traction, stiffness) at gaps g (any shape)."""
         g = np.asarray(g, dtype=float)
         above = g >= self.g_floor
-        phi, dphi, d2phi = self._profile(np.where(above, g, self.g_floor))
+        near = g < self.rc          # the profile is zero at and beyond rc: evaluated only inside
+        phi, dphi, d2phi = np.zeros_like(g), np.zeros_like(g), np.zeros_like(g)
+        if near.any():
+            phi[near], dphi[near], d2phi[near] = self._profile(np.where(above, g, self.g_floor)[near])
         p0, p1, p2 = self._floor_taylor
         h = g - self.g_floor
         phi = np.where(above, phi, p0 + p1 * h + 0.5 * p2 * h * h)
