@@ -83,11 +83,16 @@ class IndentationProblem:
 
 
 def default_newton_options():
-    """Newton settings of an indentation problem's solver: tight equilibrium (|R| <= 1e-9 of the
-    force scale), at most 10 iterations and one Levenberg-Marquardt shift (a run from a good
-    start on a smooth branch takes 2-5; one that needs more is a step too long or past the end
-    of its branch, which its caller should shorten rather than pay for), no cuts inside the
-    solver (the caller steps the depth).
+    """Newton settings of an indentation problem's solver, a fail-fast corrector: tight
+    equilibrium (|R| <= 1e-9 of the force scale), at most 10 iterations, no cuts inside the solver
+    (the caller steps the depth) and no Levenberg-Marquardt shift: an iterate whose Newton step is
+    not a descent direction has an indefinite tangent, which on the way to a stable equilibrium
+    near the predictor means the stable branch has ended there (a fold: pull-in, pull-off, a
+    wrinkle letting go); shifted steps would only slide along the unstable mode for the rest of the
+    iterations. The run fails at once and the caller shortens the step or, at the located end of
+    the branch, descends with shifts (``fem_vs_lattice.paths.fem_indentation.descent_options``).
+    The factorisations this saves are counted by the case ``fem-pulloff-small`` of
+    ``fem_vs_lattice.studies.benchmarks.paths``.
 
     SuperLU's minimum-degree ordering of A^T + A, not the geometric nested dissection: these
     meshes put most unknowns in a few fine rows under the indenter, and the dissection, cutting
@@ -96,7 +101,7 @@ def default_newton_options():
     unless named, default mesh), nested dissection against minimum degree: R = 20 on 46 x 24
     3.0e5 / 3.4e4; R = 50 on 100 x 50 7.0e5 / 9.4e4; R = 200 1.1e6 / 4.8e5; R = 400 1.8e6 /
     6.3e5; R = 4000 (fine zone over the whole top, 13,885 unknowns) 1.5e8 / 1.4e6."""
-    return NewtonOptions(rtol=1e-9, max_iterations=10, max_shifts=1, max_cuts=0, dt_initial=np.inf,
+    return NewtonOptions(rtol=1e-9, max_iterations=10, max_shifts=0, max_cuts=0, dt_initial=np.inf,
                          dt_max=np.inf, ordering="MMD_AT_PLUS_A")
 
 
