@@ -9,7 +9,8 @@ with this checkout and once (unless the case says the old core is too slow to ru
 the scene's headline numbers (pull-off force, normalized pull-off, gamma fit) and the counts the
 run record gives (evaluations, factorisations, Newton iterations, accepted steps). Results go to
 ``reports/data/paths-benchmark.json`` (written atomically after every run; a case already there
-with the same commits is not run again). The machine is shared: compare counts and ratios.
+with the same commits is not run again; a case's earlier old run, of another commit, moves to its
+``earlier`` list). The machine is shared: compare counts and ratios.
 The case ``lattice-ordering-200x100`` times one factorisation of the lattice JKR block's Hessian
 in SuperLU's minimum-degree order and in the nested dissection the lattice's Newton now uses.
 """
@@ -116,6 +117,8 @@ def main(argv=None):
     ap.add_argument("--old", default=OLD_COMMIT, help="commit of the old core (default %(default)s)")
     ap.add_argument("--cases", default=",".join([*CASES, ORDERING_CASE]), help="comma-separated case names")
     ap.add_argument("--no-old", action="store_true", help="run this checkout's core only")
+    ap.add_argument("--old-everywhere", action="store_true",
+                    help="run the old core also on the cases where it is marked too slow")
     args = ap.parse_args(argv)
     names = [n for n in args.cases.split(",") if n]
     unknown = [n for n in names if n not in CASES and n != ORDERING_CASE]
@@ -139,7 +142,10 @@ def main(argv=None):
             print(f"paths benchmark: {name}: {command}", file=sys.stderr, flush=True)
             if entry.get("new", {}).get("commit") != new_commit:
                 entry["new"] = dict(_run(ROOT, scene, solver, overrides, python), commit=new_commit)
-            if old_affordable and not args.no_old and entry.get("old", {}).get("commit") != args.old:
+            if (old_affordable or args.old_everywhere) and not args.no_old \
+                    and entry.get("old", {}).get("commit") != args.old:
+                if "old" in entry:       # an older comparison is kept, not overwritten
+                    entry.setdefault("earlier", []).append(entry.pop("old"))
                 if worktree is None:
                     worktree = tempfile.mkdtemp(prefix="fvl-old-core-")
                     subprocess.run(["git", "-C", ROOT, "worktree", "add", "--detach", worktree, args.old],
