@@ -90,8 +90,7 @@ def cached_arrays(where, prefix, params, compute, check=None):
     shapes) passes."""
     if where is None:
         return compute(), False
-    text = json.dumps(params, sort_keys=True)
-    path = os.path.join(os.fspath(where), f"{prefix}-{hashlib.sha256(text.encode()).hexdigest()[:20]}.npz")
+    path = os.path.join(os.fspath(where), f"{prefix}-{key_of(params)}.npz")
     if os.path.exists(path):
         try:
             arrays = read_npz(path, ("params",))
@@ -107,7 +106,7 @@ def cached_arrays(where, prefix, params, compute, check=None):
         except Unreadable as exc:
             say_unreadable(path, exc)
     arrays = compute()
-    write_npz(path, params=text, **arrays)
+    write_npz(path, params=json.dumps(params, sort_keys=True), **arrays)
     return arrays, False
 
 
@@ -163,10 +162,14 @@ def code_version(solver) -> str:
     return digest.hexdigest()[:16]
 
 
+def key_of(data) -> str:
+    """The store's one key of JSON-ready ``data``: 20 hex digits of the sha256 of its JSON with
+    sorted keys (equal data, equal key, whatever the order of its dicts)."""
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:20]
+
+
 def run_key(scene_name, solver, params) -> str:
-    text = json.dumps({"scene": scene_name, "solver": solver, "params": params,
-                       "code": code_version(solver)}, sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:20]
+    return key_of({"scene": scene_name, "solver": solver, "params": params, "code": code_version(solver)})
 
 
 def record_path(scene_name, solver, params, ranks=1) -> str:
