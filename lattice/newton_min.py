@@ -139,7 +139,7 @@ def _scale(K):
 
 
 def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,
-                    max_backtracks=8, max_move=0.2, extra_hessian=None, ordered=False):
+                    max_backtracks=8, max_move=0.2, extra_hessian=None, ordered=False, shifts=True):
     """Minimise the energy of `session` (a LatticeSession holding `lattice`) over the dofs `free`
     (indices into the (2n,) position vector; the others stay where they are, but for hanging
     nodes, which follow their masters and must not be listed) from its current positions, the
@@ -151,7 +151,11 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     the energy terms LAMMPS adds to the lattice's own (an indenter's pair interaction,
     `lattice.relax.pair_hessian`); it must leave the session at x with its forces evaluated.
     Its evaluations are counted in the stats. ``ordered``: ``free`` lists the dofs in a
-    fill-reducing order, which every Hessian is factorised in (`linalg.symmetric_lu`)."""
+    fill-reducing order, which every Hessian is factorised in (`linalg.symmetric_lu`).
+    ``shifts=False``: a corrector that fails fast, not converged at the first iterate with negative
+    curvature instead of shifting or leaving a saddle: on the way from a predicted start to the
+    stable equilibrium near it the Hessian is positive definite, and an indefinite one means the
+    stable branch has ended there (the caller shortens the step or descends)."""
     lmp = session.lmp
     evaluations = factorizations = bends = 0
     reduction = Reduction(lattice, free)
@@ -194,6 +198,8 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         if fmax <= force_tolerance and n_negative == 0:
             return stats(True, iteration, fmax)
         mu = 0.0
+        if n_negative and not shifts:
+            return stats(False, iteration, fmax)
         if n_negative and fmax < SADDLE_FORCE:
             # near an unstable equilibrium (the wrinkles past period doubling, seen 8 -> 4 waves):
             # shifted steps are tiny there; leave it along the most negative mode instead

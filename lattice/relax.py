@@ -133,7 +133,7 @@ class IndenterRelaxation:
     def _pair_hessian(self, x):
         return pair_hessian(self.session, x, self.solid, self.in_reach)
 
-    def __call__(self, newton_iterations=NEWTON_ITERATIONS, fallback=True):
+    def __call__(self, newton_iterations=NEWTON_ITERATIONS, fallback=True, shifts=True):
         """Relax from the session's positions. Returns (force evaluations, iterations, largest
         residual force, minimiser used: "none" (already in equilibrium), "newton" (a minimum:
         its Hessian positive definite), "newton+cg" / "newton+cg+fire" (Newton found none in
@@ -142,7 +142,8 @@ class IndenterRelaxation:
         Newton run without a minimum raises `MinimizationFailed` instead (the session holds its
         last state), as does a tied lattice's L-BFGS that does not reach one. The residual is
         the largest component of the forces on the unknowns (T^T f on a tied lattice: a hanging
-        node's own force is not zero at a tied equilibrium)."""
+        node's own force is not zero at a tied equilibrium). ``shifts=False``: Newton fails at the
+        first indefinite Hessian (`newton_min.newton_minimize`), for a path's corrector."""
         s = self.session
         self.counts["calls"] += 1
         self.evaluations += 1
@@ -156,7 +157,7 @@ class IndenterRelaxation:
             return 1 + evals, iters, residual, used
         stats = newton_minimize(s, s.lattice, self.free, self.box_length, s.force_tolerance,
                                 max_iterations=newton_iterations, extra_hessian=self._pair_hessian,
-                                ordered=self.ordered)
+                                ordered=self.ordered, shifts=shifts)
         self.evaluations += stats.force_evaluations
         self.counts["factorizations"] += stats.factorizations
         if stats.converged:

@@ -5,7 +5,8 @@ The state is the (n, 2) array of all positions. A predictor moves the rigid inde
 depth and extrapolates the solid along the branch (with the session's ``solid_difference``,
 which unwraps a periodic cell). The corrector is Newton with the lattice's Hessian plus the
 indenter pairs' (`lattice.relax.IndenterRelaxation` without its fall-back, at most
-``corrector_iterations``); the descent is the same relaxation with its full Newton budget and
+``corrector_iterations``, failing at the first indefinite Hessian: the stable branch has ended
+there); the descent is the same relaxation with its full Newton budget and
 LAMMPS's CG and FIRE behind it, finished by Newton so that its minimum is checked. Newton's
 minima are stable by construction: it stops only where the largest force is below the
 tolerance *and* the factorised Hessian has no negative pivot.
@@ -81,7 +82,8 @@ class LatticeIndentation:
                     more = self.relaxation(fallback=False)
                     iters += more[1]
             else:
-                evals, iters, residual, used = self.relaxation(self.corrector_iterations, fallback=False)
+                evals, iters, residual, used = self.relaxation(self.corrector_iterations, fallback=False,
+                                                               shifts=False)
         except MinimizationFailed as exc:
             raise NotConverged(str(exc)) from None
         x = s.positions()
