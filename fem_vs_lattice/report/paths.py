@@ -40,8 +40,10 @@ def section(quick, where):
             f"core and, where affordable, the core before it, side by side (`{COMMAND}`; each run in its "
             "own process with an empty run cache). The machine is shared and the old and new runs of a case "
             "did not run at the same time, each beside another job: the iteration, factorisation and "
-            "evaluation counts are the comparable measure, the wall times only roughly (the old core's "
-            "Newton iterations are those of its accepted steps; its factorisations were not counted).\n\n")
+            "evaluation counts are the comparable measure, the wall times only roughly. The old core is "
+            "the commit named in each row: the core before `fem_vs_lattice/paths/` (whose Newton "
+            "iterations are those of its accepted steps and whose factorisations were not counted), or "
+            "the driver before the latest changes to its predictor and correctors.\n\n")
     if not data:
         return head + "No benchmark record committed yet.\n"
     rows = []
@@ -49,7 +51,7 @@ def section(quick, where):
         new, old = entry.get("new", {}), entry.get("old", {})
         key = "normalized_pull_off" if "normalized_pull_off" in new else "pull_off_force"
         wn, wo = _work(new), _work(old)
-        rows.append((name, f"`{entry['command']}`",
+        rows.append((name, f"`{entry['command']}`", f"`{old.get('commit', '-')}` / `{new.get('commit', '-')}`",
                      _number(old.get("wall_time_s"), "{:.0f}"), _number(new.get("wall_time_s"), "{:.0f}"),
                      (f"{old['wall_time_s'] / new['wall_time_s']:.1f}x" if old.get("wall_time_s") and new.get("wall_time_s")
                       and "failed" not in old and "failed" not in new else "-"),
@@ -68,8 +70,7 @@ def section(quick, where):
                 f"the lattice's Newton uses {o['nested_dissection']['factorization_s']:.2f} s with "
                 f"{o['nested_dissection']['factor_entries']:.2e} (its ordering, once per path: "
                 f"{o['nested_dissection_ordering_s']:.2f} s).\n")
-    return head + table(["case", "command", "old wall (s)", "new wall (s)", "wall old / new", "number", "old", "new",
+    return head + table(["case", "command", "commits old / new", "old wall (s)", "new wall (s)", "wall old / new", "number", "old", "new",
                          "new vs old", "Newton iterations old / new", "factorisations old / new",
                          "evaluations old / new", "note"], rows) + \
-        (f"\nOld core: commit `{next(iter(data['cases'].values())).get('old', {}).get('commit', '-')}`; "
-         f"{data.get('machine', '')}.\n") + ordering
+        f"\n{data.get('machine', '')}.\n" + ordering
