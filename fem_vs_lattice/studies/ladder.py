@@ -226,9 +226,9 @@ def _scene_overrides(scene, knobs):
 
 
 def _same_scene_params(record, params):
-    """A scene record made with `params`. A jkr / pulloff record from before the scenes' lattice
-    parameter min_style (commit adee3e0) relaxed its depth steps by CG, the only minimiser then:
-    it is matched as min_style="cg"."""
+    """A scene record made with `params`. A jkr / pulloff record without the lattice parameter
+    min_style was made when CG was the only minimiser of the depth steps: it is matched as
+    min_style="cg"."""
     made = record.get("params")
     if made is not None and "min_style" in params and "min_style" not in made:
         made = {**made, "min_style": "cg"}
