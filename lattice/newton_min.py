@@ -12,7 +12,9 @@ until the inertia shows it positive definite: along a negative mode the step the
 No atom moves more than `max_move` in one step, and a step is accepted only if the energy does
 not rise (backtracking). The result is a minimum: the
 largest force component at or below the tolerance with a Hessian that is positive definite up to
-round-off (see NEUTRAL).
+round-off (see NEUTRAL): that of the last iterate or, where a full step of an unshifted positive
+definite Hessian reached the tolerance, that of the iterate before it (the step is then below the
+tolerance's reach and one factorisation fewer is needed, as in the FEM's Newton).
 Anything else returns None and the caller falls back to LAMMPS's own minimiser.
 
 On several MPI ranks (`mpi_world`) every rank runs this loop and every force evaluation is
@@ -175,8 +177,14 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     x = tie_positions(lattice, session.positions(), box_length)
     shift = None
     energy, r = evaluate(x)
+    clean_step = False       # the last step was a full Newton step of a positive definite Hessian
     for iteration in range(max_iterations):
         fmax = float(np.abs(r).max())
+        if fmax <= force_tolerance and clean_step:
+            # converged by a full step of an unshifted, positive definite Hessian: its inertia,
+            # at the last-but-one iterate, is the minimum's (the step was below the tolerance's
+            # reach), as the FEM's Newton takes it; no factorisation more
+            return stats(True, iteration, fmax)
         K = stiffness_matrix(lattice, x, box_length)
         if extra_hessian is not None:
             K_extra, used = extra_hessian(x)
@@ -232,12 +240,14 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         # leaves the stiffer modes' Newton steps nearly as they are, until no atom moves more
         # than max_move (scaling the whole step down instead stalls Newton near convergence)
         damping = DAMPING * scale
-        if np.abs(step).max() > max_move:
+        damped = np.abs(step).max() > max_move
+        if damped:
             lu, n_shifted = symmetric_lu(K + (mu + damping) * sp.identity(K.shape[0], format="csc"), ordered)
             factorizations += 1
             if n_shifted == 0:
                 step = _solve(lu, r)
         alpha = min(1.0, max_move / float(np.abs(step).max()))
+        clean_step = mu == 0.0 and n_negative == 0 and alpha == 1.0 and not damped
         for _ in range(max_backtracks):
             trial = x + reduction.expand(alpha * step).reshape(x.shape)
             e_trial, r_trial = evaluate(trial)
@@ -246,6 +256,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
                     e_trial < energy or np.abs(r_trial).max() < fmax):
                 break
             alpha *= 0.25
+            clean_step = False
         else:
             session.set_positions(x)
             return stats(False, iteration, fmax)
