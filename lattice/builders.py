@@ -235,12 +235,35 @@ def graded_bands(H: int, grading: Grading) -> list:
     return [(s, rows[s]) for s in sorted(rows, reverse=True)]
 
 
+def graded_layout(L: int, H: int, layer_rows, grading: Grading, periodic_x: bool = False) -> list:
+    """The bands (`graded_bands`) of a graded block L wide, H high with layers of `layer_rows`
+    rows from the bottom, after the rules that make one: L a multiple of the coarsest spacing c
+    (the coarse elements tile the width; at least 3 c if periodic, as `layered_block`'s 3), the
+    layers adding up to H, the fine and transition bands fitting in H, and only the bottom layer
+    reaching below the fine band (a coarse element never straddles two materials). Raises
+    ValueError naming the broken rule; builds nothing, so a caller can check a layout before
+    any work."""
+    c = grading.coarsest_spacing
+    L = _check_count("L", L, 3 * c if periodic_x else c)
+    H = _check_count("H", H)
+    if L % c:
+        raise ValueError(f"L = {L} must be a multiple of the coarsest spacing {c}")
+    layer_rows = [_check_count("layer rows", r) for r in layer_rows]
+    if sum(layer_rows) != H:
+        raise ValueError(f"the layers' rows {layer_rows} must add up to H = {H}")
+    bands = graded_bands(H, grading)
+    coarse_height = sum(s * r for s, r in bands if s > 1)
+    if layer_rows[0] < coarse_height:
+        raise ValueError(f"the bottom layer ({layer_rows[0]} rows) must reach the fine band "
+                         f"({coarse_height} rows of coarser spacing below it): raise fine_rows")
+    return bands
+
+
 def graded_layered_block(L: int, H: int, layer_rows, layer_materials, grading: Grading,
                          periodic_x: bool = False) -> Lattice:
     """A graded block L wide, H high: layers stacked from the bottom as in `layered_block`
     (layer_rows[k] rows of height 1 of layer_materials[k]), meshed in the bands of
-    `graded_bands`. Only the bottom layer may reach below the fine band, so a coarse element
-    never straddles two materials.
+    `graded_bands` under the rules of `graded_layout`.
 
     Element types are (spacing, layer) pairs, ordered by spacing then layer (the spacing-1 types
     come first, numbered as in `layered_block` when every layer has spacing-1 elements); each
@@ -249,21 +272,11 @@ def graded_layered_block(L: int, H: int, layer_rows, layer_materials, grading: G
     node pair), so a coarse edge along a fine-coarse interface is a spring of its own next to the
     fine edges over the same span. Nodes are ordered row by row from the bottom, each row by x.
     """
-    c = grading.coarsest_spacing
-    L = _check_count("L", L, 3 * c if periodic_x else c)
-    H = _check_count("H", H)
-    if L % c:
-        raise ValueError(f"L = {L} must be a multiple of the coarsest spacing {c}")
-    layer_rows = [_check_count("layer rows", r) for r in layer_rows]
     if len(layer_rows) != len(layer_materials):
         raise ValueError("one material per layer is needed")
-    if sum(layer_rows) != H:
-        raise ValueError(f"the layers' rows {layer_rows} must add up to H = {H}")
-    bands = graded_bands(H, grading)
-    coarse_height = sum(s * r for s, r in bands if s > 1)
-    if layer_rows[0] < coarse_height:
-        raise ValueError(f"the bottom layer ({layer_rows[0]} rows) must reach the fine band "
-                         f"({coarse_height} rows of coarser spacing below it): raise fine_rows")
+    bands = graded_layout(L, H, layer_rows, grading, periodic_x)
+    L, H, c = int(L), int(H), grading.coarsest_spacing
+    layer_rows = [int(r) for r in layer_rows]
     layer_top = np.cumsum(layer_rows)
 
     corners, spacing, layer = [], [], []

@@ -15,9 +15,9 @@ Protocol (instead of the published hot-MD + FIRE + long MD at every 0.001 of str
     crosses itself (a fold closed past contact) stops the path with SurfaceSelfContact.
 
 A graded bilayer (`builders.graded_bilayer`: spacing 1 in the film and the substrate's top rows,
-coarser below, hanging nodes tied) is relaxed by Newton, L-BFGS in the same reduced unknowns
-where Newton finds no minimum (LAMMPS's minimisers cannot keep the ties), and its stability is
-that of the reduced Hessian T^T K T (`ties.Reduction`).
+coarser below, hanging nodes tied) is relaxed by Newton, alternating with L-BFGS in the same
+reduced unknowns where Newton finds no minimum (LAMMPS's minimisers cannot keep the ties), and
+its stability is that of the reduced Hessian T^T K T (`ties.Reduction`).
 
 Only configurations and counts come out of here; amplitudes, spectra and the onset fit are defined
 once in the comparison layer.
@@ -67,6 +67,10 @@ class CompressionStopped(LatticeError):
         self.last_good_strain, self.strain, self.last_good_neck = last_good_strain, strain, last_good_neck
 
 
+#: alternations of L-BFGS and Newton behind a failed Newton on a graded bilayer
+#: (`BilayerCompression._tied_fallback`)
+TIED_ROUNDS = 4
+
 #: atoms along the top row beyond which two surface atoms count as different parts of the surface
 #: (a quarter of the paper's wavelength): their distance is the neck of a closing fold
 NECK_SEPARATION = 10
@@ -113,11 +117,20 @@ def surface_crossing(x, y, period):
     return None
 
 
+def check_minimiser(min_style, grading: Grading | None):
+    """ValueError unless a graded bilayer (`grading` not None) is relaxed by Newton
+    (min_style "newton"): LAMMPS's minimisers move every atom along its own force and cannot
+    keep the hanging nodes tied (`ties`)."""
+    if grading is not None and min_style != "newton":
+        raise ValueError(f"a graded bilayer is relaxed by Newton only (min_style 'newton'): "
+                         f"LAMMPS's {min_style} cannot keep its hanging nodes tied")
+
+
 class BilayerCompression(Closing):
     """A periodic bilayer L elements wide, H rows deep of which h are film, in one LAMMPS session.
 
     ``grading``: a `builders.Grading` for a graded lattice (min_style "newton" only, with
-    `newton_min.lbfgs_minimize` behind it), None for the uniform one."""
+    `newton_min.lbfgs_minimize` behind it: `_tied_fallback`), None for the uniform one."""
 
     def __init__(self, Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=DEFAULT_FORCE_TOLERANCE,
                  min_style="cg", grading: Grading | None = None):
@@ -128,12 +141,10 @@ class BilayerCompression(Closing):
             raise ValueError(f"film thickness h = {h} must be smaller than the body height H = {H}")
         self.L, self.H, self.h = int(L), int(H), int(h)
         self.substrate, self.film = Material(Gs, lam_s), Material(Gf, lam_f)
+        check_minimiser(min_style, grading)
         if grading is None:
             self.lattice = bilayer(self.L, self.H - self.h, self.h, self.substrate, self.film,
                                    periodic_x=True)
-        elif min_style != "newton":
-            raise ValueError(f"a graded bilayer is relaxed by Newton only (min_style 'newton'): "
-                             f"LAMMPS's {min_style} cannot keep its hanging nodes tied")
         else:
             self.lattice = graded_bilayer(self.L, self.H, self.h, self.substrate, self.film,
                                           grading, periodic_x=True)
@@ -202,25 +213,12 @@ class BilayerCompression(Closing):
         self.session.set_positions(start)
         self.force_evaluations += 1  # set_positions' evaluation
         if self.newton:
-            stats = newton_minimize(self.session, self.lattice, self._free_dofs(), self.box_length(),
-                                    self.force_tolerance)
-            s = self.newton_stats
-            s["calls"] += 1
-            self.force_evaluations += stats.force_evaluations
-            s["factorizations"] += stats.factorizations
-            s["negative_curvature_steps"] += stats.negative_curvature_steps
+            stats = self._newton()
             if stats.converged:
                 return stats
-            s["fallbacks"] += 1  # CG (L-BFGS if tied) goes on from Newton's last state
+            self.newton_stats["fallbacks"] += 1  # CG (L-BFGS if tied) goes on from Newton's last state
             if self.grading is not None:
-                stats = lbfgs_minimize(self.session, self.lattice, self._free_dofs(),
-                                       self.box_length(), self.force_tolerance)
-                self.force_evaluations += stats.force_evaluations
-                if not stats.converged:
-                    raise MinimizationFailed("neither Newton nor L-BFGS found a minimum of the "
-                                             "graded bilayer (LAMMPS's minimisers cannot keep "
-                                             "its ties)", stats)
-                return stats
+                return self._tied_fallback()
         try:  # CG's budget: a few times what it needs on a smooth increment of this path
             stats = self.session.minimize(max_iterations=20000 if self.newton else 100000)
         except MinimizationFailed as exc:
@@ -237,6 +235,42 @@ class BilayerCompression(Closing):
                 self.session.commands("min_style cg")
         self.force_evaluations += stats.force_evaluations
         return stats
+
+    def _newton(self):
+        """`newton_minimize` from the session's positions, its counts added to the cell's."""
+        stats = newton_minimize(self.session, self.lattice, self._free_dofs(), self.box_length(),
+                                self.force_tolerance)
+        s = self.newton_stats
+        s["calls"] += 1
+        self.force_evaluations += stats.force_evaluations
+        s["factorizations"] += stats.factorizations
+        s["negative_curvature_steps"] += stats.negative_curvature_steps
+        return stats
+
+    def _tied_fallback(self):
+        """Where Newton found no minimum of a graded (tied) bilayer: L-BFGS from Newton's last
+        state, then Newton from L-BFGS's, alternating at most `TIED_ROUNDS` times while the
+        largest force falls; MinimizationFailed if none reaches the tolerance.
+
+        Past a snap to another branch (period doubling) Newton starts at a saddle, where its
+        shifted steps are short; L-BFGS leaves the saddle but, like LAMMPS's CG on a stiff-film
+        bilayer, may stall above the tolerance; from there, near the new minimum, Newton
+        converges. (The uniform lattice has LAMMPS's CG and FIRE behind Newton instead.)"""
+        best = np.inf
+        for _ in range(TIED_ROUNDS):
+            stats = lbfgs_minimize(self.session, self.lattice, self._free_dofs(),
+                                   self.box_length(), self.force_tolerance)
+            self.force_evaluations += stats.force_evaluations
+            if stats.converged:
+                return stats
+            stats = self._newton()
+            if stats.converged:
+                return stats
+            if stats.max_force >= best:
+                break
+            best = stats.max_force
+        raise MinimizationFailed("neither Newton nor L-BFGS found a minimum of the graded "
+                                 "bilayer (LAMMPS's minimisers cannot keep its ties)", stats)
 
     def change_box(self, strain):
         """Periodic length to L (1 - strain); atoms are not moved (see compress_to)."""

@@ -46,6 +46,9 @@ CASES = [
     (["wrinkle", "--solver", "fem", "--set", "strain_step=1e-9"], BAD_INPUT, "more than 2000 steps"),
     (["wrinkle", "--set", "strain_max=0.005"], BAD_INPUT, "far below the wrinkling onset"),
     (["wrinkle", "--set", "strain_step=0.3"], BAD_INPUT, "must be smaller than strain_max"),
+    (["wrinkle", "--set", "coarsest_spacing=16"], BAD_INPUT, "L = 337 must be a multiple of the coarsest spacing 16"),
+    (["wrinkle", "--set", "L=336", "--set", "lattice_H=300", "--set", "coarsest_spacing=16",
+      "--set", "min_style=cg"], BAD_INPUT, "a graded bilayer is relaxed by Newton only"),
     (["wrinkle", *SMALL_WRINKLE_LATTICE, "--set", "strain_max=0.02"], NO_RESULT,
      "is not below strain_max = 0.02"),
     # jkr

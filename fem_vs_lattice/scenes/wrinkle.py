@@ -31,7 +31,9 @@ ONSET_MARGIN = 0.5
 def check_parameters(solver, p):
     """Rules between parameters (`Scene.rules`): the film thinner than the body; a compressive
     strain_max below 0.5 and above `ONSET_MARGIN` of the classical onset (Eq. 3); strain_step below strain_max, and at most `MAX_PATH_STEPS`
-    of them."""
+    of them; a graded lattice relaxed by Newton (`lattice.wrinkle.check_minimiser`) and laid
+    out within L x lattice_H (`lattice.builders.graded_layout`), checked here so that a bad
+    layout is refused before the onset's work."""
     from fem_vs_lattice.physics.references import wrinkle_onset_strain
 
     H = p["lattice_H"] if solver == "lattice" else p["H"]
@@ -53,11 +55,39 @@ def check_parameters(solver, p):
         raise SceneError(f"strain_step = {p['strain_step']} would take more than {MAX_PATH_STEPS} "
                          f"steps to strain_max = {p['strain_max']}: need strain_step >= "
                          f"{p['strain_max'] / MAX_PATH_STEPS:.3g}")
+    grading = lattice_grading(p) if solver == "lattice" else None
+    if grading is not None:
+        from lattice.builders import graded_layout
+        from lattice.wrinkle import check_minimiser
+
+        check_minimiser(p["min_style"], grading)
+        graded_layout(p["L"], p["lattice_H"], [p["lattice_H"] - p["h"], p["h"]], grading,
+                      periodic_x=True)
+
+
+def lattice_grading(p):
+    """The lattice's `builders.Grading` from the parameters; None (the uniform lattice) for
+    coarsest_spacing 1."""
+    from lattice.builders import Grading
+
+    if p["coarsest_spacing"] == 1:
+        return None
+    return Grading(p["fine_rows"], p["coarsest_spacing"], p["transition_rows"])
 
 
 def problem_size(solver, p):
-    """Atoms of the lattice's periodic bilayer; {} for the FEM."""
-    return {"atoms": p["L"] * (p["lattice_H"] + 1)} if solver == "lattice" else {}
+    """Atoms of the lattice's periodic bilayer (a graded one is built to count them: numpy, far
+    cheaper than any run); {} for the FEM."""
+    if solver != "lattice":
+        return {}
+    grading = lattice_grading(p)
+    if grading is None:
+        return {"atoms": p["L"] * (p["lattice_H"] + 1)}
+    from lattice.builders import Material, graded_bilayer
+
+    lattice = graded_bilayer(p["L"], p["lattice_H"], p["h"], Material(p["Gs"], p["lam_s"]),
+                             Material(p["Gf"], p["lam_f"]), grading)
+    return {"atoms": lattice.n_atoms}
 
 
 def check_onset(critical_strain, strain_max):
@@ -125,11 +155,14 @@ def _headline_strains(strains, critical_strain):
 
 
 def _run_lattice(p):
+    from lattice.builders import graded_bands
     from lattice.wrinkle import BilayerCompression, PathPredictor, seed_imperfection
 
     L, H = p["L"], p["lattice_H"]
+    grading = lattice_grading(p)
     with BilayerCompression(p["Gs"], p["lam_s"], p["Gf"], p["lam_f"], p["h"], L, H,
-                            force_tolerance=p["ftol"], min_style=p["min_style"]) as cell:
+                            force_tolerance=p["ftol"], min_style=p["min_style"],
+                            grading=grading) as cell:
         e_c, mode = cell.critical_strain()
         onset_check = check_onset(e_c, p["strain_max"])
         top_x = cell.lattice.positions[cell.top, 0]
@@ -138,7 +171,8 @@ def _run_lattice(p):
         seed = p["seed_amplitude"]
         # the imperfection's shape, largest y displacement 1
         direction = seed_imperfection(cell.lattice.positions, mode, 1.0, L, n_waves,
-                                      p["lattice_subharmonic"], symmetric=True)
+                                      p["lattice_subharmonic"], symmetric=True,
+                                      spacing=p["coarsest_spacing"])
         predictor = PathPredictor(cell, e_c)
         strains = path_strains(e_c, p["strain_max"], p["strain_step"])
         headline = _headline_strains(strains, e_c)
@@ -173,7 +207,12 @@ def _run_lattice(p):
         **_evolution(strains, profiles, L, seed, n_waves),
     }
     result["checks"].insert(0, onset_check)
-    size = {"atoms": atoms, "lattice_H": H, "force_evaluations_onset": onset_evaluations,
+    size = {"atoms": atoms, "lattice_H": H,
+            "grading": None if grading is None else {
+                "fine_rows": grading.fine_rows, "transition_rows": grading.transition_rows,
+                "coarsest_spacing": grading.coarsest_spacing,
+                "bands_from_bottom": [list(b) for b in graded_bands(H, grading)]},
+            "force_evaluations_onset": onset_evaluations,
             "force_evaluations_path": path_evaluations, "newton": newton,
             "substep_rescues": substep_rescues,
             "force_evaluations_published_protocol_estimate": int(round(p["strain_max"] / 0.001)) * 30000}
@@ -242,6 +281,17 @@ WRINKLE = Scene(
                   "amplitude in cos(pi n (x - x_c) / L) decaying with depth, a displacement of the "
                   "first state past onset (the reference lattice stays perfect)", minimum=0,
                   solvers=("lattice",)),
+        # the graded lattice (issue #22): spacing 1 in the film and the substrate's top
+        # fine_rows rows, coarser below; fine_rows = 20 from the onset convergence study
+        # (studies.benchmarks.graded: 336 x 300, 20 fine rows +0.019 % against the uniform
+        # lattice, 10 rows +0.11 %)
+        Parameter("coarsest_spacing", 1, "r0", "lattice spacing of the deepest rows, a power of "
+                  "two dividing L; 1: the uniform lattice; above 1: a graded lattice (Newton "
+                  "only; lattice.builders.Grading)", kind=int, minimum=0, solvers=("lattice",)),
+        Parameter("fine_rows", 20, "r0", "graded lattice: rows of spacing 1 from the top (film "
+                  "included)", kind=int, minimum=0, solvers=("lattice",)),
+        Parameter("transition_rows", 4, "", "graded lattice: rows of each spacing between 1 "
+                  "and coarsest_spacing", kind=int, minimum=0, solvers=("lattice",)),
         Parameter("ftol", 1e-6, "e/r0", "minimiser tolerance on the largest force component",
                   minimum=0, solvers=("lattice",)),
         Parameter("min_style", "newton", "", "minimiser: newton (lattice Hessian on LAMMPS forces, "
