@@ -37,6 +37,10 @@ def _ratio(a, b):
 
 # ---------------------------------------------------------------------------- wrinkling
 
+#: the lattice wrinkle run on the paper's cell (graded lattice), when committed
+PAPER_LATTICE_WRINKLE = "wrinkle-lattice-paper-graded"
+
+
 def wrinkle_table(lattice, fem_same, fem_paper=None):
     """Onset, waves and period doubling: the lattice and the FEM on the lattice's cell (and the
     FEM on the paper's depth, when given)."""
@@ -57,7 +61,9 @@ def wrinkle_table(lattice, fem_same, fem_paper=None):
          f"{eq_waves:.1f}", f"{paper_waves:.1f}", "agrees (same count)" if lr["n_waves"] == fr["n_waves"] else "DIFFERS"),
         ("period-doubling strain", fmt(doubled) if doubled else f"none up to {last:.3f}",
          fmt(fr["period_doubling_strain"]), fmt(pr.get("period_doubling_strain")), "-", "about 0.2",
-         "-" if doubled or fr["period_doubling_strain"] is None or fr["period_doubling_strain"] > last
+         _verdict(_ratio(doubled, fr["period_doubling_strain"]), TARGETS["onset strain"])
+         if doubled and fr["period_doubling_strain"]
+         else "-" if doubled or fr["period_doubling_strain"] is None or fr["period_doubling_strain"] > last
          else "DIFFERS: the lattice's path did not double"),
     ]
     domain = f"{p['L']} x {p['lattice_H']}"
@@ -142,24 +148,32 @@ def claims():
     """(claim, this project's number, verdict, protocol and data) for each statement of the paper
     the committed runs can test."""
     rows = []
-    lat, fem = load_record("wrinkle-lattice"), load_record("wrinkle-fem")
+    name = PAPER_LATTICE_WRINKLE if load_record(PAPER_LATTICE_WRINKLE) else "wrinkle-lattice"
+    lat, fem = load_record(name), load_record("wrinkle-fem")
     if lat and fem:
+        cell = f"{lat['params']['L']} x {lat['params']['lattice_H']}"
         e_f, e_l = fem["result"]["critical_strain"], lat["result"]["critical_strain"]
         d = _ratio(e_f, PAPER["wrinkle_strain"])
         rows.append(("Sec. 3: wrinkles appear at 2.4 % strain (Eq. 3)",
-                     f"FEM {e_f:.4f} (337 x 300), lattice {e_l:.4f} (337 x 30)",
-                     _verdict(d, TARGETS["onset strain"]), "`wrinkle-fem`, `wrinkle-lattice`"))
+                     f"FEM {e_f:.4f} (337 x 300), lattice {e_l:.4f} ({cell})",
+                     _verdict(d, TARGETS["onset strain"]), f"`wrinkle-fem`, `{name}`"))
         w = fem["result"]["wavelength"]
         rows.append(("Sec. 3: wavelength 41.1 at onset", f"FEM {w:.2f}, lattice {lat['result']['wavelength']:.2f}",
                      _verdict(_ratio(w, PAPER["wrinkle_wavelength"]), TARGETS["onset strain"]),
-                     "`wrinkle-fem`, `wrinkle-lattice`"))
-        doubling = fem["result"]["period_doubling_strain"]
-        rows.append(("Sec. 3: period doubling near 20 % strain",
-                     f"FEM {fmt(doubling)} (337 x 300); lattice none up to "
-                     f"{lat['result']['amplitude_curve']['strain'][-1]:.3f} (depth 30)",
-                     _verdict(_ratio(doubling, 0.2), 0.10) + "; lattice not reached (its depth 30 holds "
-                     "the doubling back: the FEM on that cell doubles at 0.225)",
-                     "`wrinkle-fem`, `wrinkle-fem-H30-seed1`"))
+                     f"`wrinkle-fem`, `{name}`"))
+        doubling, lattice_doubling = fem["result"]["period_doubling_strain"], lat["result"]["period_doubling_strain"]
+        if lattice_doubling:
+            rows.append(("Sec. 3: period doubling near 20 % strain",
+                         f"FEM {fmt(doubling)} (337 x 300); lattice {fmt(lattice_doubling)} ({cell})",
+                         _verdict(_ratio(doubling, 0.2), 0.10) + "; lattice vs FEM "
+                         + _verdict(_ratio(lattice_doubling, doubling), TARGETS["onset strain"]),
+                         f"`wrinkle-fem`, `{name}`"))
+        else:
+            rows.append(("Sec. 3: period doubling near 20 % strain",
+                         f"FEM {fmt(doubling)} (337 x 300); lattice none up to "
+                         f"{lat['result']['amplitude_curve']['strain'][-1]:.3f} ({cell})",
+                         _verdict(_ratio(doubling, 0.2), 0.10) + "; lattice not reached",
+                         f"`wrinkle-fem`, `{name}`"))
     jkr = load_record("jkr-lattice")
     if jkr:
         g = jkr["result"]["gamma_fit"]
@@ -241,6 +255,15 @@ def page(quick, links):
     else:
         lat, same, paper = (load_record(n) for n in ("wrinkle-lattice", "wrinkle-fem-H30-seed1", "wrinkle-fem"))
         wrinkle = wrinkle_table(lat, same, paper) if lat and same else "No committed wrinkle runs.\n"
+        graded = load_record(PAPER_LATTICE_WRINKLE)
+        if graded and paper:
+            g = graded["size"]
+            wrinkle += (f"\nOn the paper's cell, the lattice graded ({g['atoms']:,} atoms: "
+                        f"{graded['params']['fine_rows']} rows at spacing 1 under the surface, coarser "
+                        f"to spacing {graded['params']['coarsest_spacing']} below; `{PAPER_LATTICE_WRINKLE}`), "
+                        "against the FEM on the paper's 337 x 300 (the lattice's 336 holds the same 8 "
+                        "wrinkles; 337 is prime, no coarse spacing divides it):\n\n"
+                        + wrinkle_table(graded, paper))
         jkr = jkr_table(_jkr_pairs())
         pulloff = pulloff_table(_pulloff_groups(committed_records()))
         scope = ("The committed runs in `reports/data/`, each made by the command its detail page "

@@ -110,31 +110,30 @@ def _domain(rec):
 
 
 def _wrinkle_rows(records):
-    """Paper bilayer (Gf/Gs = 100, h = 2): the FEM at the paper's depth, the lattice as run."""
+    """Paper bilayer (Gf/Gs = 100, h = 2): each lattice run against the FEM run on a cell of the
+    same depth (of several, the file listed last; sweep points are not paired)."""
     paper = dict(Gs=2.0, Gf=200.0, h=2)
-    pick = {}
-    for stem, rec in records:
-        p = rec["params"]
-        if rec["scene"] == "wrinkle" and all(float(p[k]) == v for k, v in paper.items()):
-            pick.setdefault(rec["solver"], (stem, rec))
-    if not pick:
-        return []
-    lat, fem = (pick.get(s, (None, None)) for s in ("lattice", "fem"))
+
+    def depth(rec):
+        return rec["params"].get("lattice_H") if rec["solver"] == "lattice" else rec["params"].get("H")
+
+    runs = [(stem, rec) for stem, rec in records if rec["scene"] == "wrinkle" and "[" not in stem
+            and all(float(rec["params"][k]) == v for k, v in paper.items())]
     eq_e, eq_l = wrinkle_onset_strain(2.0, 200.0), wrinkle_wavelength(2, 2.0, 200.0)
-
-    def value(item, key):
-        return item[1]["result"].get(key) if item[1] else None
-
-    depths = " / ".join(f"{s} {_domain(item[1])}" for s, item in (("lattice", lat), ("FEM", fem)) if item[1])
     rows = []
-    for label, key, formula, paper_value in (
-            ("onset strain", "critical_strain", eq_e, PAPER["wrinkle_strain"]),
-            ("wavelength at onset (deformed)", "wavelength", eq_l, PAPER["wrinkle_wavelength"]),
-            ("period-doubling strain", "period_doubling_strain", None, 0.2)):
-        lv, fv = value(lat, key), value(fem, key)
-        rows.append((f"wrinkle ({depths}): {label}", fmt(lv), fmt(fv), fmt(formula), fmt(paper_value),
-                     rel(lv, fv), rel(fv, formula), rel(lv, paper_value),
-                     ", ".join(s for s, _ in (lat, fem) if s)))
+    for lat in [(s, r) for s, r in runs if r["solver"] == "lattice"]:
+        same = [(s, r) for s, r in runs if r["solver"] == "fem" and depth(r) == depth(lat[1])]
+        fem = same[-1] if same else (None, None)
+        depths = " / ".join(f"{s} {_domain(item[1])}" for s, item in (("lattice", lat), ("FEM", fem)) if item[1])
+        for label, key, formula, paper_value in (
+                ("onset strain", "critical_strain", eq_e, PAPER["wrinkle_strain"]),
+                ("wavelength at onset (deformed)", "wavelength", eq_l, PAPER["wrinkle_wavelength"]),
+                ("period-doubling strain", "period_doubling_strain", None, 0.2)):
+            lv = lat[1]["result"].get(key)
+            fv = fem[1]["result"].get(key) if fem[1] else None
+            rows.append((f"wrinkle ({depths}): {label}", fmt(lv), fmt(fv), fmt(formula), fmt(paper_value),
+                         rel(lv, fv), rel(fv, formula), rel(lv, paper_value),
+                         ", ".join(s for s, _ in (lat, fem) if s)))
     return rows
 
 
