@@ -694,9 +694,37 @@ class NewtonSolver:
             rec.unstable_directions = None       # counted afresh for the new equilibrium
             new = self._newton(self._trial(self.constraints.restrict(trial.u), state.t)[0], rec, o=o)
             if self.total_energy(new) >= E0:
-                raise _StepFailed("perturbing an unstable equilibrium did not lower the energy")
+                # the small push fell back onto the saddle: go along the mode, both ways, as far
+                # as the energy keeps falling, and descend from the lowest point found
+                start = self._down_the_mode(state, mode, E0, o.perturbation * self._h_min)
+                if start is None:
+                    raise _StepFailed("perturbing an unstable equilibrium did not lower the energy")
+                rec.unstable_directions = None
+                new = self._newton(start, rec, o=o)
+                if self.total_energy(new) >= E0:
+                    raise _StepFailed("perturbing an unstable equilibrium did not lower the energy")
             state = new
         raise _StepFailed(f"still unstable after {o.max_branch_switches} branch switches")
+
+    def _down_the_mode(self, state, mode, E0, step, doublings=60):
+        """The lowest-energy state on the line ``state.u + a mode``, a = +-step, +-2 step, ...
+        doubling while the energy does not rise (beyond its round-off) and no element inverts (at
+        most ``doublings`` times each way), if it is below ``E0``; else None. An unstable equilibrium's energy falls along its lowest mode both ways
+        (negative curvature); how far it keeps falling is decided by the higher-order terms."""
+        z0 = self.constraints.restrict(state.u)
+        dz = self.constraints.restrict(state.u + mode) - z0
+        best, best_E = None, E0
+        noise = 1e-13 * abs(E0)
+        for sign in (1.0, -1.0):
+            a, last_E = sign * step, E0
+            for _ in range(doublings + 1):
+                trial, E = self._trial(z0 + a * dz, state.t)
+                if trial is None or not E <= last_E + noise:
+                    break
+                if E < best_E:
+                    best, best_E = trial, E
+                a, last_E = 2.0 * a, E
+        return best
 
     # ------------------------------------------------------------------ load stepping
     def _predict(self, state, t1):

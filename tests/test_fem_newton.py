@@ -4,7 +4,7 @@ import pytest
 import scipy.sparse as sp
 
 from fem import (Constraints, EnergyTerm, LinearLoad, NeoHookean, NewtonOptions, NewtonSolver,
-                 Solid, SolverFailed, State, rectangle)
+                 Solid, SolverFailed, State, StepRecord, rectangle)
 from fem_vs_lattice.physics.references import uniaxial_plane_strain
 
 
@@ -271,3 +271,21 @@ def test_moved_dofs_are_followed_by_the_linear_response_of_the_last_tangent():
     assert np.abs(r[m]).max() < 1e-4 * np.abs(r[~m]).max()
     others = np.setdiff1d(np.nonzero(solver.constraints.dof_map >= 0)[0], free_top)
     assert np.abs(u[others] - state.u[others]).max() > 1e-6       # the body did follow
+
+
+def test_a_push_too_small_to_leave_a_saddle_is_followed_down_the_mode():
+    """With a push along the lowest mode far too small for the descent to leave the saddle (it
+    converges straight back), the solver goes down the mode until the energy stops falling
+    (`NewtonSolver._down_the_mode`) and descends from there onto the stable branch."""
+    solver = uniaxial_solver(40.0, 0.5, NewtonOptions(on_unstable="perturb", perturbation=1e-14,
+                                                      max_iterations=200))
+    homogeneous = _homogeneous_half_stretch(solver.solid)
+    E0 = solver.total_energy(homogeneous)
+    mode = solver.lowest_modes(homogeneous, k=1)[1][:, 0]
+    lowest = solver._down_the_mode(homogeneous, mode / np.abs(mode).max(), E0, 1e-3)
+    assert lowest is not None and solver.total_energy(lowest) < E0 - 1e-4
+    rec = StepRecord(1.0, 1.0, False)
+    buckled = solver.equilibrate(homogeneous, record=rec)
+    assert rec.branch_switches >= 1
+    assert solver.unstable_directions(buckled) == 0
+    assert solver.total_energy(buckled) < E0 - 1e-4
