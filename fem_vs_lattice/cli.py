@@ -126,6 +126,12 @@ def _cmd_run(args, argv):
     return 0
 
 
+#: seconds another rank waits, after an error, for rank 0 to tell it and end every rank: long
+#: enough for a rank 0 that is slowed by a loaded machine (2 s was too short at load 4 on 2
+#: cores), short beside a run
+RANK_ZERO_GRACE_S = 30.0
+
+
 def _run_as_rank(scene, args, params):
     """One rank of `run --np N`: returns the record on rank 0, None on the others (which print
     nothing). A failure on any rank ends all of them (MPI_Abort): the others may be waiting in a
@@ -145,11 +151,12 @@ def _run_as_rank(scene, args, params):
     except BaseException as exc:
         # an error every rank meets (bad input, a failed minimisation) is told by rank 0; one
         # that only this rank met (LAMMPS error->one) by this rank
-        if root or _chain_holds(exc, MPIAbortException):
-            print(f"fem-vs-lattice (MPI rank {mpi_world.rank()} of {mpi_world.size()}):\n"
-                  + traceback.format_exc(), file=sys.stderr, flush=True)
-        else:
-            time.sleep(2.0)  # let rank 0 tell it first
+        if not (root or _chain_holds(exc, MPIAbortException)):
+            # let rank 0 tell it and end every rank; if it is still running after the grace, it
+            # did not meet this error (it may wait in a collective call): tell it here
+            time.sleep(RANK_ZERO_GRACE_S)
+        print(f"fem-vs-lattice (MPI rank {mpi_world.rank()} of {mpi_world.size()}):\n"
+              + traceback.format_exc(), file=sys.stderr, flush=True)
         mpi_world.abort(2 if isinstance(exc, SceneError) else 1)
     return record if root else None
 
