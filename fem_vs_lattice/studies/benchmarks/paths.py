@@ -9,7 +9,7 @@ with this checkout and once (unless the case says the old core is too slow to ru
 the scene's headline numbers (pull-off force, normalized pull-off, gamma fit) and the counts the
 run record gives (evaluations, factorisations, Newton iterations, accepted steps). Results go to
 ``reports/data/paths-benchmark.json`` (written atomically after every run; a case already there
-with the same commits is not run again; a case's earlier old run, of another commit, moves to its
+with the same commits is not run again; a case's earlier runs, of other commits, move to its
 ``earlier`` list). The machine is shared: compare counts and ratios.
 The case ``lattice-ordering-200x100`` times one factorisation of the lattice JKR block's Hessian
 in SuperLU's minimum-degree order and in the nested dissection the lattice's Newton now uses.
@@ -141,6 +141,8 @@ def main(argv=None):
             command = f"fem-vs-lattice run {scene} --solver {solver}" + "".join(f" --set {o}" for o in overrides)
             print(f"paths benchmark: {name}: {command}", file=sys.stderr, flush=True)
             if entry.get("new", {}).get("commit") != new_commit:
+                if "new" in entry:       # a run of another commit is kept, not overwritten
+                    entry.setdefault("earlier", []).append(entry.pop("new"))
                 entry["new"] = dict(_run(ROOT, scene, solver, overrides, python), commit=new_commit)
             if (old_affordable or args.old_everywhere) and not args.no_old \
                     and entry.get("old", {}).get("commit") != args.old:
