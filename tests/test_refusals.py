@@ -60,6 +60,13 @@ CASES = [
     (["jkr", "--set", "L=40", "--set", "H=30", "--set", "R=200"], BAD_INPUT, "does not fit the block"),
     (["jkr", "--set", "L=100", "--set", "H=20", "--set", "R=20"], BAD_INPUT, "H = 20 is too small for the depth"),
     (["jkr", "--solver", "fem", "--np", "2"], BAD_INPUT, "only --solver lattice"),
+    (["jkr", "--set", "coarsest_spacing=8", "--set", "min_style=cg"], BAD_INPUT,
+     "cannot keep a graded lattice's hanging nodes tied"),
+    (["jkr", "--set", "coarsest_spacing=8", "--set", "fine_rows=5"], BAD_INPUT,
+     "fine_rows = 5 is too shallow"),
+    (["jkr", "--set", "coarsest_spacing=8", "--set", "fine_rows=900"], BAD_INPUT, "H = 800 is too small for"),
+    (["jkr", "--set", "coarsest_spacing=16"], BAD_INPUT, "L = 1000 must be a multiple of the coarsest spacing 16"),
+    (["jkr", "--set", "coarsest_spacing=6"], BAD_INPUT, "coarsest_spacing must be a power of two"),
     # pulloff
     (["pulloff", "--set", "h=1000"], BAD_INPUT, "must be smaller than the body height H = 1000"),
     (["pulloff", "--solver", "fem", "--set", "strain=0.6"], BAD_INPUT, "strain must be in [0, 0.5)"),
