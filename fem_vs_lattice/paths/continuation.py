@@ -261,13 +261,16 @@ def _read_checkpoint(file, start):
 
 def _branch(path, order):
     """Up to ``order + 1`` points of the current branch, the last one last: the most recent
-    points with distinct loads, back to the last jump or descent (the first point of its
-    branch)."""
+    points with distinct loads, back to the last jump (the first point of its branch). A descent
+    that landed on the branch's trend (not a jump) is a point of the same branch: its corrector
+    failed from a start of too low an order (the last configuration with only the load moved,
+    as right after a jump, can sit where the lattice's adhesive pairs curve the energy
+    downwards), and a branch cut there would give every later step that start again."""
     branch = []
     for p in reversed(path.points):
         if all(abs(p.load - q.load) > 1e-12 for q in branch):
             branch.insert(0, p)
-        if p.jump or p.descent or len(branch) > order:
+        if p.jump or len(branch) > order:
             break
     return branch
 
