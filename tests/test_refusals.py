@@ -139,11 +139,20 @@ def test_stdout_holds_the_record_alone_progress_goes_to_stderr(tmp_path):
     assert record["checks"][0].startswith("onset ")
 
 
+def _interruptible():
+    """The child starts with SIGINT at its default and unblocked, as from a terminal: a test
+    runner started in the background (a non-interactive shell's `&`) passes SIGINT on ignored,
+    and Python then installs no KeyboardInterrupt for it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT])
+
+
 def test_ctrl_c_ends_a_run_with_one_line_exit_130_and_no_file(tmp_path):
     out = tmp_path / "r.json"
     proc = subprocess.Popen([sys.executable, "-m", "fem_vs_lattice", "run", "jkr", "--set", "L=100",
                              "--set", "H=50", "--set", "R=50", "--json", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_interruptible)
     deadline = time.time() + 120
     while time.time() < deadline:       # wait until the path runs (its first progress line)
         line = proc.stderr.readline()
