@@ -21,7 +21,8 @@ from fem_vs_lattice.physics.contact import contact_edge_gap, contact_half_width
 from fem_vs_lattice.paths.indentation import depth_controls, fem_indentation, lattice_indentation, print_progress
 from fem_vs_lattice.paths.measures import pull_off_index
 from fem_vs_lattice.physics.references import fit_jkr_gamma, jkr_pull_off_contact_radius, jkr_pull_off_force
-from fem_vs_lattice.scenes.parameters import adhesion_parameters, check_adhesion
+from fem_vs_lattice.scenes.parameters import (adhesion_parameters, check_adhesion, grading_parameters,
+                                               grading_record, lattice_grading)
 from fem_vs_lattice.scenes.base import NoResult, Parameter, Scene, SceneError
 
 
@@ -32,9 +33,10 @@ def check_parameters(solver, p):
     only (`lattice.relax.check_min_style`: LAMMPS's minimisers cannot keep the hanging nodes
     tied), the fine band deep enough to hold every solid atom the indenter's pairs can reach
     (rc below the deepest indenter point: the L-J law acts on the paper's spacing-1 lattice only),
-    and a layout that fits L x H (the block is built: numpy, far cheaper than any run)."""
+    and a layout that fits L x H (`lattice.builders.graded_layout`)."""
     check_adhesion(p)
     if solver == "lattice":
+        from lattice.builders import graded_layout
         from lattice.indent import check_block
         from lattice.relax import check_min_style
 
@@ -47,36 +49,20 @@ def check_parameters(solver, p):
                 raise SceneError(f"fine_rows = {grading.fine_rows} is too shallow: the indenter's "
                                  f"pairs reach rc + (max_depth - initial_gap) = {reach:g} rows "
                                  f"below the surface, all of which must be of spacing 1")
-            graded_lattice(p, grading)
-
-
-def lattice_grading(p):
-    """The lattice's `lattice.builders.Grading` from the parameters; None (the uniform lattice)
-    for coarsest_spacing 1."""
-    from lattice.builders import Grading
-
-    if p["coarsest_spacing"] == 1:
-        return None
-    return Grading(p["fine_rows"], p["coarsest_spacing"], p["transition_rows"])
-
-
-def graded_lattice(p, grading):
-    """The graded block of the parameters (`lattice.builders.graded_block`; ValueError naming a
-    layout that does not fit)."""
-    from lattice.builders import Material, graded_block
-
-    return graded_block(p["L"], p["H"], Material(p["G"], p["lam"]), grading)
+            graded_layout(p["L"], p["H"], [p["H"]], grading)
 
 
 def problem_size(solver, p):
-    """Atoms of the lattice's block, uniform or graded (the indenter's few hundred left out); {}
-    for the FEM."""
+    """Atoms of the lattice's block, uniform or graded (the indenter's few hundred left out; a
+    graded block is built to count them: numpy, far cheaper than any run); {} for the FEM."""
     if solver != "lattice":
         return {}
     grading = lattice_grading(p)
     if grading is None:
         return {"atoms": (p["L"] + 1) * (p["H"] + 1)}
-    return {"atoms": graded_lattice(p, grading).n_atoms}
+    from lattice.builders import Material, graded_block
+
+    return {"atoms": graded_block(p["L"], p["H"], Material(p["G"], p["lam"]), grading).n_atoms}
 
 
 def contact_checks(depth, radii, max_depth):
@@ -136,8 +122,6 @@ def run_lattice(p, *, controls=None, registry_shift=0.0, dump_path="default", pr
     ``registry_shift``: of `lattice.indent.IndentationSession`, ``dump_path``: a LAMMPS dump of
     the headline states (default: the artefacts folder's, if any). Returns (result, size, raw
     record); size states the grading (None: the uniform lattice) and its bands."""
-    from lattice.builders import graded_bands
-
     grading = lattice_grading(p)
     out = lattice_indentation(
         p["G"], p["lam"], p["R"], p["eps"], p["sigma"], p["rc"], p["L"], p["H"],
@@ -149,10 +133,7 @@ def run_lattice(p, *, controls=None, registry_shift=0.0, dump_path="default", pr
     c, counts = out["curve"], out["solver_counts"]
     result = _summarise(p, c["depth"], c["force"], c["phase"], c["contact_radius"], out["jumps"])
     size = {"atoms": out["atoms"],
-            "grading": None if grading is None else {
-                "fine_rows": grading.fine_rows, "transition_rows": grading.transition_rows,
-                "coarsest_spacing": grading.coarsest_spacing,
-                "bands_from_bottom": [list(b) for b in graded_bands(p["H"], grading)]},
+            "grading": grading_record(grading, p["H"]),
             "force_evaluations": counts["evaluations"],
             "factorizations": counts["factorizations"], "accepted_steps": out["accepted_steps"],
             "correctors": out["counts"]["correctors"], "descents": out["counts"]["descents"]}
@@ -197,13 +178,7 @@ JKR = Scene(
                   kind=int, minimum=0),
         Parameter("initial_gap", 6.0, "r0", "start gap between indenter and surface", minimum=0),
         Parameter("max_depth", 9.0, "r0", "deepest indenter travel from the start", minimum=0),
-        Parameter("coarsest_spacing", 1, "r0", "lattice spacing of the deepest rows, a power of "
-                  "two dividing L; 1: the uniform lattice; above 1: a graded lattice (Newton "
-                  "only; lattice.builders.Grading)", kind=int, minimum=0, solvers=("lattice",)),
-        Parameter("fine_rows", 20, "r0", "graded lattice: rows of spacing 1 from the top",
-                  kind=int, minimum=0, solvers=("lattice",)),
-        Parameter("transition_rows", 4, "", "graded lattice: rows of each spacing between 1 "
-                  "and coarsest_spacing", kind=int, minimum=0, solvers=("lattice",)),
+        *grading_parameters("rows of spacing 1 from the top"),
         Parameter("ftol", 1e-5, "e/r0", "minimiser tolerance on the largest force component",
                   minimum=0, solvers=("lattice",)),
         Parameter("min_style", "newton", "", "depth steps' minimiser: newton (Hessian of lattice "

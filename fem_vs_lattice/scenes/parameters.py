@@ -35,3 +35,39 @@ def check_adhesion(p):
                          f"rc = {p['rc']} of the surface, which it starts initial_gap = "
                          f"{p['initial_gap']} above: need max_depth > initial_gap - rc = "
                          f"{p['initial_gap'] - p['rc']:g} (contact needs about max_depth > initial_gap)")
+
+
+def grading_parameters(fine_rows_doc):
+    """The graded lattice (`lattice.builders.Grading`), lattice only: ``coarsest_spacing`` 1 is the
+    uniform lattice; ``fine_rows_doc`` says what the scene's spacing-1 rows hold."""
+    return (
+        Parameter("coarsest_spacing", 1, "r0", "lattice spacing of the deepest rows, a power of "
+                  "two dividing L; 1: the uniform lattice; above 1: a graded lattice (Newton "
+                  "only; lattice.builders.Grading)", kind=int, minimum=0, solvers=("lattice",)),
+        Parameter("fine_rows", 20, "r0", f"graded lattice: {fine_rows_doc}", kind=int, minimum=0,
+                  solvers=("lattice",)),
+        Parameter("transition_rows", 4, "", "graded lattice: rows of each spacing between 1 "
+                  "and coarsest_spacing", kind=int, minimum=0, solvers=("lattice",)),
+    )
+
+
+def lattice_grading(p):
+    """The lattice's `lattice.builders.Grading` from the parameters of `grading_parameters`;
+    None (the uniform lattice) for coarsest_spacing 1."""
+    from lattice.builders import Grading
+
+    if p["coarsest_spacing"] == 1:
+        return None
+    return Grading(p["fine_rows"], p["coarsest_spacing"], p["transition_rows"])
+
+
+def grading_record(grading, H):
+    """The record's statement of a lattice ``grading`` over ``H`` rows: its parameters and bands
+    (spacing, rows) from the bottom; None for the uniform lattice."""
+    from lattice.builders import graded_bands
+
+    if grading is None:
+        return None
+    return {"fine_rows": grading.fine_rows, "transition_rows": grading.transition_rows,
+            "coarsest_spacing": grading.coarsest_spacing,
+            "bands_from_bottom": [list(b) for b in graded_bands(H, grading)]}

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 
 from fem_vs_lattice import artefacts
-from fem_vs_lattice.scenes.parameters import bilayer_parameters
+from fem_vs_lattice.scenes.parameters import bilayer_parameters, grading_parameters, grading_record, lattice_grading
 from fem_vs_lattice.scenes.base import NoResult, Parameter, Scene, SceneError
 from fem_vs_lattice.physics.surface import (PERIOD_DOUBLING_RATIO, dominant_wave_count, onset_from_amplitude,
                       period_doubling_ratio, surface_amplitude)
@@ -63,16 +63,6 @@ def check_parameters(solver, p):
         check_minimiser(p["min_style"], grading)
         graded_layout(p["L"], p["lattice_H"], [p["lattice_H"] - p["h"], p["h"]], grading,
                       periodic_x=True)
-
-
-def lattice_grading(p):
-    """The lattice's `builders.Grading` from the parameters; None (the uniform lattice) for
-    coarsest_spacing 1."""
-    from lattice.builders import Grading
-
-    if p["coarsest_spacing"] == 1:
-        return None
-    return Grading(p["fine_rows"], p["coarsest_spacing"], p["transition_rows"])
 
 
 def problem_size(solver, p):
@@ -155,7 +145,6 @@ def _headline_strains(strains, critical_strain):
 
 
 def _run_lattice(p):
-    from lattice.builders import graded_bands
     from lattice.wrinkle import BilayerCompression, PathPredictor, seed_imperfection
 
     L, H = p["L"], p["lattice_H"]
@@ -208,10 +197,7 @@ def _run_lattice(p):
     }
     result["checks"].insert(0, onset_check)
     size = {"atoms": atoms, "lattice_H": H,
-            "grading": None if grading is None else {
-                "fine_rows": grading.fine_rows, "transition_rows": grading.transition_rows,
-                "coarsest_spacing": grading.coarsest_spacing,
-                "bands_from_bottom": [list(b) for b in graded_bands(H, grading)]},
+            "grading": grading_record(grading, H),
             "force_evaluations_onset": onset_evaluations,
             "force_evaluations_path": path_evaluations, "newton": newton,
             "substep_rescues": substep_rescues,
@@ -281,17 +267,11 @@ WRINKLE = Scene(
                   "amplitude in cos(pi n (x - x_c) / L) decaying with depth, a displacement of the "
                   "first state past onset (the reference lattice stays perfect)", minimum=0,
                   solvers=("lattice",)),
-        # the graded lattice (issue #22): spacing 1 in the film and the substrate's top
-        # fine_rows rows, coarser below; fine_rows = 20 from the onset convergence study
-        # (studies.benchmarks.graded: 336 x 300, 20 fine rows +0.019 % against the uniform
-        # lattice, 10 rows +0.11 %)
-        Parameter("coarsest_spacing", 1, "r0", "lattice spacing of the deepest rows, a power of "
-                  "two dividing L; 1: the uniform lattice; above 1: a graded lattice (Newton "
-                  "only; lattice.builders.Grading)", kind=int, minimum=0, solvers=("lattice",)),
-        Parameter("fine_rows", 20, "r0", "graded lattice: rows of spacing 1 from the top (film "
-                  "included)", kind=int, minimum=0, solvers=("lattice",)),
-        Parameter("transition_rows", 4, "", "graded lattice: rows of each spacing between 1 "
-                  "and coarsest_spacing", kind=int, minimum=0, solvers=("lattice",)),
+        # the graded lattice: spacing 1 in the film and the substrate's top fine_rows rows,
+        # coarser below; fine_rows = 20, the fewest whose onset is within 0.1 % of the uniform
+        # lattice's in the convergence study `studies.benchmarks.graded`
+        # (reports/data/graded-lattice.json)
+        *grading_parameters("rows of spacing 1 from the top (film included)"),
         Parameter("ftol", 1e-6, "e/r0", "minimiser tolerance on the largest force component",
                   minimum=0, solvers=("lattice",)),
         Parameter("min_style", "newton", "", "minimiser: newton (lattice Hessian on LAMMPS forces, "
