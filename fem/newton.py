@@ -709,8 +709,9 @@ class NewtonSolver:
     def _down_the_mode(self, state, mode, E0, step, doublings=60):
         """The lowest-energy state on the line ``state.u + a mode``, a = +-step, +-2 step, ...
         doubling while the energy does not rise (beyond its round-off) and no element inverts (at
-        most ``doublings`` times each way), if it is below ``E0``; else None. An unstable equilibrium's energy falls along its lowest mode both ways
-        (negative curvature); how far it keeps falling is decided by the higher-order terms."""
+        most ``doublings`` times each way), if it is below ``E0``; else None. An unstable
+        equilibrium's energy falls along its lowest mode both ways (negative curvature); how far it
+        keeps falling is decided by the higher-order terms."""
         z0 = self.constraints.restrict(state.u)
         dz = self.constraints.restrict(state.u + mode) - z0
         best, best_E = None, E0

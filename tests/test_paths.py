@@ -366,8 +366,8 @@ def test_the_predictor_keeps_points_entering_contact_out_of_the_wall():
     normal = np.array([[0.0, -1.0], [0.6, -0.8], [0.0, -1.0]])
     gap = np.array([1.2, 1.0, 1.4])
     last_gap = np.array([1.55, 1.6, 1.3])
-    moved, count = keep_out_of_wall(points, gap, normal, last_gap, wall_gap=1.5)
-    assert count == 2
+    moved, mask = keep_out_of_wall(points, gap, normal, last_gap, wall_gap=1.5)
+    assert mask.sum() == 2
     assert np.allclose(moved[0], [0.0, 1.0 - 0.3])
     assert np.allclose(moved[1], [1.0 + 0.6 * 0.5, 1.0 - 0.8 * 0.5])
     assert np.allclose(moved[2], points[2])          # it was already inside the wall gap

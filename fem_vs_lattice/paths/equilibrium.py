@@ -42,11 +42,11 @@ def keep_out_of_wall(points, gap, normal, last_gap, wall_gap):
     the attraction) past the wall; its repulsion grows as a high power of the gap, where Newton
     crawls out by a factor of about e in force per iteration. Moved to the wall it converges at
     Newton's rate. ``points`` (n, 2), ``gap``, ``last_gap`` (n), ``normal`` (n, 2; unit, away from
-    the indenter). Returns (points, number moved)."""
+    the indenter). Returns (points, the mask of those moved)."""
     move = (np.asarray(gap) < wall_gap) & (np.asarray(last_gap) >= wall_gap)
     out = np.array(points, dtype=float, copy=True)
     out[move] += (wall_gap - np.asarray(gap)[move])[:, None] * np.asarray(normal)[move]
-    return out, int(np.count_nonzero(move))
+    return out, move
 
 
 @dataclass

@@ -52,20 +52,21 @@ class FemIndentation:
     ``contact_edge_gap``: surface points with a smaller gap are in contact; their runs are the
     contact segments (the equilibria's ``signature``). ``contact_half_width(x, gap, edge, x_axis)``
     (optional) adds ``contact_radius`` to the measures. ``keep_surfaces``: keep each
-    equilibrium's surface (reference X, current x, y, gap) in its measures. ``wall_gap``: the
-    adhesion law's zero-traction gap, below which the predictor puts no surface node that was
-    outside it (:func:`~fem_vs_lattice.paths.equilibrium.keep_out_of_wall`; None: no such rule)."""
+    equilibrium's surface (reference X, current x, y, gap) in its measures. The predictor puts no
+    surface node that was outside the adhesion law's zero-traction gap (its ``equilibrium_gap``)
+    inside it (:func:`~fem_vs_lattice.paths.equilibrium.keep_out_of_wall`; a law without one: no
+    such rule)."""
 
     def __init__(self, problem: IndentationProblem, *, contact_edge_gap=None, contact_half_width=None,
                  corrector: NewtonOptions | None = None, descent: NewtonOptions | None = None,
-                 keep_surfaces=True, wall_gap=None):
+                 keep_surfaces=True):
         self.problem = problem
         self.solver = problem.solver
         self.edge, self.half_width = contact_edge_gap, contact_half_width
         self.corrector = corrector or problem.solver.options
         self.descent = descent or descent_options(self.corrector)
         self.keep_surfaces = keep_surfaces
-        self.wall_gap = wall_gap
+        self.wall_gap = getattr(problem.adhesion.law, "equilibrium_gap", None)
         self.extra_factorizations = 0
         self.wall_moves = 0
 
@@ -109,17 +110,14 @@ class FemIndentation:
         if self.wall_gap is not None:
             term = self.problem.adhesion
             nodes, last = term.surface_nodes, branch[-1].state
-            X = self.problem.solid.node_positions[nodes]
-            last_gap = term.gap_function(X + last.u.reshape(-1, 2)[nodes], term.center(last.t), term.radius,
-                                         hessian=False)[0]
-            x = X + u.reshape(-1, 2)[nodes]
+            x = self.problem.solid.node_positions[nodes] + u.reshape(-1, 2)[nodes]
             gap, normal = term.gap_function(x, term.center(load), term.radius, hessian=False)
-            moved_x, moved = keep_out_of_wall(x, gap, normal, last_gap, self.wall_gap)
-            if moved:
-                which = np.any(moved_x != x, axis=1)
-                dofs = (2 * nodes[which, None] + np.arange(2)).ravel()
-                u, p = self.solver.follow_moves(u, p, dofs, (moved_x - x)[which].ravel())
-                self.wall_moves += moved
+            moved_x, moved = keep_out_of_wall(x, gap, normal, term.surface(last.u, last.t)["gap"],
+                                              self.wall_gap)
+            if moved.any():
+                dofs = (2 * nodes[moved, None] + np.arange(2)).ravel()
+                u, p = self.solver.follow_moves(u, p, dofs, (moved_x - x)[moved].ravel())
+                self.wall_moves += int(moved.sum())
         return State(load, u, p)
 
     def snapshot(self, folder):

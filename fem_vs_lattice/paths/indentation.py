@@ -170,7 +170,7 @@ def fem_indentation(G, lam, R, law, L=1000.0, H=800.0, *, max_depth, max_force=N
     problem = indentation_problem(G, lam, R, law, L, H, initial_gap=initial_gap, symmetric=symmetric,
                                   mesh=mesh, formulation=formulation, degree=degree, gap_function=gap_function)
     solver = FemIndentation(problem, contact_edge_gap=contact_edge_gap, contact_half_width=contact_half_width,
-                            keep_surfaces=keep_surfaces, wall_gap=getattr(law, "equilibrium_gap", None))
+                            keep_surfaces=keep_surfaces)
     if progress is not None:
         print(f"FEM indentation: {problem.solver.n_unknowns:,} unknowns", file=sys.stderr, flush=True)
     out = follow_indentation(solver, solver.start(), controls, max_depth=max_depth, max_force=max_force,
@@ -303,7 +303,7 @@ def fem_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, law, strain, *, n_waves, max_
         gap_function=gap_function, seed_amplitude=seed_amplitude, wrinkle_mesh=wrinkle_mesh,
         cache_dir=cache_dir, progress=progress and (lambda info: print(f"compression: {info}", file=sys.stderr)))
     solver = FemIndentation(problem, contact_edge_gap=contact_edge_gap, contact_half_width=contact_half_width,
-                            keep_surfaces=keep_surfaces, wall_gap=getattr(law, "equilibrium_gap", None))
+                            keep_surfaces=keep_surfaces)
     if progress is not None:
         print(f"FEM pull-off: {problem.solver.n_unknowns:,} unknowns", file=sys.stderr, flush=True)
     first = solver.measure(start, 0, problem.solver.unstable_directions(start))

@@ -148,8 +148,10 @@ def claims():
     """(claim, this project's number, verdict, protocol and data) for each statement of the paper
     the committed runs can test."""
     rows = []
-    name = PAPER_LATTICE_WRINKLE if load_record(PAPER_LATTICE_WRINKLE) else "wrinkle-lattice"
-    lat, fem = load_record(name), load_record("wrinkle-fem")
+    lat, name = load_record(PAPER_LATTICE_WRINKLE), PAPER_LATTICE_WRINKLE
+    if not lat:
+        lat, name = load_record("wrinkle-lattice"), "wrinkle-lattice"
+    fem = load_record("wrinkle-fem")
     if lat and fem:
         cell = f"{lat['params']['L']} x {lat['params']['lattice_H']}"
         e_f, e_l = fem["result"]["critical_strain"], lat["result"]["critical_strain"]
