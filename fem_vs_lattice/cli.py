@@ -127,8 +127,7 @@ def _cmd_run(args, argv):
 
 
 #: seconds another rank waits, after an error, for rank 0 to tell it and end every rank: long
-#: enough for a rank 0 that is slowed by a loaded machine (2 s was too short at load 4 on 2
-#: cores), short beside a run
+#: enough for a rank 0 slowed by other jobs on the cores, short beside a run
 RANK_ZERO_GRACE_S = 30.0
 
 
