@@ -179,6 +179,9 @@ class IndentationSession(Closing):
     ``grading``: a graded block (`builders.Grading`), relaxed by Newton only (min_style
     "newton"; `lattice.relax`)."""
 
+    #: the block is not periodic in x (the pull-off cell's session gives its period)
+    period = None
+
     def __init__(self, G, lam, R, eps, sigma, rc, L, H, *, initial_gap=6.0, max_depth=12.0,
                  force_tolerance=1e-6, neighbor_skin=1.0, registry_shift=0.0, min_style="cg",
                  workdir=None, grading: Grading | None = None):

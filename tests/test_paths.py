@@ -371,3 +371,37 @@ def test_the_predictor_keeps_points_entering_contact_out_of_the_wall():
     assert np.allclose(moved[0], [0.0, 1.0 - 0.3])
     assert np.allclose(moved[1], [1.0 + 0.6 * 0.5, 1.0 - 0.8 * 0.5])
     assert np.allclose(moved[2], points[2])          # it was already inside the wall gap
+
+
+def _dropped_arc_check(points, *, R=50.0, arc_top=12.0, rc=6.0, period=None):
+    """The lattice path's dropped-arc check on a solid of the given points, indenter centre
+    (0, R) at load 0 (lowest point at the origin)."""
+    from types import SimpleNamespace
+
+    from fem_vs_lattice.paths.lattice_indentation import LatticeIndentation
+
+    points = np.asarray(points, dtype=float)
+    session = SimpleNamespace(R=R, arc_top=arc_top, rc=rc, period=period,
+                              solid=np.arange(len(points)),
+                              center=lambda load: np.array([0.0, R - load]))
+    probe = LatticeIndentation.__new__(LatticeIndentation)
+    probe.session = session
+    return probe._clear_of_dropped_arc(points, 0.0)
+
+
+def test_the_dropped_arc_check_measures_the_distance_to_the_part_not_built():
+    R, arc_top, rc = 50.0, 12.0, 6.0
+    first = math.acos(1.0 - arc_top / R) + 1.0 / R   # the first dropped particle's angle
+    beyond = first + 0.1
+    on_dropped = np.array([R * math.sin(beyond), R - R * math.cos(beyond)])
+    outward = (on_dropped - [0.0, R]) / R   # the circle's outward normal there
+    # under the kept arc's lowest point, and well above H: far from the dropped part
+    assert _dropped_arc_check([[0.0, -1.0], [0.0, 2.0 * rc]])
+    # just outside the circle beyond the kept arc: within rc of it, and just out of reach
+    assert not _dropped_arc_check([on_dropped + (rc - 0.5) * outward])
+    assert _dropped_arc_check([on_dropped + (rc + 0.5) * outward])
+    # near the kept arc's end (inside the circle): the distance is to the first dropped point
+    end = np.array([R * math.sin(first), R - R * math.cos(first)])
+    assert not _dropped_arc_check([end + [0.0, -(rc - 0.5)]])
+    # a periodic image: the same point one period away is as near
+    assert not _dropped_arc_check([on_dropped + (rc - 0.5) * outward + [300.0, 0.0]], period=300.0)

@@ -13,6 +13,7 @@ tolerance *and* the factorised Hessian has no negative pivot.
 """
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -95,10 +96,22 @@ class LatticeIndentation:
         return self.measure(x, load, iters, 0 if used != "none" else None)
 
     def _clear_of_dropped_arc(self, x, load):
-        """The solid stays more than rc below the part of the indenter arc that was not built."""
+        """No solid atom within rc of the part of the indenter's circle that was not built: its
+        pairs are missing from LAMMPS. The kept arc rises ``arc_top`` above its lowest point and
+        the first dropped particle sits one spacing further along the circle; the distance is
+        taken to the continuous circle beyond that angle (nearer than any dropped particle, so
+        the check errs on the safe side), with the minimum image in a periodic cell."""
         s = self.session
-        top_of_dropped_arc = float(s.indenter0[:, 1].min()) - load + s.arc_top
-        return float(x[s.solid, 1].max()) <= top_of_dropped_arc - s.rc
+        first = math.acos(max(-1.0, 1.0 - s.arc_top / s.R)) + 1.0 / s.R
+        if first >= math.pi:
+            return True
+        d = x[s.solid] - s.center(load)
+        if s.period is not None:
+            d[:, 0] -= s.period * np.round(d[:, 0] / s.period)
+        beyond = np.abs(np.arctan2(d[:, 0], -d[:, 1])) >= first
+        to_circle = np.abs(np.hypot(d[:, 0], d[:, 1]) - s.R)
+        to_end = np.hypot(np.abs(d[:, 0]) - s.R * math.sin(first), d[:, 1] + s.R * math.cos(first))
+        return bool(np.where(beyond, to_circle, to_end).min() > s.rc)
 
     def measure(self, x, load, iterations=0, unstable=None):
         """The :class:`Equilibrium` of the session's current (relaxed) state ``x`` at ``load``."""
