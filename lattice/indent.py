@@ -221,8 +221,9 @@ class IndentationSession(Closing):
         self._lowest = int(np.argmin(self.indenter0[:, 1]))
         self._extra_evaluations = 0   # run 0 after scattering positions, dumps
         in_reach = np.setdiff1d(m.lattice.groups["interacting"], m.indenter)
-        self.relaxation = IndenterRelaxation(s, self.solid, in_reach, min_style=min_style,
-                                             cg_restarts=3)
+        self.relaxation = IndenterRelaxation(s, in_reach, indenter=m.indenter,
+                                             pair=(self.eps, self.sigma, self.rc),
+                                             min_style=min_style, cg_restarts=3)
 
     # -- state --------------------------------------------------------------------------
     @property

@@ -28,8 +28,9 @@ saddle.
 A graded lattice is minimised in its reduced unknowns q (`ties`): positions x = x0 + T dq keep
 every hanging node on its masters' interpolation, the forces are T^T f and the Hessian T^T K T.
 On a lattice without ties T selects the free dofs and nothing changes. LAMMPS's minimisers cannot
-keep the ties; where Newton finds no minimum of a tied lattice, `lbfgs_minimize` (scipy's L-BFGS
-in the same reduced unknowns, on LAMMPS's energy and forces) stands in for LAMMPS's CG.
+keep the ties; where Newton finds no minimum of a tied lattice, `tied_fallback` stands in for
+LAMMPS's CG: `lbfgs_minimize` (scipy's L-BFGS in the same reduced unknowns, on LAMMPS's energy
+and forces) alternating with Newton.
 """
 from __future__ import annotations
 
@@ -67,6 +68,9 @@ SHIFT_GROWTH = 10.0
 
 #: below this largest force component a state with negative curvature is treated as a saddle
 SADDLE_FORCE = 1e-3
+
+#: alternations of L-BFGS and Newton behind a failed Newton on a tied lattice (`tied_fallback`)
+TIED_ROUNDS = 4
 
 
 def _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered=False, max_doublings=16):
@@ -307,3 +311,29 @@ def lbfgs_minimize(session, lattice, free, box_length, force_tolerance, max_iter
             break
         best = fmax
     return NewtonStats(fmax <= force_tolerance, iterations, evaluations, 0, fmax, 0)
+
+
+def tied_fallback(session, lattice, free, box_length, force_tolerance, newton):
+    """Where Newton found no minimum of a tied (graded) lattice: L-BFGS (`lbfgs_minimize`) from
+    Newton's last state, then Newton (``newton()`` -> NewtonStats: the caller's own options and
+    counts) from L-BFGS's, alternating at most `TIED_ROUNDS` times while the largest force falls.
+    Returns (the last minimiser's NewtonStats, converged or not, L-BFGS's force evaluations and
+    iterations).
+
+    Past a snap to another branch Newton starts near a saddle, where its shifted steps are short;
+    L-BFGS leaves it but, like LAMMPS's CG on a stiff film, may stall above the tolerance in
+    round-off of the energy; from there, near the new minimum, Newton converges."""
+    best = np.inf
+    evaluations = iterations = 0
+    for _ in range(TIED_ROUNDS):
+        stats = lbfgs_minimize(session, lattice, free, box_length, force_tolerance)
+        evaluations += stats.force_evaluations
+        iterations += stats.iterations
+        if stats.converged:
+            break
+        stats = newton()
+        iterations += stats.iterations
+        if stats.converged or stats.max_force >= best:
+            break
+        best = stats.max_force
+    return stats, evaluations, iterations

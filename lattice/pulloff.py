@@ -216,8 +216,8 @@ class PulloffSession(Closing):
         self.indenter0 = arc.copy()
         self._lowest = int(np.argmin(arc[:, 1]))
         self.extra_evaluations = 0   # run 0 after scattering positions
-        self.relaxation = IndenterRelaxation(s, self.solid, near, min_style=min_style,
-                                             box_length=box)
+        self.relaxation = IndenterRelaxation(s, near, indenter=self.indenter, pair=(eps, sigma, rc),
+                                             min_style=min_style, box_length=box)
 
     @property
     def atoms(self):

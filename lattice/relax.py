@@ -5,13 +5,11 @@ steps of `lattice.indent` (a block) and `lattice.pulloff` (a periodic bilayer).
 the lattice's own (`hessian.stiffness_matrix`) plus the indenter's L-J pairs. Only indenter-solid
 pairs act (``pair_coeff 1 2``, `indent.indenter_pair_commands`) and the indenter is rigid and held,
 so the pair energy is a sum over solid atoms of a function of that atom's position alone: its
-Hessian in the solid's dofs is block diagonal, one 2x2 block per solid atom within reach. The
-blocks are taken from LAMMPS's own forces by finite differences (`pair_hessian`): the whole
-solid is translated by +-delta in x, then in y. A rigid translation leaves every spring and area
-term unchanged, so the force differences are the pair forces' alone, and the pair law is written
-once, in LAMMPS. That costs 4 force evaluations, plus 1 to come back, per Hessian (counted).
-Where Newton does not reach a minimum in its budget (a snap to another branch far from the
-start), LAMMPS's CG goes on from Newton's last state (as below).
+Hessian in the solid's dofs is block diagonal, one 2x2 block per solid atom within reach, written
+in closed form from the lj/cut law (`pair_hessian`; the forces and energies stay LAMMPS's, and a
+test holds the blocks against differences of LAMMPS's forces). Where Newton does not reach a
+minimum in its budget (a snap to another branch far from the start), LAMMPS's CG goes on from
+Newton's last state (as below).
 
 ``min_style="cg"``: LAMMPS's CG (restarted by the engine while it stalls), restarted
 ``cg_restarts`` more times, then finished by FIRE.
@@ -27,7 +25,8 @@ CG's line search may step over a barrier.
 
 A graded lattice (hanging nodes tied to their masters, `lattice.ties`) never reaches LAMMPS's
 minimisers, which cannot keep the ties: ``min_style="cg"`` is refused for it, and where Newton
-finds no minimum L-BFGS in the reduced unknowns (`newton_min.lbfgs_minimize`) goes on instead.
+finds no minimum L-BFGS in the reduced unknowns alternating with Newton (`newton_min.tied_fallback`)
+goes on instead.
 
 Either way a state already in equilibrium is not handed to a minimiser: from forces at round-off
 CG's line search can take steps that invert an element. No unconverged state is returned: the last minimiser's
@@ -39,20 +38,14 @@ import numpy as np
 import scipy.sparse as sp
 
 from .engine import LatticeSession, MinimizationFailed
-from .newton_min import lbfgs_minimize, newton_minimize
+from .newton_min import newton_minimize, tied_fallback
 from .ties import Reduction, has_ties
 
-__all__ = ["MIN_STYLES", "PAIR_STEP", "NEWTON_ITERATIONS", "check_min_style", "pair_hessian",
+__all__ = ["MIN_STYLES", "NEWTON_ITERATIONS", "check_min_style", "pair_hessian",
            "IndenterRelaxation"]
 
 #: minimisers of the depth steps
 MIN_STYLES = ("newton", "cg")
-
-#: translation of the solid for the pair Hessian's differences. The truncation error is
-#: ~ delta |V'''| (about 1e-4 of V'' near sigma); the round-off of the elastic forces, which
-#: cancel in the difference, is ~ 1e-13 / delta. Either only slows Newton, never moves a minimum.
-PAIR_STEP = 1e-5
-
 
 #: Newton's iteration budget per depth step. A smooth step takes a handful; a wrinkle crest
 #: snapping into contact takes tens, most of them after the snap: the stiff film's area terms
@@ -71,51 +64,52 @@ def check_min_style(min_style, tied=False):
                          f"lattice's hanging nodes tied: use 'newton'")
 
 
-def pair_hessian(session: LatticeSession, x, solid, in_reach, delta=PAIR_STEP):
-    """Sparse (2n, 2n) Hessian of the indenter-solid pair energy at positions x: 2x2 blocks on
-    the atoms ``in_reach`` (solid atoms that can meet the indenter), from LAMMPS forces with the
-    whole ``solid`` translated by +-delta along x and y. Returns (matrix, force evaluations = 5);
-    the session is left at x with its forces evaluated.
+def pair_hessian(x, in_reach, indenter, eps, sigma, rc, box_length=None):
+    r"""Sparse (2n, 2n) Hessian of the indenter-solid L-J energy at positions x: one 2x2 block per
+    solid atom ``in_reach``, the sum over the ``indenter`` particles within rc of
 
-    lj/cut's force jumps at rc (``pair_modify shift`` shifts the energy only), so a pair within
-    delta of rc puts jump / delta into a central difference (seen: -24 on a surface atom exactly
-    rc below an indenter particle, where the smooth law gives about -1e-2). Only one of the two
-    one-sided differences straddles the jump, and it is the larger: each entry is the one-sided
-    difference of smaller magnitude (error ~ delta |V'''|, about 1e-4 of V'' near sigma)."""
-    shifted = []
-    for axis in (0, 1):
-        for sign in (1.0, -1.0):
-            moved = x.copy()
-            moved[solid, axis] += sign * delta
-            session.set_positions(moved)
-            shifted.append(session.last_forces()[in_reach])
-    session.set_positions(x)
-    f0 = session.last_forces()[in_reach]
-    blocks = np.empty((len(in_reach), 2, 2))
-    for axis in (0, 1):
-        forward = -(shifted[2 * axis] - f0) / delta
-        backward = -(f0 - shifted[2 * axis + 1]) / delta
-        blocks[:, :, axis] = np.where(np.abs(forward) <= np.abs(backward), forward, backward)
-    blocks = 0.5 * (blocks + blocks.transpose(0, 2, 1))
+    .. math::  V''(r)\, n n^T + V'(r)/r\, (I - n n^T),\qquad V = 4\epsilon((\sigma/r)^{12} - (\sigma/r)^6)
+
+    (lj/cut as `indent.indenter_pair_commands` sets it: ``pair_modify shift`` moves the energy,
+    not its derivatives; the force's jump at rc is not in the Hessian). ``box_length``: the
+    indenter's images one period to either side count too (a periodic cell)."""
+    from scipy.spatial import cKDTree
+
+    solid = x[in_reach]
+    particles = x[indenter]
+    if box_length is not None:
+        particles = np.vstack([particles + [shift, 0.0] for shift in (-box_length, 0.0, box_length)])
+    near = cKDTree(solid).sparse_distance_matrix(cKDTree(particles), rc, output_type="coo_matrix")
+    atom, particle = near.row, near.col
+    d = solid[atom] - particles[particle]
+    r2 = np.einsum("ij,ij->i", d, d)
+    sr6 = (sigma * sigma / r2) ** 3
+    dV_over_r = 24.0 * eps * (sr6 - 2.0 * sr6 * sr6) / r2            # V'(r) / r
+    d2V = 24.0 * eps * (26.0 * sr6 * sr6 - 7.0 * sr6) / r2            # V''(r)
+    nn = d[:, :, None] * d[:, None, :] / r2[:, None, None]
+    pair = (d2V - dV_over_r)[:, None, None] * nn + dV_over_r[:, None, None] * np.eye(2)
+    blocks = np.zeros((len(in_reach), 2, 2))
+    np.add.at(blocks, atom, pair)
     dofs = 2 * np.asarray(in_reach)[:, None] + np.arange(2)
     rows = np.repeat(dofs[:, :, None], 2, axis=2)
     cols = np.repeat(dofs[:, None, :], 2, axis=1)
     n = 2 * len(x)
-    return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(n, n)), 5
+    return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(n, n))
 
 
 class IndenterRelaxation:
     """``relax()`` of an indentation session: ``self()`` -> (force evaluations, iterations, largest
     residual force, minimiser used). ``evaluations``: the force evaluations made here outside
-    LAMMPS's minimiser (the equilibrium check, Newton's, the pair Hessians'), which the session's
+    LAMMPS's minimiser (the equilibrium check, Newton's), which the session's
     own counter does not see; ``counts``: calls, Newton minima, CG fallbacks, FIRE fallbacks."""
 
-    def __init__(self, session: LatticeSession, solid, in_reach, *, min_style="newton",
+    def __init__(self, session: LatticeSession, in_reach, *, indenter, pair, min_style="newton",
                  box_length=None, cg_restarts=0):
         self.tied = has_ties(session.lattice)
         check_min_style(min_style, self.tied)
         self.session, self.min_style = session, min_style
-        self.solid, self.in_reach = np.asarray(solid), np.asarray(in_reach)
+        self.in_reach, self.indenter = np.asarray(in_reach), np.asarray(indenter)
+        self.pair = tuple(float(v) for v in pair)   # (eps, sigma, rc) of the indenter's lj/cut
         self.box_length, self.cg_restarts = box_length, int(cg_restarts)
         self.free = session.free_dofs() if min_style == "newton" else None
         self.reduction = Reduction(session.lattice, self.free) if self.tied else None
@@ -131,14 +125,14 @@ class IndenterRelaxation:
         self.free, self.ordered = self.free[np.asarray(permutation)], True
 
     def _pair_hessian(self, x):
-        return pair_hessian(self.session, x, self.solid, self.in_reach)
+        return pair_hessian(x, self.in_reach, self.indenter, *self.pair, self.box_length), 0
 
     def __call__(self, newton_iterations=NEWTON_ITERATIONS, fallback=True, shifts=True):
         """Relax from the session's positions. Returns (force evaluations, iterations, largest
         residual force, minimiser used: "none" (already in equilibrium), "newton" (a minimum:
         its Hessian positive definite), "newton+cg" / "newton+cg+fire" (Newton found none in
         ``newton_iterations``; LAMMPS's minimiser went on), "newton+lbfgs" (the same on a tied
-        lattice, `newton_min.lbfgs_minimize`), "cg" / "cg+fire"). With ``fallback=False`` a
+        lattice, `newton_min.tied_fallback`), "cg" / "cg+fire"). With ``fallback=False`` a
         Newton run without a minimum raises `MinimizationFailed` instead (the session holds its
         last state), as does a tied lattice's L-BFGS that does not reach one. The residual is
         the largest component of the forces on the unknowns (T^T f on a tied lattice: a hanging
@@ -155,11 +149,7 @@ class IndenterRelaxation:
         if self.min_style == "cg":
             evals, iters, residual, used = self._lammps()
             return 1 + evals, iters, residual, used
-        stats = newton_minimize(s, s.lattice, self.free, self.box_length, s.force_tolerance,
-                                max_iterations=newton_iterations, extra_hessian=self._pair_hessian,
-                                ordered=self.ordered, shifts=shifts)
-        self.evaluations += stats.force_evaluations
-        self.counts["factorizations"] += stats.factorizations
+        stats = self._newton(newton_iterations, shifts)
         if stats.converged:
             self.counts["newton"] += 1
             return 1 + stats.force_evaluations, stats.iterations, stats.max_force, "newton"
@@ -168,17 +158,30 @@ class IndenterRelaxation:
                                      f"(largest force {stats.max_force:.3g})", stats)
         if self.tied:
             self.counts["lbfgs_fallbacks"] += 1
-            more = lbfgs_minimize(s, s.lattice, self.free, self.box_length, s.force_tolerance)
-            self.evaluations += more.force_evaluations
+            evaluations = self.evaluations
+            more, lbfgs_evaluations, iterations = tied_fallback(
+                s, s.lattice, self.free, self.box_length, s.force_tolerance,
+                lambda: self._newton(NEWTON_ITERATIONS, shifts))   # near a minimum: the full budget
+            self.evaluations += lbfgs_evaluations
             if not more.converged:
                 raise MinimizationFailed(f"neither Newton nor L-BFGS found a minimum of the tied "
                                          f"lattice (largest force {more.max_force:.3g})", more)
-            return (1 + stats.force_evaluations + more.force_evaluations,
-                    stats.iterations + more.iterations, more.max_force, "newton+lbfgs")
+            return (1 + stats.force_evaluations + self.evaluations - evaluations,
+                    stats.iterations + iterations, more.max_force, "newton+lbfgs")
         self.counts["cg_fallbacks"] += 1
         evals, iters, residual, used = self._lammps()
         return (1 + stats.force_evaluations + evals, stats.iterations + iters, residual,
                 "newton+" + used)
+
+    def _newton(self, iterations, shifts):
+        """`newton_min.newton_minimize` from the session's positions, its counts added here."""
+        s = self.session
+        stats = newton_minimize(s, s.lattice, self.free, self.box_length, s.force_tolerance,
+                                max_iterations=iterations, extra_hessian=self._pair_hessian,
+                                ordered=self.ordered, shifts=shifts)
+        self.evaluations += stats.force_evaluations
+        self.counts["factorizations"] += stats.factorizations
+        return stats
 
     def _lammps(self):
         """CG from the current state, restarted, then FIRE (LAMMPS counts these evaluations)."""

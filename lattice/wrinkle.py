@@ -33,7 +33,7 @@ from .builders import Grading, Material, bilayer, graded_bilayer
 from .engine import DEFAULT_FORCE_TOLERANCE, Closing, LatticeError, LatticeSession, MinimizationFailed
 from .hessian import energy_and_forces, stiffness_matrix
 from .linalg import symmetric_lu
-from .newton_min import lbfgs_minimize, newton_minimize, start_vector
+from .newton_min import newton_minimize, start_vector, tied_fallback
 from .ties import Reduction, hanging_dofs
 
 
@@ -66,10 +66,6 @@ class CompressionStopped(LatticeError):
             f"top-row atoms more than {NECK_SEPARATION} apart along the row): {cause}")
         self.last_good_strain, self.strain, self.last_good_neck = last_good_strain, strain, last_good_neck
 
-
-#: alternations of L-BFGS and Newton behind a failed Newton on a graded bilayer
-#: (`BilayerCompression._tied_fallback`)
-TIED_ROUNDS = 4
 
 #: atoms along the top row beyond which two surface atoms count as different parts of the surface
 #: (a quarter of the paper's wavelength): their distance is the neck of a closing fold
@@ -130,7 +126,7 @@ class BilayerCompression(Closing):
     """A periodic bilayer L elements wide, H rows deep of which h are film, in one LAMMPS session.
 
     ``grading``: a `builders.Grading` for a graded lattice (min_style "newton" only, with
-    `newton_min.lbfgs_minimize` behind it: `_tied_fallback`), None for the uniform one."""
+    `newton_min.tied_fallback` behind it), None for the uniform one."""
 
     def __init__(self, Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=DEFAULT_FORCE_TOLERANCE,
                  min_style="cg", grading: Grading | None = None):
@@ -248,29 +244,15 @@ class BilayerCompression(Closing):
         return stats
 
     def _tied_fallback(self):
-        """Where Newton found no minimum of a graded (tied) bilayer: L-BFGS from Newton's last
-        state, then Newton from L-BFGS's, alternating at most `TIED_ROUNDS` times while the
-        largest force falls; MinimizationFailed if none reaches the tolerance.
-
-        Past a snap to another branch (period doubling) Newton starts at a saddle, where its
-        shifted steps are short; L-BFGS leaves the saddle but, like LAMMPS's CG on a stiff-film
-        bilayer, may stall above the tolerance; from there, near the new minimum, Newton
-        converges. (The uniform lattice has LAMMPS's CG and FIRE behind Newton instead.)"""
-        best = np.inf
-        for _ in range(TIED_ROUNDS):
-            stats = lbfgs_minimize(self.session, self.lattice, self._free_dofs(),
-                                   self.box_length(), self.force_tolerance)
-            self.force_evaluations += stats.force_evaluations
-            if stats.converged:
-                return stats
-            stats = self._newton()
-            if stats.converged:
-                return stats
-            if stats.max_force >= best:
-                break
-            best = stats.max_force
-        raise MinimizationFailed("neither Newton nor L-BFGS found a minimum of the graded "
-                                 "bilayer (LAMMPS's minimisers cannot keep its ties)", stats)
+        """Where Newton found no minimum of a graded (tied) bilayer:
+        `newton_min.tied_fallback`; MinimizationFailed if it reaches no minimum either."""
+        stats, evaluations, _ = tied_fallback(self.session, self.lattice, self._free_dofs(),
+                                              self.box_length(), self.force_tolerance, self._newton)
+        self.force_evaluations += evaluations
+        if not stats.converged:
+            raise MinimizationFailed("neither Newton nor L-BFGS found a minimum of the graded "
+                                     "bilayer (LAMMPS's minimisers cannot keep its ties)", stats)
+        return stats
 
     def change_box(self, strain):
         """Periodic length to L (1 - strain); atoms are not moved (see compress_to)."""

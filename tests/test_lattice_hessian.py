@@ -39,9 +39,11 @@ def test_stiffness_is_the_derivative_of_the_forces(perturbed):
 
 
 def test_lattice_plus_pair_hessian_is_the_derivative_of_lammps_forces_under_an_indenter():
-    """The Newton relaxation's full Hessian (lattice + indenter L-J blocks from LAMMPS force
-    differences) against central differences of LAMMPS's total forces, atom by atom, on a
-    perturbed block with the indenter 1.8 above the surface."""
+    """The Newton relaxation's full Hessian (lattice + the closed-form indenter L-J blocks)
+    against central differences of LAMMPS's total forces, atom by atom, on a perturbed block
+    with the indenter 1.8 above the surface; and the pair blocks alone against differences of
+    LAMMPS's forces under a rigid translation of the solid (which leaves the lattice's own
+    forces unchanged), on every atom in reach."""
     from lattice.indent import IndentationSession
     from lattice.relax import pair_hessian
 
@@ -52,9 +54,7 @@ def test_lattice_plus_pair_hessian_is_the_derivative_of_lammps_forces_under_an_i
         ses = s.session
         ses.set_positions(x)
         in_reach = s.relaxation.in_reach
-        K_pair, evaluations = pair_hessian(ses, x, s.solid, in_reach)
-        assert evaluations == 5
-        assert np.array_equal(ses.positions(), x)   # left where it was
+        K_pair = pair_hessian(x, in_reach, s.model.indenter, s.eps, s.sigma, s.rc)
         K = (stiffness_matrix(ses.lattice, x) + K_pair).toarray()
         free = ses.free_dofs()
         # the surface atoms nearest below the indenter's lowest particle
@@ -70,5 +70,15 @@ def test_lattice_plus_pair_hessian_is_the_derivative_of_lammps_forces_under_an_i
             plus = ses.last_forces().ravel()
             ses.set_positions(x - d)
             column = -(plus - ses.last_forces().ravel()) / (2 * h)
-            # one-sided pair differences: error ~ delta V''' (measured 1.2e-5 of the column)
-            assert np.abs(column[free] - K[free, k]).max() < 1e-4 * np.abs(K[free, k]).max()
+            assert np.abs(column[free] - K[free, k]).max() < 1e-6 * np.abs(K[free, k]).max()
+        pairs = K_pair.toarray()
+        for axis in (0, 1):
+            moved = []
+            for sign in (1.0, -1.0):
+                y = x.copy()
+                y[s.solid, axis] += sign * h
+                ses.set_positions(y)
+                moved.append(ses.last_forces()[in_reach])
+            column = -(moved[0] - moved[1]) / (2 * h)     # d f_i / d(translation) = -H_i e_axis
+            blocks = pairs[2 * in_reach[:, None] + np.arange(2), 2 * in_reach[:, None] + axis]
+            assert np.abs(column - blocks).max() < 1e-6 * np.abs(blocks).max()
