@@ -115,7 +115,7 @@ def cached_arrays(where, prefix, params, compute, check=None):
 _RESULT_PACKAGES = ("physics", "paths", "scenes")
 _SOLVER_SOURCES = {"lattice": ("lattice/*.py", "lattice/plugin/*.cpp", "lattice/plugin/*.h"),
                    "fem": ("fem/*.py",)}
-_SOLVER_LIBRARIES = {"lattice": ("lammps", "mpich", "numpy", "scipy"),
+_SOLVER_LIBRARIES = {"lattice": ("lammps", "mpich", "mpi4py", "numpy", "scipy"),
                      "fem": ("scikit-fem", "numpy", "scipy", "meshio")}
 
 

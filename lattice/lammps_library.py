@@ -30,7 +30,7 @@ import os
 from lattice import plugin_build
 from lattice.plugin_build import lammps_version_string  # re-exported
 
-__all__ = ["new_lammps", "lammps_version_string", "ensure_mpi_loaded", "libmpi", "LAMMPS_ERRORS",
+__all__ = ["new_lammps", "lammps_version_string", "ensure_mpi_loaded", "LAMMPS_ERRORS",
            "DEFAULT_CMDARGS"]
 
 DEFAULT_CMDARGS = ("-log", "none", "-screen", "none", "-nocite")
@@ -43,7 +43,8 @@ _libmpi_handle = None
 
 
 def ensure_mpi_loaded() -> None:
-    """dlopen the mpich wheel's libmpi.so.12 globally (once) so liblammps.so can be loaded."""
+    """dlopen the mpich wheel's libmpi.so.12 globally (once) so liblammps.so can be loaded and
+    mpi4py, which takes the MPI already in the process, takes this one (`mpi_world`)."""
     global _libmpi_handle
     if _libmpi_handle is not None:
         return
@@ -53,13 +54,6 @@ def ensure_mpi_loaded() -> None:
         _libmpi_handle = False
         return
     _libmpi_handle = ctypes.CDLL(str(path), mode=ctypes.RTLD_GLOBAL)
-
-
-def libmpi() -> ctypes.CDLL:
-    """The MPI library LAMMPS runs on (the mpich wheel's, else whatever the loader found)."""
-    ensure_mpi_loaded()
-    # without the wheel, liblammps.so's own dependency is already in the process
-    return _libmpi_handle or ctypes.CDLL(None, mode=ctypes.RTLD_GLOBAL)
 
 
 def new_lammps(cmdargs=None, comm=None):

@@ -3,50 +3,47 @@
 Every rank runs the same Python code and LAMMPS splits the atoms over MPI_COMM_WORLD. Whatever
 the Python side decides from data only one rank has (LAMMPS writes its log on rank 0 only) must be
 broadcast, or the ranks take different branches and hang in the next collective call. This module
-gives the few MPI calls that needs, through ctypes on the mpich wheel's own ``libmpi.so.12`` (the
-MPI liblammps.so is linked against), so no mpi4py is required. The constants are MPICH's ABI
-(``mpi.h`` of the wheel: ``MPI_Comm`` and ``MPI_Datatype`` are ints).
+gives the few MPI calls that needs, through mpi4py on the MPI liblammps.so is linked against, the
+mpich wheel's ``libmpi.so.12``. mpi4py's PyPI wheel chooses its MPI when ``mpi4py.MPI`` is first
+imported, taking the one already in the process if there is one, so that library is loaded first
+(`lammps_library.ensure_mpi_loaded`): mpi4py's MPI_COMM_WORLD is then LAMMPS's (tests/test_mpi.py
+checks one libmpi in the process and LAMMPS's communicator identical to it). That first import
+initialises MPI, so it is made on first use, not when this module is imported.
 
 On one process (no mpiexec) MPI runs as a singleton: rank 0 of 1, and every call is a no-op.
 
 A rank that leaves without MPI_Finalize counts as failed for MPICH's launcher (hydra), which then
 kills the others with SIGKILL: a rank with nothing left to do would end rank 0 while it still
 writes the record. So every rank of a world of several finalizes at exit, which waits for the
-others, or, leaving on an uncaught exception, ends them all (`_finalize`).
+others, or, leaving on an uncaught exception, ends them all (`_finalize`). That is not left to
+mpi4py's own finalization at exit: it finalizes only an MPI that its import initialised (a rank of
+a world another library initialised leaves without MPI_Finalize), and after an uncaught exception
+it finalizes as after a normal end, so a rank waiting for the failed one in a collective call
+waits for ever.
 """
 from __future__ import annotations
 
 import atexit
-import ctypes
 import os
-import pickle
 import sys
 
 import numpy as np
 
-from .lammps_library import libmpi
-
-_COMM_WORLD = 0x44000000  # MPI_COMM_WORLD
-_BYTE = 0x4C00010D        # MPI_BYTE
-_LONG_LONG = 0x4C000809   # MPI_LONG_LONG_INT
-
+from .lammps_library import ensure_mpi_loaded
 
 _finalize_registered = False
 
 
-def _mpi():
-    """libmpi, initialised (LAMMPS would initialise it on its first instance anyway), with
-    `_finalize` registered to run at exit."""
+def _world():
+    """mpi4py's MPI_COMM_WORLD on the MPI LAMMPS runs on, initialised (LAMMPS would initialise it
+    on its first instance anyway), with `_finalize` registered to run at exit."""
     global _finalize_registered
-    lib = libmpi()
-    flag = ctypes.c_int(0)
-    lib.MPI_Initialized(ctypes.byref(flag))
-    if not flag.value:
-        lib.MPI_Init(None, None)
+    ensure_mpi_loaded()
+    from mpi4py import MPI  # the first import initialises MPI
     if not _finalize_registered:
         atexit.register(_finalize)
         _finalize_registered = True
-    return lib
+    return MPI.COMM_WORLD
 
 
 def _finalize():
@@ -54,39 +51,27 @@ def _finalize():
     waits for the other ranks, after a normal end; after an uncaught exception (the interpreter
     has printed it) `abort`, since the others may be waiting for this rank in a collective call.
     A singleton needs neither and is left alone."""
-    lib = libmpi()
-    finalized = ctypes.c_int(0)
-    lib.MPI_Finalized(ctypes.byref(finalized))
-    if finalized.value or size() == 1:
+    from mpi4py import MPI
+    if MPI.Is_finalized() or size() == 1:
         return
     if getattr(sys, "last_value", None) is not None:
         abort(1)
-    lib.MPI_Finalize()
+    MPI.Finalize()
 
 
 def rank() -> int:
-    value = ctypes.c_int(0)
-    _mpi().MPI_Comm_rank(_COMM_WORLD, ctypes.byref(value))
-    return value.value
+    return _world().Get_rank()
 
 
 def size() -> int:
-    value = ctypes.c_int(1)
-    _mpi().MPI_Comm_size(_COMM_WORLD, ctypes.byref(value))
-    return value.value
+    return _world().Get_size()
 
 
 def bcast_object(obj, root=0):
     """`obj` of rank `root` on every rank (pickled: all ranks run the same program)."""
     if size() == 1:
         return obj
-    lib = _mpi()
-    data = pickle.dumps(obj) if rank() == root else b""
-    length = ctypes.c_longlong(len(data))
-    lib.MPI_Bcast(ctypes.byref(length), 1, _LONG_LONG, root, _COMM_WORLD)
-    buffer = ctypes.create_string_buffer(data, length.value) if data else ctypes.create_string_buffer(length.value)
-    lib.MPI_Bcast(buffer, length.value, _BYTE, root, _COMM_WORLD)
-    return pickle.loads(buffer.raw[:length.value])
+    return _world().bcast(obj, root=root)
 
 
 def bcast_array(a, root=0) -> np.ndarray:
@@ -96,7 +81,7 @@ def bcast_array(a, root=0) -> np.ndarray:
     if size() == 1:
         return a
     out = a.copy()
-    _mpi().MPI_Bcast(out.ctypes.data_as(ctypes.c_void_p), out.nbytes, _BYTE, root, _COMM_WORLD)
+    _world().Bcast(out, root=root)
     return out
 
 
@@ -104,5 +89,5 @@ def abort(code: int) -> None:
     """End every rank (a rank stuck in a collective call cannot be ended any other way)."""
     sys.stdout.flush()
     sys.stderr.flush()
-    _mpi().MPI_Abort(_COMM_WORLD, int(code))
+    _world().Abort(int(code))
     os._exit(int(code))  # seen: MPI_Abort returning on a rank the launcher is already ending

@@ -189,6 +189,35 @@ def test_per_atom_data_and_dumps_hold_every_rank_s_atoms(tmp_path):
     assert r["max_force"] > 0.01  # a perturbed state: forces are not trivially zero
 
 
+_ONE_MPI_SCRIPT = """
+import json, sys
+from lattice import mpi_world
+from lattice.lammps_library import new_lammps
+
+rank = mpi_world.rank()  # MPI initialised by mpi_world, before any LAMMPS instance
+lmp = new_lammps()
+from mpi4py import MPI
+libraries = sorted({line.split()[-1] for line in open("/proc/self/maps") if "libmpi" in line})
+json.dump({"libraries": libraries, "rank": rank, "lammps_rank": lmp.extract_setting("world_rank"),
+           "lammps_size": lmp.extract_setting("world_size"),
+           "identical": MPI.Comm.Compare(lmp.get_mpi_comm(), MPI.COMM_WORLD) == MPI.IDENT,
+           "token": mpi_world.bcast_object(f"rank {rank}")},
+          open(f"{sys.argv[1]}-{rank}.json", "w"))
+lmp.close()
+"""
+
+
+@needs_two_cores
+def test_mpi4py_and_lammps_share_one_mpi_world(tmp_path):
+    proc = _on_two_ranks(tmp_path, _ONE_MPI_SCRIPT, tmp_path / "rank")
+    assert proc.returncode == 0, proc.stderr
+    for k in (0, 1):
+        r = json.loads((tmp_path / f"rank-{k}.json").read_text())
+        assert len(r["libraries"]) == 1 and r["libraries"][0].endswith("libmpi.so.12")
+        assert r["rank"] == r["lammps_rank"] == k and r["lammps_size"] == 2 and r["identical"]
+        assert r["token"] == "rank 0"
+
+
 _LAST_WRITER_SCRIPT = """
 import sys, time
 from lattice import mpi_world
