@@ -26,6 +26,7 @@ from __future__ import annotations
 import atexit
 import os
 import sys
+import time
 
 import numpy as np
 
@@ -85,9 +86,17 @@ def bcast_array(a, root=0) -> np.ndarray:
     return out
 
 
+#: seconds a rank waits between flushing its output and ending the world: MPICH's launcher
+#: forwards each rank's output on its own and drops what has not reached it when MPI_Abort tears
+#: the world down, and a failing rank's own message is then lost
+ABORT_GRACE_S = 1.0
+
+
 def abort(code: int) -> None:
-    """End every rank (a rank stuck in a collective call cannot be ended any other way)."""
+    """End every rank (a rank stuck in a collective call cannot be ended any other way), after
+    `ABORT_GRACE_S` for this rank's last output to reach the launcher."""
     sys.stdout.flush()
     sys.stderr.flush()
+    time.sleep(ABORT_GRACE_S)
     _world().Abort(int(code))
     os._exit(int(code))  # seen: MPI_Abort returning on a rank the launcher is already ending

@@ -31,7 +31,6 @@ def test_no_period_doubling_right_after_onset(small_wrinkle):
 # -- the Newton minimiser and the path predictor ---------------------------------------------------
 import numpy as np  # noqa: E402
 
-from fem_vs_lattice.physics.surface import surface_amplitude  # noqa: E402
 from lattice.wrinkle import BilayerCompression, PathPredictor  # noqa: E402
 
 
@@ -45,7 +44,11 @@ def _wrinkled_equilibrium(min_style):
         start = cell.flat_state(e) + 0.3 * mode / np.abs(mode[:, 1]).max()
         cell.compress_to(e, start)
         energy = cell.session.energy()
-        return energy, surface_amplitude(cell.surface()[2]), cell.force_evaluations, cell.newton_stats
+        y = cell.surface()[2]
+        # the fundamental's amplitude: the wrinkle's phase along the periodic cell is neutral,
+        # and half the peak-to-valley height of the 42 sampled atoms depends on it by up to
+        # 1 - cos(pi / 42) = 0.28 %; the harmonic does not
+        return energy, 2.0 * abs(np.fft.rfft(y)[1]) / len(y), cell.force_evaluations, cell.newton_stats
 
 
 def test_newton_reaches_the_cg_equilibrium_with_far_fewer_force_evaluations():
@@ -53,7 +56,7 @@ def test_newton_reaches_the_cg_equilibrium_with_far_fewer_force_evaluations():
     e_cg, a_cg, n_cg, _ = _wrinkled_equilibrium("cg")
     assert stats["fallbacks"] == 0
     assert e_newton == pytest.approx(e_cg, rel=1e-9)
-    assert a_newton == pytest.approx(a_cg, rel=2e-3)  # near the top of the square-root growth
+    assert a_newton == pytest.approx(a_cg, rel=1e-6)
     assert a_newton > 0.3
     assert n_newton * 20 < n_cg
 

@@ -100,11 +100,21 @@ def test_wrinkle_on_two_ranks_matches_one_rank(tmp_path):
     a, b = one["result"], two["result"]
     # the onset comes from the Hessian (numpy) of the same flat state: identical
     assert b["critical_strain"] == a["critical_strain"] and b["n_waves"] == a["n_waves"] == 2
-    # amplitudes of states minimised to max force 1e-6 (ftol): equal well below the seed (0.01)
+    # states minimised to max force 1e-6 (ftol): the wrinkles' harmonic equal well below the
+    # seed (0.01). Their phase along the periodic cell is neutral, and the ranks' round-off may
+    # leave it elsewhere: half the peak-to-valley height of the N sampled surface atoms then
+    # differs by up to 1 - cos(pi n / N) of itself, the harmonic does not
+    n, profiles_a, profiles_b = a["n_waves"], a["surface_profiles"], b["surface_profiles"]
+    assert profiles_b["strain"] == profiles_a["strain"] and len(profiles_a["strain"]) >= 1
+    for ya, yb in zip(profiles_a["y"], profiles_b["y"]):
+        ya, yb = np.asarray(ya), np.asarray(yb)
+        harmonic_a, harmonic_b = (2.0 * abs(np.fft.rfft(y)[n]) / len(y) for y in (ya, yb))
+        assert abs(harmonic_a - harmonic_b) < 1e-4
     amp_a = np.array(a["amplitude_curve"]["amplitude"])
     amp_b = np.array(b["amplitude_curve"]["amplitude"])
-    assert amp_a[-1] > 0.5
-    assert np.abs(amp_a - amp_b).max() < 1e-3
+    assert amp_a[-1] > 0.5 and harmonic_a > 0.5
+    sampling = 1.0 - np.cos(np.pi * n / len(ya))
+    assert np.all(np.abs(amp_a - amp_b) <= sampling * np.maximum(amp_a, amp_b) + 1e-4)
     assert b["critical_strain_from_amplitude"] == pytest.approx(a["critical_strain_from_amplitude"],
                                                                 abs=1e-6)
 
