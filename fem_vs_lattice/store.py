@@ -4,7 +4,8 @@ Root: ``$FEM_VS_LATTICE_RUNS`` if set, else ``cache/runs`` at the repository roo
 git). Run records (`cache`) lie directly in it, as they always have: a folder that users point
 the variable at stays a folder of run records. Every other result cache is a named subfolder
 (`folder`): :data:`PATHS` (each path of the ``pulloff`` scene, JSON, and beside it the
-checkpoint of an unfinished FEM path, ``*.checkpoint``), :data:`FEM_CELLS` (the FEM's compressed
+checkpoint of an unfinished path, ``*.checkpoint``), :data:`CHECKPOINTS` (those of the other
+scenes' long paths, `checkpoint_file`), :data:`FEM_CELLS` (the FEM's compressed
 cells, `fem.pulloff`) and :data:`LATTICE_CELLS` (the lattice's, `cached_arrays`). So workers
 pointed at one shared folder share every cache, and the variable moves them all. `fem` and
 `lattice` know no root: they are handed their folders. (The LAMMPS plugin build,
@@ -40,6 +41,7 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 
 #: subfolders of the root, one per cache
 PATHS = "pulloff-paths"
+CHECKPOINTS = "checkpoints"
 FEM_CELLS = "pulloff-fem-cells"
 LATTICE_CELLS = "pulloff-lattice-cells"
 
@@ -50,7 +52,8 @@ def root() -> str:
 
 
 def folder(name) -> str:
-    """The subfolder ``name`` (:data:`PATHS`, :data:`FEM_CELLS`, :data:`LATTICE_CELLS`) of the root."""
+    """The subfolder ``name`` (:data:`PATHS`, :data:`CHECKPOINTS`, :data:`FEM_CELLS`,
+    :data:`LATTICE_CELLS`) of the root."""
     return os.path.join(root(), name)
 
 
@@ -166,6 +169,27 @@ def key_of(data) -> str:
     """The store's one key of JSON-ready ``data``: 20 hex digits of the sha256 of its JSON with
     sorted keys (equal data, equal key, whatever the order of its dicts)."""
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:20]
+
+
+def may_checkpoint() -> bool:
+    """Whether a run may save its paths to checkpoints: not one that writes artefacts (their
+    files come from the solver: it runs whole), nor one on several MPI ranks (every rank would
+    write the file)."""
+    from lattice import mpi_world
+
+    from fem_vs_lattice import artefacts
+
+    return artefacts.folder() is None and mpi_world.size() == 1
+
+
+def checkpoint_file(scene_name, solver, params) -> str | None:
+    """The checkpoint file of the unfinished path of a run, keyed as its record (`run_key`), in
+    :data:`CHECKPOINTS`: the same run started again resumes from it. None where the
+    run may not checkpoint (`may_checkpoint`)."""
+    if not may_checkpoint():
+        return None
+    return os.path.join(folder(CHECKPOINTS),
+                        f"{scene_name}-{solver}-{run_key(scene_name, solver, params)}.checkpoint")
 
 
 def run_key(scene_name, solver, params) -> str:

@@ -405,3 +405,34 @@ def test_the_dropped_arc_check_measures_the_distance_to_the_part_not_built():
     assert not _dropped_arc_check([end + [0.0, -(rc - 0.5)]])
     # a periodic image: the same point one period away is as near
     assert not _dropped_arc_check([on_dropped + (rc - 0.5) * outward + [300.0, 0.0]], period=300.0)
+
+
+def test_a_lattice_path_interrupted_in_its_retraction_resumes_to_the_same_path(tmp_path, capfd):
+    """The lattice's state (all positions) goes through the checkpoint: a run stopped in the
+    retraction and started again resumes there and ends on the uninterrupted path, point for
+    point, to the force tolerance's reach."""
+    from fem_vs_lattice.paths.indentation import lattice_indentation
+
+    block = dict(G=1.0, lam=50.0, R=6.0, eps=0.5, sigma=1.5, rc=6.0, L=30, H=12)
+    options = dict(initial_gap=3.0, max_depth=1.5, force_tolerance=1e-6, keep_surfaces=False)
+    whole = lattice_indentation(**block, **options)
+    file = tmp_path / "jkr.checkpoint"
+
+    class Stop(Exception):
+        pass
+
+    def stop_in_retraction(point):
+        if point.phase == "retraction" and point.load < 1.2:
+            raise Stop
+
+    with pytest.raises(Stop):
+        lattice_indentation(**block, **options, progress=stop_in_retraction, checkpoint=file,
+                            checkpoint_every=0.0)
+    assert file.exists()
+    capfd.readouterr()
+    resumed = lattice_indentation(**block, **options, checkpoint=file)
+    assert f"checkpoint {file}: resumed at retraction" in capfd.readouterr().err
+    assert not file.exists()
+    a, b = whole["curve"], resumed["curve"]
+    assert a["phase"] == b["phase"] and a["depth"] == pytest.approx(b["depth"], abs=1e-12)
+    assert np.allclose(a["force"], b["force"], rtol=0, atol=1e-5)

@@ -185,13 +185,15 @@ def fem_indentation(G, lam, R, law, L=1000.0, H=800.0, *, max_depth, max_force=N
 def lattice_indentation(G, lam, R, eps, sigma, rc, L=400, H=200, *, max_depth, max_force=None, retract_to=None,
                         initial_gap=6.0, controls: PathControls | None = None, force_tolerance=1e-6,
                         registry_shift=0.0, min_style="newton", contact_edge_gap=None, contact_half_width=None,
-                        progress=None, dump_path=None, keep_surfaces=True, grading=None) -> dict:
+                        progress=None, dump_path=None, keep_surfaces=True, grading=None, checkpoint=None,
+                        checkpoint_every=300.0) -> dict:
     """The lattice indentation path of the block (`lattice.indent.IndentationSession`) through
     the driver: :func:`follow_indentation`'s record plus ``atoms``, ``x_axis`` and the solver's
     ``counts``. ``controls``: default :func:`depth_controls` ("lattice", with the gamma of the
     registry-averaged law). ``contact_edge_gap``: default that of the registry-averaged law;
     ``dump_path``: a LAMMPS dump of the headline states; ``grading``: a graded block
-    (`lattice.builders.Grading`, Newton only)."""
+    (`lattice.builders.Grading`, Newton only); ``checkpoint``: the path is saved there and
+    resumed from it (keyed by the parameters)."""
     from lattice.indent import IndentationSession
 
     from fem_vs_lattice.physics.adhesion import gap_to_cylinder, lattice_adhesion_law
@@ -208,9 +210,13 @@ def lattice_indentation(G, lam, R, eps, sigma, rc, L=400, H=200, *, max_depth, m
         solver = LatticeIndentation(session, session.model.surface, gap_function=gap_to_cylinder,
                                     contact_edge_gap=edge, contact_half_width=contact_half_width,
                                     x_axis=session.model.x_axis, keep_surfaces=keep_surfaces)
+        key = dict(G=G, lam=lam, R=R, eps=eps, sigma=sigma, rc=rc, L=L, H=H, initial_gap=initial_gap,
+                   force_tolerance=force_tolerance, registry_shift=registry_shift, min_style=min_style,
+                   grading=repr(grading), atoms=session.atoms)
         out = follow_indentation(solver, solver.start(), controls, max_depth=max_depth, max_force=max_force,
                                  retract_to=retract_to, progress=progress,
-                                 snapshot=solver.snapshot(dump_path) if dump_path else None)
+                                 snapshot=solver.snapshot(dump_path) if dump_path else None,
+                                 checkpoint=checkpoint, key=key, checkpoint_every=checkpoint_every)
         out.update(atoms=session.atoms, x_axis=session.model.x_axis, solver_counts=solver.counts())
     return out
 
@@ -249,12 +255,14 @@ def lattice_compression(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, cache_dir=None
 def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *, max_depth, initial_gap=6.0,
                      retract_to=None,
                      controls: PathControls | None = None, force_tolerance=1e-6, min_style="newton",
-                     cache_dir=None, progress=None, dump_path=None, keep_surfaces=True) -> dict:
+                     cache_dir=None, progress=None, dump_path=None, keep_surfaces=True, checkpoint=None,
+                     checkpoint_every=300.0) -> dict:
     """The lattice pull-off path of the periodic bilayer compressed to ``strain``
     (:func:`lattice_compression`, cached in ``cache_dir``; `lattice.pulloff.PulloffSession`)
     through the driver: :func:`follow_indentation`'s record plus ``atoms``, ``x_axis``,
     ``box_length``, ``centers`` (indenter centre per point), ``critical_strain``,
-    ``compression_from_cache``, ``compression_force_evaluations`` and the solver's counts."""
+    ``compression_from_cache``, ``compression_force_evaluations`` and the solver's counts.
+    ``checkpoint``: the path is saved there and resumed from it (keyed by the parameters)."""
     from lattice.pulloff import PulloffSession
 
     from fem_vs_lattice.physics.adhesion import gap_to_cylinder, lattice_adhesion_law
@@ -272,9 +280,12 @@ def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *
                         force_tolerance=force_tolerance, min_style=min_style) as s:
         solver = LatticeIndentation(s, s.surface, gap_function=gap_to_cylinder, contact_edge_gap=contact_edge_gap(law),
                                     x_axis=s.x_axis, keep_surfaces=keep_surfaces)
+        key = dict(bilayer=bilayer, R=R, eps=eps, sigma=sigma, rc=rc, strain=strain, initial_gap=initial_gap,
+                   force_tolerance=force_tolerance, min_style=min_style, atoms=s.atoms)
         out = follow_indentation(solver, solver.start(), controls, max_depth=max_depth, retract_to=retract_to,
                                  progress=progress,
-                                 snapshot=solver.snapshot(dump_path) if dump_path else None)
+                                 snapshot=solver.snapshot(dump_path) if dump_path else None,
+                                 checkpoint=checkpoint, key=key, checkpoint_every=checkpoint_every)
         out.update(atoms=s.atoms, x_axis=float(s.x_axis), box_length=s.box_length, solver_counts=solver.counts(),
                    centers=[tuple(float(v) for v in s.center(d)) for d in out["curve"]["depth"]])
     out.update(critical_strain=compressed.critical_strain, compression_from_cache=from_cache,

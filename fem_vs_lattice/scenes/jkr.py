@@ -13,9 +13,11 @@ contact zone and the surface on either side at any half-width; its depth is the 
 """
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 
-from fem_vs_lattice import artefacts
+from fem_vs_lattice import artefacts, store
 from fem_vs_lattice.physics.adhesion import lattice_adhesion_law
 from fem_vs_lattice.physics.contact import contact_edge_gap, contact_half_width
 from fem_vs_lattice.paths.indentation import depth_controls, fem_indentation, lattice_indentation, print_progress
@@ -129,7 +131,9 @@ def run_lattice(p, *, controls=None, registry_shift=0.0, dump_path="default", pr
         force_tolerance=p["ftol"], registry_shift=registry_shift, min_style=p["min_style"],
         contact_half_width=contact_half_width, grading=grading,
         dump_path=artefacts.path("jkr-lattice.dump") if dump_path == "default" else dump_path,
-        progress=print_progress("jkr/lattice") if progress == "default" else progress)
+        progress=print_progress("jkr/lattice") if progress == "default" else progress,
+        checkpoint=store.checkpoint_file("jkr", "lattice", dict(p, registry_shift=registry_shift,
+                                                               controls=controls and asdict(controls))))
     c, counts = out["curve"], out["solver_counts"]
     result = _summarise(p, c["depth"], c["force"], c["phase"], c["contact_radius"], out["jumps"])
     size = {"atoms": out["atoms"],

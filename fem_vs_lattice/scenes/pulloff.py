@@ -214,6 +214,12 @@ def _path_file(solver, p, name, strain, settings=None, suffix=".json"):
     return os.path.join(store.folder(store.PATHS), f"{solver}-{name}-{key}{suffix}")
 
 
+def _checkpoint(solver, p, name, strain, settings=None):
+    """The checkpoint beside the path's file (`_path_file`), None where the run may not
+    checkpoint (`store.may_checkpoint`)."""
+    return _path_file(solver, p, name, strain, settings, suffix=".checkpoint") if store.may_checkpoint() else None
+
+
 def _cached_path(solver, p, name, strain, compute, settings=None):
     """(raw path, size) of one path, computed by ``compute()`` or taken from the path cache.
 
@@ -256,7 +262,8 @@ def _run_lattice(p):
                                force_tolerance=p["ftol"], min_style=p["min_style"],
                                cache_dir=store.folder(store.LATTICE_CELLS),
                                progress=print_progress(f"pulloff/lattice/{name}"),
-                               dump_path=artefacts.path(f"pulloff-lattice-{name}.dump"))
+                               dump_path=artefacts.path(f"pulloff-lattice-{name}.dump"),
+                               checkpoint=_checkpoint("lattice", p, name, strain))
         c, counts = out["curve"], out["solver_counts"]
         run = dict(depth=c["depth"], force=c["force"], phase=c["phase"], jump=c["jump"],
                    surfaces=out["surfaces"], centers=out["centers"], x_axis=out["x_axis"])
@@ -309,7 +316,7 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
             cache_dir=store.folder(store.FEM_CELLS), progress=print_progress(f"pulloff/fem/{name}"),
             vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"),
             # a path that writes artefacts is run whole (see _cached_path)
-            checkpoint=None if folder else _path_file("fem", p, name, strain, settings, suffix=".checkpoint"))
+            checkpoint=_checkpoint("fem", p, name, strain, settings))
         c, counts = out["curve"], out["solver_counts"]
         run = dict(depth=c["depth"], force=c["force"], phase=c["phase"], jump=c["jump"],
                    surfaces=out["surfaces"], x_axis=out["x_axis"], centers=out["centers"])
