@@ -13,6 +13,7 @@ from fem_vs_lattice import artefacts, memory
 from fem_vs_lattice.mpi_launch import check_ranks, relaunch, relaunched_ranks
 from fem_vs_lattice.paths import PathFailed
 from fem_vs_lattice.paths.indentation import IndentationFailed
+from fem_vs_lattice.provenance import Provenance, command_line
 from fem_vs_lattice.results import write_json
 from fem_vs_lattice.scenes.base import (SOLVERS, NoResult, NotImplementedForSolver, SceneError,
                                         parse_assignments, solver_failures)
@@ -82,6 +83,7 @@ def _cmd_scenes(args, argv):
 
 
 def _cmd_run(args, argv):
+    provenance = Provenance(command_line(argv))
     scene = get_scene(args.scene)
     overrides = parse_assignments(args.set)
     params = scene.resolve(args.solver, overrides)  # bad input stops here, before any launch
@@ -113,9 +115,11 @@ def _cmd_run(args, argv):
                       else scene.run(args.solver, params))
         if record is None:      # a rank other than 0
             return 0
-        record = {**record, "mpi_ranks": args.np, "code_version": code_version(args.solver)}
+        record = provenance.stamp({**record, "mpi_ranks": args.np,
+                                   "code_version": code_version(args.solver)}, from_cache=False)
         write_json(cache_file, record)
-    if hit:
+    else:
+        record = provenance.stamp(record, from_cache=True)
         print(f"{scene.name}/{args.solver}: from the run cache ({cache_file}); --refresh reruns",
               file=sys.stderr)
     if args.json:
@@ -170,8 +174,9 @@ def _chain_holds(exc, kind) -> bool:
 
 
 def _cmd_sweep(args, argv):
-    from fem_vs_lattice.studies.sweep import grid, run_sweep
+    from fem_vs_lattice.studies.sweep import grid, points_from_cache, run_sweep
 
+    provenance = Provenance(command_line(argv))
     varied = {}
     for item in args.vary:
         key, sep, values = item.partition("=")
@@ -180,7 +185,8 @@ def _cmd_sweep(args, argv):
         varied[key.strip()] = [v.strip() for v in values.split(",")]
     out = run_sweep(args.scene, args.solver, grid(parse_assignments(args.set), varied),
                     jobs=args.jobs)
-    out["command"] = " ".join(["fem-vs-lattice", *argv])   # what made the file, to rerun it
+    out["command"] = provenance.command   # what made the file, to rerun it
+    out["provenance"] = provenance.block(from_cache=points_from_cache(out["points"]))
     if args.json:
         write_json(args.json, out)
         print(f"sweep written to {args.json}", file=sys.stderr)

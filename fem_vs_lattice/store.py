@@ -162,6 +162,11 @@ def code_version(solver) -> str:
     return digest.hexdigest()[:16]
 
 
+def code_versions() -> dict:
+    """Every solver's code version (`code_version`), by solver."""
+    return {solver: code_version(solver) for solver in _SOLVER_SOURCES}
+
+
 def key_of(data) -> str:
     """The store's one key of JSON-ready ``data``: 20 hex digits of the sha256 of its JSON with
     sorted keys (equal data, equal key, whatever the order of its dicts)."""

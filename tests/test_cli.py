@@ -1,10 +1,12 @@
 """The command line: run records, artefact folders, sweeps and their exit codes, bad input."""
 import json
+import os
 from dataclasses import replace
+from datetime import datetime, timedelta
 
 import pytest
 
-from fem_vs_lattice import artefacts
+from fem_vs_lattice import artefacts, store
 from fem_vs_lattice.cli import SWEEP_POINT_FAILED, main
 from fem_vs_lattice.physics.references import uniaxial_plane_strain
 from fem_vs_lattice.scenes.registry import SCENES, get_scene
@@ -24,6 +26,24 @@ def test_run_writes_the_record_of_the_patch_test(tmp_path, capsys):
     assert record["mpi_ranks"] == 1 and record["params"]["stretch"] == 0.8
     exact = uniaxial_plane_strain(2.0, 40.0, 0.8)
     assert record["result"]["lateral_stretch"] == pytest.approx(exact["lateral_stretch"], rel=1e-8)
+
+
+def test_a_run_record_carries_its_provenance(tmp_path, capsys):
+    out = tmp_path / "u.json"
+    argv = ["run", "uniaxial", "--solver", "fem", "--set", "stretch=0.8", "--json", str(out)]
+    assert main(argv) == 0
+    block = read_json(out)["provenance"]
+    assert block["command"] == f"fem-vs-lattice run uniaxial --solver fem --set stretch=0.8 --json {out}"
+    assert block["code_version"]["fem"] == store.code_version("fem") == read_json(out)["code_version"]
+    assert block["code_version"]["lattice"] == store.code_version("lattice")
+    assert block["from_cache"] is False and block["machine"]["cores"] == os.cpu_count()
+    assert len(block["machine"]["load_start"]) == len(block["machine"]["load_end"]) == 3
+    assert datetime.fromisoformat(block["date_utc"]).utcoffset() == timedelta(0)
+    # the same command again: the record from the run cache, with the block it was made with
+    assert main(argv) == 0
+    again = read_json(out)["provenance"]
+    assert again["from_cache"] is True and again["computed"] == block
+    capsys.readouterr()
 
 
 def test_artefacts_folder_reaches_the_runner_and_only_during_the_run(tmp_path, monkeypatch):
@@ -64,6 +84,7 @@ def test_sweep_writes_every_point_and_its_exit_code_tells_a_failure(tmp_path, ru
     data = read_json(out)
     assert data["command"] == (f"fem-vs-lattice sweep uniaxial --solver fem --set L=4 --vary stretch=1.1,0.9 "
                                f"--vary lam=40,400 --json {out}")   # the file says how to remake it
+    assert data["provenance"]["command"] == data["command"] and data["provenance"]["from_cache"] == []
     points = data["points"]
     assert [p["overrides"] for p in points] == [
         {"L": "4", "stretch": s, "lam": lam} for s in ("1.1", "0.9") for lam in ("40", "400")]

@@ -37,11 +37,11 @@ def runs(tmp_path, monkeypatch):
 def test_fem_onset_rung_is_within_one_percent_of_eq3_and_cached(runs):
     """16 intervals per wavelength, 2 film layers, H = 300: measured 0.2 % below Eq. 3."""
     knobs = dict(cells_per_wavelength=16, film_layers=2, growth=1.25, bulk_size=40.0)
-    result, size, _ = ladder.run_rung("wrinkle", "fem", "library", knobs)
+    result, size, _, reused = ladder.run_rung("wrinkle", "fem", "library", knobs)
     assert result["critical_strain"] == pytest.approx(EQ3, rel=0.01)
-    assert size["dofs"] > 0 and len(os.listdir(runs)) == 1
-    again, _, _ = ladder.run_rung("wrinkle", "fem", "library", knobs)     # from the cache
-    assert again == result
+    assert size["dofs"] > 0 and len(os.listdir(runs)) == 1 and not reused
+    again, _, _, reused = ladder.run_rung("wrinkle", "fem", "library", knobs)     # from the cache
+    assert again == result and reused
 
 
 def test_lattice_onset_rung_sits_a_few_percent_below_eq3():
@@ -82,8 +82,8 @@ def test_p1_onset_rung_is_far_too_stiff_on_the_default_mesh(runs):
     """Element order at fixed mesh (32 intervals per wavelength, 2 through the film): P2 elements
     bend the two-row film within 0.6 % of Eq. 3, linear ones lock in bending and more than double
     the onset strain (measured 0.05129 against 0.02400)."""
-    p2, s2, _ = ladder.run_rung("wrinkle", "fem", "library", dict(formulation="displacement", degree=2))
-    p1, s1, _ = ladder.run_rung("wrinkle", "fem", "library", dict(formulation="displacement", degree=1))
+    p2, s2, _, _ = ladder.run_rung("wrinkle", "fem", "library", dict(formulation="displacement", degree=2))
+    p1, s1, _, _ = ladder.run_rung("wrinkle", "fem", "library", dict(formulation="displacement", degree=1))
     assert p2["critical_strain"] == pytest.approx(EQ3, rel=0.01)
     assert 2.0 < p1["critical_strain"] / p2["critical_strain"] < 2.3
     assert s1["dofs"] < s2["dofs"] / 3

@@ -119,7 +119,10 @@ def test_a_result_carries_its_checks_and_the_record_is_recovered_from_the_run_ca
     out = tmp_path / "late.json"
     assert main([*argv, "--json", str(out)]) == 0
     captured = capsys.readouterr()
-    assert "from the run cache" in captured.err and read_json(out) == first == json.loads(captured.out)
+    again = read_json(out)
+    assert "from the run cache" in captured.err and again == json.loads(captured.out)
+    assert {**again, "provenance": None} == {**first, "provenance": None}
+    assert again["provenance"]["from_cache"] and again["provenance"]["computed"] == first["provenance"]
 
 
 def test_the_fem_s_homogeneous_state_is_stable_above_biot_and_says_so(capsys):

@@ -79,15 +79,22 @@ def test_interrupted_sweep_resumes_from_the_cache(runs, counted, monkeypatch):
     monkeypatch.setitem(get_scene("uniaxial").runners, "fem",
                         lambda p: calls.append(p["stretch"]) or original(p))
     out = sweep.run_sweep("uniaxial", "fem", points, progress=None)
-    assert calls == [1.2, 1.3]
+    assert calls == [1.2, 1.3] and sweep.points_from_cache(out["points"]) == [0]
     for entry, p in zip(out["points"], points):
         _assert_patch_test(entry, p["stretch"])
+
+
+def _without_provenance(record):
+    return {k: v for k, v in record.items() if k != "provenance"}
 
 
 def test_cached_record_is_reused_and_a_broken_one_recomputed(runs, counted):
     first = run_cache.cached_run("uniaxial", "fem", {"stretch": "1.1"})
     again = run_cache.cached_run("uniaxial", "fem", {"stretch": 1.1})
-    assert counted == [1.1] and again == first
+    assert counted == [1.1] and _without_provenance(again) == _without_provenance(first)
+    # the reused record says so, and keeps the provenance of the run that made it
+    assert not first["provenance"]["from_cache"] and again["provenance"]["from_cache"]
+    assert again["provenance"]["computed"] == first["provenance"]
     (path,) = runs.iterdir()
     path.write_text(path.read_text()[:50])  # a record cut short (not by our atomic writer)
     run_cache.cached_run("uniaxial", "fem", {"stretch": 1.1})

@@ -13,7 +13,8 @@ from importlib import metadata
 
 from fem.files import write_atomic
 
-from fem_vs_lattice.report import first_page, jkr, ladder, paths, pulloff, stability, summary, wrinkle
+from fem_vs_lattice.report import (first_page, jkr, ladder, paths, provenance, pulloff, stability, summary,
+                                   wrinkle)
 from fem_vs_lattice.studies.runs import cached_run
 from fem_vs_lattice.physics.references import uniaxial_plane_strain
 from fem_vs_lattice.report.tools import REPORTS, table
@@ -54,6 +55,7 @@ PAGES = (
     ("paths.md", "path-following core", lambda quick, where: paths.section(quick, where)),
     ("patch-test.md", "patch test", lambda quick, where: _uniaxial_section()),
     ("all-numbers.md", "every headline number", lambda quick, where: summary.section(quick, where)),
+    ("provenance.md", "provenance of the data files", lambda quick, where: provenance.section(quick, where)),
 )
 
 

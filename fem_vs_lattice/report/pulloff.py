@@ -8,6 +8,7 @@ import os
 import numpy as np
 
 from fem_vs_lattice.physics.contact import contact_jumps, max_contact_half_width
+from fem_vs_lattice.provenance import path_reuse
 from fem_vs_lattice.scenes.cases import CROSSCHECK, CROSSCHECK_FEM, CROSSCHECK_LATTICE, PULLOFF_QUICK
 from fem_vs_lattice.scenes.cases import PULLOFF_SMALL as SMALL  # the sweeps' and the ladder's scene
 from fem_vs_lattice.report.summary import PAPER_DOUBLING_CHANGE, paper_crossover_reading, paper_pulloff_reading
@@ -329,15 +330,13 @@ def _section(scenes, paper, sweeps, travel, where, commands):
 
 def _cached_paths(rec):
     """Names of the record's paths taken from the path cache (older records do not say)."""
-    return [name for name, size in rec["size"].items()
-            if isinstance(size, dict) and size.get("path_from_cache")]
+    return path_reuse(rec["size"]).get("cached_paths", [])
 
 
 def _time_before_resume(rec):
     """Per computed path resumed from its checkpoint: the path's time up to the last checkpoint
     (its runs before this one), which the record's own wall time does not hold."""
-    return {name: size["resumed"][-1]["wall_time_s"] for name, size in rec["size"].items()
-            if isinstance(size, dict) and size.get("resumed") and not size.get("path_from_cache")}
+    return path_reuse(rec["size"]).get("resumed_paths", {})
 
 
 def _wall(rec):

@@ -30,13 +30,13 @@ from __future__ import annotations
 import glob
 import os
 import sys
-import time
 
 import numpy as np
 
 from fem.files import READ_ERRORS, say_unreadable
 
 from fem_vs_lattice import store
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.store import code_version, run_key
 from fem_vs_lattice.studies.runs import cached_run
 from fem_vs_lattice.scenes.registry import get_scene
@@ -254,25 +254,31 @@ def _finished(prefix, same):
 
 
 def run_rung(scene, solver, route, knobs):
-    """(result, size, wall_time_s) of one rung, from a finished record when there is one."""
+    """(result, size, wall_time_s, reused) of one rung, from a finished record when there is
+    one (``reused``: it was)."""
     knobs = {k: v for k, v in knobs.items() if k != "reference"}
     if route == "scene":
         params = get_scene(scene).resolve(solver, _scene_overrides(scene, knobs))
-        rec = (_finished(f"{scene}-{solver}", lambda r: _same_scene_params(r, params))
-               or cached_run(scene, solver, params))
-        return rec["result"], rec["size"], rec["wall_time_s"]
+        rec = _finished(f"{scene}-{solver}", lambda r: _same_scene_params(r, params))
+        reused = rec is not None
+        if rec is None:
+            rec = cached_run(scene, solver, params)
+            reused = rec["provenance"]["from_cache"]
+        return rec["result"], rec["size"], rec["wall_time_s"], reused
     fixed = FIXED[scene]
     rec = _finished(f"ladder-{scene}-{solver}",
                     lambda r: r.get("knobs") == knobs and r.get("fixed") == fixed and "result" in r)
+    reused = rec is not None
     if rec is None:
-        tic = time.perf_counter()
+        provenance = Provenance()
         result, size = LIBRARY[(scene, solver)](knobs)
+        block = provenance.block(from_cache=False)
         rec = {"scene": scene, "solver": solver, "knobs": knobs, "fixed": fixed, "result": result,
-               "size": size, "wall_time_s": time.perf_counter() - tic,
-               "code_version": code_version(solver)}
+               "size": size, "wall_time_s": block["wall_time_s"],
+               "code_version": code_version(solver), "provenance": block}
         write_json(os.path.join(store.root(), f"ladder-{scene}-{solver}-"
                                 f"{run_key('ladder-' + scene, solver, {**fixed, **knobs})}.json"), rec)
-    return rec["result"], rec["size"], rec["wall_time_s"]
+    return rec["result"], rec["size"], rec["wall_time_s"], reused
 
 
 # ---------------------------------------------------------------------------------- errors
@@ -324,12 +330,14 @@ def label(solver, route, knobs):
 
 
 def build(scene):
-    """Every rung (run or from the cache), errors, cheapest runs; writes ladder-<scene>.json."""
+    """Every rung (run or from the cache), errors, cheapest runs; writes ladder-<scene>.json
+    with its provenance (the rungs reused from finished records as ``from_cache``)."""
     name, exact = closed_form(scene)
-    done = []
+    provenance = Provenance()
+    done, reused = [], []
     for solver, route, knobs in RUNGS[scene]:
         try:
-            result, size, wall = run_rung(scene, solver, route, knobs)
+            result, size, wall, from_cache = run_rung(scene, solver, route, knobs)
         except Exception as exc:  # a rung that fails is recorded with its message, not hidden
             print(f"ladder {scene}: {label(solver, route, knobs)} FAILED: {exc}", flush=True)
             done.append({"solver": solver, "route": route, "knobs": knobs,
@@ -339,12 +347,13 @@ def build(scene):
         done.append({"solver": solver, "route": route, "knobs": knobs, "label": label(solver, route, knobs),
                      "value": _value(scene, result), "result": result, "size": size,
                      "wall_time_s": wall, "reference": bool(knobs.get("reference"))})
+        reused += [done[-1]["label"]] if from_cache else []
         print(f"ladder {scene}: {done[-1]['label']}: {done[-1]['value']:.6g} in {wall:.1f} s", flush=True)
-        _write(scene, name, exact, done)
-    return _write(scene, name, exact, done)
+        _write(scene, name, exact, done, provenance.block(from_cache=reused))
+    return _write(scene, name, exact, done, provenance.block(from_cache=reused))
 
 
-def _write(scene, name, exact, done):
+def _write(scene, name, exact, done, provenance):
     fem_ref = {_domain(scene, p["knobs"]): p["value"]
                for p in done if p["reference"] and "value" in p}
     for p in done:
@@ -365,6 +374,7 @@ def _write(scene, name, exact, done):
         "cheapest_closed_form": cheapest(ok, "error_closed_form"),
         "cheapest_fem": cheapest(ok, "error_fem"),
         "note": "wall times measured on 2 cores shared with other jobs (inflated by contention)",
+        "provenance": provenance,
     }
     write_json(os.path.join(REPORTS, "data", f"ladder-{scene}.json"), data)
     return data

@@ -33,6 +33,7 @@ from fem_vs_lattice.physics.references import jkr_pull_off_force, wrinkle_onset_
 from fem_vs_lattice.results import REPORTS
 from fem_vs_lattice.scenes import cases
 from fem_vs_lattice.scenes.cases import CROSSCHECK_FEM, JKR_QUICK, PAPER_BILAYER
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import read_json, write_json
 
 COMMAND = "python -m fem_vs_lattice.studies.stability"
@@ -357,7 +358,9 @@ def build(only=None, solvers=("fem", "lattice")):
     unknown = set(only or ()) - {c[0] for c in CASES}
     if unknown:
         raise SystemExit(f"unknown case(s) {sorted(unknown)}; allowed: {[c[0] for c in CASES]}")
-    rows = {r["case"]: r for r in read_json(path)["rows"]} if only and os.path.exists(path) else {}
+    provenance = Provenance()
+    before = read_json(path) if only and os.path.exists(path) else {"rows": []}
+    rows = {r["case"]: r for r in before["rows"]}
     for case, description, runners in CASES:
         if only and case not in only:
             continue
@@ -372,15 +375,18 @@ def build(only=None, solvers=("fem", "lattice")):
             print(f"stability: {case} / {solver}: {row[solver]['outcome']} "
                   f"{row[solver].get('key') or row[solver].get('message')}", flush=True)
         rows[case] = row
-        _write(path, rows)
-    return _write(path, rows)
+        _write(path, rows, provenance, before)
+    return _write(path, rows, provenance, before)
 
 
-def _write(path, rows):
+def _write(path, rows, provenance, before):
+    """The matrix, with the provenance of this run and of the runs that made the rows kept from
+    ``before`` (the file as it was read)."""
     order = [c[0] for c in CASES]
     data = {"command": COMMAND, "rows": sorted(rows.values(), key=lambda r: order.index(r["case"])),
             "note": "wall times on 2 cores shared with other jobs (inflated by contention); "
                     "scene runs reused from the cache report their first run's wall time"}
+    data = provenance.update({**data, **{k: v for k, v in before.items() if k == "provenance"}})
     write_json(path, data)
     return data
 

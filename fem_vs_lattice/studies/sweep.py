@@ -41,6 +41,12 @@ def run_point(scene, solver, overrides) -> dict:
     return {"overrides": dict(overrides), **record}
 
 
+def points_from_cache(points) -> list[int]:
+    """The indices of a sweep's points whose records came from the run cache (their provenance
+    says so: `studies.runs.cached_run`)."""
+    return [i for i, p in enumerate(points) if p.get("provenance", {}).get("from_cache")]
+
+
 def print_progress(done, total, entry):
     status = f"failed: {entry['error']}" if "error" in entry else f"{entry['wall_time_s']:.1f} s"
     print(f"sweep: {done}/{total} {entry['overrides']} {status}", file=sys.stderr, flush=True)

@@ -24,7 +24,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from fem_vs_lattice.results import REPOSITORY
+from fem_vs_lattice.provenance import Provenance
+from fem_vs_lattice.results import REPOSITORY, write_json
 
 from fem import Constraints, LinearLoad, NeoHookean, NewtonOptions, NewtonSolver, Solid, rectangle
 
@@ -204,9 +205,9 @@ def main():
         plot(result, ROOT / "reports" / "fem-locking.png")
         (ROOT / "reports" / "fem-locking.md").write_text(markdown(result))
         return
+    provenance = Provenance()
     result = run()
-    (ROOT / "reports" / "data").mkdir(parents=True, exist_ok=True)
-    (ROOT / "reports" / "data" / "fem-locking.json").write_text(json.dumps(result, indent=1))
+    write_json(data, {**result, "provenance": provenance.block()})
     plot(result, ROOT / "reports" / "fem-locking.png")
     (ROOT / "reports" / "fem-locking.md").write_text(markdown(result))
     print(markdown(result))

@@ -29,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 import scipy
-from fem_vs_lattice.results import REPOSITORY
+from fem_vs_lattice.provenance import Provenance
+from fem_vs_lattice.results import REPOSITORY, write_json
 from scipy.sparse.linalg import splu
 
 from fem import Constraints, LinearLoad, NeoHookean, NewtonOptions, NewtonSolver, Solid, State, rectangle
@@ -222,9 +223,9 @@ def main():
     if "--report" in sys.argv:           # rewrite the markdown from the stored data
         (ROOT / "reports" / "fem-timing.md").write_text(markdown(json.loads(data.read_text())))
         return
+    provenance = Provenance()
     result = run()
-    (ROOT / "reports" / "data").mkdir(parents=True, exist_ok=True)
-    (ROOT / "reports" / "data" / "fem-timing.json").write_text(json.dumps(result, indent=1))
+    write_json(data, {**result, "provenance": provenance.block()})
     (ROOT / "reports" / "fem-timing.md").write_text(markdown(result))
     print(markdown(result))
 

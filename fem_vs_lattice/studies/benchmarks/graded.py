@@ -28,6 +28,7 @@ import sys
 import time
 from pathlib import Path
 
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import REPOSITORY, write_json
 
 ROOT = Path(REPOSITORY)
@@ -104,6 +105,7 @@ def jkr_case() -> dict:
 def main(parts):
     from lattice.builders import Grading
 
+    provenance = Provenance()
     record = json.loads(OUT.read_text()) if OUT.exists() else {}
     record["command"] = COMMAND
     onset = record.setdefault("onset", {})
@@ -123,7 +125,7 @@ def main(parts):
     if "jkr" in parts:
         record["jkr"] = jkr_case()
         print(f"jkr: {record['jkr']['graded']}", file=sys.stderr)
-    write_json(OUT, record)
+    write_json(OUT, provenance.update(record))
 
 
 if __name__ == "__main__":

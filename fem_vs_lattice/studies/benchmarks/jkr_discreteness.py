@@ -36,6 +36,7 @@ from dataclasses import replace
 from fem_vs_lattice.physics.adhesion import lattice_adhesion_law
 from fem_vs_lattice.paths.indentation import depth_controls
 from fem_vs_lattice.scenes.registry import get_scene
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import REPOSITORY, read_json, write_json
 from fem_vs_lattice.scenes.jkr import branch_gamma_fits, run_fem, run_lattice
 
@@ -96,6 +97,7 @@ def main(argv=None):
     unknown = [n for n in names if n not in CASES]
     if unknown:
         raise SystemExit(f"unknown case(s) {unknown}; allowed: {', '.join(CASES)}")
+    provenance = Provenance()
     for name in names:
         case = run_case(name)
         print(f"{name}: pull-off {case['pull_off_force']:.4f} a {case['pull_off_contact_radius']:.3f} "
@@ -104,7 +106,7 @@ def main(argv=None):
         record = (read_json(PATH) if os.path.exists(PATH)
                   else {"command": COMMAND, "case_parameters": SMALL, "cases": {}})
         record["cases"][name] = case
-        write_json(PATH, record)
+        write_json(PATH, provenance.update(record))
 
 
 if __name__ == "__main__":

@@ -31,6 +31,7 @@ import numpy as np
 from lattice.builders import Material, block
 from lattice.engine import NKTV2P_METAL
 
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import read_json, write_json
 from fem_vs_lattice.studies.benchmarks.jkr_discreteness import PATH as CASES_PATH
 from fem_vs_lattice.studies.benchmarks.jkr_discreteness import ROOT, SNAPSHOTS
@@ -132,8 +133,9 @@ def snapshot_states(cases, dump_path):
 
 
 def main():
-    write_json(OUT, snapshot_states(read_json(CASES_PATH)["cases"],
-                                    os.path.join(SNAPSHOTS, "lattice.dump")))
+    provenance = Provenance()
+    states = snapshot_states(read_json(CASES_PATH)["cases"], os.path.join(SNAPSHOTS, "lattice.dump"))
+    write_json(OUT, {**states, "provenance": provenance.block()})
     print(f"wrote {OUT}")
 
 

@@ -27,6 +27,7 @@ from lattice.builders import Material, block
 from lattice.engine import LatticeSession
 
 from fem_vs_lattice.physics.references import plane_strain_modulus
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import DATA, write_json
 
 PATH = os.path.join(DATA, "jkr-surface-stiffness.json")
@@ -63,12 +64,14 @@ def surface_compliance_ratio(wavelength, G=2.0, lam=40.0, p=1e-4):
 
 
 def main():
+    provenance = Provenance()
     rows = []
     for wavelength in WAVELENGTHS:
         row = surface_compliance_ratio(wavelength)
         print(row, flush=True)
         rows.append(row)
-    write_json(PATH, {"command": COMMAND, "G": 2.0, "lam": 40.0, "rows": rows})
+    write_json(PATH, {"command": COMMAND, "G": 2.0, "lam": 40.0, "rows": rows,
+                      "provenance": provenance.block()})
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ import numpy as np
 from lattice.builders import Material, block
 from lattice.engine import LatticeSession, MinimizationFailed
 
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import REPORTS, write_json
 
 
@@ -44,6 +45,7 @@ def relax_bump(n, min_style, ftol, max_iterations=200000):
 
 
 def main():
+    provenance = Provenance()
     rows = []
     # at 1e5 atoms only cg and hftn: at 1e4 FIRE already needs 20x the force evaluations of CG
     # and steepest descent stops at the iteration cap
@@ -53,7 +55,8 @@ def main():
             print(row, flush=True)
             rows.append(row)
     write_json(os.path.join(REPORTS, "data", "lattice-minimizers.json"),
-               {"command": "python -m fem_vs_lattice.studies.benchmarks.lattice_minimizers", "runs": rows})
+               {"command": "python -m fem_vs_lattice.studies.benchmarks.lattice_minimizers", "runs": rows,
+                "provenance": provenance.block()})
     lines = ["# LAMMPS minimisers on the lattice", "",
              "Bump problem (see `fem_vs_lattice/studies/benchmarks/lattice_minimizers.py`), tolerance on the "
              "largest force component. Command: `python -m fem_vs_lattice.studies.benchmarks.lattice_minimizers`.",

@@ -19,6 +19,7 @@ import subprocess
 import sys
 import time
 
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import DATA, write_json
 
 SIZES = ((200, 100), (400, 200))
@@ -59,13 +60,15 @@ def main():
     if len(sys.argv) == 4 and sys.argv[1] == "--one":
         print(json.dumps(measure(int(sys.argv[2]), int(sys.argv[3]))))
         return 0
+    provenance = Provenance()
     cases = []
     for nx, ny in SIZES:
         out = subprocess.run([sys.executable, "-m", "fem_vs_lattice.studies.benchmarks.memory", "--one",
                               str(nx), str(ny)], capture_output=True, text=True, check=True)
         cases.append(json.loads(out.stdout.strip().splitlines()[-1]))
         print(cases[-1], file=sys.stderr)
-    write_json(OUT, {"command": "python -m fem_vs_lattice.studies.benchmarks.memory", "cases": cases})
+    write_json(OUT, {"command": "python -m fem_vs_lattice.studies.benchmarks.memory", "cases": cases,
+                     "provenance": provenance.block()})
     print(f"written {os.path.normpath(OUT)}", file=sys.stderr)
     return 0
 

@@ -20,6 +20,7 @@ import tempfile
 from lattice import mpi_world
 
 from fem_vs_lattice.mpi_launch import available_cores, relaunch
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import read_json, write_json
 from fem_vs_lattice.studies.benchmarks.lattice_minimizers import REPORTS, relax_bump
 
@@ -54,6 +55,7 @@ def measure(n, iterations, ranks):
 def main(repeats=3):
     if available_cores() < 2:
         raise SystemExit("the speed-up on 2 ranks needs 2 cores")
+    provenance = Provenance()
     runs, summary = [], []
     for n, iterations in CASES:
         rows = {1: [], 2: []}
@@ -70,7 +72,7 @@ def main(repeats=3):
                                             max(x["load_1min_after"] for x in rows[1] + rows[2])]})
     write_json(os.path.join(REPORTS, "data", "mpi-speedup.json"),
                {"command": COMMAND, "cores": available_cores(), "repeats": repeats,
-                "summary": summary, "runs": runs})
+                "summary": summary, "runs": runs, "provenance": provenance.block()})
     lines = ["# LAMMPS on 2 MPI ranks: measured speed-up", "",
              f"Bump relaxation (CG, fixed iteration count) of `lattice_minimizers`, 1 and 2 ranks "
              f"of the mpich wheel alternately, {repeats} times each. Command: `{COMMAND}`.",

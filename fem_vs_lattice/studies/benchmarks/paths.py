@@ -25,6 +25,7 @@ import sys
 import tempfile
 import time
 
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import REPOSITORY, read_json, write_json
 
 ROOT = REPOSITORY
@@ -124,6 +125,7 @@ def main(argv=None):
     unknown = [n for n in names if n not in CASES and n != ORDERING_CASE]
     if unknown:
         raise SystemExit(f"unknown case(s) {unknown}; allowed: {', '.join(CASES)}")
+    provenance = Provenance()
     data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
     new_commit = _commit(ROOT)
     python = sys.executable
@@ -134,7 +136,7 @@ def main(argv=None):
                 ordering = _ordering_case()
                 data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
                 data["ordering"] = ordering
-                write_json(OUT, data)
+                write_json(OUT, provenance.update(data))
                 continue
             scene, solver, overrides, old_affordable = CASES[name]
             entry = (read_json(OUT) if os.path.exists(OUT) else data)["cases"].get(name, {})
@@ -158,7 +160,7 @@ def main(argv=None):
             data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
             data["cases"][name] = entry
             data["machine"] = "2 cores, shared; OMP_NUM_THREADS=1; each run in its own process, empty run cache"
-            write_json(OUT, data)
+            write_json(OUT, provenance.update(data))
             print(json.dumps({name: entry}, default=str)[:400], file=sys.stderr, flush=True)
     finally:
         if worktree is not None:

@@ -30,6 +30,7 @@ from lattice.builders import Material, bilayer
 from fem_vs_lattice import artefacts
 from fem_vs_lattice.studies.ladder import CROSSCHECK_FEM
 from fem_vs_lattice.scenes.registry import get_scene
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import REPOSITORY, read_json, write_json
 from fem_vs_lattice.studies.benchmarks.jkr_snapshots import read_dump_frame, vtu_sigma_yy
 
@@ -75,6 +76,7 @@ def _entry(x, y, s, x_axis, H, period):
 
 
 def main():
+    provenance = Provenance()
     source = read_json(SOURCE)
     out = {"command": COMMAND, "source": os.path.relpath(SOURCE, ROOT), "depth_shown": DEPTH,
            "states": {}}
@@ -103,7 +105,7 @@ def main():
                 committed_pull_off_force=committed["pull_off_force"], pull_off_depth=depth,
                 indenter_center_y=top - p["H"] + p["initial_gap"] + p["R"] - depth)
         print(f"{solver}: pull-off {r['pull_off_force']:.4f}, flat {r['flat_pull_off_force']:.4f}", flush=True)
-    write_json(OUT, out)
+    write_json(OUT, {**out, "provenance": provenance.block()})
     print(f"wrote {OUT}")
 
 

@@ -24,6 +24,7 @@ import time
 
 from fem_vs_lattice.scenes.registry import get_scene
 from fem_vs_lattice.physics.contact import contact_jumps, max_contact_half_width
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import REPOSITORY, write_json
 from fem_vs_lattice.scenes.pulloff import run_fem
 
@@ -39,6 +40,7 @@ STEPS = {"max_force_change": 5.0, "max_energy_change": 4.0, "jump_force": 1.53}
 
 
 def main():
+    provenance = Provenance()
     scene = get_scene("pulloff")
     rows = []
     for strain, travel in CASES:
@@ -62,7 +64,10 @@ def main():
         print(f"strain {strain:g}, travel {travel:g}: normalized {result['normalized_pull_off']:.4f} "
               f"(pull-off {result['pull_off_force']:.4f}, flat {result['flat_pull_off_force']:.4f})",
               flush=True)
-        write_json(OUT, {"command": COMMAND, "depth_steps": STEPS, "travels": rows})
+        write_json(OUT, {"command": COMMAND, "depth_steps": STEPS, "travels": rows,
+                         "provenance": provenance.block(cached_paths=[
+                             f"strain {r['strain']:g} travel {r['travel']:g} {k}"
+                             for r in rows for k, hit in r["paths_from_cache"].items() if hit])})
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ import numpy as np
 from fem.wrinkle import cell_critical_strain, neutral_stability_curve
 
 from fem_vs_lattice.physics.references import wrinkle_onset_strain, wrinkle_wavelength
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import REPOSITORY, write_json
 
 ROOT = Path(REPOSITORY)
@@ -54,6 +55,7 @@ def depth_case(H):
 
 
 def main():
+    provenance = Provenance()
     cases = []
     for H in DEPTHS:
         cases.append(depth_case(H))
@@ -66,7 +68,8 @@ def main():
               "eq3": {"critical_strain": wrinkle_onset_strain(b["Gs"], b["Gf"]),
                       "wavelength": wrinkle_wavelength(b["h"], b["Gs"], b["Gf"])},
               "cases": cases,
-              "note": "wall times measured with other jobs sharing the two cores"}
+              "note": "wall times measured with other jobs sharing the two cores",
+              "provenance": provenance.block()}
     write_json(ROOT / "reports" / "data" / "wrinkle-depth-fem.json", record)
 
 

@@ -28,6 +28,7 @@ from fem.wrinkle import cell_critical_strain, neutral_stability_curve
 from lattice.wrinkle import BilayerCompression
 
 from fem_vs_lattice.physics.references import wrinkle_onset_strain, wrinkle_wavelength
+from fem_vs_lattice.provenance import Provenance
 from fem_vs_lattice.results import REPOSITORY, write_json
 
 ROOT = Path(REPOSITORY)
@@ -128,6 +129,7 @@ def main(argv=None):
     ratios = [int(r) if float(r).is_integer() else r for r in args.ratios]
     command = COMMAND + ("" if tuple(ratios) == RATIOS else " --ratios " + " ".join(map(str, ratios)))
     out = ROOT / "reports" / "data" / "wrinkle-sweep.json"
+    provenance = Provenance()
     cases = []
     for ratio in ratios:
         for h in THICKNESSES:
@@ -138,7 +140,8 @@ def main(argv=None):
                   f"lattice {c['lattice']['critical_strain']:.6g}  fem same geometry "
                   f"{c['fem_same_geometry']['critical_strain']:.6g}  ({c['wall_time_s']:.0f} s)", flush=True)
             write_json(out, {"command": command, "cases": cases,
-                             "note": "wall times measured with other jobs sharing the two cores"})
+                             "note": "wall times measured with other jobs sharing the two cores",
+                             "provenance": provenance.block()})
 
 
 if __name__ == "__main__":
