@@ -96,8 +96,8 @@ def test_bad_or_extreme_input_is_refused_with_one_line_and_nothing_written(
     assert message in captured.err
     assert "Traceback" not in captured.err and captured.out == ""
     assert not out.exists()
-    assert not os.listdir(os.environ["FEM_VS_LATTICE_RUNS"]) if os.path.isdir(
-        os.environ["FEM_VS_LATTICE_RUNS"]) else True
+    # no file in the run cache (a path's checkpoint folder may stay behind, empty)
+    assert not [f for _, _, files in os.walk(os.environ["FEM_VS_LATTICE_RUNS"]) for f in files]
 
 
 def test_a_lattice_too_large_for_memory_is_refused_before_any_work(monkeypatch, capsys):
