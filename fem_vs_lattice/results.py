@@ -1,6 +1,6 @@
-"""Run records on disk: JSON written atomically (`fem.files.write_atomic`: temporary file, fsync,
-rename): a reader sees the old file or the new one, never a part; an interrupted write removes
-its temporary file."""
+"""Files the project writes into the repository (run records, report pages, figures), each written
+atomically (`fem.files.write_atomic`: temporary file, fsync, rename): a reader sees the old file
+or the new one, never a part; an interrupted write removes its temporary file."""
 from __future__ import annotations
 
 import json
@@ -30,8 +30,17 @@ def _check_finite(obj, where="result"):
 
 def write_json(path, record) -> None:
     _check_finite(record)
-    text = json.dumps(record, indent=1, allow_nan=False) + "\n"
+    write_text(path, json.dumps(record, indent=1, allow_nan=False) + "\n")
+
+
+def write_text(path, text) -> None:
+    """``text`` (a report page, a table) to ``path``, UTF-8, atomically."""
     write_atomic(path, lambda fh: fh.write(text.encode()))
+
+
+def write_figure(fig, path, dpi=120) -> None:
+    """The matplotlib figure as a PNG at ``path``, atomically."""
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi))
 
 
 def read_json(path):

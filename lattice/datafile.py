@@ -7,8 +7,6 @@ swapped. Writing goes through numpy's savetxt into one buffer: about a second pe
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 
 import numpy as np
 
@@ -47,12 +45,10 @@ def data_file_text(lattice: Lattice, box=None, zlo=-0.5, zhi=0.5) -> str:
 
 
 def write_data_file(path, lattice: Lattice, box=None) -> None:
-    """Write atomically (temporary file, then rename) so a reader never sees half a file."""
-    path = os.fspath(path)
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
+    """The data file at ``path``: a plain write, for the session's own scratch folder, where the
+    one reader (LAMMPS's ``read_data``, right after) waits for it; it is no stored result."""
+    with open(path, "w") as fh:
         fh.write(data_file_text(lattice, box))
-    os.replace(tmp, path)
 
 
 def coefficient_commands(lattice: Lattice) -> list[str]:

@@ -111,10 +111,15 @@ def test_the_published_protocol_starts_108_above_the_flat_surface_less_the_crest
 
     assert published_start_gap(100.0) == pytest.approx(8.0)
     p = get_scene("pulloff").resolve("fem", {"protocol": "published"})
-    assert protocol(p, lambda: 101.5) == (pytest.approx(6.5), 15.0, -12.5)
+    assert protocol(p, lambda: 101.5) == (pytest.approx(6.5), 15.0, -12.5, 0.0)
     assert PUBLISHED["travel"] - PUBLISHED["retraction"] == -12.5
+    # a published start inside the adhesion's reach (rc = 6): the path starts rc above the crest
+    # and approaches it first, then the published travel and retraction follow
+    start, deepest, back, lead = protocol(p, lambda: 106.0)
+    assert (start, lead) == (p["rc"], pytest.approx(4.0))
+    assert (deepest, back) == (pytest.approx(19.0), pytest.approx(-8.5))
     # the default protocol takes the parameters' own and never asks for the crest
     q = get_scene("pulloff").resolve("fem", {"initial_gap": 4.0, "max_depth": 9.0})
-    assert protocol(q, lambda: 1 / 0) == (4.0, 9.0, None)
+    assert protocol(q, lambda: 1 / 0) == (4.0, 9.0, None, None)
     with pytest.raises(NoResult, match="starts the indenter -2 above the highest crest"):
         protocol(p, lambda: 110.0)

@@ -11,13 +11,13 @@ import os
 import platform
 from importlib import metadata
 
-from fem.files import write_atomic
 
 from fem_vs_lattice.report import (first_page, jkr, ladder, paths, provenance, pulloff, stability, summary,
                                    wrinkle)
 from fem_vs_lattice.studies.runs import cached_run
 from fem_vs_lattice.physics.references import uniaxial_plane_strain
 from fem_vs_lattice.report.tools import REPORTS, table
+from fem_vs_lattice.results import write_text
 
 def _versions():
     rows = [(name, metadata.version(dist)) for name, dist in
@@ -78,16 +78,14 @@ def build_report(quick=False) -> str:
         # a section opens with its own "## " heading: the page's title replaces it
         body = text.split("\n", 1)[1] if text.startswith("## ") else text
         heading = text.split("\n", 1)[0][3:] if text.startswith("## ") else title
-        _write(os.path.join(where, name), f"# {heading}\n\n[First page](REPORT.md) · regenerate: "
+        write_text(os.path.join(where, name), f"# {heading}\n\n[First page](REPORT.md) · regenerate: "
                f"`fem-vs-lattice report{flag}`\n{body}")
     title = "Quick comparison report (small scenes)" if quick else "fem_vs_lattice comparison report"
     text = (f"# {title}\n\nRegenerate: `fem-vs-lattice report{flag}`.\n\n"
             + first_page.page(quick, [(name, t) for name, t, _ in PAGES])
             + _benchmarks(quick) + "\n## Software\n\n" + _versions())
     path = os.path.join(where, "REPORT.md")
-    _write(path, text)
+    write_text(path, text)
     return path
 
 
-def _write(path, text):
-    write_atomic(path, lambda fh: fh.write(text.encode()))

@@ -10,7 +10,7 @@ from fem_vs_lattice.physics.references import (jkr_force, jkr_pull_off_contact_r
                          plane_strain_modulus, tabor_parameter)
 from fem_vs_lattice.report.tools import (PAPER, REPORTS, fmt, load_record, plt, rel, run_command, run_quick, save,
                            table)
-from fem_vs_lattice.results import read_json
+from fem_vs_lattice.results import read_json, write_figure
 from fem_vs_lattice.paths.measures import pull_off_index
 from fem_vs_lattice.scenes.jkr import branch_gamma_fits
 
@@ -457,7 +457,7 @@ def _snapshots(where):
         ax.set_xlabel("x - axis")
     for ax in axes[:, 0]:
         ax.set_ylabel("y - H")
-    fig.savefig(os.path.join(where, "jkr-snapshots.png"), dpi=120)
+    write_figure(fig, os.path.join(where, "jkr-snapshots.png"))
     plt.close(fig)
     p = data["lattice_params"]
     return (f"\n### sigma_yy at pull-in and pull-off (paper Fig. 3b analog; R = {p['R']:g}, "

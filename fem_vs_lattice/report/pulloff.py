@@ -15,6 +15,7 @@ from fem_vs_lattice.report.summary import PAPER_DOUBLING_CHANGE, paper_crossover
 from fem_vs_lattice.physics.surface import PERIOD_DOUBLING_RATIO, dominant_wave_count, period_doubling_ratio
 from fem_vs_lattice.scenes.registry import get_scene
 from fem_vs_lattice.report.tools import PAPER, fmt, load_record, plt, rel, run_command, run_quick, save, table
+from fem_vs_lattice.results import write_figure
 
 SNAPSHOTS = "python -m fem_vs_lattice.studies.benchmarks.pulloff_snapshots"
 
@@ -623,7 +624,7 @@ def _snapshots(where):
         ax.set_ylabel("y - H")
     fig.tight_layout(rect=(0, 0, 0.92, 1))
     fig.colorbar(sc, cax=fig.add_axes((0.93, 0.15, 0.015, 0.7)), label="sigma_yy")
-    fig.savefig(os.path.join(where, "pulloff-snapshots.png"), dpi=120)
+    write_figure(fig, os.path.join(where, "pulloff-snapshots.png"))
     plt.close(fig)
     p = data["lattice_params"]
     same = [(k, e["pull_off_force"], e["committed_pull_off_force"]) for k, e in states.items()]

@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402,F401  (re-exported for the section
 
 from fem_vs_lattice.studies.runs import cached_run  # noqa: E402
 from fem_vs_lattice.scenes.registry import get_scene  # noqa: E402
-from fem_vs_lattice.results import REPORTS, read_json# noqa: E402
+from fem_vs_lattice.results import REPORTS, read_json, write_figure  # noqa: E402
 
 PAPER = {"wrinkle_strain": 0.024, "wrinkle_wavelength": 41.11, "gamma_fit": 1.76,
          # Sec. 5.1 (R = 2000, h = 2, strain 0.15): "the maximum contact radius is around 400"
@@ -33,7 +33,7 @@ def table(header, rows):
 
 def save(fig, where, name):
     fig.tight_layout()
-    fig.savefig(os.path.join(where, name), dpi=120)
+    write_figure(fig, os.path.join(where, name))
     plt.close(fig)
 
 

@@ -85,28 +85,40 @@ def _estimated_rise(p):
 
 
 def protocol(p, crest_rise):
-    """(initial_gap, max_depth, retract_to) of the scene's ``protocol``: the parameters' own
-    (retraction past pull-off), or the published one (`PUBLISHED`; ``crest_rise()`` gives the
-    rise of this bilayer's highest crest at the published strain, from its compressed cell)."""
+    """(initial_gap, max_depth, retract_to, published_start) of the scene's ``protocol``: the
+    parameters' own (retraction past pull-off; ``published_start`` None), or the published one
+    (`PUBLISHED`; ``crest_rise()`` gives the rise of this bilayer's highest crest at the published
+    strain, from its compressed cell). The published start gap is inside the adhesion's reach rc
+    (the compression raises the crest towards the indenter): the path then starts rc above the
+    crest, out of reach, and approaches the published start quasi-statically (the stand-in for
+    the rise under compression, taken on the compressed cell), then travels and retracts as the
+    published input does; ``published_start`` is the depth at which that history begins."""
     if p["protocol"] == "default":
-        return p["initial_gap"], p["max_depth"], None
+        return p["initial_gap"], p["max_depth"], None, None
     gap = published_start_gap(crest_rise())
     if not 0 < gap < PUBLISHED["travel"]:
         raise NoResult(f"the published protocol starts the indenter {gap:.3g} above the highest "
                        f"crest of this cell at strain {PUBLISHED['strain']}: it needs a start "
                        f"between 0 and the travel {PUBLISHED['travel']:g} (the published cell, "
                        f"H = 1000, gives a few)")
-    return gap, PUBLISHED["travel"], PUBLISHED["travel"] - PUBLISHED["retraction"]
+    start = max(gap, p["rc"])
+    lead = start - gap
+    return (start, lead + PUBLISHED["travel"], lead + PUBLISHED["travel"] - PUBLISHED["retraction"],
+            lead)
 
 
-def protocol_record(p, gap, wrinkled):
-    """What the record states of the protocol: the start gap above the highest crest, the
-    deepest point below it, the largest compressive force and the largest contact half-width
-    (of the wrinkled path, ``wrinkled``: `measure_path`'s)."""
-    depth = p["max_depth"] if p["protocol"] == "default" else PUBLISHED["travel"]
-    return {"name": p["protocol"], "start_gap": gap, "deepest_below_crest": depth - gap,
-            "largest_compressive_force": max(wrinkled["curve"]["force"]),
-            "largest_contact_half_width": max_contact_half_width(wrinkled)}
+def protocol_record(p, gap, max_depth, published_start, wrinkled):
+    """What the record states of the protocol: the start gap above the highest crest (the
+    published one, and where the path started if that was inside the adhesion's reach), the
+    deepest point below the crest, the largest compressive force and the largest contact
+    half-width (of the wrinkled path, ``wrinkled``: `measure_path`'s)."""
+    record = {"name": p["protocol"], "start_gap": gap - (published_start or 0.0),
+              "deepest_below_crest": max_depth - gap,
+              "largest_compressive_force": max(wrinkled["curve"]["force"]),
+              "largest_contact_half_width": max_contact_half_width(wrinkled)}
+    if published_start:
+        record.update(path_start_gap=gap, published_start_depth=published_start)
+    return record
 
 
 def problem_size(solver, p):
@@ -162,7 +174,9 @@ def measure_path(raw, R, edge_gap):
             "pull_off_surface": pull_off_surface}
 
 
-def _summarise(p, wrinkled, flat, gap):
+def _summarise(p, wrinkled, flat, start):
+    """The scene's result of its two measured paths; ``start``: `protocol`'s tuple."""
+    gap, max_depth, _, published_start = start
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     edge = contact_edge_gap(law)
     w, f = measure_path(wrinkled, p["R"], edge), measure_path(flat, p["R"], edge)
@@ -182,7 +196,7 @@ def _summarise(p, wrinkled, flat, gap):
             "flat": {k: f[k] for k in ("pull_off_force", "pull_off_depth", "pull_off_contacts",
                                        "force_jumps", "curve", "x_axis")},
             "gamma_predicted": law.gamma, "contact_edge_gap": edge,
-            "protocol": protocol_record(p, gap, w),
+            "protocol": protocol_record(p, gap, max_depth, published_start, w),
             "checks": [f"contact reached on both paths (up to {w['max_contacts']} contacts on the "
                        f"wrinkled one)", "flat path pulled off under tension",
                        "both paths complete: approach to max_depth and retraction past pull-off, "
@@ -254,7 +268,7 @@ def _run_lattice(p):
                                    cache_dir=store.folder(store.LATTICE_CELLS))[0]
         return float(cell.positions[:, 1].max()) - p["H"]
 
-    gap, max_depth, retract_to = protocol(p, crest_rise)
+    gap, max_depth, retract_to, published_start = protocol(p, crest_rise)
 
     def path(name, strain):
         out = lattice_pull_off(*bilayer, *(p[k] for k in ("R", "eps", "sigma", "rc")), strain,
@@ -280,7 +294,7 @@ def _run_lattice(p):
         runs[name], size[name] = _cached_path("lattice", p, name, strain, lambda: path(name, strain))
     runs.setdefault("wrinkled", runs["flat"])
     size["atoms"] = size["flat"]["atoms"]
-    return _summarise(p, runs["wrinkled"], runs["flat"], gap), size
+    return _summarise(p, runs["wrinkled"], runs["flat"], (gap, max_depth, retract_to, published_start)), size
 
 
 def run_fem(p, wrinkle_mesh=None, depth_steps=None):
@@ -306,7 +320,7 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
                               cache_dir=store.folder(store.FEM_CELLS))
         return float(np.max(cell.info["surface_y"])) - p["H"]
 
-    gap, max_depth, retract_to = protocol(p, crest_rise)
+    gap, max_depth, retract_to, published_start = protocol(p, crest_rise)
 
     def path(name, strain):
         out = fem_pull_off(
@@ -333,7 +347,7 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
                                               settings=settings)
     runs.setdefault("wrinkled", runs["flat"])
     size["dofs"] = size["flat"]["dofs"]
-    return _summarise(p, runs["wrinkled"], runs["flat"], gap), size
+    return _summarise(p, runs["wrinkled"], runs["flat"], (gap, max_depth, retract_to, published_start)), size
 
 
 PULLOFF = Scene(
@@ -352,8 +366,9 @@ PULLOFF = Scene(
         Parameter("protocol", "default", "", "indentation protocol: default (start initial_gap above "
                   "the highest crest, travel max_depth, retract past pull-off) or published (the "
                   "published input's history for its cell: the start gap of 6 + 102 above the flat "
-                  "surface less the crest's rise at strain 0.1, kept for every strain; 15 down, "
-                  "27.5 up; initial_gap and max_depth unused)", kind=str,
+                  "surface less the crest's rise at strain 0.1, kept for every strain, reached by an "
+                  "approach from rc above the crest where it is within rc; then 15 down, 27.5 up; "
+                  "initial_gap and max_depth unused)", kind=str,
                   choices=("default", "published")),
         Parameter("cells_per_wavelength", 16, "", "FEM cell mesh: x intervals per wrinkle "
                   "wavelength along the whole top (P2, two element rows through the film). At the "

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 from fem_vs_lattice.provenance import Provenance
-from fem_vs_lattice.results import REPOSITORY, write_json
+from fem_vs_lattice.results import REPOSITORY, write_figure, write_json, write_text
 
 from fem import Constraints, LinearLoad, NeoHookean, NewtonOptions, NewtonSolver, Solid, rectangle
 
@@ -158,7 +158,7 @@ def plot(result, path):
     axes[0].legend(fontsize=7, ncol=1, loc="lower right")
     fig.suptitle("Locking test: sinusoidal surface pressure on a nearly incompressible block")
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    write_figure(fig, path, dpi=130)
     plt.close(fig)
 
 
@@ -203,13 +203,13 @@ def main():
     if "--replot" in sys.argv:           # redraw the figure and table from the stored data
         result = json.loads(data.read_text())
         plot(result, ROOT / "reports" / "fem-locking.png")
-        (ROOT / "reports" / "fem-locking.md").write_text(markdown(result))
+        write_text(ROOT / "reports" / "fem-locking.md", markdown(result))
         return
     provenance = Provenance()
     result = run()
     write_json(data, {**result, "provenance": provenance.block()})
     plot(result, ROOT / "reports" / "fem-locking.png")
-    (ROOT / "reports" / "fem-locking.md").write_text(markdown(result))
+    write_text(ROOT / "reports" / "fem-locking.md", markdown(result))
     print(markdown(result))
 
 

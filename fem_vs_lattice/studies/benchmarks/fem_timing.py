@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import scipy
 from fem_vs_lattice.provenance import Provenance
-from fem_vs_lattice.results import REPOSITORY, write_json
+from fem_vs_lattice.results import REPOSITORY, write_json, write_text
 from scipy.sparse.linalg import splu
 
 from fem import Constraints, LinearLoad, NeoHookean, NewtonOptions, NewtonSolver, Solid, State, rectangle
@@ -221,12 +221,12 @@ def main():
     import sys
     data = ROOT / "reports" / "data" / "fem-timing.json"
     if "--report" in sys.argv:           # rewrite the markdown from the stored data
-        (ROOT / "reports" / "fem-timing.md").write_text(markdown(json.loads(data.read_text())))
+        write_text(ROOT / "reports" / "fem-timing.md", markdown(json.loads(data.read_text())))
         return
     provenance = Provenance()
     result = run()
     write_json(data, {**result, "provenance": provenance.block()})
-    (ROOT / "reports" / "fem-timing.md").write_text(markdown(result))
+    write_text(ROOT / "reports" / "fem-timing.md", markdown(result))
     print(markdown(result))
 
 

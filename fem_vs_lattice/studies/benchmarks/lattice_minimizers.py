@@ -19,7 +19,7 @@ from lattice.builders import Material, block
 from lattice.engine import LatticeSession, MinimizationFailed
 
 from fem_vs_lattice.provenance import Provenance
-from fem_vs_lattice.results import REPORTS, write_json
+from fem_vs_lattice.results import REPORTS, write_json, write_text
 
 
 
@@ -66,8 +66,7 @@ def main():
         lines.append(f"| {r['atoms']} | {r['min_style']} | {r['outcome']} | {r['iterations']} | "
                      f"{r['force_evaluations']} | {r['max_force']:.2e} | {r['energy']:.8g} | "
                      f"{r['wall_time_s']:.2f} |")
-    with open(os.path.join(REPORTS, "lattice-minimizers.md"), "w") as fh:
-        fh.write("\n".join(lines) + "\n")
+    write_text(os.path.join(REPORTS, "lattice-minimizers.md"), "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ from lattice import mpi_world
 
 from fem_vs_lattice.mpi_launch import available_cores, relaunch
 from fem_vs_lattice.provenance import Provenance
-from fem_vs_lattice.results import read_json, write_json
+from fem_vs_lattice.results import read_json, write_json, write_text
 from fem_vs_lattice.studies.benchmarks.lattice_minimizers import REPORTS, relax_bump
 
 COMMAND = "python -m fem_vs_lattice.studies.benchmarks.mpi_speedup"
@@ -86,8 +86,7 @@ def main(repeats=3):
         lines.append(f"| {s['atoms']} | {s['iterations']} | {b[1]:.2f}, {m[1]:.2f} | "
                      f"{b[2]:.2f}, {m[2]:.2f} | {s['speedup_best']:.2f}, {s['speedup_median']:.2f} | "
                      f"{s['load_1min_range'][0]:.1f} to {s['load_1min_range'][1]:.1f} |")
-    with open(os.path.join(REPORTS, "mpi-speedup.md"), "w") as fh:
-        fh.write("\n".join(lines) + "\n")
+    write_text(os.path.join(REPORTS, "mpi-speedup.md"), "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

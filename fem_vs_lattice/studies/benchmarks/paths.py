@@ -1,7 +1,7 @@
 """Benchmark of the path-following core: the scenes' paths with this checkout's core against an
 older checkout's, side by side on the same machine.
 
-    python -m fem_vs_lattice.studies.benchmarks.paths [--old COMMIT] [--cases NAME,...] [--no-old]
+    python -m fem_vs_lattice.studies.benchmarks.paths (--old COMMIT | --no-old) [--cases NAME,...]
 
 Each case is one `fem-vs-lattice run` command, run in a subprocess with an empty run cache, once
 with this checkout and once (unless the case says the old core is too slow to run here, or
@@ -30,9 +30,6 @@ from fem_vs_lattice.results import REPOSITORY, read_json, write_json
 
 ROOT = REPOSITORY
 OUT = os.path.join(ROOT, "reports", "data", "paths-benchmark.json")
-
-#: the core before `fem_vs_lattice.paths`
-OLD_COMMIT = "4a397fa"
 
 SMALL_PULLOFF = ["h=2", "L=84", "H=20", "R=30", "eps=0.5", "strain=0.08", "max_depth=4.5"]
 
@@ -115,7 +112,7 @@ def _run(tree, scene, solver, overrides, python):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--old", default=OLD_COMMIT, help="commit of the old core (default %(default)s)")
+    ap.add_argument("--old", help="commit of the old core (each row of the data file names the one it ran)")
     ap.add_argument("--cases", default=",".join([*CASES, ORDERING_CASE]), help="comma-separated case names")
     ap.add_argument("--no-old", action="store_true", help="run this checkout's core only")
     ap.add_argument("--old-everywhere", action="store_true",
@@ -125,6 +122,8 @@ def main(argv=None):
     unknown = [n for n in names if n not in CASES and n != ORDERING_CASE]
     if unknown:
         raise SystemExit(f"unknown case(s) {unknown}; allowed: {', '.join(CASES)}")
+    if not args.no_old and not args.old:
+        raise SystemExit("name the old core's commit with --old COMMIT, or run this checkout's only with --no-old")
     provenance = Provenance()
     data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
     new_commit = _commit(ROOT)
