@@ -20,9 +20,8 @@ RANKS_ENV = "FEM_VS_LATTICE_MPI_RANKS"
 #: defaults for the ranks (a user's own setting wins): one BLAS thread per rank, whose threads
 #: would compete with the other ranks for the cores; and MPICH's progress throttle (a usleep after
 #: 4096 idle polls). Without it a rank waiting in a collective call spins, and on a machine shared
-#: with other jobs the rank it waits for may not get a core: a 3,721-atom CG relaxation (1,999 force
-#: evaluations) took 7 to 155 s on 2 ranks without it, 2 to 16 s with it, 1.2 to 1.4 s on one rank
-#: (load average 8 to 9 on 2 cores).
+#: with other jobs the rank it waits for may not get a core, and a run on 2 ranks then takes many
+#: times as long as on one (tests/test_mpi.py runs its relaxations under this setting).
 _RANK_DEFAULTS = {**{k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")},
                   "MPIR_CVAR_CH4_PROGRESS_THROTTLE": "1"}
 

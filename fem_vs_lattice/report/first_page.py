@@ -144,6 +144,12 @@ def _sweep_points(name):
     return [r for r in (data or {}).get("points", []) if "result" in r]
 
 
+#: how the paper-size design curves indent: the scene's default travel, or the published input's
+DEFAULT_PROTOCOL = "FEM, 2022 x 1000, h 4, R 2000, the scene's default travel (12 from 6 above the highest crest)"
+PUBLISHED_PROTOCOL = ("FEM, 2022 x 1000, h 4, R 2000, the published protocol (the published start gap above "
+                      "the highest crest, 15 down, 27.5 up)")
+
+
 def claims():
     """(claim, this project's number, verdict, protocol and data) for each statement of the paper
     the committed runs can test."""
@@ -190,31 +196,40 @@ def claims():
             rows.append((f"Sec. 4, Fig. 3e: pull-off follows Eq. 5, R = {R}",
                          f"FEM {P:.2f} on 1000 x 800, Eq. 5 with gamma 1.76: {paper:.2f}",
                          _verdict(_ratio(P, paper), TARGETS["pull-off force"]), f"`{name}`"))
-    protocol = "FEM, 2022 x 1000, h 4, R 2000, the scene's default travel (12 from 6 above the highest crest)"
-    for name, key, fixed in (("pulloff-strain-sweep-fem", "strain", ("eps", 0.1)),
-                             ("pulloff-eps-sweep-fem", "eps", ("strain", 0.1))):
-        points = sorted(_sweep_points(name), key=lambda r: r["params"][key])
-        for rec in points:
-            reading = paper_pulloff_reading(key, rec["params"][key], rec["result"]["normalized_pull_off"])
-            if reading:
+    for curve, key, fixed in (("pulloff-strain-sweep-fem", "strain", ("eps", 0.1)),
+                              ("pulloff-eps-sweep-fem", "eps", ("strain", 0.1))):
+        by_protocol = [(name, protocol, sorted(_sweep_points(name), key=lambda r: r["params"][key]))
+                       for name, protocol in ((curve, DEFAULT_PROTOCOL), (f"{curve}-published", PUBLISHED_PROTOCOL))]
+        readings = {}
+        for name, protocol, points in by_protocol:
+            for rec in points:
+                x = rec["params"][key]
+                reading = paper_pulloff_reading(key, x, rec["result"]["normalized_pull_off"])
+                if reading:
+                    readings.setdefault(x, []).append((name, protocol, rec, reading))
+        # each reading under both protocols, side by side
+        for x in sorted(readings):
+            for name, protocol, rec, reading in readings[x]:
                 text, _, verdict = reading.rpartition(": ")
-                rows.append((f"Sec. 5: normalized pull-off {text} at {key} {rec['params'][key]:g} "
-                             f"({fixed[0]} {fixed[1]:g})", f"{rec['result']['normalized_pull_off']:.3f}",
-                             verdict.split(" ")[0] + ("" if verdict.startswith("agrees") else
-                                                     ": the reading depends on the travel, which the "
-                                                     "paper does not state (travel study, pull-off page)"),
+                agrees = verdict.startswith("agrees")
+                why = "" if agrees else (": the reading depends on the travel, which the paper does not state "
+                                         "(travel study, pull-off page)" if protocol == DEFAULT_PROTOCOL
+                                         else " under the published protocol too")
+                rows.append((f"Sec. 5: normalized pull-off {text} at {key} {x:g} ({fixed[0]} {fixed[1]:g})",
+                             f"{rec['result']['normalized_pull_off']:.3f}", verdict.split(" ")[0] + why,
                              f"{protocol}; `{name}`"))
-        if key == "eps" and len(points) >= 2:
-            shown, holds = paper_crossover_reading([r["params"]["eps"] for r in points],
-                                                   [r["result"]["normalized_pull_off"] for r in points])
-            rows.append(("Sec. 5.3: crossover from weakening to enhancing near eps 0.5", shown,
-                         "-" if holds is None else "agrees" if holds else "DISAGREES", f"{protocol}; `{name}`"))
-        if key == "strain":
-            reading = doubling_reading(points)
-            if reading:
-                shown, holds = reading
-                rows.append(("Sec. 5.2: period doubling changes the adhesion little", shown,
-                             "agrees" if holds else "DISAGREES", f"{protocol}; `{name}`"))
+        for name, protocol, points in by_protocol:
+            if key == "eps" and len(points) >= 2:
+                shown, holds = paper_crossover_reading([r["params"]["eps"] for r in points],
+                                                       [r["result"]["normalized_pull_off"] for r in points])
+                rows.append(("Sec. 5.3: crossover from weakening to enhancing near eps 0.5", shown,
+                             "-" if holds is None else "agrees" if holds else "DISAGREES", f"{protocol}; `{name}`"))
+            if key == "strain":
+                reading = doubling_reading(points)
+                if reading:
+                    shown, holds = reading
+                    rows.append(("Sec. 5.2: period doubling changes the adhesion little", shown,
+                                 "agrees" if holds else "DISAGREES", f"{protocol}; `{name}`"))
     sec51 = load_record("pulloff-fem-sec51")
     if sec51:
         for claim, shown, holds in sec51_reading(sec51["result"]):

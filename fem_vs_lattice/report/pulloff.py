@@ -28,13 +28,15 @@ CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK,
 #: committed FEM runs at the paper's size (label, data file)
 PAPER_POINTS = (("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"),)
 #: design curves (each file {"points": [run record, ...]}): file, the parameter along it, the
-#: paper's reading and the issue's points (issue #6: Fig. 5c and Fig. 6d)
-SWEEPS = (("pulloff-strain-sweep-fem", "strain",
-           "paper (Fig. 5c): enhanced at 5 %, weakened at 10 %, plateau above 10 %",
-           (0, 0.025, 0.05, 0.075, 0.1, 0.15, 0.2)),
-          ("pulloff-eps-sweep-fem", "eps",
-           "paper (Fig. 6d): weakened for small eps, enhanced for large eps, crossover near 0.5",
-           (0.1, 0.25, 0.5, 0.75, 1.0)))
+#: paper's reading, the points it should hold (Fig. 5c and Fig. 6d) and the file of the same curve
+#: under the other protocol, drawn on the same axes (the published protocol's files)
+_STRAIN_READING = "paper (Fig. 5c): enhanced at 5 %, weakened at 10 %, plateau above 10 %"
+_EPS_READING = "paper (Fig. 6d): weakened for small eps, enhanced for large eps, crossover near 0.5"
+SWEEPS = (("pulloff-strain-sweep-fem", "strain", _STRAIN_READING, (0, 0.025, 0.05, 0.075, 0.1, 0.15, 0.2), None),
+          ("pulloff-eps-sweep-fem", "eps", _EPS_READING, (0.1, 0.25, 0.5, 0.75, 1.0), None),
+          ("pulloff-strain-sweep-fem-published", "strain", _STRAIN_READING, (0, 0.05, 0.1, 0.15, 0.2),
+           "pulloff-strain-sweep-fem"),
+          ("pulloff-eps-sweep-fem-published", "eps", _EPS_READING, (0.1, 0.25, 0.5, 1.0), "pulloff-eps-sweep-fem"))
 
 
 def section(quick, where):
@@ -55,7 +57,7 @@ def section(quick, where):
         commands = [run_command("pulloff", {**params, **own[s]}, s)
                     for _, _, params, own in CROSSCHECKS for s in ("fem", "lattice")]
         paper = {label: rec for label, name in PAPER_POINTS if (rec := load_record(name))}
-        sweeps = {name: (key, reading, values, rec) for name, key, reading, values in SWEEPS
+        sweeps = {name: (key, reading, values, rec) for name, key, reading, values, _ in SWEEPS
                   if (rec := load_record(name))}
         travel = load_record("pulloff-paper-travel")
     full = "" if quick else (_sec51(paper) + _point_cost(sweeps) + _paper_curves(sweeps, where) + _mesh_check(sweeps)
@@ -289,22 +291,29 @@ def _section(scenes, paper, sweeps, travel, where, commands):
         xs = [rec["params"][key] for rec in pts]
         ys = [rec["result"]["normalized_pull_off"] for rec in pts]
         fig, ax = plt.subplots(figsize=(5, 3.5))
-        ax.plot(xs, ys, "o-")
+        other = next((c for n, *_, c in SWEEPS if n == name), None)
+        if other in sweeps:
+            o = sorted((r for r in sweeps[other][3]["points"] if "result" in r), key=lambda rec: rec["params"][key])
+            ax.plot([r["params"][key] for r in o], [r["result"]["normalized_pull_off"] for r in o], "s--",
+                    color="0.5", label="default protocol")
+        ax.plot(xs, ys, "o-", label=_protocol_name(pts) + " protocol")
         ax.axhline(1.0, color="k", lw=0.5)
         ax.set_xlabel(key)
         ax.set_ylabel("normalized pull-off (FEM)")
+        ax.legend(fontsize=8)
         save(fig, where, f"{name}.png")
         missing = [f"{key} = {v:g}" for v in values if v not in xs]
         missing += [f"{r['overrides']}: {r['error']}" for r in data["points"] if "error" in r]
         text += (f"\nDesign curve `reports/data/{name}.json` ({reading}; "
                  f"{data.get('command', 'fem-vs-lattice sweep')}):\n\n"
                  + table([key, "pull-off", "flat", "normalized", "max contacts", "contacts at pull-off",
-                          "max contact half-width", "half-frequency ratio before indenting",
+                          "max contact half-width", "start gap", "deepest below crest",
+                          "largest compressive force", "half-frequency ratio before indenting",
                           "paper's reading", "wall (s)"],
                          [(x, f"{rec['result']['pull_off_force']:.3f}",
                            f"{rec['result']['flat_pull_off_force']:.3f}", f"{y:.3f}",
                            rec["result"]["max_contacts"], len(rec["result"]["pull_off_contacts"]),
-                           fmt(max_contact_half_width(rec["result"])),
+                           fmt(max_contact_half_width(rec["result"])), *_protocol_cells(rec),
                            f"{_start_doubling(rec):.3f}" if rec["params"]["strain"] > 0 else "-",
                            paper_pulloff_reading(key, x, y) or "-", _wall(rec))
                           for x, y, rec in zip(xs, ys, pts)])
@@ -321,12 +330,35 @@ def _section(scenes, paper, sweeps, travel, where, commands):
                     "Sec. 5.1 scene (h = 2, strain 0.15), more than twice these runs'. If its Sec. "
                     "5.2-5.3 runs indented as deep, they pressed more wrinkles into contact than "
                     "these; where the paper's reading is not reproduced, that difference of "
-                    f"protocol is the first candidate ({_travel_status(travel)}).\n" if pts else "")
+                    f"protocol is the first candidate ({_travel_status(travel)}).\n"
+                    if pts and _protocol_name(pts) == "default" else "")
+                 + ("\nThe published protocol (`--set protocol=published`): the published input's "
+                    "start gap above the highest crest (6 + 102 above the flat surface less the "
+                    "crest's rise at strain 0.1, the same gap for every strain), inside the "
+                    "adhesion's reach, so the path approaches it from rc above the crest; then 15 "
+                    "down and 27.5 up, as the published input moves the indenter.\n"
+                    if pts and _protocol_name(pts) == "published" else "")
                  + _code_versions(pts) + _crossover(key, xs, ys) + _doubling(key, pts)
                  + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
                  + f"\n![{key} sweep]({name}.png)\n")
     return text
+
+
+def _protocol_name(points):
+    return points[0]["params"].get("protocol", "default") if points else "default"
+
+
+def _protocol_cells(rec):
+    """Start gap above the highest crest, deepest point below it and largest compressive force
+    of the record's wrinkled path (records from before the protocol was stated: from the
+    parameters, the force "-")."""
+    stated = rec["result"].get("protocol")
+    if stated:
+        return (f"{stated['start_gap']:.2f}", f"{stated['deepest_below_crest']:.2f}",
+                f"{stated['largest_compressive_force']:.3f}")
+    p = rec["params"]
+    return f"{p['initial_gap']:.2f}", f"{p['max_depth'] - p['initial_gap']:.2f}", "-"
 
 
 def _cached_paths(rec):
