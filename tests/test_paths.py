@@ -102,6 +102,22 @@ def test_folds_located_to_the_tolerance_and_the_jump_lands_on_the_other_branch(t
     assert forward[0]["force_after"] == pytest.approx(-K * (x_after - forward[0]["load"]), abs=1e-9)
 
 
+def test_the_path_s_cost_is_split_by_kind_of_solver_call_and_adds_up():
+    solver = SnapSpring()
+    start = solver.equilibrate(-1.0, np.array([-1.2, -0.6]), descent=True)
+    before = solver.evaluations
+    controls = PathControls(initial=0.1, tolerance=0.02, max=0.2, max_force_change=0.2)
+    path = follow_path(solver, start, (Phase("forward", 1.0, 1.0), Phase("back", -1.0, -1.0)), controls)
+    cost, counts = path.counts["cost"], path.counts
+    assert sum(c["evaluations"] for c in cost.values()) == solver.evaluations - before
+    assert cost["descent"]["calls"] == counts["descents"] == 2        # one snap each way
+    assert cost["accepted"]["calls"] + cost["rejected"]["calls"] == counts["correctors"]
+    assert cost["rejected"]["calls"] == sum(counts[f"rejected_{r}"] for r in
+                                            ("not_converged", "unstable", "signature", "force_change")) + 2
+    # every point after the start came from an accepted corrector or a descent (no refinement here)
+    assert cost["accepted"]["calls"] + cost["descent"]["calls"] + cost["refinement"]["calls"] == len(path.points) - 1
+
+
 def test_a_smooth_branch_has_no_jump_and_steps_grow():
     solver = SnapSpring()
     start = solver.equilibrate(0.5, np.array([1.2, 0.6]), descent=True)

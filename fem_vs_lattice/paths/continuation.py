@@ -153,7 +153,8 @@ class PathPoint:
 class Path:
     """The followed path: ``points`` in path order, ``jumps`` (dicts: phase, load before and
     after, force before and after, descent), ``counts`` (corrector runs, rejected trials by
-    reason, descents; the solver's evaluations and factorisations), ``wall_time_s``,
+    reason, descents; the solver's evaluations and factorisations; ``cost``: per kind of solver
+    call, see :func:`_charge`), ``wall_time_s``,
     ``complete``, ``message`` and ``resumed`` (per resume from a checkpoint: the ``phase`` and
     ``load`` of its last point and the path's ``wall_time_s`` up to it)."""
 
@@ -176,6 +177,26 @@ class PathFailed(RuntimeError):
 
 
 _REASONS = ("not_converged", "unstable", "signature", "force_change")
+#: the kinds of solver call a path's cost is split into (`_charge`)
+_KINDS = ("accepted", "rejected", "descent", "refinement")
+
+
+def _meter(solver):
+    """The solver's evaluation and factorisation counts and the clock, before a call."""
+    c = solver.counts()
+    return c.get("evaluations", 0), c.get("factorizations", 0), time.perf_counter()
+
+
+def _charge(solver, counts, kind, metered):
+    """Charge the solver's work since ``metered`` (`_meter`) to ``kind``: a corrector whose step
+    was accepted, one rejected (too long, or the end of the branch), a descent after a branch's
+    end, a pull-off refinement. Where a path's evaluations and factorisations go, per kind."""
+    cost = counts.setdefault("cost", {}).setdefault(kind, dict(calls=0, evaluations=0, factorizations=0, seconds=0.0))
+    e, f, t = _meter(solver)
+    cost["calls"] += 1
+    cost["evaluations"] += e - metered[0]
+    cost["factorizations"] += f - metered[1]
+    cost["seconds"] += t - metered[2]
 
 
 def follow_path(solver: PathSolver, start: Equilibrium, phases, controls: PathControls = PathControls(), *,
@@ -192,7 +213,8 @@ def follow_path(solver: PathSolver, start: Equilibrium, phases, controls: PathCo
     controls.check()
     tic = time.perf_counter()
     path = Path(points=[PathPoint(start, phases[0].name, 0.0)])
-    path.counts = dict(correctors=0, descents=0, refinements=0, **{f"rejected_{r}": 0 for r in _REASONS})
+    path.counts = dict(correctors=0, descents=0, refinements=0, **{f"rejected_{r}": 0 for r in _REASONS},
+                       cost={kind: dict(calls=0, evaluations=0, factorizations=0, seconds=0.0) for kind in _KINDS})
     first_phase, elapsed_before = 0, 0.0
     identity = json.dumps({"key": key, "controls": asdict(controls)}, sort_keys=True, default=_plain_number)
     saved = _read_checkpoint(checkpoint, start) if checkpoint is not None and FilePath(checkpoint).exists() else None
@@ -307,6 +329,7 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
         at_min = h <= tol * (1 + 1e-9)
         counts["correctors"] += 1
         reason, new = None, None
+        metered = _meter(solver)
         try:
             new = solver.equilibrate(load, solver.predict(load, [p.equilibrium for p in branch]))
             if new.unstable_directions:
@@ -322,6 +345,9 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
                     reason = "force_change"
         except NotConverged:
             reason = "not_converged"
+        # the point is taken unless the step is shortened or the branch ended (a descent follows)
+        taken = reason is None or (at_min and reason not in ("not_converged", "unstable"))
+        _charge(solver, counts, "accepted" if taken else "rejected", metered)
         if reason is not None and not at_min:
             counts[f"rejected_{reason}"] += 1
             if reason == "force_change":
@@ -334,12 +360,15 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
         if descent:
             # the stable branch has ended within `tol` of last.load: descend onto another one
             counts["descents"] += 1
+            metered = _meter(solver)
             try:
                 new = solver.equilibrate(load, solver.predict(load, [last.equilibrium]), descent=True)
             except NotConverged as exc:
                 raise PathFailed(f"{phase.name}: the branch ended between {last.load:.6g} and {load:.6g} "
                                  f"and the descent from the last stable state found no minimum: {exc}",
                                  path) from None
+            finally:
+                _charge(solver, counts, "descent", metered)
             if new.unstable_directions:
                 raise PathFailed(f"{phase.name}: the descent at {load:.6g} ended at an unstable "
                                  f"equilibrium ({new.unstable_directions} negative directions)", path)
@@ -424,10 +453,13 @@ def _refine_minimum(solver, path, phase, counts):
     if vertex is None:
         return
     counts["refinements"] += 1
+    metered = _meter(solver)
     try:
         new = solver.equilibrate(vertex, solver.predict(vertex, [p.equilibrium for p in (a, b, c)]))
     except NotConverged:
         return
+    finally:
+        _charge(solver, counts, "refinement", metered)
     if new.unstable_directions:
         return
     point = PathPoint(new, phase.name, min(abs(vertex - p.load) for p in (a, b, c)), refined=True)

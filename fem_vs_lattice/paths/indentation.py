@@ -22,7 +22,7 @@ import time
 from fem_vs_lattice.paths.continuation import PathControls, PathFailed, depth_phases, follow_path
 from fem_vs_lattice.paths.measures import pull_off_index
 
-__all__ = ["depth_controls", "follow_indentation", "indentation_record", "IndentationFailed",
+__all__ = ["depth_controls", "follow_indentation", "indentation_record", "step_counts", "IndentationFailed",
            "print_progress", "fem_indentation", "lattice_indentation", "lattice_compression", "lattice_pull_off",
            "fem_pull_off"]
 
@@ -149,6 +149,15 @@ def indentation_record(path) -> dict:
     radii = [r for r in curve["contact_radius"] if r is not None]
     out["max_contact_radius"] = max(radii) if radii else None
     return out
+
+
+def step_counts(record) -> dict:
+    """What a run's size states of its path (an `indentation_record`): accepted steps, corrector
+    runs, descents and the cost per kind of solver call (evaluations, factorisations, seconds of
+    accepted and rejected correctors, descents, refinements)."""
+    counts = record["counts"]
+    return {"accepted_steps": record["accepted_steps"], "correctors": counts["correctors"],
+            "descents": counts["descents"], "cost": counts.get("cost", {})}
 
 
 def fem_indentation(G, lam, R, law, L=1000.0, H=800.0, *, max_depth, max_force=None, retract_to=None,

@@ -20,7 +20,8 @@ import numpy as np
 from fem_vs_lattice import artefacts, store
 from fem_vs_lattice.physics.adhesion import lattice_adhesion_law
 from fem_vs_lattice.physics.contact import contact_edge_gap, contact_half_width
-from fem_vs_lattice.paths.indentation import depth_controls, fem_indentation, lattice_indentation, print_progress
+from fem_vs_lattice.paths.indentation import (depth_controls, fem_indentation, lattice_indentation, print_progress,
+                                               step_counts)
 from fem_vs_lattice.paths.measures import pull_off_index
 from fem_vs_lattice.physics.references import fit_jkr_gamma, jkr_pull_off_contact_radius, jkr_pull_off_force
 from fem_vs_lattice.scenes.parameters import (adhesion_parameters, check_adhesion, grading_parameters,
@@ -139,8 +140,7 @@ def run_lattice(p, *, controls=None, registry_shift=0.0, dump_path="default", pr
     size = {"atoms": out["atoms"],
             "grading": grading_record(grading, p["H"]),
             "force_evaluations": counts["evaluations"],
-            "factorizations": counts["factorizations"], "accepted_steps": out["accepted_steps"],
-            "correctors": out["counts"]["correctors"], "descents": out["counts"]["descents"]}
+            "factorizations": counts["factorizations"], **step_counts(out)}
     return result, size, out
 
 
@@ -163,8 +163,7 @@ def run_fem(p, law=None, *, controls=None, mesh=None, formulation="mixed", degre
     result = _summarise(p, c["depth"], c["force"], c["phase"], c["contact_radius"], out["jumps"])
     size = {"dofs": out["mesh"]["n_unknowns"], "newton_iterations": int(sum(c["iterations"])),
             "evaluations": counts["evaluations"], "factorizations": counts["factorizations"],
-            "accepted_steps": out["accepted_steps"], "correctors": out["counts"]["correctors"],
-            "descents": out["counts"]["descents"]}
+            **step_counts(out)}
     return result, size, out
 
 

@@ -25,7 +25,7 @@ from fem_vs_lattice import artefacts, store
 from fem_vs_lattice.physics.adhesion import gap_to_cylinder, lattice_adhesion_law
 from fem_vs_lattice.physics.contact import contact_edge_gap, contact_segments, max_contact_half_width
 from fem_vs_lattice.paths.indentation import (depth_controls, fem_pull_off, lattice_compression, lattice_pull_off,
-                               print_progress)
+                                               print_progress, step_counts)
 from fem_vs_lattice.paths.measures import pull_off_index
 from fem_vs_lattice.physics.references import wrinkle_wavelength
 from fem_vs_lattice.scenes.parameters import adhesion_parameters, bilayer_parameters, check_adhesion
@@ -282,8 +282,7 @@ def _run_lattice(p):
         run = dict(depth=c["depth"], force=c["force"], phase=c["phase"], jump=c["jump"],
                    surfaces=out["surfaces"], centers=out["centers"], x_axis=out["x_axis"])
         return run, {"atoms": out["atoms"], "force_evaluations": counts["evaluations"],
-                     "factorizations": counts["factorizations"], "accepted_steps": out["accepted_steps"],
-                     "correctors": out["counts"]["correctors"], "descents": out["counts"]["descents"],
+                     "factorizations": counts["factorizations"], **step_counts(out),
                      "compression_from_cache": out["compression_from_cache"],
                      "compression_force_evaluations_when_computed": out["compression_force_evaluations"],
                      "critical_strain": out["critical_strain"], "box_length": out["box_length"],
@@ -337,8 +336,7 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
         return run, dict(dofs=out["dofs"], newton_iterations=int(sum(c["iterations"])),
                          compression_newton_iterations=out["compression_newton_iterations"],
                          evaluations=counts["evaluations"], factorizations=counts["factorizations"],
-                         accepted_steps=out["accepted_steps"], correctors=out["counts"]["correctors"],
-                         descents=out["counts"]["descents"], wall_time_s=out["wall_time_s"],
+                         **step_counts(out), wall_time_s=out["wall_time_s"],
                          n_waves=n_waves, compression_continued_from=out["wrinkle_state"]["continued_from"])
 
     runs, size = {}, {}
