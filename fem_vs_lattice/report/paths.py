@@ -30,6 +30,42 @@ def _work(run):
     return total
 
 
+def _cost(run):
+    """The run's cost by kind of solver call (`paths.continuation._charge`), summed over its
+    paths; {} for records from before the driver split it."""
+    size = run.get("size", {})
+    parts = [size[k] for k in ("wrinkled", "flat") if isinstance(size.get(k), dict)] or [size]
+    total = {}
+    for part in parts:
+        for kind, c in (part.get("cost") or {}).items():
+            t = total.setdefault(kind, dict.fromkeys(c, 0))
+            for k, v in c.items():
+                t[k] += v
+    return total
+
+
+def _cost_table(data):
+    """Per case whose new run states it: calls, factorisations, evaluations and seconds of each
+    kind of solver call, and the kind's share of the seconds in solver calls."""
+    rows = []
+    for name, entry in data["cases"].items():
+        cost = _cost(entry.get("new", {}))
+        seconds = sum(c["seconds"] for c in cost.values())
+        for kind, c in cost.items():
+            if c["calls"]:
+                rows.append((name, kind, c["calls"], c["factorizations"], c["evaluations"],
+                             f"{c['factorizations'] / c['calls']:.1f}", f"{c['seconds']:.1f}",
+                             f"{c['seconds'] / seconds:.0%}" if seconds else "-"))
+    if not rows:
+        return ""
+    return ("\nWhere the new runs' work goes, by kind of solver call: correctors whose step was taken, "
+            "correctors rejected (a step too long, or the bisection of a branch's end), descents after a "
+            "branch's end, pull-off refinements. Seconds are wall time inside the calls (the rest of a run "
+            "is set-up, compression and measuring).\n\n"
+            + table(["case", "kind", "calls", "factorisations", "evaluations", "factorisations per call",
+                     "seconds", "share of the calls' seconds"], rows))
+
+
 def section(quick, where):
     data = load_record("paths-benchmark")
     head = ("## Path-following core\n\n"
@@ -73,4 +109,4 @@ def section(quick, where):
     return head + table(["case", "command", "commits old / new", "old wall (s)", "new wall (s)", "wall old / new", "number", "old", "new",
                          "new vs old", "Newton iterations old / new", "factorisations old / new",
                          "evaluations old / new", "note"], rows) + \
-        f"\n{data.get('machine', '')}.\n" + ordering
+        f"\n{data.get('machine', '')}.\n" + ordering + _cost_table(data)
