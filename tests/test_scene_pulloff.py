@@ -123,3 +123,22 @@ def test_the_published_protocol_starts_108_above_the_flat_surface_less_the_crest
     assert protocol(q, lambda: 1 / 0) == (4.0, 9.0, None, None)
     with pytest.raises(NoResult, match="starts the indenter -2 above the highest crest"):
         protocol(p, lambda: 110.0)
+
+
+def test_the_protocol_record_states_the_published_start_and_where_the_path_began():
+    from fem_vs_lattice.scenes.pulloff import protocol, protocol_record
+
+    p = get_scene("pulloff").resolve("fem", {"protocol": "published"})
+    start, deepest, _, lead = protocol(p, lambda: 106.0)        # published gap 2 < rc = 6
+    wrinkled = {"curve": {"force": [0.0, -3.0, 12.5, -1.0],
+                          "contacts": [[], [(9.0, 11.0)], [(4.0, 7.0), (9.0, 16.0)], []]}}
+    stated = protocol_record(p, start, deepest, lead, wrinkled)
+    assert stated["start_gap"] == pytest.approx(2.0)             # the published input's
+    assert stated["path_start_gap"] == pytest.approx(6.0)        # where the approach began
+    assert stated["published_start_depth"] == pytest.approx(4.0)
+    assert stated["deepest_below_crest"] == pytest.approx(13.0)  # 15 of travel from 2 above
+    assert stated["largest_compressive_force"] == 12.5
+    assert stated["largest_contact_half_width"] == pytest.approx(6.0)
+    q = get_scene("pulloff").resolve("fem")
+    plain = protocol_record(q, *protocol(q, lambda: 1 / 0)[:2], None, wrinkled)
+    assert plain["start_gap"] == 6.0 and plain["deepest_below_crest"] == 6.0 and "path_start_gap" not in plain
