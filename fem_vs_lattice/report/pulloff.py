@@ -99,8 +99,9 @@ def _small_sweeps(where):
 
 #: the preload study of the small cross-check scene: sweeps over the travel (more than one file
 #: per solver: travels run apart)
-PRELOAD = ("pulloff-small-preload-fem", "pulloff-small-preload-fem-deep", "pulloff-small-preload-lattice",
-           "pulloff-small-preload-lattice-shallow", "pulloff-small-preload-lattice-deep")
+PRELOAD = ("pulloff-small-preload-fem", "pulloff-small-preload-fem-deep", "pulloff-small-preload-fem-mid",
+           "pulloff-small-preload-lattice", "pulloff-small-preload-lattice-shallow",
+           "pulloff-small-preload-lattice-deep", "pulloff-small-preload-lattice-mid")
 
 
 def _preload(where):
