@@ -129,10 +129,22 @@ def pulloff_table(groups):
                  for lat, fem in pairs]
         norm = [_ratio(lat["result"]["normalized_pull_off"], fem["result"]["normalized_pull_off"])
                 for lat, fem in pairs]
-        worst = max(norm, key=abs)
+        worst = max(range(len(pairs)), key=lambda i: abs(norm[i]))
+        verdict = _verdict(norm[worst], TARGETS["normalized pull-off"])
+        # one solver enhanced and the other weakened: the point lies between the travels at which
+        # the two solvers' pull-offs turn enhanced; say so, and how close the rest are
+        lat, fem = pairs[worst]
+        straddles = (lat["result"]["normalized_pull_off"] - 1) * (fem["result"]["normalized_pull_off"] - 1) < 0
+        if straddles and abs(norm[worst]) > TARGETS["normalized pull-off"]:
+            same = [abs(d) for (a, b), d in zip(pairs, norm)
+                    if (a["result"]["normalized_pull_off"] - 1) * (b["result"]["normalized_pull_off"] - 1) > 0]
+            q = lat["params"]
+            verdict += (f" at travel {q['max_depth']:g} (strain {q['strain']:g}, eps {q['eps']:g}), where one "
+                        f"solver is enhanced and the other not yet: the travel at which the pull-off turns "
+                        f"enhanced differs (pull-off page, preload)"
+                        + (f"; the other {len(same)} points within {max(same):.1%}" if same else ""))
         rows.append((label, ", ".join(f"{e:g}" for e in strains), ", ".join(f"{e:g}" for e in eps),
-                     ", ".join(f"{e:g}" for e in travels), len(pairs), f"{max(force, key=abs):+.1%}",
-                     _verdict(worst, TARGETS["normalized pull-off"])))
+                     ", ".join(f"{e:g}" for e in travels), len(pairs), f"{max(force, key=abs):+.1%}", verdict))
     return table(["cell", "strains", "eps", "travels", "points", "pull-off force: largest lattice vs FEM",
                   "normalized pull-off: largest lattice vs FEM"], rows)
 

@@ -149,6 +149,7 @@ def _preload(where):
                      "-" if d is None else f"{d:+.1%}"))
     verdict = (f"Where both solvers reached a travel, their normalized pull-offs differ by at most "
                f"{max(apart):.1%} (target 10 %)." if apart else "No travel was reached by both solvers.")
+    verdict += _enhancement_onset(by_travel)
     command = run_command("pulloff", {**SMALL, "max_depth": "T"}).replace("--set max_depth=T", "--vary max_depth=...")
     return ("\n### Preload: normalized pull-off against how deep the cylinder went (small "
             "cross-check scene)\n\n" + verdict + " The travel from the start (6 above the highest "
@@ -160,6 +161,27 @@ def _preload(where):
                      "half-width lattice", "FEM", "normalized lattice", "FEM", "lattice vs FEM"], rows)
             + "".join(f"\n- stopped: {m}\n" for m in failures)
             + "\n![normalized pull-off against preload, both solvers](pulloff-small-preload.png)\n")
+
+
+def _enhancement_onset(by_travel):
+    """Where each solver's normalized pull-off first crosses 1 (the travels either side), and
+    how far apart the two solvers are at the travels where both lie on the same side of 1."""
+    text, same_side = [], []
+    for solver in ("fem", "lattice"):
+        pts = [(t, by[solver]["normalized_pull_off"]) for t, by in sorted(by_travel.items()) if solver in by]
+        onset = next(((a, b) for (a, ya), (b, yb) in zip(pts, pts[1:]) if (ya - 1) * (yb - 1) < 0), None)
+        if onset:
+            text.append(f"the {'FEM' if solver == 'fem' else 'lattice'}'s between travel {onset[0]:g} and {onset[1]:g}")
+    for by in by_travel.values():
+        if "fem" in by and "lattice" in by:
+            f, l = by["fem"]["normalized_pull_off"], by["lattice"]["normalized_pull_off"]
+            if (f - 1) * (l - 1) > 0:
+                same_side.append(abs(l / f - 1))
+    if not text:
+        return ""
+    return (" The pull-off turns from weakened to enhanced (the cylinder presses into the next troughs) "
+            + " and ".join(text) + (f"; at the travels where both solvers are on the same side of 1 they "
+                                    f"differ by at most {max(same_side):.1%}." if same_side else "."))
 
 
 def _two_solver_sweep(key, title, points, failures, where, files):
