@@ -37,13 +37,14 @@ def descent_options(corrector: NewtonOptions):
     indefinite) and up to 6 doublings of a full step while the energy keeps falling (a contact
     zipping shut or open moves far; the shifted model is too stiff for it), 300 iterations; a
     descent that converges onto a saddle (a crest of a wrinkled surface between letting go and
-    holding on) is pushed along its lowest mode and descends again (``on_unstable="perturb"``),
-    up to 12 times: a snap of a wrinkled surface can pass a saddle for each crest that lets go
-    or holds on on its way, and each switch lowers the energy (three were too few for the
-    four-wrinkle cell of ``tests/test_fem_pulloff.py`` and the small cross-check scene past
-    travel 5.15)."""
+    holding on) is pushed along its lowest mode and descends again (``on_unstable="perturb"``):
+    a snap of a wrinkled surface can pass a saddle for each crest that lets go or holds on on its
+    way. Each switch lowers the energy, so the cap only bounds the cost: 50, two per crest of the
+    paper's 25-wrinkle cell (three were too few for the four-wrinkle cell of
+    ``tests/test_fem_pulloff.py``, twelve for the paper's cell at eps 0.5 under the published
+    protocol, whose contact spans several crests)."""
     return replace(corrector, max_iterations=300, max_shifts=8, expansions=6, on_unstable="perturb",
-                   max_branch_switches=12)
+                   max_branch_switches=50)
 
 
 class FemIndentation:
