@@ -221,12 +221,20 @@ def claims():
                     readings.setdefault(x, []).append((name, protocol, rec, reading))
         # each reading under both protocols, side by side
         for x in sorted(readings):
+            published = next((r for r in readings[x] if r[1] == PUBLISHED_PROTOCOL), None)
             for name, protocol, rec, reading in readings[x]:
                 text, _, verdict = reading.rpartition(": ")
                 agrees = verdict.startswith("agrees")
-                why = "" if agrees else (": the reading depends on the travel, which the paper does not state "
-                                         "(travel study, pull-off page)" if protocol == DEFAULT_PROTOCOL
-                                         else " under the published protocol too")
+                if agrees:
+                    why = ""
+                elif protocol == PUBLISHED_PROTOCOL:
+                    why = " under the published protocol too"
+                elif published is not None:
+                    why = (": at the scene's shallower travel; under the published protocol it "
+                           + published[3].rpartition(": ")[2].split(" ")[0] + " (next row)")
+                else:
+                    why = (": the reading depends on the travel, which the paper does not state "
+                           "(travel study, pull-off page)")
                 rows.append((f"Sec. 5: normalized pull-off {text} at {key} {x:g} ({fixed[0]} {fixed[1]:g})",
                              f"{rec['result']['normalized_pull_off']:.3f}", verdict.split(" ")[0] + why,
                              f"{protocol}; `{name}`"))
