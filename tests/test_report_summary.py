@@ -117,8 +117,15 @@ def test_first_page_gives_each_scene_its_verdicts_and_the_paper_s_claims():
     jkr = [line for line in text.splitlines() if line.startswith("| ") and "| 200 x 100 |" in line]
     assert [line.split(" | ")[0] for line in jkr] == ["| 90", "| 200", "| 400"]
     rows = claims()
-    verdicts = {claim: verdict for claim, _, verdict, _ in rows}
-    # the paper's Sec. 5.2 reading at 5 % strain is not borne out at the scene's default travel
-    assert verdicts["Sec. 5: normalized pull-off > 1 (enhanced) at strain 0.05 (eps 0.1)"].startswith("DISAGREES")
-    assert verdicts["Sec. 5: normalized pull-off < 1 (weakened) at strain 0.1 (eps 0.1)"] == "agrees"
-    assert sum(v.startswith(("agrees", "DISAGREES")) for v in verdicts.values()) == len(rows)
+    verdicts = {(claim, source.rpartition("`")[0].rpartition("`")[2]): verdict for claim, _, verdict, source in rows}
+    five = "Sec. 5: normalized pull-off > 1 (enhanced) at strain 0.05 (eps 0.1)"
+    # the paper's Sec. 5.2 reading at 5 % strain is not borne out at the scene's default travel,
+    # and the row says what the published protocol gives; under that protocol it is
+    assert verdicts[(five, "pulloff-strain-sweep-fem")].startswith("DISAGREES")
+    assert "under the published protocol it agrees" in verdicts[(five, "pulloff-strain-sweep-fem")]
+    assert verdicts[(five, "pulloff-strain-sweep-fem-published")] == "agrees"
+    assert verdicts[("Sec. 5: normalized pull-off < 1 (weakened) at strain 0.1 (eps 0.1)", "pulloff-strain-sweep-fem")] == "agrees"
+    # each reading of a design curve once per protocol, side by side
+    claims_in_order = [claim for claim, *_ in rows]
+    assert claims_in_order.index(five) + 1 == len(claims_in_order) - claims_in_order[::-1].index(five) - 1
+    assert sum(v.startswith(("agrees", "DISAGREES")) for v in verdicts.values()) == len(verdicts)
