@@ -181,6 +181,10 @@ _REASONS = ("not_converged", "unstable", "signature", "force_change")
 _KINDS = ("accepted", "rejected", "descent", "refinement")
 
 
+def _no_cost():
+    return dict(calls=0, evaluations=0, factorizations=0, seconds=0.0)
+
+
 def _meter(solver):
     """The solver's evaluation and factorisation counts and the clock, before a call."""
     c = solver.counts()
@@ -191,7 +195,7 @@ def _charge(solver, counts, kind, metered):
     """Charge the solver's work since ``metered`` (`_meter`) to ``kind``: a corrector whose step
     was accepted, one rejected (too long, or the end of the branch), a descent after a branch's
     end, a pull-off refinement. Where a path's evaluations and factorisations go, per kind."""
-    cost = counts.setdefault("cost", {}).setdefault(kind, dict(calls=0, evaluations=0, factorizations=0, seconds=0.0))
+    cost = counts.setdefault("cost", {}).setdefault(kind, _no_cost())   # a checkpoint from before the split
     e, f, t = _meter(solver)
     cost["calls"] += 1
     cost["evaluations"] += e - metered[0]
@@ -214,7 +218,7 @@ def follow_path(solver: PathSolver, start: Equilibrium, phases, controls: PathCo
     tic = time.perf_counter()
     path = Path(points=[PathPoint(start, phases[0].name, 0.0)])
     path.counts = dict(correctors=0, descents=0, refinements=0, **{f"rejected_{r}": 0 for r in _REASONS},
-                       cost={kind: dict(calls=0, evaluations=0, factorizations=0, seconds=0.0) for kind in _KINDS})
+                       cost={kind: _no_cost() for kind in _KINDS})
     first_phase, elapsed_before = 0, 0.0
     identity = json.dumps({"key": key, "controls": asdict(controls)}, sort_keys=True, default=_plain_number)
     saved = _read_checkpoint(checkpoint, start) if checkpoint is not None and FilePath(checkpoint).exists() else None

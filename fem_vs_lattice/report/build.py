@@ -11,7 +11,6 @@ import os
 import platform
 from importlib import metadata
 
-
 from fem_vs_lattice.report import (first_page, jkr, ladder, paths, provenance, pulloff, stability, summary,
                                    wrinkle)
 from fem_vs_lattice.studies.runs import cached_run
@@ -87,5 +86,3 @@ def build_report(quick=False) -> str:
     path = os.path.join(where, "REPORT.md")
     write_text(path, text)
     return path
-
-

@@ -18,12 +18,16 @@ def _rel(new, old):
     return f"{new / old - 1:+.3%}"
 
 
+def _parts(run):
+    """The sizes of a run record's paths: its wrinkled and flat ones, or the one."""
+    size = run.get("size", {})
+    return [size[k] for k in ("wrinkled", "flat") if isinstance(size.get(k), dict)] or [size]
+
+
 def _work(run):
     """Factorisations and evaluations of a run record's size, summed over its paths."""
-    size = run.get("size", {})
-    parts = [size[k] for k in ("wrinkled", "flat") if isinstance(size.get(k), dict)] or [size]
     total = {}
-    for part in parts:
+    for part in _parts(run):
         for key in ("factorizations", "force_evaluations", "evaluations", "newton_iterations"):
             if isinstance(part.get(key), (int, float)):
                 total[key] = total.get(key, 0) + part[key]
@@ -33,10 +37,8 @@ def _work(run):
 def _cost(run):
     """The run's cost by kind of solver call (`paths.continuation._charge`), summed over its
     paths; {} for records from before the driver split it."""
-    size = run.get("size", {})
-    parts = [size[k] for k in ("wrinkled", "flat") if isinstance(size.get(k), dict)] or [size]
     total = {}
-    for part in parts:
+    for part in _parts(run):
         for kind, c in (part.get("cost") or {}).items():
             t = total.setdefault(kind, dict.fromkeys(c, 0))
             for k, v in c.items():

@@ -268,7 +268,8 @@ def _run_lattice(p):
                                    cache_dir=store.folder(store.LATTICE_CELLS))[0]
         return float(cell.positions[:, 1].max()) - p["H"]
 
-    gap, max_depth, retract_to, published_start = protocol(p, crest_rise)
+    start = protocol(p, crest_rise)
+    gap, max_depth, retract_to, _ = start
 
     def path(name, strain):
         out = lattice_pull_off(*bilayer, *(p[k] for k in ("R", "eps", "sigma", "rc")), strain,
@@ -293,7 +294,7 @@ def _run_lattice(p):
         runs[name], size[name] = _cached_path("lattice", p, name, strain, lambda: path(name, strain))
     runs.setdefault("wrinkled", runs["flat"])
     size["atoms"] = size["flat"]["atoms"]
-    return _summarise(p, runs["wrinkled"], runs["flat"], (gap, max_depth, retract_to, published_start)), size
+    return _summarise(p, runs["wrinkled"], runs["flat"], start), size
 
 
 def run_fem(p, wrinkle_mesh=None, depth_steps=None):
@@ -319,7 +320,8 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
                               cache_dir=store.folder(store.FEM_CELLS))
         return float(np.max(cell.info["surface_y"])) - p["H"]
 
-    gap, max_depth, retract_to, published_start = protocol(p, crest_rise)
+    start = protocol(p, crest_rise)
+    gap, max_depth, retract_to, _ = start
 
     def path(name, strain):
         out = fem_pull_off(
@@ -345,7 +347,7 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
                                               settings=settings)
     runs.setdefault("wrinkled", runs["flat"])
     size["dofs"] = size["flat"]["dofs"]
-    return _summarise(p, runs["wrinkled"], runs["flat"], (gap, max_depth, retract_to, published_start)), size
+    return _summarise(p, runs["wrinkled"], runs["flat"], start), size
 
 
 PULLOFF = Scene(
