@@ -24,7 +24,8 @@ One Newton iteration at fixed ``t``:
    point) or the line search fails, ``mu`` grows by ``shift_factor`` until the shifted model is
    convex (its inertia, read off the symmetric factorisation, has no negative direction) and
    the line search succeeds (modified Newton / Levenberg-Marquardt, tending to scaled steepest
-   descent). That is what lets a step land on a new branch after a snap-through;
+   descent); the next iteration starts from the shift :func:`next_shift` gives. That is
+   what lets a step land on a new branch after a snap-through;
 3. backtracking line search with the Armijo condition ``E(z + a d) <= E(z) + c a R.d`` (along
    the arc ``z + a d + a^2 d_c`` with the second-order correction d_c of the pressure
    equation, and a full step of a convex model also accepted when it cuts the model's residual
@@ -208,6 +209,22 @@ class SolverFailed(RuntimeError):
 
 class _StepFailed(Exception):
     pass
+
+
+def next_shift(mu, alpha, o):
+    """The Levenberg-Marquardt shift the next iteration starts from, by the step length ``alpha``
+    the line search accepted at shift ``mu``: a full step lowers it by ``o.shift_factor`` (to
+    none below ``o.shift_initial``), a step of at least a quarter keeps it and a shorter one
+    raises it by the same factor: the trust-region rule, with the step length standing for the
+    ratio of actual to predicted decrease. A shift lowered after every shifted step (by two
+    decades, or one after a cut step) makes the next iteration factorise a model shifted too
+    weakly, whose step the line search then cuts short; ``fem-jkr-R200`` of
+    ``fem_vs_lattice.studies.benchmarks.paths`` counts the descents' factorisations."""
+    if mu == 0.0:
+        return 0.0
+    if alpha >= 1.0:
+        return mu / o.shift_factor if mu / o.shift_factor >= o.shift_initial else 0.0
+    return mu if alpha >= 0.25 else mu * o.shift_factor
 
 
 class NewtonSolver:
@@ -483,7 +500,7 @@ class NewtonSolver:
         z = self.constraints.restrict(state.u)
         p_hat = state.p.copy() if p_hat is None else p_hat
         lu, mu, inertia_last = None, 0.0, None
-        mu_last = 0.0
+        mu_next = 0.0                    # the shift the next iteration starts from
         for it in range(o.max_iterations + 1):
             if mixed:
                 E, R, K_sqp, R_sqp, scale = self._reduced_from_sqp(state, p_hat)
@@ -519,11 +536,8 @@ class NewtonSolver:
                     p_model, R_model = state.p, R
                 rmodel = float(np.linalg.norm(R_model))
                 D = None
-                # shifts tried: 0 first, unless the last iteration needed one (then a tenth of it)
-                first = 0 if mu_last == 0 else max(0, int(round(np.log(mu_last / o.shift_initial)
-                                                               / np.log(o.shift_factor))))
-                for n_shift in range(first, first + o.max_shifts + 1):
-                    mu = 0.0 if n_shift == 0 else o.shift_initial * o.shift_factor ** (n_shift - 1)
+                for attempt in range(o.max_shifts + 1):
+                    mu = mu_next if attempt == 0 else (mu * o.shift_factor if mu > 0 else o.shift_initial)
                     A = K
                     if mu > 0:
                         if D is None:
@@ -552,10 +566,10 @@ class NewtonSolver:
                         break
                 if accepted is not None:
                     break
-            mu_last = mu / o.shift_factor if accepted is not None and mu > o.shift_initial else 0.0
             if accepted is None:
                 raise _StepFailed(f"no descent step found after {o.max_shifts} shifts (iteration {it})")
             z, state, alpha, p_hat = accepted
+            mu_next = next_shift(mu, alpha, o)
             rec.step_lengths.append(alpha)
             rec.shifts.append(mu)
         raise _StepFailed(f"not converged in {o.max_iterations} iterations "

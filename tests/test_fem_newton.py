@@ -289,3 +289,17 @@ def test_a_push_too_small_to_leave_a_saddle_is_followed_down_the_mode():
     assert rec.branch_switches >= 1
     assert solver.unstable_directions(buckled) == 0
     assert solver.total_energy(buckled) < E0 - 1e-4
+
+
+def test_the_levenberg_marquardt_shift_follows_the_trust_region_rule():
+    """A full step lowers the shift a level (none below the first), a step of at least a quarter
+    keeps it, a shorter one raises it a level; an unshifted iteration stays unshifted."""
+    from fem.newton import next_shift
+
+    o = NewtonOptions(shift_initial=1e-4, shift_factor=10.0)
+    assert next_shift(1e-2, 1.0, o) == pytest.approx(1e-3)
+    assert next_shift(1e-4, 1.0, o) == 0.0
+    assert next_shift(1e-2, 0.5, o) == 1e-2
+    assert next_shift(1e-2, 0.25, o) == 1e-2
+    assert next_shift(1e-2, 0.1, o) == pytest.approx(1e-1)
+    assert next_shift(0.0, 0.01, o) == 0.0
