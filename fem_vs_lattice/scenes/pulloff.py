@@ -40,6 +40,7 @@ def check_parameters(solver, p):
     if not 0 <= p["strain"] < 0.5:
         raise SceneError(f"strain must be in [0, 0.5) (compressive), got {p['strain']}")
     check_adhesion(p)
+    start, depth = p["initial_gap"], p["max_depth"]
     if p["protocol"] == "published":
         gap = published_start_gap(_estimated_rise(p))
         if not 0 < gap < PUBLISHED["travel"]:
@@ -48,6 +49,7 @@ def check_parameters(solver, p):
                              f"H = {p['H']} the indenter would start about {gap:.0f} above the "
                              f"crest (from the homogeneous rise), so never touch or start inside it: "
                              f"use the default protocol")
+        start, depth = _published_path(gap, p["rc"])[:2]
     if solver == "lattice":
         from lattice.indent import MIN_RADIUS
         from lattice.pulloff import cell_arc
@@ -58,7 +60,7 @@ def check_parameters(solver, p):
         if p["R"] < MIN_RADIUS:
             raise SceneError(f"indenter radius R = {p['R']:g} is too small for the lattice: need "
                              f"R >= {MIN_RADIUS:g} lattice spacings")
-        cell_arc(p["R"], p["rc"], p["initial_gap"], p["max_depth"], p["L"] * (1.0 - p["strain"]))
+        cell_arc(p["R"], p["rc"], start, depth, p["L"] * (1.0 - p["strain"]))
 
 
 #: the published input's indentation (h = 4, strain 0.1, R = 2000, cell 2022 x 1000): the
@@ -101,10 +103,15 @@ def protocol(p, crest_rise):
                        f"crest of this cell at strain {PUBLISHED['strain']}: it needs a start "
                        f"between 0 and the travel {PUBLISHED['travel']:g} (the published cell, "
                        f"H = 1000, gives a few)")
-    start = max(gap, p["rc"])
+    return _published_path(gap, p["rc"])
+
+
+def _published_path(gap, rc):
+    """`protocol`'s tuple of the published history from the start ``gap`` above the highest
+    crest: the path starts max(gap, rc) above it."""
+    start = max(gap, rc)
     lead = start - gap
-    return (start, lead + PUBLISHED["travel"], lead + PUBLISHED["travel"] - PUBLISHED["retraction"],
-            lead)
+    return start, lead + PUBLISHED["travel"], lead + PUBLISHED["travel"] - PUBLISHED["retraction"], lead
 
 
 def protocol_record(p, gap, max_depth, published_start, wrinkled):
