@@ -15,7 +15,7 @@ from fem_vs_lattice.report.jkr import branch_offsets
 from fem_vs_lattice.report.pulloff import QUICK as PULLOFF_QUICK
 from fem_vs_lattice.report.pulloff import doubling_reading, sec51_reading
 from fem_vs_lattice.report.summary import committed_records, paper_crossover_reading, paper_pulloff_reading
-from fem_vs_lattice.report.tools import PAPER, fmt, load_record, run_quick, table
+from fem_vs_lattice.report.tools import PAPER, fmt, load_record, run_quick, side_of_one, table
 from fem_vs_lattice.report.wrinkle import QUICK as WRINKLE_QUICK
 
 #: lattice against FEM on the same domain: the largest relative difference that counts as
@@ -134,10 +134,11 @@ def pulloff_table(groups):
         # one solver enhanced and the other weakened: the point lies between the travels at which
         # the two solvers' pull-offs turn enhanced; say so, and how close the rest are
         lat, fem = pairs[worst]
-        straddles = (lat["result"]["normalized_pull_off"] - 1) * (fem["result"]["normalized_pull_off"] - 1) < 0
+        sides = [side_of_one(a["result"]["normalized_pull_off"]) * side_of_one(b["result"]["normalized_pull_off"])
+                 for a, b in pairs]
+        straddles = sides[worst] < 0
         if straddles and abs(norm[worst]) > TARGETS["normalized pull-off"]:
-            same = [abs(d) for (a, b), d in zip(pairs, norm)
-                    if (a["result"]["normalized_pull_off"] - 1) * (b["result"]["normalized_pull_off"] - 1) > 0]
+            same = [abs(d) for side, d in zip(sides, norm) if side > 0]
             q = lat["params"]
             verdict += (f" at travel {q['max_depth']:g} (strain {q['strain']:g}, eps {q['eps']:g}), where one "
                         f"solver is enhanced and the other not yet: the travel at which the pull-off turns "

@@ -14,7 +14,8 @@ from fem_vs_lattice.scenes.cases import PULLOFF_SMALL as SMALL  # the sweeps' an
 from fem_vs_lattice.report.summary import PAPER_DOUBLING_CHANGE, paper_crossover_reading, paper_pulloff_reading
 from fem_vs_lattice.physics.surface import PERIOD_DOUBLING_RATIO, dominant_wave_count, period_doubling_ratio
 from fem_vs_lattice.scenes.registry import get_scene
-from fem_vs_lattice.report.tools import PAPER, fmt, load_record, plt, rel, run_command, run_quick, save, table
+from fem_vs_lattice.report.tools import (PAPER, fmt, load_record, plt, rel, run_command, run_quick, save,
+                                         side_of_one, table)
 from fem_vs_lattice.results import write_figure
 
 SNAPSHOTS = "python -m fem_vs_lattice.studies.benchmarks.pulloff_snapshots"
@@ -169,13 +170,13 @@ def _enhancement_onset(by_travel):
     text, same_side = [], []
     for solver in ("fem", "lattice"):
         pts = [(t, by[solver]["normalized_pull_off"]) for t, by in sorted(by_travel.items()) if solver in by]
-        onset = next(((a, b) for (a, ya), (b, yb) in zip(pts, pts[1:]) if (ya - 1) * (yb - 1) < 0), None)
+        onset = next(((a, b) for (a, ya), (b, yb) in zip(pts, pts[1:]) if side_of_one(ya) * side_of_one(yb) < 0), None)
         if onset:
             text.append(f"the {'FEM' if solver == 'fem' else 'lattice'}'s between travel {onset[0]:g} and {onset[1]:g}")
     for by in by_travel.values():
         if "fem" in by and "lattice" in by:
             f, l = by["fem"]["normalized_pull_off"], by["lattice"]["normalized_pull_off"]
-            if (f - 1) * (l - 1) > 0:
+            if side_of_one(f) * side_of_one(l) > 0:
                 same_side.append(abs(l / f - 1))
     if not text:
         return ""

@@ -17,6 +17,12 @@ PAPER = {"wrinkle_strain": 0.024, "wrinkle_wavelength": 41.11, "gamma_fit": 1.76
          "pulloff_max_contact_radius": 400.0}
 
 
+def side_of_one(normalized):
+    """+1 for an enhanced pull-off (normalized above 1), -1 for a weakened one, 0 at exactly 1:
+    two readings straddle 1 where their sides multiply to -1."""
+    return (normalized > 1) - (normalized < 1)
+
+
 def rel(a, b):
     return f"{(a - b) / b:+.1%}" if a is not None and b not in (None, 0) else "-"
 
