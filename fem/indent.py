@@ -100,9 +100,16 @@ def default_newton_options():
     along those rows. Entries of the factors of the first tangent (paper domain 1000 x 800
     unless named, default mesh), nested dissection against minimum degree: R = 20 on 46 x 24
     3.0e5 / 3.4e4; R = 50 on 100 x 50 7.0e5 / 9.4e4; R = 200 1.1e6 / 4.8e5; R = 400 1.8e6 /
-    6.3e5; R = 4000 (fine zone over the whole top, 13,885 unknowns) 1.5e8 / 1.4e6."""
+    6.3e5; R = 4000 (fine zone over the whole top, 13,885 unknowns) 1.5e8 / 1.4e6.
+
+    The chord rule (`fem.newton.NewtonSolver._chord_allowed`) at a contraction of 0.01: past a
+    step that cut the residual a hundredfold the last factorisation is used again. A factorisation
+    of the paper-size pull-off cell (29,013 unknowns) costs about 12 tangent assemblies; the
+    counts of ``fem-pulloff-small`` and ``fem-pulloff-paper`` of the paths benchmark show what
+    it saves. A looser 0.1 saved a few more factorisations on the JKR block but its slower
+    chord steps ran into the 10-iteration cap more often."""
     return NewtonOptions(rtol=1e-9, max_iterations=10, max_shifts=0, max_cuts=0, dt_initial=np.inf,
-                         dt_max=np.inf, ordering="MMD_AT_PLUS_A")
+                         dt_max=np.inf, ordering="MMD_AT_PLUS_A", chord_contraction=0.01)
 
 
 def indentation_problem(G, lam, R, law, L=1000.0, H=800.0, *, initial_gap=6.0, symmetric=True,

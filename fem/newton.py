@@ -148,6 +148,8 @@ class NewtonOptions:
     expansions: int = 0            # doublings tried past an accepted full step while E drops
     iteration_budget: int = 0      # > 0: solve() fails once its load steps, accepted or not, have
                                    # spent this many Newton iterations short of t_end
+    chord_contraction: float = 0.0   # > 0: reuse the last factorisation while each step cuts the
+                                     # residual by this factor (NewtonSolver._chord_allowed)
 
 
 @dataclass
@@ -263,7 +265,7 @@ class NewtonSolver:
         self._h_min = None
         self._lu_converged, self._lu_state = None, None
         self.timings = {"assembly": 0.0, "factorization": 0.0, "solve": 0.0, "line_search": 0.0}
-        self.counts = {"assembly": 0, "factorization": 0}
+        self.counts = {"assembly": 0, "factorization": 0, "chord": 0}
 
     # ------------------------------------------------------------------ states and energies
     def _pressure(self, u):
@@ -525,47 +527,51 @@ class NewtonSolver:
                 break
             noise = 1e-11 * (self.solid.energy_magnitude(state.u, state.p) + abs(E))
             accepted = None
+            if self._chord_allowed(rec, lu, mu, o):
+                accepted = self._chord_step(lu, inertia_last, z, t, E, R, R_sqp if mixed else R,
+                                            p_hat if mixed else state.p, rnorm, noise, o)
             models = ("sqp", "reduced") if mixed else ("reduced",)
-            for model in models:
-                if mixed and model == "sqp":
-                    p_model, R_model, K = p_hat, R_sqp, K_sqp
-                elif mixed:
-                    p_model = state.p
-                    _, R_model, K, _ = self._evaluate(State(t, state.u, p_model), order=2)
-                else:
-                    p_model, R_model = state.p, R
-                rmodel = float(np.linalg.norm(R_model))
-                D = None
-                for attempt in range(o.max_shifts + 1):
-                    mu = mu_next if attempt == 0 else (mu * o.shift_factor if mu > 0 else o.shift_initial)
-                    A = K
-                    if mu > 0:
-                        if D is None:
-                            dg = np.abs(K.diagonal())
-                            dg[self.n_free_u:] = 0.0
-                            dg[:self.n_free_u] = np.maximum(dg[:self.n_free_u], 1e-12 * dg[:self.n_free_u].max())
-                            D = sp.diags(dg)
-                        A = (K + mu * D).tocsr()
-                    try:
-                        lu, inertia = self._factorize(A)
-                    except RuntimeError:          # exactly singular
-                        continue
-                    inertia_last = inertia
-                    n_negative = inertia() if mu > 0 else None
-                    if mu > 0 and n_negative is not None and n_negative > 0:
-                        continue                  # a shifted model must be convex: shift more
-                    d = self._solve(lu, -R_model)
-                    slope = float(R[:self.n_free_u] @ d[:self.n_free_u])   # dE along du
-                    if not np.all(np.isfinite(d)) or slope >= 0:
-                        continue
-                    dz_c, dp_c = self._second_order_correction(lu, z, p_model, d, t)
-                    accepted = self._line_search(z, d[:self.n_free_u], dz_c, t, E, slope, rnorm, noise,
-                                                 convex=inertia, p_model=p_model,
-                                                 dp=d[self.n_free_u:], dp_c=dp_c, rmodel=rmodel, o=o)
+            if accepted is None:
+                for model in models:
+                    if mixed and model == "sqp":
+                        p_model, R_model, K = p_hat, R_sqp, K_sqp
+                    elif mixed:
+                        p_model = state.p
+                        _, R_model, K, _ = self._evaluate(State(t, state.u, p_model), order=2)
+                    else:
+                        p_model, R_model = state.p, R
+                    rmodel = float(np.linalg.norm(R_model))
+                    D = None
+                    for attempt in range(o.max_shifts + 1):
+                        mu = mu_next if attempt == 0 else (mu * o.shift_factor if mu > 0 else o.shift_initial)
+                        A = K
+                        if mu > 0:
+                            if D is None:
+                                dg = np.abs(K.diagonal())
+                                dg[self.n_free_u:] = 0.0
+                                dg[:self.n_free_u] = np.maximum(dg[:self.n_free_u], 1e-12 * dg[:self.n_free_u].max())
+                                D = sp.diags(dg)
+                            A = (K + mu * D).tocsr()
+                        try:
+                            lu, inertia = self._factorize(A)
+                        except RuntimeError:          # exactly singular
+                            continue
+                        inertia_last = inertia
+                        n_negative = inertia() if mu > 0 else None
+                        if mu > 0 and n_negative is not None and n_negative > 0:
+                            continue                  # a shifted model must be convex: shift more
+                        d = self._solve(lu, -R_model)
+                        slope = float(R[:self.n_free_u] @ d[:self.n_free_u])   # dE along du
+                        if not np.all(np.isfinite(d)) or slope >= 0:
+                            continue
+                        dz_c, dp_c = self._second_order_correction(lu, z, p_model, d, t)
+                        accepted = self._line_search(z, d[:self.n_free_u], dz_c, t, E, slope, rnorm, noise,
+                                                     convex=inertia, p_model=p_model,
+                                                     dp=d[self.n_free_u:], dp_c=dp_c, rmodel=rmodel, o=o)
+                        if accepted is not None:
+                            break
                     if accepted is not None:
                         break
-                if accepted is not None:
-                    break
             if accepted is None:
                 raise _StepFailed(f"no descent step found after {o.max_shifts} shifts (iteration {it})")
             z, state, alpha, p_hat = accepted
@@ -574,6 +580,34 @@ class NewtonSolver:
             rec.shifts.append(mu)
         raise _StepFailed(f"not converged in {o.max_iterations} iterations "
                           f"(|R| = {rec.residuals[-1]:.3e}, target {o.rtol * scale + self.atol:.3e})")
+
+    @staticmethod
+    def _chord_allowed(rec, lu, mu, o):
+        """The chord rule (modified Newton, Shamanskii's): the last factorisation, unshifted, is
+        used again while each full step it gave cut the residual by ``o.chord_contraction``
+        or more. Such a contraction puts the iterate deep in Newton's quadratic basin, where the
+        factorisation's own error shrinks the residual by about the same factor per solve, so a
+        second factorisation buys nothing; the inertia the step's stability is read from is then
+        that of the earlier iterate, just as close to the equilibrium."""
+        return (o.chord_contraction > 0 and lu is not None and mu == 0.0 and len(rec.residuals) >= 2
+                and rec.step_lengths and rec.step_lengths[-1] >= 1.0
+                and rec.residuals[-1] <= o.chord_contraction * rec.residuals[-2])
+
+    def _chord_step(self, lu, inertia, z, t, E, R, R_model, p_model, rnorm, noise, o):
+        """One line-searched step along the last factorisation's solution for the residual
+        ``R_model`` (`_chord_allowed`); (z, state, alpha, p_hat), or None if it is no descent
+        direction or the line search refuses it."""
+        d = self._solve(lu, -R_model)
+        slope = float(R[:self.n_free_u] @ d[:self.n_free_u])
+        if not np.all(np.isfinite(d)) or slope >= 0:
+            return None
+        dz_c, dp_c = self._second_order_correction(lu, z, p_model, d, t)
+        accepted = self._line_search(z, d[:self.n_free_u], dz_c, t, E, slope, rnorm, noise, convex=inertia,
+                                     p_model=p_model, dp=d[self.n_free_u:], dp_c=dp_c,
+                                     rmodel=float(np.linalg.norm(R_model)), o=o)
+        if accepted is not None:
+            self.counts["chord"] += 1
+        return accepted
 
     def _reduced_from_sqp(self, state, p_hat):
         """One assembly at (u, p_hat) gives both the SQP model (its gradient and tangent) and the

@@ -303,3 +303,22 @@ def test_the_levenberg_marquardt_shift_follows_the_trust_region_rule():
     assert next_shift(1e-2, 0.25, o) == 1e-2
     assert next_shift(1e-2, 0.1, o) == pytest.approx(1e-1)
     assert next_shift(0.0, 0.01, o) == 0.0
+
+
+def test_the_chord_rule_reuses_a_factorisation_deep_in_the_quadratic_basin():
+    """With the chord rule a solve reaches the same equilibrium (the uniaxial closed form) and
+    stability verdict with fewer factorisations: steps after a hundredfold contraction reuse the
+    last one; without it every iteration factorises."""
+    runs = {}
+    for contraction in (0.0, 0.01):
+        solver = uniaxial_solver(400.0, 0.7, NewtonOptions(chord_contraction=contraction, rtol=1e-12), n=6)
+        sol = solver.solve()
+        f = solver.internal_force(sol.state)
+        stress = f[solver.solid.node_dofs(solver.solid.boundary_nodes("right"), 0)].sum()
+        assert stress == pytest.approx(uniaxial_plane_strain(2.0, 400.0, 0.7)["nominal_stress"], rel=1e-9)
+        assert all(s.unstable_directions == 0 for s in sol.accepted_steps[1:])
+        runs[contraction] = (solver.counts["factorization"], solver.counts["chord"])
+    (plain, no_chords), (chorded, chords) = runs[0.0], runs[0.01]
+    assert no_chords == 0 and chords >= 1
+    assert chorded <= plain - chords + 2          # each chord step a factorisation saved, give or take
+    assert chorded < plain
