@@ -452,3 +452,24 @@ def test_a_lattice_path_interrupted_in_its_retraction_resumes_to_the_same_path(t
     a, b = whole["curve"], resumed["curve"]
     assert a["phase"] == b["phase"] and a["depth"] == pytest.approx(b["depth"], abs=1e-12)
     assert np.allclose(a["force"], b["force"], rtol=0, atol=1e-5)
+
+
+def test_just_after_a_jump_the_trend_keeps_the_slope_of_the_branch_before_it():
+    """A lattice's contact edge snaps site by site: on the one point after a snap the force
+    trend a jump is told from keeps the slope of the branch before the snap, so the next point,
+    which moves the force by that slope times the step (more than the jump threshold where the
+    contact is stiff), is not one more jump."""
+    from fem_vs_lattice.paths.continuation import Path, PathPoint, _extended_trend
+
+    def point(load, force, jump=False):
+        return PathPoint(Equilibrium(load=load, state=None, energy=0.0, force=force, unstable_directions=0),
+                         "approach", 0.01, jump=jump)
+
+    path = Path(points=[point(4.0934, -21.7871), point(4.1034, -21.7297), point(4.1134, -22.6964, jump=True)])
+    slope = (-21.7297 + 21.7871) / 0.01
+    last = path.points[-1]
+    assert _extended_trend(path, last, 4.1234) == pytest.approx(-22.6964 + 0.01 * slope, rel=1e-12)
+    assert abs(-22.5742 - _extended_trend(path, last, 4.1234)) < 0.1 < abs(-22.5742 - last.force)
+    # on a branch of two or more points: the line through its last two
+    path.points.append(point(4.1234, -22.5742))
+    assert _extended_trend(path, path.points[-1], 4.1334) == pytest.approx(-22.5742 + 0.01 * 12.22, rel=1e-9)

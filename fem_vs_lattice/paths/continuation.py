@@ -24,7 +24,8 @@ strain), each a monotone march of the load. The driver follows the *stable* bran
    stable state with the load at the far end of the bracket, onto the branch it lands on. The
    point is marked as a jump when its force leaves the old branch's linear trend by more than
    ``jump_force`` (also a converged smallest step that changed the force that much: the
-   corrector itself descended).
+   corrector itself descended); on a branch of one point the trend keeps the slope of the
+   branch before it (:func:`_extended_trend`).
 5. **Step size**: after an accepted step the next is ``h * min(g, 0.7 / change)``, with
    ``change`` the step's force (and adhesion energy) change over its resolution, within [h / 2, ``grow`` h] and [``tolerance``, ``max``], with ``g = grow`` while the
    corrector took at most ``target_iterations`` and ``target_iterations / iterations`` above:
@@ -376,8 +377,7 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
             if new.unstable_directions:
                 raise PathFailed(f"{phase.name}: the descent at {load:.6g} ended at an unstable "
                                  f"equilibrium ({new.unstable_directions} negative directions)", path)
-        trend = last.force if before is None else _trend(before, last, load)
-        jump = (at_min or descent) and abs(new.force - trend) > controls.jump
+        jump = (at_min or descent) and abs(new.force - _extended_trend(path, last, load)) > controls.jump
         point = PathPoint(new, phase.name, h, jump=jump, descent=descent)
         path.points.append(point)
         if jump:
@@ -407,6 +407,22 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
 def _trend(before, last, load):
     """The force at ``load`` on the line through two points of a branch."""
     return last.force + (last.force - before.force) * (load - last.load) / (last.load - before.load)
+
+
+def _extended_trend(path, last, load):
+    """The force at ``load`` on the trend a jump is told from: the line through ``last`` with
+    the slope between the most recent two points not parted by a jump (on a branch of one point,
+    just after a jump, that of the branch before it). A lattice's contact edge snaps site by
+    site, each snap changing the force by a little more than the jump threshold; with no trend at
+    all, a point of a one-point branch that moved the force by its slope times the smallest step
+    (above the threshold where the contact is stiff) was taken for one more jump, which left the
+    branch at one point, and so on: a march at the smallest step, each step a descent."""
+    pts = path.points
+    for i in range(len(pts) - 1, 0, -1):
+        a, b = pts[i - 1], pts[i]
+        if not b.jump and abs(b.load - a.load) > 1e-12:
+            return last.force + (b.force - a.force) / (b.load - a.load) * (load - last.load)
+    return last.force
 
 
 def _change_ratio(old, new, controls):
