@@ -454,22 +454,35 @@ def test_a_lattice_path_interrupted_in_its_retraction_resumes_to_the_same_path(t
     assert np.allclose(a["force"], b["force"], rtol=0, atol=1e-5)
 
 
-def test_just_after_a_jump_the_trend_keeps_the_slope_of_the_branch_before_it():
-    """A lattice's contact edge snaps site by site: on the one point after a snap the force
-    trend a jump is told from keeps the slope of the branch before the snap, so the next point,
-    which moves the force by that slope times the step (more than the jump threshold where the
-    contact is stiff), is not one more jump."""
-    from fem_vs_lattice.paths.continuation import Path, PathPoint, _extended_trend
+class SkewedWell:
+    """A solver whose equilibrium at load d has the force F(d) = (d - 0.3)^2 + (d - 0.3)^3 - 1,
+    most tensile at d = 0.3 (F = -1), skewed so that one parabola through coarse points misses."""
 
-    def point(load, force, jump=False):
-        return PathPoint(Equilibrium(load=load, state=None, energy=0.0, force=force, unstable_directions=0),
-                         "approach", 0.01, jump=jump)
+    def __init__(self):
+        self.evaluations = 0
 
-    path = Path(points=[point(4.0934, -21.7871), point(4.1034, -21.7297), point(4.1134, -22.6964, jump=True)])
-    slope = (-21.7297 + 21.7871) / 0.01
-    last = path.points[-1]
-    assert _extended_trend(path, last, 4.1234) == pytest.approx(-22.6964 + 0.01 * slope, rel=1e-12)
-    assert abs(-22.5742 - _extended_trend(path, last, 4.1234)) < 0.1 < abs(-22.5742 - last.force)
-    # on a branch of two or more points: the line through its last two
-    path.points.append(point(4.1234, -22.5742))
-    assert _extended_trend(path, path.points[-1], 4.1334) == pytest.approx(-22.5742 + 0.01 * 12.22, rel=1e-9)
+    def equilibrate(self, load, guess, *, descent=False):
+        self.evaluations += 1
+        s = load - 0.3
+        return Equilibrium(load=load, state=np.array([load]), energy=0.0, force=s**2 + s**3 - 1.0,
+                           unstable_directions=0, iterations=1)
+
+    def predict(self, load, branch):
+        return np.array([load])
+
+    def counts(self):
+        return {"evaluations": self.evaluations}
+
+
+def test_the_pull_off_minimum_is_located_by_successive_parabolas_to_the_tolerance():
+    solver = SkewedWell()
+    controls = PathControls(initial=0.3, tolerance=0.01, max=0.3, max_force_change=10.0)
+    path = follow_path(solver, solver.equilibrate(1.0, None), (Phase("retraction", -1.0, -0.5, refine_minimum=True),),
+                       controls)
+    refined = [p for p in path.points if p.refined]
+    assert len(refined) >= 2                       # one parabola through points 0.3 apart is not enough
+    best = min(path.points, key=lambda p: p.force)
+    assert best.force == pytest.approx(-1.0, abs=1e-4)
+    assert abs(best.load - 0.3) < controls.tolerance
+    loads = [p.load for p in path.points]
+    assert loads == sorted(loads, reverse=True)    # inserted in load order

@@ -24,8 +24,7 @@ strain), each a monotone march of the load. The driver follows the *stable* bran
    stable state with the load at the far end of the bracket, onto the branch it lands on. The
    point is marked as a jump when its force leaves the old branch's linear trend by more than
    ``jump_force`` (also a converged smallest step that changed the force that much: the
-   corrector itself descended); on a branch of one point the trend keeps the slope of the
-   branch before it (:func:`_extended_trend`).
+   corrector itself descended).
 5. **Step size**: after an accepted step the next is ``h * min(g, 0.7 / change)``, with
    ``change`` the step's force (and adhesion energy) change over its resolution, within [h / 2, ``grow`` h] and [``tolerance``, ``max``], with ``g = grow`` while the
    corrector took at most ``target_iterations`` and ``target_iterations / iterations`` above:
@@ -35,8 +34,9 @@ strain), each a monotone march of the load. The driver follows the *stable* bran
    corrector's cap (8 of the FEM's 10 iterations, of the lattice's 12).
 
 The pull-off force is the most tensile force of the retraction; every bracketed local minimum
-that is more tensile than all forces before it is refined once at the vertex of the parabola
-through its three points (:func:`fem_vs_lattice.paths.measures.parabola_vertex`).
+that is more tensile than all forces before it is located by successive parabolic interpolation
+(:func:`_refine_minimum`, :func:`fem_vs_lattice.paths.measures.parabola_vertex`) to within
+``tolerance`` in the load.
 
 The driver never returns a half-followed path: :class:`PathFailed` carries what was reached.
 It keeps the solver states that later steps and snapshots need and drops the others
@@ -178,6 +178,8 @@ class PathFailed(RuntimeError):
 
 
 _REASONS = ("not_converged", "unstable", "signature", "force_change")
+#: successive parabolic refinements of one pull-off minimum at most (`_refine_minimum`)
+MAX_REFINEMENTS = 4
 #: the kinds of solver call a path's cost is split into (`_charge`)
 _KINDS = ("accepted", "rejected", "descent", "refinement")
 
@@ -377,7 +379,8 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
             if new.unstable_directions:
                 raise PathFailed(f"{phase.name}: the descent at {load:.6g} ended at an unstable "
                                  f"equilibrium ({new.unstable_directions} negative directions)", path)
-        jump = (at_min or descent) and abs(new.force - _extended_trend(path, last, load)) > controls.jump
+        trend = last.force if before is None else _trend(before, last, load)
+        jump = (at_min or descent) and abs(new.force - trend) > controls.jump
         point = PathPoint(new, phase.name, h, jump=jump, descent=descent)
         path.points.append(point)
         if jump:
@@ -398,7 +401,7 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
                 growth = min(growth, 0.7 / ratio)
             h = min(max(tol, h * min(max(growth, 0.5), controls.grow)), controls.max)
         if phase.refine_minimum:
-            _refine_minimum(solver, path, phase, counts)
+            _refine_minimum(solver, path, phase, counts, tol)
         _release_states(path, controls.predictor_order + 2)
         path.stepping = dict(phase=phase.name, h=h, bracket=bracket)
         maybe_save()
@@ -407,22 +410,6 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
 def _trend(before, last, load):
     """The force at ``load`` on the line through two points of a branch."""
     return last.force + (last.force - before.force) * (load - last.load) / (last.load - before.load)
-
-
-def _extended_trend(path, last, load):
-    """The force at ``load`` on the trend a jump is told from: the line through ``last`` with
-    the slope between the most recent two points not parted by a jump (on a branch of one point,
-    just after a jump, that of the branch before it). A lattice's contact edge snaps site by
-    site, each snap changing the force by a little more than the jump threshold; with no trend at
-    all, a point of a one-point branch that moved the force by its slope times the smallest step
-    (above the threshold where the contact is stiff) was taken for one more jump, which left the
-    branch at one point, and so on: a march at the smallest step, each step a descent."""
-    pts = path.points
-    for i in range(len(pts) - 1, 0, -1):
-        a, b = pts[i - 1], pts[i]
-        if not b.jump and abs(b.load - a.load) > 1e-12:
-            return last.force + (b.force - a.force) / (b.load - a.load) * (load - last.load)
-    return last.force
 
 
 def _change_ratio(old, new, controls):
@@ -454,11 +441,17 @@ def _release_states(path, recent):
             p.equilibrium.state = None
 
 
-def _refine_minimum(solver, path, phase, counts):
+def _refine_minimum(solver, path, phase, counts, tolerance):
     """A bracketed local minimum of the force on retraction (three points of one branch, the
-    middle lowest) more tensile than every force of the phase before it: one more equilibrium
-    at the vertex of the parabola through them, predicted from the three, inserted in load
-    order."""
+    middle lowest) more tensile than every force of the phase before it, located by successive
+    parabolic interpolation: an equilibrium at the vertex of the parabola through the lowest
+    point and its two neighbours (predicted from the three), inserted in load order, again
+    through the new lowest point and its neighbours until a vertex came within ``tolerance``
+    (the path's smallest step) of the lowest point before it, at most :data:`MAX_REFINEMENTS`
+    times. One
+    parabola through points a step of 0.2 apart left the flat paper-size pull-off 0.07 % below
+    the force at the top of the curve; the iteration takes the top to the tolerance in load,
+    where the force is flat to second order."""
     pts = path.points
     if len(pts) < 3 or any(p.phase != phase.name or p.refined for p in pts[-3:]) or pts[-1].jump \
             or pts[-2].jump:
@@ -469,22 +462,28 @@ def _refine_minimum(solver, path, phase, counts):
     earlier = [p.force for p in pts[:-3] if p.phase == phase.name]
     if earlier and b.force > min(earlier):
         return
-    vertex = parabola_vertex([a.load, b.load, c.load], [a.force, b.force, c.force])
-    if vertex is None:
-        return
-    counts["refinements"] += 1
-    metered = _meter(solver)
-    try:
-        new = solver.equilibrate(vertex, solver.predict(vertex, [p.equilibrium for p in (a, b, c)]))
-    except NotConverged:
-        return
-    finally:
-        _charge(solver, counts, "refinement", metered)
-    if new.unstable_directions:
-        return
-    point = PathPoint(new, phase.name, min(abs(vertex - p.load) for p in (a, b, c)), refined=True)
-    index = len(pts) - (1 if (vertex - b.load) * (c.load - b.load) > 0 else 2)
-    pts.insert(index, point)
-    for j in path.jumps:
-        if j["index"] >= index:
-            j["index"] += 1
+    low = len(pts) - 2                         # the lowest point's index; its neighbours bracket it
+    for refinement in range(MAX_REFINEMENTS):
+        a, b, c = pts[low - 1:low + 2]
+        vertex = parabola_vertex([a.load, b.load, c.load], [a.force, b.force, c.force])
+        if vertex is None:
+            return
+        counts["refinements"] += 1
+        metered = _meter(solver)
+        try:
+            new = solver.equilibrate(vertex, solver.predict(vertex, [p.equilibrium for p in (a, b, c)]))
+        except NotConverged:
+            return
+        finally:
+            _charge(solver, counts, "refinement", metered)
+        if new.unstable_directions:
+            return
+        point = PathPoint(new, phase.name, min(abs(vertex - p.load) for p in (a, b, c)), refined=True)
+        index = low + 1 if (vertex - b.load) * (c.load - b.load) > 0 else low
+        pts.insert(index, point)
+        for j in path.jumps:
+            if j["index"] >= index:
+                j["index"] += 1
+        low = index if new.force < b.force else (low if index > low else low + 1)
+        if abs(vertex - b.load) < tolerance:
+            return
