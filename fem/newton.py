@@ -540,7 +540,6 @@ class NewtonSolver:
                         _, R_model, K, _ = self._evaluate(State(t, state.u, p_model), order=2)
                     else:
                         p_model, R_model = state.p, R
-                    rmodel = float(np.linalg.norm(R_model))
                     D = None
                     for attempt in range(o.max_shifts + 1):
                         mu = mu_next if attempt == 0 else (mu * o.shift_factor if mu > 0 else o.shift_initial)
@@ -560,14 +559,7 @@ class NewtonSolver:
                         n_negative = inertia() if mu > 0 else None
                         if mu > 0 and n_negative is not None and n_negative > 0:
                             continue                  # a shifted model must be convex: shift more
-                        d = self._solve(lu, -R_model)
-                        slope = float(R[:self.n_free_u] @ d[:self.n_free_u])   # dE along du
-                        if not np.all(np.isfinite(d)) or slope >= 0:
-                            continue
-                        dz_c, dp_c = self._second_order_correction(lu, z, p_model, d, t)
-                        accepted = self._line_search(z, d[:self.n_free_u], dz_c, t, E, slope, rnorm, noise,
-                                                     convex=inertia, p_model=p_model,
-                                                     dp=d[self.n_free_u:], dp_c=dp_c, rmodel=rmodel, o=o)
+                        accepted = self._step_along(lu, inertia, z, t, E, R, R_model, p_model, rnorm, noise, o)
                         if accepted is not None:
                             break
                     if accepted is not None:
@@ -594,20 +586,26 @@ class NewtonSolver:
                 and rec.residuals[-1] <= o.chord_contraction * rec.residuals[-2])
 
     def _chord_step(self, lu, inertia, z, t, E, R, R_model, p_model, rnorm, noise, o):
-        """One line-searched step along the last factorisation's solution for the residual
-        ``R_model`` (`_chord_allowed`); (z, state, alpha, p_hat), or None if it is no descent
-        direction or the line search refuses it."""
-        d = self._solve(lu, -R_model)
-        slope = float(R[:self.n_free_u] @ d[:self.n_free_u])
-        if not np.all(np.isfinite(d)) or slope >= 0:
-            return None
-        dz_c, dp_c = self._second_order_correction(lu, z, p_model, d, t)
-        accepted = self._line_search(z, d[:self.n_free_u], dz_c, t, E, slope, rnorm, noise, convex=inertia,
-                                     p_model=p_model, dp=d[self.n_free_u:], dp_c=dp_c,
-                                     rmodel=float(np.linalg.norm(R_model)), o=o)
+        """`_step_along` the last factorisation (`_chord_allowed`), counted as a chord step."""
+        accepted = self._step_along(lu, inertia, z, t, E, R, R_model, p_model, rnorm, noise, o)
         if accepted is not None:
             self.counts["chord"] += 1
         return accepted
+
+    def _step_along(self, lu, inertia, z, t, E, R, R_model, p_model, rnorm, noise, o):
+        """The line-searched step along the solution of the factorised model ``lu`` for the
+        residual ``R_model`` (with the pressure's second-order correction): (z, state, alpha,
+        p_hat), or None if it is no descent direction of the energy or the line search refuses
+        it. ``inertia``: the model's negative-direction count, for the line search's full-step
+        rule."""
+        d = self._solve(lu, -R_model)
+        slope = float(R[:self.n_free_u] @ d[:self.n_free_u])   # dE along du
+        if not np.all(np.isfinite(d)) or slope >= 0:
+            return None
+        dz_c, dp_c = self._second_order_correction(lu, z, p_model, d, t)
+        return self._line_search(z, d[:self.n_free_u], dz_c, t, E, slope, rnorm, noise, convex=inertia,
+                                 p_model=p_model, dp=d[self.n_free_u:], dp_c=dp_c,
+                                 rmodel=float(np.linalg.norm(R_model)), o=o)
 
     def _reduced_from_sqp(self, state, p_hat):
         """One assembly at (u, p_hat) gives both the SQP model (its gradient and tangent) and the
