@@ -144,6 +144,20 @@ def _scale(K):
     return mpi_world.bcast_object(float(np.abs(K.diagonal()).mean()))
 
 
+def load_tangent(lattice, x, free, box_length, extra_hessian, load_force, ordered=False):
+    """(dx/dload, factorisations) at the equilibrium ``x``: the solution of K dx = ``load_force``
+    (the load's derivative of the forces at fixed positions, (2n,)) in the unknowns ``free`` (a
+    graded lattice's hanging nodes following their masters), K the lattice's Hessian plus
+    ``extra_hessian`` (a sparse (2n, 2n) matrix); dx is (n, 2) and None where K is not positive
+    definite (no stable equilibrium to move along). The Euler predictor of a path."""
+    reduction = Reduction(lattice, free)
+    K = reduction.matrix(stiffness_matrix(lattice, x, box_length) + extra_hessian)
+    lu, n_negative = symmetric_lu(K, ordered)
+    if n_negative != 0:
+        return None, 1
+    return reduction.expand(_solve(lu, reduction.force(load_force))).reshape(x.shape), 1
+
+
 def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,
                     max_backtracks=8, max_move=0.2, extra_hessian=None, ordered=False, shifts=True):
     """Minimise the energy of `session` (a LatticeSession holding `lattice`) over the dofs `free`

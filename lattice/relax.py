@@ -38,7 +38,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .engine import LatticeSession, MinimizationFailed
-from .newton_min import newton_minimize, tied_fallback
+from .newton_min import load_tangent, newton_minimize, tied_fallback
 from .ties import Reduction, has_ties
 
 __all__ = ["MIN_STYLES", "NEWTON_ITERATIONS", "check_min_style", "pair_hessian",
@@ -126,6 +126,21 @@ class IndenterRelaxation:
 
     def _pair_hessian(self, x):
         return pair_hessian(x, self.in_reach, self.indenter, *self.pair, self.box_length), 0
+
+    def depth_tangent(self, x):
+        """dx/d(depth) at the equilibrium ``x`` (`newton_min.load_tangent`): the indenter moves
+        down rigidly, so the load's derivative of an atom's force is minus its pair Hessian block
+        times e_y. None for LAMMPS's minimisers (no Hessian) or where the Hessian is not positive
+        definite."""
+        if self.free is None:
+            return None
+        K_pair = self._pair_hessian(x)[0]
+        e_y = np.zeros(K_pair.shape[0])
+        e_y[1::2] = 1.0
+        dx, factorizations = load_tangent(self.session.lattice, x, self.free, self.box_length, K_pair,
+                                          -(K_pair @ e_y), self.ordered)
+        self.counts["factorizations"] += factorizations
+        return dx
 
     def __call__(self, newton_iterations=NEWTON_ITERATIONS, fallback=True, shifts=True):
         """Relax from the session's positions. Returns (force evaluations, iterations, largest

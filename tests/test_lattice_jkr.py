@@ -132,3 +132,25 @@ def test_bad_input_is_refused():
                             controls=depth_controls("lattice", initial=1.0, max=0.5))
     with pytest.raises(ValueError, match="min_style must be one of"):
         IndentationSession(G, LAM, 20.0, EPS, SIGMA, RC, 60, 30, min_style="fire")
+
+
+def test_the_depth_tangent_is_the_rate_of_change_of_the_equilibrium_with_the_depth():
+    """The Euler predictor after a jump (`IndenterRelaxation.depth_tangent`): K dx = -H_pair e_y
+    in the free unknowns. It must match the difference of two relaxed equilibria a small depth
+    step apart, to first order in the step, at a state in adhesive contact."""
+    with IndentationSession(G, LAM, 10.0, EPS, SIGMA, RC, 40, 20, max_depth=6.0, force_tolerance=1e-10,
+                            min_style="newton") as s:
+        s.move_indenter(-5.5)                       # 0.5 into the surface from the start gap of 6
+        s.relax()
+        x0 = s.positions()
+        assert abs(s.contact_force()) > 0.1
+        tangent = s.relaxation.depth_tangent(x0)
+        errors = []
+        for h in (2e-3, 1e-3):
+            s.set_positions(x0)
+            s.move_indenter(-h)
+            s.relax()
+            secant = (s.positions() - x0)[s.solid] / h
+            errors.append(np.abs(secant - tangent[s.solid]).max())
+        assert np.abs(tangent[s.solid]).max() > 0.5          # atoms under the indenter follow it
+        assert errors[1] < 0.6 * errors[0] and errors[1] < 1e-2 * np.abs(tangent[s.solid]).max()

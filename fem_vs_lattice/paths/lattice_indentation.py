@@ -64,6 +64,7 @@ class LatticeIndentation:
         self.keep_surfaces = keep_surfaces
         self.corrector_iterations = int(corrector_iterations)
         self.relaxation = session.relaxation
+        self._tangent = (None, None)          # (state, its depth tangent) of the last one-point branch
         if self.relaxation.free is not None:
             self.relaxation.use_ordering(lattice_ordering(session.session.lattice, self.relaxation.free,
                                                           self.relaxation.box_length))
@@ -131,6 +132,12 @@ class LatticeIndentation:
                            iterations=int(iterations), measures=measures, signature=segments)
 
     def predict(self, load, branch):
+        """The extrapolation along ``branch``; from a branch of one point (just after a jump) the
+        tangent predictor: the solid moved by its rate of change with the depth there
+        (`lattice.relax.IndenterRelaxation.depth_tangent`, once per point). With only the
+        indenter moved, the atoms under it are pressed into its repulsive wall, whose pairs'
+        tangential stiffness is negative: the corrector then meets an indefinite Hessian at its
+        first iterate for any step above about 0.02."""
         s = self.session
         last = branch[-1]
         x = last.state.copy()
@@ -138,6 +145,11 @@ class LatticeIndentation:
         w = extrapolation_weights([e.load for e in branch], load)
         for wi, e in zip(w[:-1], branch[:-1]):
             x[s.solid] += wi * s.solid_difference(e.state, last.state)
+        if len(branch) == 1:
+            if self._tangent[0] is not last.state:
+                self._tangent = (last.state, self.relaxation.depth_tangent(last.state))
+            if self._tangent[1] is not None:
+                x[s.solid] += (load - last.load) * self._tangent[1][s.solid]
         return x
 
     def snapshot(self, dump_path):
