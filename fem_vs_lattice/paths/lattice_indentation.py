@@ -18,7 +18,7 @@ import os
 
 import numpy as np
 
-from lattice.engine import MinimizationFailed
+from lattice.engine import LatticeError, MinimizationFailed
 
 from fem_vs_lattice.paths.equilibrium import Equilibrium, NotConverged, SolverRefused, extrapolation_weights
 from fem_vs_lattice.paths.measures import count_runs
@@ -29,6 +29,13 @@ __all__ = ["LatticeIndentation", "CORRECTOR_ITERATIONS"]
 #: converges in 2-6; one that needs more is too long or crosses the end of the branch, and the
 #: driver halves it instead.
 CORRECTOR_ITERATIONS = 12
+
+
+#: the tangent predictor (`LatticeIndentation.predict`) is used only where no atom moves faster
+#: than this many times the indenter: a faster one follows a nearly neutral mode (the phase of a
+#: wrinkled cell's pattern: rates of 2.3, 6 and 44 seen on the small pull-off cell, against 0.95
+#: and below on a branch after a snap), along which the linearisation holds for no finite step
+TANGENT_RATE_LIMIT = 1.5
 
 
 def lattice_ordering(lattice, free, box_length=None):
@@ -65,6 +72,7 @@ class LatticeIndentation:
         self.corrector_iterations = int(corrector_iterations)
         self.relaxation = session.relaxation
         self._tangent = (None, None)          # (state, its depth tangent) of the last one-point branch
+        self._plain = (None, None)            # (the last tangent start, the same without the tangent)
         if self.relaxation.free is not None:
             self.relaxation.use_ordering(lattice_ordering(session.session.lattice, self.relaxation.free,
                                                           self.relaxation.box_length))
@@ -75,7 +83,14 @@ class LatticeIndentation:
 
     def equilibrate(self, load, guess, *, descent=False):
         s = self.session
-        s.set_positions(guess)
+        try:
+            s.set_positions(guess)
+        except LatticeError as exc:
+            # a start LAMMPS refuses (an inverted element): the tangent predictor's start falls
+            # back to the one without the tangent; any other is a step too long
+            if self._plain[0] is not guess:
+                raise NotConverged(f"the predicted start at depth {load:.6g} is not admissible: {exc}") from None
+            s.set_positions(self._plain[1])
         try:
             if descent:
                 evals, iters, residual, used = self.relaxation()
@@ -137,7 +152,9 @@ class LatticeIndentation:
         (`lattice.relax.IndenterRelaxation.depth_tangent`, once per point). With only the
         indenter moved, the atoms under it are pressed into its repulsive wall, whose pairs'
         tangential stiffness is negative: the corrector then meets an indefinite Hessian at its
-        first iterate for any step above about 0.02."""
+        first iterate for any step above about 0.02. Not where the tangent moves an atom faster
+        than :data:`TANGENT_RATE_LIMIT` times the indenter; where the tangent start inverts an
+        element, `equilibrate` starts from the one without it."""
         s = self.session
         last = branch[-1]
         x = last.state.copy()
@@ -148,8 +165,10 @@ class LatticeIndentation:
         if len(branch) == 1:
             if self._tangent[0] is not last.state:
                 self._tangent = (last.state, self.relaxation.depth_tangent(last.state))
-            if self._tangent[1] is not None:
+            if self._tangent[1] is not None and np.abs(self._tangent[1][s.solid]).max() <= TANGENT_RATE_LIMIT:
+                plain = x.copy()
                 x[s.solid] += (load - last.load) * self._tangent[1][s.solid]
+                self._plain = (x, plain)
         return x
 
     def snapshot(self, dump_path):
