@@ -103,11 +103,12 @@ def default_newton_options():
     6.3e5; R = 4000 (fine zone over the whole top, 13,885 unknowns) 1.5e8 / 1.4e6.
 
     The chord rule (`fem.newton.NewtonSolver._chord_allowed`) at a contraction of 0.01: past a
-    step that cut the residual a hundredfold the last factorisation is used again. A factorisation
-    of the paper-size pull-off cell (29,013 unknowns) costs about 12 tangent assemblies; the
-    counts of ``fem-pulloff-small`` and ``fem-pulloff-paper`` of the paths benchmark show what
-    it saves. A looser 0.1 saved a few more factorisations on the JKR block but its slower
-    chord steps ran into the 10-iteration cap more often."""
+    step that cut the residual a hundredfold the last factorisation is used again: a chord step
+    converges at about the contraction of the step before it, so at 0.01 it costs no extra
+    iteration in practice, while a looser contraction's slower chord steps run into the
+    10-iteration cap. It pays where a factorisation costs several tangent assemblies (the
+    paper-size pull-off cell); the counts of ``fem-jkr-R200`` and ``fem-pulloff-paper`` of the
+    paths benchmark show what it saves."""
     return NewtonOptions(rtol=1e-9, max_iterations=10, max_shifts=0, max_cuts=0, dt_initial=np.inf,
                          dt_max=np.inf, ordering="MMD_AT_PLUS_A", chord_contraction=0.01)
 

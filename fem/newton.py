@@ -530,9 +530,8 @@ class NewtonSolver:
             if self._chord_allowed(rec, lu, mu, o):
                 accepted = self._chord_step(lu, inertia_last, z, t, E, R, R_sqp if mixed else R,
                                             p_hat if mixed else state.p, rnorm, noise, o)
-            models = ("sqp", "reduced") if mixed else ("reduced",)
             if accepted is None:
-                for model in models:
+                for model in (("sqp", "reduced") if mixed else ("reduced",)):
                     if mixed and model == "sqp":
                         p_model, R_model, K = p_hat, R_sqp, K_sqp
                     elif mixed:

@@ -145,7 +145,7 @@ def _scale(K):
 
 
 def load_tangent(lattice, x, free, box_length, extra_hessian, load_force, ordered=False):
-    """(dx/dload, factorisations) at the equilibrium ``x``: the solution of K dx = ``load_force``
+    """dx/dload at the equilibrium ``x`` (one factorisation): the solution of K dx = ``load_force``
     (the load's derivative of the forces at fixed positions, (2n,)) in the unknowns ``free`` (a
     graded lattice's hanging nodes following their masters), K the lattice's Hessian plus
     ``extra_hessian`` (a sparse (2n, 2n) matrix); dx is (n, 2) and None where K is not positive
@@ -154,8 +154,8 @@ def load_tangent(lattice, x, free, box_length, extra_hessian, load_force, ordere
     K = reduction.matrix(stiffness_matrix(lattice, x, box_length) + extra_hessian)
     lu, n_negative = symmetric_lu(K, ordered)
     if n_negative != 0:
-        return None, 1
-    return reduction.expand(_solve(lu, reduction.force(load_force))).reshape(x.shape), 1
+        return None
+    return reduction.expand(_solve(lu, reduction.force(load_force))).reshape(x.shape)
 
 
 def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,

@@ -137,10 +137,9 @@ class IndenterRelaxation:
         K_pair = self._pair_hessian(x)[0]
         e_y = np.zeros(K_pair.shape[0])
         e_y[1::2] = 1.0
-        dx, factorizations = load_tangent(self.session.lattice, x, self.free, self.box_length, K_pair,
-                                          -(K_pair @ e_y), self.ordered)
-        self.counts["factorizations"] += factorizations
-        return dx
+        self.counts["factorizations"] += 1
+        return load_tangent(self.session.lattice, x, self.free, self.box_length, K_pair, -(K_pair @ e_y),
+                            self.ordered)
 
     def __call__(self, newton_iterations=NEWTON_ITERATIONS, fallback=True, shifts=True):
         """Relax from the session's positions. Returns (force evaluations, iterations, largest

@@ -448,10 +448,8 @@ def _refine_minimum(solver, path, phase, counts, tolerance):
     point and its two neighbours (predicted from the three), inserted in load order, again
     through the new lowest point and its neighbours until a vertex came within ``tolerance``
     (the path's smallest step) of the lowest point before it, at most :data:`MAX_REFINEMENTS`
-    times. One
-    parabola through points a step of 0.2 apart left the flat paper-size pull-off 0.07 % below
-    the force at the top of the curve; the iteration takes the top to the tolerance in load,
-    where the force is flat to second order."""
+    times. One parabola through points several steps apart misses a skewed top by the cubic
+    term; located to the tolerance in load, the force is off only to second order in it."""
     pts = path.points
     if len(pts) < 3 or any(p.phase != phase.name or p.refined for p in pts[-3:]) or pts[-1].jump \
             or pts[-2].jump:
@@ -463,7 +461,7 @@ def _refine_minimum(solver, path, phase, counts, tolerance):
     if earlier and b.force > min(earlier):
         return
     low = len(pts) - 2                         # the lowest point's index; its neighbours bracket it
-    for refinement in range(MAX_REFINEMENTS):
+    for _ in range(MAX_REFINEMENTS):
         a, b, c = pts[low - 1:low + 2]
         vertex = parabola_vertex([a.load, b.load, c.load], [a.force, b.force, c.force])
         if vertex is None:

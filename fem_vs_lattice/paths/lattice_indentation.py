@@ -32,9 +32,10 @@ CORRECTOR_ITERATIONS = 12
 
 
 #: the tangent predictor (`LatticeIndentation.predict`) is used only where no atom moves faster
-#: than this many times the indenter: a faster one follows a nearly neutral mode (the phase of a
-#: wrinkled cell's pattern: rates of 2.3, 6 and 44 seen on the small pull-off cell, against 0.95
-#: and below on a branch after a snap), along which the linearisation holds for no finite step
+#: than this many times the indenter: an atom held by the indenter follows it at a rate of about
+#: one, a faster one follows a nearly neutral mode (the phase of a wrinkled cell's pattern), along
+#: which the linearisation holds for no finite step (``lattice-pulloff-small`` of the paths
+#: benchmark counts what the tangent costs there)
 TANGENT_RATE_LIMIT = 1.5
 
 
