@@ -31,3 +31,35 @@ def test_the_mesh_check_takes_its_16_mesh_values_from_the_design_curve_point_of_
     text = rp._mesh_check(sweeps)
     assert "| 0.1 | 0.25 | 11.0000 (+10.0%) | 20.0000 (+0.0%) | 0.5500 (+10.0%) | 3 / 1 | 50 / 7 |" in text
     assert "10.00%" in text and "`v`" in text
+
+
+def test_the_preload_map_boundary_is_where_the_normalized_pull_off_crosses_one_linear_in_the_preload():
+    from fem_vs_lattice.report.preload_map import boundary_text, crossings
+    # weakened at 0 and 10, enhanced at 30: crosses 1 at 10 + (1 - 0.8) * 20 / (1.2 - 0.8) = 20
+    levels = [(0.0, 0.6), (10.0, 0.8), (30.0, 1.2)]
+    assert crossings(levels) == [(20.0, "enhanced")]
+    assert boundary_text(levels) == "enhanced above a preload of 20.0"
+    # enhanced, then weakened deeper: the turn is told with its side
+    assert crossings([(5.0, 1.5), (15.0, 0.5)]) == [(10.0, "weakened")]
+    assert boundary_text([(2.0, 0.5), (60.0, 0.9)]) == "weakened at every preload (2.0 to 60.0)"
+
+
+def test_the_preload_map_takes_each_point_once_and_reads_the_preload_off_the_wrinkled_path(monkeypatch):
+    import fem_vs_lattice.report.preload_map as pm
+    from fem_vs_lattice.scenes.registry import get_scene
+    params = get_scene("pulloff").resolve("fem", {"strain": "0.05", "max_depth": "9"})
+
+    def rec(forces, normalized):
+        return {"params": dict(params), "wall_time_s": 1.0,
+                "result": {"curve": {"force": forces}, "normalized_pull_off": normalized, "max_contacts": 2,
+                           "pull_off_force": normalized, "flat_pull_off_force": 1.0}}
+    files = {"a": {"points": [rec([-3.0, 4.0, 12.5, -20.0], 0.9),
+                              {"overrides": {"strain": "0.05", "max_depth": "6.5"}, "error": "stopped"}]},
+             "b": {"points": [rec([-1.0, 50.0], 1.3), rec([-2.0, -0.5, -9.0], 0.7)]}}
+    files["b"]["points"][1]["params"]["max_depth"] = 6.5
+    monkeypatch.setattr(pm, "load_record", files.get)
+    points, failures = pm.map_points(("a", "b"))
+    # the travel-9 point of "b" repeats the one of "a"; the tensile path's preload is 0; the
+    # failure at travel 6.5 is mended by "b"
+    assert [(p, n) for p, n, _, _ in points[(0.1, 0.05)]] == [(0.0, 0.7), (12.5, 0.9)]
+    assert failures == []

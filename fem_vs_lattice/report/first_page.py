@@ -158,9 +158,10 @@ def _sweep_points(name):
 
 
 #: how the paper-size design curves indent: the scene's default travel, or the published input's
-DEFAULT_PROTOCOL = "FEM, 2022 x 1000, h 4, R 2000, the scene's default travel (12 from 6 above the highest crest)"
-PUBLISHED_PROTOCOL = ("FEM, 2022 x 1000, h 4, R 2000, the published protocol (the published start gap above "
-                      "the highest crest, 15 down, 27.5 up)")
+DEFAULT_TRAVEL = "the scene's default travel (12 from 6 above the highest crest)"
+PUBLISHED_TRAVEL = "the published protocol (the published start gap above the highest crest, 15 down, 27.5 up)"
+DEFAULT_PROTOCOL = f"FEM, 2022 x 1000, h 4, R 2000, {DEFAULT_TRAVEL}"
+PUBLISHED_PROTOCOL = f"FEM, 2022 x 1000, h 4, R 2000, {PUBLISHED_TRAVEL}"
 
 
 def claims():
@@ -251,13 +252,26 @@ def claims():
                     shown, holds = reading
                     rows.append(("Sec. 5.2: period doubling changes the adhesion little", shown,
                                  "agrees" if holds else "DISAGREES", f"{protocol}; `{name}`"))
-    sec51 = load_record("pulloff-fem-sec51")
-    if sec51:
-        for claim, shown, holds in sec51_reading(sec51["result"]):
-            rows.append((f"Sec. 5.1: {claim}", shown, "agrees" if holds else
-                         "DISAGREES: the contact is smaller than the paper's at the scene's travel, "
-                         "which the paper does not state (travel study, pull-off page)",
-                         "FEM, 2022 x 1000, h 2, eps 0.5, strain 0.15; `pulloff-fem-sec51`"))
+    runs = [(name, protocol, rec) for name, protocol in (("pulloff-fem-sec51", DEFAULT_TRAVEL),
+                                                         ("pulloff-fem-sec51-published", PUBLISHED_TRAVEL))
+            if (rec := load_record(name))]
+    readings = [(name, protocol, sec51_reading(rec["result"])) for name, protocol, rec in runs]
+    published = next((r for name, protocol, r in readings if protocol == PUBLISHED_TRAVEL), None)
+    for k, claim in enumerate(r[0] for r in (readings[0][2] if readings else [])):
+        for name, protocol, reading in readings:
+            _, shown, holds = reading[k]
+            if holds:
+                verdict = "agrees"
+            elif protocol == PUBLISHED_TRAVEL:
+                verdict = "DISAGREES under the published protocol too"
+            elif published is not None:
+                verdict = ("DISAGREES: at the scene's shallower travel; under the published protocol it "
+                           + ("agrees" if published[k][2] else "disagrees too") + " (next row)")
+            else:
+                verdict = ("DISAGREES: the contact is smaller than the paper's at the scene's travel, "
+                           "which the paper does not state (travel study, pull-off page)")
+            rows.append((f"Sec. 5.1: {claim}", shown, verdict,
+                         f"FEM, 2022 x 1000, h 2, eps 0.5, strain 0.15, {protocol}; `{name}`"))
     return rows
 
 

@@ -11,6 +11,7 @@ from fem_vs_lattice.physics.contact import contact_jumps, max_contact_half_width
 from fem_vs_lattice.provenance import path_reuse
 from fem_vs_lattice.scenes.cases import CROSSCHECK, CROSSCHECK_FEM, CROSSCHECK_LATTICE, PULLOFF_QUICK
 from fem_vs_lattice.scenes.cases import PULLOFF_SMALL as SMALL  # the sweeps' and the ladder's scene
+from fem_vs_lattice.report import preload_map
 from fem_vs_lattice.report.summary import PAPER_DOUBLING_CHANGE, paper_crossover_reading, paper_pulloff_reading
 from fem_vs_lattice.physics.surface import PERIOD_DOUBLING_RATIO, dominant_wave_count, period_doubling_ratio
 from fem_vs_lattice.scenes.registry import get_scene
@@ -27,7 +28,8 @@ CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK,
                 {"fem": CROSSCHECK_FEM, "lattice": CROSSCHECK_LATTICE}),
                ("small cross-check", "pulloff-crosscheck-small", SMALL, {"fem": CROSSCHECK_FEM, "lattice": {}}))
 #: committed FEM runs at the paper's size (label, data file)
-PAPER_POINTS = (("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"),)
+PAPER_POINTS = (("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"),
+                ("FEM, Sec. 5.1, published protocol", "pulloff-fem-sec51-published"))
 #: design curves (each file {"points": [run record, ...]}): file, the parameter along it, the
 #: paper's reading, the points it should hold (Fig. 5c and Fig. 6d) and the file of the same curve
 #: under the other protocol, drawn on the same axes (the published protocol's files)
@@ -62,7 +64,7 @@ def section(quick, where):
                   if (rec := load_record(name))}
         travel = load_record("pulloff-paper-travel")
     full = "" if quick else (_sec51(paper) + _point_cost(sweeps) + _paper_curves(sweeps, where) + _mesh_check(sweeps)
-                             + _travel(travel, sweeps) + _small_sweeps(where) + _preload(where)
+                             + _travel(travel, sweeps) + preload_map.section(where) + _small_sweeps(where) + _preload(where)
                              + _snapshots(where))
     return _section(scenes, paper, sweeps, travel, where, commands) + full + "".join(
         f"\n**{s} run failed** ({run_command('pulloff', quick_overrides[s], s)}): {m}\n" for s, m in failures.items())
@@ -492,17 +494,25 @@ def sec51_reading(r):
 
 
 def _sec51(paper):
-    rec = next((rec for label, rec in paper.items() if "5.1" in label), None)
-    if rec is None:
-        return ""
-    rows = [(claim, shown, "agrees" if holds else "DISAGREES") for claim, shown, holds in sec51_reading(rec["result"])]
-    return ("\n### The paper's Sec. 5.1 run (FEM, `reports/data/pulloff-fem-sec51.json`)\n\n"
-            f"{run_command('pulloff', {k: rec['params'][k] for k in ('h', 'eps', 'strain')}, 'fem')}. "
-            "Pull-in suppressed: the largest approach jump under half the flat bilayer's; one by one: "
-            "at least two detachment jumps, at least half of them of one wrinkle; contact radius: "
-            "within 25 % of the paper's.\n\n"
-            + table(["paper (Sec. 5.1)", "this run", "reading"], rows)
-            + (f"\nHow this run was made: {rec['assembled']}\n" if rec.get("assembled") else ""))
+    text = ""
+    for label, rec in paper.items():
+        if "5.1" not in label:
+            continue
+        name = next(n for lab, n in PAPER_POINTS if lab == label)
+        rows = [(claim, shown, "agrees" if holds else "DISAGREES") for claim, shown, holds in sec51_reading(rec["result"])]
+        overrides = {k: rec["params"][k] for k in ("h", "eps", "strain")}
+        published = rec["params"].get("protocol") == "published"
+        if published:
+            overrides["protocol"] = "published"
+        text += (f"\n### The paper's Sec. 5.1 run, {'the published protocol' if published else 'the default travel'} "
+                 f"(FEM, `reports/data/{name}.json`)\n\n"
+                 f"{run_command('pulloff', overrides, 'fem')}. "
+                 "Pull-in suppressed: the largest approach jump under half the flat bilayer's; one by one: "
+                 "at least two detachment jumps, at least half of them of one wrinkle; contact radius: "
+                 "within 25 % of the paper's.\n\n"
+                 + table(["paper (Sec. 5.1)", "this run", "reading"], rows)
+                 + (f"\nHow this run was made: {rec['assembled']}\n" if rec.get("assembled") else ""))
+    return text
 
 
 #: the issue's budget for one paper-size FEM point: compress, indent, retract (issue #6)
