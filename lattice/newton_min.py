@@ -72,6 +72,20 @@ SADDLE_FORCE = 1e-3
 #: alternations of L-BFGS and Newton behind a failed Newton on a tied lattice (`tied_fallback`)
 TIED_ROUNDS = 4
 
+#: round-off of the total energy relative to its gross size (`energy_roundoff`)
+ENERGY_ROUNDOFF = 1e-12
+
+
+def energy_roundoff(lattice):
+    """How far the total energy may rise in round-off: :data:`ENERGY_ROUNDOFF` times its gross
+    size, the sum of G A0 over the elements. Each element's improper term carries -G A0 and its
+    springs +G A0 at rest, which cancel to W(F) A0, so LAMMPS's sum rounds at the size of the
+    terms, not of the net energy: on a graded JKR block (G A0 summing to 4e4, net energy -35)
+    steps that changed the energy by 1e-14 moved it by 2-6e-10, up to 17 times 1e-12 of the
+    net energy, the bound used before."""
+    G = np.array([m.G for m in lattice.materials])[lattice.element_type - 1]
+    return ENERGY_ROUNDOFF * float(np.sum(G * lattice.type_area[lattice.element_type - 1]))
+
 
 def _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered=False, max_doublings=16):
     """From a near-saddle x, move along the eigenvector of K's lowest eigenvalue (shift-invert
@@ -179,6 +193,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     lmp = session.lmp
     evaluations = factorizations = bends = 0
     reduction = Reduction(lattice, free)
+    roundoff = energy_roundoff(lattice)
 
     def evaluate(x):
         nonlocal evaluations
@@ -270,7 +285,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             trial = x + reduction.expand(alpha * step).reshape(x.shape)
             e_trial, r_trial = evaluate(trial)
             # round-off of the total energy: accept a rise below it when the force falls
-            if e_trial <= energy + 1e-12 * abs(energy) and (
+            if e_trial <= energy + max(roundoff, ENERGY_ROUNDOFF * abs(energy)) and (
                     e_trial < energy or np.abs(r_trial).max() < fmax):
                 break
             alpha *= 0.25
