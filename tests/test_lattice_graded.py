@@ -282,3 +282,13 @@ def test_where_newton_stops_short_lbfgs_in_the_reduced_unknowns_finishes_a_tied_
     assert set(forces) == {"newton", "newton+lbfgs"}
     # measured: -7.883886 (Newton, largest force 1.4e-8) and -7.883891 (L-BFGS, 7e-7)
     assert forces["newton+lbfgs"] == pytest.approx(forces["newton"], rel=1e-5)
+
+
+def test_the_energys_round_off_is_taken_at_the_gross_size_of_its_terms():
+    from lattice.newton_min import ENERGY_ROUNDOFF, energy_roundoff
+    # every element's improper term carries -G A0: their sum over a graded block is G times its
+    # area, whatever the spacings; a bilayer's film counts at its own G
+    assert energy_roundoff(graded_block(8, 20, SUBSTRATE, GRADING)) == pytest.approx(ENERGY_ROUNDOFF * 2.0 * 8 * 20)
+    film = Material(100.0, 1000.0)
+    lat = graded_bilayer(16, 20, 2, SUBSTRATE, film, GRADING)
+    assert energy_roundoff(lat) == pytest.approx(ENERGY_ROUNDOFF * (2.0 * 16 * 18 + 100.0 * 16 * 2))
