@@ -1,4 +1,4 @@
-"""The pull-off report's readings of run records: wall times, the mesh check."""
+"""The report's readings of run records: wall times, the mesh check, the preload map, the graded lattice."""
 
 
 def test_a_design_curve_points_wall_adds_the_runs_before_a_resume_and_not_cached_paths():
@@ -63,3 +63,17 @@ def test_the_preload_map_takes_each_point_once_and_reads_the_preload_off_the_wri
     # failure at travel 6.5 is mended by "b"
     assert [(p, n) for p, n, _, _ in points[(0.1, 0.05)]] == [(0.0, 0.7), (12.5, 0.9)]
     assert failures == []
+
+
+def test_the_graded_page_reads_the_graded_jkr_against_the_uniform_lattice(monkeypatch):
+    import fem_vs_lattice.report.graded as rg
+    data = {"command": "c", "jkr": {"params": {"R": 90.0, "L": 200, "H": 100, "eps": 0.5},
+                                    "uniform": {"source": "u.json", "atoms": 100, "wall_time_s": 9.0,
+                                                "pull_off_force": 20.0, "pull_off_depth": 1.0},
+                                    "graded": {"fine_rows": 20, "coarsest_spacing": 8, "atoms": 50, "wall_time_s": 3.0,
+                                               "pull_off_force": 20.1, "pull_off_depth": 1.01, "failure": None},
+                                    "relative_error": 0.005}}
+    monkeypatch.setattr(rg, "load_record", lambda name: data)
+    text = rg.section(False, None)
+    assert "| graded | 20.1000 | 1.010 |" in text
+    assert "outside the target (+0.500%, target 0.3%)" in text

@@ -11,7 +11,7 @@ import os
 import platform
 from importlib import metadata
 
-from fem_vs_lattice.report import (first_page, jkr, ladder, paths, provenance, pulloff, stability, summary,
+from fem_vs_lattice.report import (first_page, graded, jkr, ladder, paths, provenance, pulloff, stability, summary,
                                    wrinkle)
 from fem_vs_lattice.studies.runs import cached_run
 from fem_vs_lattice.physics.references import uniaxial_plane_strain
@@ -51,6 +51,7 @@ PAGES = (
     ("pulloff.md", "pull-off", lambda quick, where: pulloff.section(quick, where)),
     ("ladders.md", "error against run time", lambda quick, where: ladder.section(quick, where)),
     ("stability.md", "stability on extreme cases", lambda quick, where: stability.section(quick, where)),
+    ("graded.md", "graded lattice", lambda quick, where: graded.section(quick, where)),
     ("paths.md", "path-following core", lambda quick, where: paths.section(quick, where)),
     ("patch-test.md", "patch test", lambda quick, where: _uniaxial_section()),
     ("all-numbers.md", "every headline number", lambda quick, where: summary.section(quick, where)),
