@@ -25,7 +25,11 @@ One Newton iteration at fixed ``t``:
    convex (its inertia, read off the symmetric factorisation, has no negative direction) and
    the line search succeeds (modified Newton / Levenberg-Marquardt, tending to scaled steepest
    descent); the next iteration starts from the shift :func:`next_shift` gives. That is
-   what lets a step land on a new branch after a snap-through;
+   what lets a step land on a new branch after a snap-through. With
+   ``NewtonOptions.convex_models`` the unshifted tangent must be convex as well (its inertia is
+   read off the same factorisation): the trust-region rule of a descent, which cannot converge
+   onto a saddle, where the indefinite Newton step of a descent direction is drawn to the saddle
+   near a fold and has to be pushed off it again (``on_unstable="perturb"``);
 3. backtracking line search with the Armijo condition ``E(z + a d) <= E(z) + c a R.d`` (along
    the arc ``z + a d + a^2 d_c`` with the second-order correction d_c of the pressure
    equation, and a full step of a convex model also accepted when it cuts the model's residual
@@ -144,6 +148,7 @@ class NewtonOptions:
     on_unstable: str = "accept"    # at an unstable equilibrium: "accept" (record it) or "perturb"
     perturbation: float = 1e-2     # "perturb": amplitude along the lowest mode / smallest element size
     max_branch_switches: int = 3
+    convex_models: bool = False    # shift an unshifted tangent with a negative eigenvalue too
     ordering: str = "nested_dissection"   # or a SuperLU permc_spec, e.g. "MMD_AT_PLUS_A"
     expansions: int = 0            # doublings tried past an accepted full step while E drops
     iteration_budget: int = 0      # > 0: solve() fails once its load steps, accepted or not, have
@@ -555,9 +560,10 @@ class NewtonSolver:
                         except RuntimeError:          # exactly singular
                             continue
                         inertia_last = inertia
-                        n_negative = inertia() if mu > 0 else None
-                        if mu > 0 and n_negative is not None and n_negative > 0:
-                            continue                  # a shifted model must be convex: shift more
+                        convex_only = mu > 0 or o.convex_models
+                        n_negative = inertia() if convex_only else None
+                        if convex_only and n_negative is not None and n_negative > 0:
+                            continue                  # the model must be convex: shift (more)
                         accepted = self._step_along(lu, inertia, z, t, E, R, R_model, p_model, rnorm, noise, o)
                         if accepted is not None:
                             break

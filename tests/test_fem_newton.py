@@ -322,3 +322,21 @@ def test_the_chord_rule_reuses_a_factorisation_deep_in_the_quadratic_basin():
     assert no_chords == 0 and chords >= 1
     assert chorded <= plain - chords + 2          # each chord step a factorisation saved, give or take
     assert chorded < plain
+
+
+def test_a_descent_with_convex_models_leaves_a_saddle_instead_of_converging_onto_it():
+    """Off the homogeneous state at stretch 0.5 (a saddle: one negative eigenvalue) mostly along
+    a stable mode, the Newton step is a descent direction that goes to the saddle, and Newton
+    with indefinite models converges onto it; with convex models only (every tangent with a
+    negative direction shifted) the iteration goes down the negative mode to a stable state."""
+    runs = {}
+    for convex in (False, True):
+        solver = uniaxial_solver(40.0, 0.5, NewtonOptions(max_iterations=200, convex_models=convex))
+        homogeneous = _homogeneous_half_stretch(solver.solid)
+        unstable, stable = (m / np.abs(m).max() for m in solver.lowest_modes(homogeneous, k=2)[1].T)
+        start = State(1.0, homogeneous.u + 1e-6 * unstable + 1e-2 * stable, homogeneous.p)
+        state = solver.equilibrate(start)
+        runs[convex] = (solver.unstable_directions(state), solver.total_energy(state) - solver.total_energy(homogeneous))
+    (saddle, dE_saddle), (stable, dE_stable) = runs[False], runs[True]
+    assert saddle == 1 and abs(dE_saddle) < 1e-12
+    assert stable == 0 and dE_stable < -0.1

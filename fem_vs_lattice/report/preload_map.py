@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from fem_vs_lattice.report.summary import paper_pulloff_reading
-from fem_vs_lattice.report.tools import load_record, plt, save, side_of_one, table
+from fem_vs_lattice.report.tools import code_versions, load_record, plt, save, side_of_one, table
 from fem_vs_lattice.scenes.registry import get_scene
 
 #: the map's cell: the paper's Sec. 5.2-5.3 cell; every other parameter at the scene's default
@@ -156,6 +156,7 @@ def section(where):
             + table(["eps", "strain", "indentation", "deepest below crest", "preload", "pull-off", "flat pull-off",
                      "normalized",
                      "side", "max contacts", "wall (s)", "file"], rows)
+            + code_versions([rec for pts in points.values() for _, _, rec, _ in pts])
             + (f"\nFewer than four preloads so far: {'; '.join(gaps)}.\n" if gaps else "")
             + "".join(f"\n- stopped: `{n}` at {o}: {e}\n" for n, o, e in failures)
             + "\n![normalized pull-off against preload at the paper's size](pulloff-preload-map.png)\n")

@@ -2,7 +2,6 @@
 scene run by both solvers, the FEM at the paper's size and the FEM design curves."""
 from __future__ import annotations
 
-import collections
 import os
 
 import numpy as np
@@ -15,8 +14,8 @@ from fem_vs_lattice.report import preload_map
 from fem_vs_lattice.report.summary import PAPER_DOUBLING_CHANGE, paper_crossover_reading, paper_pulloff_reading
 from fem_vs_lattice.physics.surface import PERIOD_DOUBLING_RATIO, dominant_wave_count, period_doubling_ratio
 from fem_vs_lattice.scenes.registry import get_scene
-from fem_vs_lattice.report.tools import (PAPER, fmt, load_record, plt, rel, run_command, run_quick, save,
-                                         side_of_one, table)
+from fem_vs_lattice.report.tools import (PAPER, code_versions, fmt, load_record, plt, rel, run_command, run_quick,
+                                         save, side_of_one, table)
 from fem_vs_lattice.results import write_figure
 
 SNAPSHOTS = "python -m fem_vs_lattice.studies.benchmarks.pulloff_snapshots"
@@ -364,7 +363,7 @@ def _section(scenes, paper, sweeps, travel, where, commands):
                     "adhesion's reach, so the path approaches it from rc above the crest; then 15 "
                     "down and 27.5 up, as the published input moves the indenter.\n"
                     if pts and _protocol_name(pts) == "published" else "")
-                 + _code_versions(pts) + _crossover(key, xs, ys) + _doubling(key, pts)
+                 + code_versions(pts) + _crossover(key, xs, ys) + _doubling(key, pts)
                  + (f"\nNot in this file yet: {'; '.join(missing)}.\n" if missing else "")
                  + (f"\nHow this file was made: {data['assembled']}\n" if data.get("assembled") else "")
                  + f"\n![{key} sweep]({name}.png)\n")
@@ -403,17 +402,6 @@ def _wall(rec):
     notes = [f"{name} resumed, {seconds:,.0f} s before" for name, seconds in before.items()]
     notes += [f"{', '.join(cached)} cached"] if cached else []
     return f"{rec['wall_time_s'] + sum(before.values()):.0f}" + (f" ({'; '.join(notes)})" if notes else "")
-
-
-def _code_versions(pts):
-    """One sentence: the FEM code versions (the run cache's hash of the sources, `code_version`)
-    the curve's points were made with, so that a curve assembled from several is seen as such."""
-    counts = collections.Counter(rec.get("code_version") or "not recorded" for rec in pts)
-    if not counts:
-        return ""
-    return ("\nCode version of the points (`code_version`, the run cache's hash of the FEM's "
-            "sources): " + ", ".join(f"`{v}` ({n} point{'s' if n > 1 else ''})" for v, n in counts.items())
-            + ".\n")
 
 
 def _start_doubling(rec):

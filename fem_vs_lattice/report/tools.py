@@ -1,6 +1,7 @@
 """Helpers shared by the report's sections: tables, number formats, figures, run records."""
 from __future__ import annotations
 
+import collections
 import os
 
 import matplotlib
@@ -62,3 +63,14 @@ def run_command(scene, overrides, solver="SOLVER", data_file=None):
     if data_file is None:
         return command
     return command.rstrip() + f" --json reports/data/{data_file}.json"
+
+
+def code_versions(pts):
+    """One sentence: the FEM code versions (the run cache's hash of the sources, `code_version`)
+    the curve's points were made with, so that a curve assembled from several is seen as such."""
+    counts = collections.Counter(rec.get("code_version") or "not recorded" for rec in pts)
+    if not counts:
+        return ""
+    return ("\nCode version of the points (`code_version`, the run cache's hash of the FEM's "
+            "sources): " + ", ".join(f"`{v}` ({n} point{'s' if n > 1 else ''})" for v, n in counts.items())
+            + ".\n")
