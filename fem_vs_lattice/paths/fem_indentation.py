@@ -35,8 +35,13 @@ def descent_options(corrector: NewtonOptions):
     """The descent onto another branch after a snap: the corrector's energy-descent Newton with
     up to 8 Levenberg-Marquardt shifts (tending to scaled steepest descent where the tangent is
     indefinite) and up to 6 doublings of a full step while the energy keeps falling (a contact
-    zipping shut or open moves far; the shifted model is too stiff for it), 300 iterations; a
-    descent that converges onto a saddle (a crest of a wrinkled surface between letting go and
+    zipping shut or open moves far; the shifted model is too stiff for it), 300 iterations.
+    Every model is convex (``convex_models``: an unshifted tangent with a negative direction is
+    shifted as well, the trust-region rule): the indefinite Newton step, a descent direction
+    though it is, is drawn to the saddle that ends the branch, onto which the descent then
+    converged, to be pushed off again, or on which it spent its iterations (case
+    ``fem-pulloff-337x30`` of ``fem_vs_lattice.studies.benchmarks.paths``). A descent that
+    converges onto a saddle all the same (a crest of a wrinkled surface between letting go and
     holding on) is pushed along its lowest mode and descends again (``on_unstable="perturb"``):
     a snap of a wrinkled surface can pass a saddle for each crest that lets go or holds on on its
     way. Each switch lowers the energy, so the cap only bounds the cost: 50, two per crest of the
@@ -44,7 +49,7 @@ def descent_options(corrector: NewtonOptions):
     ``tests/test_fem_pulloff.py``, twelve for the paper's cell at eps 0.5 under the published
     protocol, whose contact spans several crests)."""
     return replace(corrector, max_iterations=300, max_shifts=8, expansions=6, on_unstable="perturb",
-                   max_branch_switches=50)
+                   max_branch_switches=50, convex_models=True)
 
 
 class FemIndentation:

@@ -42,6 +42,8 @@ CASES = {
     "fem-pulloff-small": ("pulloff", "fem", SMALL_PULLOFF + ["cells_per_wavelength=32"], True),
     "lattice-pulloff-small": ("pulloff", "lattice", SMALL_PULLOFF, True),
     "fem-pulloff-paper": ("pulloff", "fem", [], False),
+    "fem-pulloff-337x30": ("pulloff", "fem", ["h=2", "L=337", "H=30", "R=1000", "eps=0.5", "strain=0.1",
+                                              "max_depth=6.2", "cells_per_wavelength=32"], True),
     "lattice-jkr-R200-200x100": ("jkr", "lattice", ["L=200", "H=100"], False),
     "lattice-pulloff-337x30": ("pulloff", "lattice", ["h=2", "L=337", "H=30", "R=1000", "eps=0.5",
                                                        "strain=0.1", "max_depth=10"], False),
