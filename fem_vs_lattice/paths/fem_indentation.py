@@ -35,7 +35,10 @@ def descent_options(corrector: NewtonOptions):
     """The descent onto another branch after a snap: the corrector's energy-descent Newton with
     up to 8 Levenberg-Marquardt shifts (tending to scaled steepest descent where the tangent is
     indefinite) and up to 6 doublings of a full step while the energy keeps falling (a contact
-    zipping shut or open moves far; the shifted model is too stiff for it), 300 iterations.
+    zipping shut or open moves far; the shifted model is too stiff for it), 1000 iterations: a
+    contact zipping along the paper's cell closes about one surface element an iteration while
+    the energy falls all the way, and a descent cut short loses the whole path, so the cap only
+    bounds the cost (300 cut such descents on the paper's cell at eps 0.1 and 0.5).
     Every model is convex (``convex_models``: an unshifted tangent with a negative direction is
     shifted as well, the trust-region rule): the indefinite Newton step, a descent direction
     though it is, is drawn to the saddle that ends the branch, onto which the descent then
@@ -48,7 +51,7 @@ def descent_options(corrector: NewtonOptions):
     paper's 25-wrinkle cell (three were too few for the four-wrinkle cell of
     ``tests/test_fem_pulloff.py``, twelve for the paper's cell at eps 0.5 under the published
     protocol, whose contact spans several crests)."""
-    return replace(corrector, max_iterations=300, max_shifts=8, expansions=6, on_unstable="perturb",
+    return replace(corrector, max_iterations=1000, max_shifts=8, expansions=6, on_unstable="perturb",
                    max_branch_switches=50, convex_models=True)
 
 
