@@ -50,18 +50,21 @@ def test_the_preload_map_takes_each_point_once_and_reads_the_preload_off_the_wri
     params = get_scene("pulloff").resolve("fem", {"strain": "0.05", "max_depth": "9"})
 
     def rec(forces, normalized):
+        phases = ["approach"] * (len(forces) - 1) + ["retraction"]
         return {"params": dict(params), "wall_time_s": 1.0,
-                "result": {"curve": {"force": forces}, "normalized_pull_off": normalized, "max_contacts": 2,
+                "result": {"curve": {"force": forces, "phase": phases}, "normalized_pull_off": normalized,
+                           "max_contacts": 2,
                            "pull_off_force": normalized, "flat_pull_off_force": 1.0}}
-    files = {"a": {"points": [rec([-3.0, 4.0, 12.5, -20.0], 0.9),
+    files = {"a": {"points": [rec([0.0, -3.0, 12.5, 4.0, -20.0], 0.9),
                               {"overrides": {"strain": "0.05", "max_depth": "6.5"}, "error": "stopped"}]},
-             "b": {"points": [rec([-1.0, 50.0], 1.3), rec([-2.0, -0.5, -9.0], 0.7)]}}
+             "b": {"points": [rec([0.0, -1.0, 50.0, 1.0], 1.3), rec([0.0, -2.0, -4.5, -9.0], 0.7)]}}
     files["b"]["points"][1]["params"]["max_depth"] = 6.5
     monkeypatch.setattr(pm, "load_record", files.get)
     points, failures = pm.map_points(("a", "b"))
-    # the travel-9 point of "b" repeats the one of "a"; the tensile path's preload is 0; the
-    # failure at travel 6.5 is mended by "b"
-    assert [(p, n) for p, n, _, _ in points[(0.1, 0.05)]] == [(0.0, 0.7), (12.5, 0.9)]
+    # the travel-9 point of "b" repeats the one of "a"; the preload is the force at the deepest
+    # point (the last of the approach), tensile on the shallow path; the failure at travel 6.5
+    # is mended by "b"
+    assert [(p, n) for p, n, _, _ in points[(0.1, 0.05)]] == [(-4.5, 0.7), (4.0, 0.9)]
     assert failures == []
 
 

@@ -2,7 +2,7 @@
 pull-off against the compressive strain and the preload, at eps 0.1 and 0.5, with the boundary
 between enhanced and weakened adhesion, and where the paper's readings sit on it.
 
-The preload is the largest compressive force before retraction (`preload`). Each (eps, strain)
+The preload is the force at the deepest point, compressive positive (`preload`). Each (eps, strain)
 is indented to several depths: the default protocol at several travels from 6 above the highest
 crest, and the published protocol (15 down from the published start gap). The boundary at one
 strain is where the normalized pull-off crosses 1 between two neighbouring preloads, linear in
@@ -19,9 +19,11 @@ from fem_vs_lattice.scenes.registry import get_scene
 CELL = {"h": 4, "L": 2022, "H": 1000, "R": 2000.0, "sigma": 1.5, "rc": 6.0, "Gs": 2.0, "Gf": 200.0}
 EPS = (0.1, 0.5)
 STRAINS = (0.0, 0.025, 0.05, 0.075, 0.1, 0.15)
-#: the map's own sweeps, then the design curves that hold points of the map's cell; a point found
-#: in more than one file is taken from the first
-FILES = ("pulloff-preload-fem-eps0.1-shallow", "pulloff-preload-fem-eps0.1-published",
+#: the map's own sweeps (first the points run again with a later core where an earlier one
+#: stopped), then the design curves that hold points of the map's cell; a point found in more
+#: than one file is taken from the first
+FILES = ("pulloff-preload-fem-eps0.1-retry", "pulloff-preload-fem-eps0.5-retry",
+         "pulloff-preload-fem-eps0.1-shallow", "pulloff-preload-fem-eps0.1-published",
          "pulloff-preload-fem-eps0.5-shallow", "pulloff-preload-fem-eps0.5-default",
          "pulloff-preload-fem-eps0.5-published",
          "pulloff-strain-sweep-fem", "pulloff-strain-sweep-fem-published",
@@ -32,10 +34,14 @@ READINGS = {(0.1, 0.05): ("strain", 0.05), (0.1, 0.1): ("strain", 0.1), (0.1, 0.
 
 
 def preload(result):
-    """The largest compressive force of the wrinkled path before retraction (the most
-    compressive force of the path: the retraction starts at the deepest point), 0 where the
-    contact stayed tensile throughout."""
-    return max(0.0, max(result["curve"]["force"]))
+    """The force at the deepest point of the wrinkled path, where the indenter turns back
+    (compressive positive): the preload of an adhesion test, the largest compressive force of
+    the approach where the contact is compressed, and negative where it stayed tensile
+    throughout (strong adhesion, a shallow indentation), which keeps such depths apart on the
+    map's axis where the largest force of the path (its start's 0) would not."""
+    c = result["curve"]
+    deepest = max(i for i, phase in enumerate(c["phase"]) if phase == "approach")
+    return c["force"][deepest]
 
 
 def deepest_below_crest(rec):
@@ -134,15 +140,16 @@ def section(where):
             ax.axvline(p, color="0.7", lw=0.5, ls=":")
         ax.axhline(1.0, color="k", lw=0.8)
         ax.set_title(f"eps = {eps:g} (paper's cell, FEM; star: published protocol)", fontsize=9)
-        ax.set_xlabel("preload: largest compressive force before retraction (e/r0)")
+        ax.set_xlabel("preload: force at the deepest point, compressive > 0 (e/r0)")
         ax.set_ylabel("normalized pull-off")
         ax.legend(fontsize=7)
     save(fig, where, "pulloff-preload-map.png")
     gaps = [f"eps {e:g}, strain {s:g}" for e in EPS for s in STRAINS if len(points.get((e, s), [])) < 4]
     files = ", ".join(f"`reports/data/{n}.json`" for n in FILES if load_record(n))
     return ("\n### Preload map at the paper's size (FEM): enhanced or weakened\n\n"
-            "The normalized pull-off against the preload (the largest compressive force before "
-            "retraction) on the paper's cell (2022 x 1000, h = 4, R = 2000), at eps 0.1 and 0.5. "
+            "The normalized pull-off against the preload (the force at the deepest point, where the "
+            "indenter turns back: compressive positive, negative where the contact stayed tensile "
+            "throughout) on the paper's cell (2022 x 1000, h = 4, R = 2000), at eps 0.1 and 0.5. "
             "Each strain is indented to several depths: the default protocol at travels from 6 "
             "above the highest crest (`--set max_depth=T`) and the published protocol "
             "(`--set protocol=published`, the star). Above 1 the wrinkles enhance the adhesion, "
