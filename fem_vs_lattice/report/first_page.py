@@ -226,19 +226,13 @@ def claims():
             published = next((r for r in readings[x] if r[1] == PUBLISHED_PROTOCOL), None)
             for name, protocol, rec, reading in readings[x]:
                 text, _, verdict = reading.rpartition(": ")
-                agrees = verdict.startswith("agrees")
-                if agrees:
-                    why = ""
-                elif protocol == PUBLISHED_PROTOCOL:
-                    why = " under the published protocol too"
-                elif published is not None:
-                    why = (": at the scene's shallower travel; under the published protocol it "
-                           + published[3].rpartition(": ")[2].split(" ")[0] + " (next row)")
-                else:
-                    why = (": the reading depends on the travel, which the paper does not state "
-                           "(travel study, pull-off page)")
                 rows.append((f"Sec. 5: normalized pull-off {text} at {key} {x:g} ({fixed[0]} {fixed[1]:g})",
-                             f"{rec['result']['normalized_pull_off']:.3f}", verdict.split(" ")[0] + why,
+                             f"{rec['result']['normalized_pull_off']:.3f}",
+                             _protocol_verdict(verdict.startswith("agrees"), protocol == PUBLISHED_PROTOCOL,
+                                               None if published is None else
+                                               published[3].rpartition(": ")[2].startswith("agrees"),
+                                               "the reading depends on the travel, which the paper does "
+                                               "not state (travel study, pull-off page)"),
                              f"{protocol}; `{name}`"))
         for name, protocol, points in by_protocol:
             if key == "eps" and len(points) >= 2:
@@ -260,19 +254,28 @@ def claims():
     for k, claim in enumerate(r[0] for r in (readings[0][2] if readings else [])):
         for name, protocol, reading in readings:
             _, shown, holds = reading[k]
-            if holds:
-                verdict = "agrees"
-            elif protocol == PUBLISHED_TRAVEL:
-                verdict = "DISAGREES under the published protocol too"
-            elif published is not None:
-                verdict = ("DISAGREES: at the scene's shallower travel; under the published protocol it "
-                           + ("agrees" if published[k][2] else "disagrees too") + " (next row)")
-            else:
-                verdict = ("DISAGREES: the contact is smaller than the paper's at the scene's travel, "
-                           "which the paper does not state (travel study, pull-off page)")
+            verdict = _protocol_verdict(holds, protocol == PUBLISHED_TRAVEL,
+                                        None if published is None else published[k][2],
+                                        "the contact is smaller than the paper's at the scene's travel, "
+                                        "which the paper does not state (travel study, pull-off page)")
             rows.append((f"Sec. 5.1: {claim}", shown, verdict,
                          f"FEM, 2022 x 1000, h 2, eps 0.5, strain 0.15, {protocol}; `{name}`"))
     return rows
+
+
+def _protocol_verdict(holds, published, published_holds, unstated):
+    """The checklist's verdict on a reading of the paper: agrees, or DISAGREES with the reason:
+    under the published protocol too (``published``), at the scene's shallower travel with the
+    published protocol's verdict beside it (``published_holds``, None where no such run is
+    committed), else ``unstated``."""
+    if holds:
+        return "agrees"
+    if published:
+        return "DISAGREES under the published protocol too"
+    if published_holds is not None:
+        return ("DISAGREES: at the scene's shallower travel; under the published protocol it "
+                + ("agrees" if published_holds else "disagrees too") + " (next row)")
+    return f"DISAGREES: {unstated}"
 
 
 # ---------------------------------------------------------------------------------- page
