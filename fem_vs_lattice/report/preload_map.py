@@ -62,9 +62,14 @@ def _key(params):
     return params["eps"], params["strain"], level
 
 
+def _on_map(params):
+    return (all(params.get(k) == v for k, v in CELL.items()) and params["eps"] in EPS
+            and params["strain"] in STRAINS)
+
+
 def map_points(files=FILES):
     """{(eps, strain): [(preload, normalized, record, file), ...] sorted by preload} of the map's
-    cell, and the failures [(file, overrides, error)] of points no file holds."""
+    cell, and the failures [(file, overrides, error)] of points no file holds, each once."""
     seen, points, failed = set(), {}, []
     for name in files:
         data = load_record(name)
@@ -75,15 +80,22 @@ def map_points(files=FILES):
                 failed.append((name, rec["overrides"], rec["error"]))
                 continue
             p = rec["params"]
-            if any(p.get(k) != v for k, v in CELL.items()) or p["eps"] not in EPS or p["strain"] not in STRAINS:
+            if not _on_map(p):
                 continue
             if _key(p) in seen:
                 continue
             seen.add(_key(p))
             r = rec["result"]
             points.setdefault((p["eps"], p["strain"]), []).append((preload(r), r["normalized_pull_off"], rec, name))
+    # a point that stopped is listed once, from the first file that holds it (the later core's)
     scene = get_scene("pulloff")
-    failures = [(n, o, e) for n, o, e in failed if _key(scene.resolve("fem", o)) not in seen]
+    failures, listed = [], set(seen)
+    for n, o, e in failed:
+        params = scene.resolve("fem", o)
+        key = _key(params)
+        if _on_map(params) and key not in listed:
+            listed.add(key)
+            failures.append((n, o, e))
     return {k: sorted(v, key=lambda t: t[0]) for k, v in points.items()}, failures
 
 
