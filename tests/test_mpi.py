@@ -115,8 +115,11 @@ def test_wrinkle_on_two_ranks_matches_one_rank(tmp_path):
     assert amp_a[-1] > 0.5 and harmonic_a > 0.5
     sampling = 1.0 - np.cos(np.pi * n / len(ya))
     assert np.all(np.abs(amp_a - amp_b) <= sampling * np.maximum(amp_a, amp_b) + 1e-4)
-    assert b["critical_strain_from_amplitude"] == pytest.approx(a["critical_strain_from_amplitude"],
-                                                                abs=1e-6)
+    # the onset is A^2 fitted linearly against the strain and extrapolated to A = 0: amplitudes
+    # apart by the sampling bound above move it by up to 2 x sampling x (last strain - onset)
+    onset_a, onset_b = a["critical_strain_from_amplitude"], b["critical_strain_from_amplitude"]
+    last = max(a["amplitude_curve"]["strain"])
+    assert abs(onset_b - onset_a) <= 2.0 * sampling * (last - onset_a) + 1e-9
 
 
 def _assert_same_path(a, b):
