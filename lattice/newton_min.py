@@ -80,9 +80,9 @@ def energy_roundoff(lattice):
     """How far the total energy may rise in round-off: :data:`ENERGY_ROUNDOFF` times its gross
     size, the sum of G A0 over the elements. Each element's improper term carries -G A0 and its
     springs +G A0 at rest, which cancel to W(F) A0, so LAMMPS's sum rounds at the size of the
-    terms, not of the net energy: on a graded JKR block (G A0 summing to 4e4, net energy -35)
-    steps that changed the energy by 1e-14 moved it by 2-6e-10, up to 17 times 1e-12 of the
-    net energy, the bound used before."""
+    terms, not of the net energy, which a relaxed block holds orders of magnitude below it; a
+    bound on the net energy refuses full Newton steps near a minimum (the graded JKR case of
+    `fem_vs_lattice.studies.benchmarks.graded`, reports/data/graded-lattice.json)."""
     G = np.array([m.G for m in lattice.materials])[lattice.element_type - 1]
     return ENERGY_ROUNDOFF * float(np.sum(G * lattice.type_area[lattice.element_type - 1]))
 

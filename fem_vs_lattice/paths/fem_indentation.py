@@ -38,7 +38,8 @@ def descent_options(corrector: NewtonOptions):
     zipping shut or open moves far; the shifted model is too stiff for it), 1000 iterations: a
     contact zipping along the paper's cell closes about one surface element an iteration while
     the energy falls all the way, and a descent cut short loses the whole path, so the cap only
-    bounds the cost (300 cut such descents on the paper's cell at eps 0.1 and 0.5).
+    bounds the cost (the preload map's points that stopped at 300,
+    reports/data/pulloff-preload-fem-eps*-shallow.json, and their runs again, ``*-retry.json``).
     Every model is convex (``convex_models``: an unshifted tangent with a negative direction is
     shifted as well, the trust-region rule): the indefinite Newton step, a descent direction
     though it is, is drawn to the saddle that ends the branch, onto which the descent then

@@ -379,11 +379,10 @@ def _protocol_cells(rec):
     of the record's wrinkled path (records from before the protocol was stated: from the
     parameters, the force "-")."""
     stated = rec["result"].get("protocol")
+    deepest = f"{preload_map.deepest_below_crest(rec):.2f}"
     if stated:
-        return (f"{stated['start_gap']:.2f}", f"{stated['deepest_below_crest']:.2f}",
-                f"{stated['largest_compressive_force']:.3f}")
-    p = rec["params"]
-    return f"{p['initial_gap']:.2f}", f"{p['max_depth'] - p['initial_gap']:.2f}", "-"
+        return f"{stated['start_gap']:.2f}", deepest, f"{stated['largest_compressive_force']:.3f}"
+    return f"{rec['params']['initial_gap']:.2f}", deepest, "-"
 
 
 def _cached_paths(rec):
