@@ -79,7 +79,11 @@ from .ordering import nested_dissection
 from .solid import Solid
 
 __all__ = ["State", "EnergyTerm", "LinearLoad", "NewtonOptions", "NewtonSolver", "SolverFailed",
-           "Solution", "StepRecord"]
+           "Solution", "StepRecord", "NEUTRAL"]
+
+#: negative eigenvalues of the energy Hessian above -NEUTRAL x (mean |diagonal| of K_uu) are
+#: those of a neutral mode and are not counted (:meth:`NewtonSolver._without_neutral`)
+NEUTRAL = 1e-8
 
 
 @dataclass
@@ -443,7 +447,29 @@ class NewtonSolver:
         K_pp = -M_{1/lam} is negative definite). 0 means the state is stable."""
         K = self.tangent(state) if K is None else K
         n = self._negative_count(K)
-        return None if n is None else n - self.solid.n_p
+        return None if n is None else self._without_neutral(K, n - self.solid.n_p)
+
+    def _without_neutral(self, K, n_negative):
+        """The count ``n_negative`` of the tangent ``K``'s negative directions without those of
+        a neutral mode: where it is positive, K + NEUTRAL s B (s the mean |diagonal| of K_uu, B
+        the identity on the displacements) is factorised once more and its count taken.
+
+        Rule: an instability this weak (a wrinkled cell's nearly free mode once the indenter
+        barely holds it) releases about as little energy as the total energy's round-off before
+        the incompressibility's quartic cost stops it: a push along the mode raises the energy
+        both ways and a descent comes back to the same state, so it cannot be left. A real
+        instability (the snaps) is orders of magnitude stronger; the stable states' softest
+        modes are stiffer than the bound too. The lattice's rule (``lattice.newton_min.NEUTRAL``)
+        is the same with its own bound. Measured by ``tests/test_fem_newton.py`` for the count;
+        the case that set the bound is the preload map's published-protocol point at eps 0.1,
+        strain 0.025 (``reports/data/pulloff-preload-fem-eps0.1-published.json``)."""
+        if not n_negative:
+            return n_negative
+        n_u = self.n_free_u
+        scale = float(np.abs(K.diagonal()[:n_u]).mean())
+        B = sp.diags(np.concatenate([np.ones(n_u), np.zeros(K.shape[0] - n_u)]))
+        shifted = self._factorize((K + NEUTRAL * scale * B).tocsc())[1]()
+        return n_negative if shifted is None else shifted
 
     def lowest_modes(self, state, k=6):
         """The k algebraically smallest eigenvalues of the energy Hessian w.r.t. the free
@@ -523,7 +549,7 @@ class NewtonSolver:
                 # stability from the last factorisation (at the previous iterate), when asked for
                 if (o.record_stability or o.on_unstable == "perturb") and it > 0 and mu == 0.0 \
                         and inertia_last is not None:
-                    rec.unstable_directions = inertia_last()
+                    rec.unstable_directions = self._without_neutral(K, inertia_last())
                 # the last factorisation was at the previous iterate, close to this state:
                 # the tangent predictor of the next step reuses it (None: factorise afresh)
                 self._lu_converged = lu if it > 0 else None

@@ -340,3 +340,28 @@ def test_a_descent_with_convex_models_leaves_a_saddle_instead_of_converging_onto
     (saddle, dE_saddle), (stable, dE_stable) = runs[False], runs[True]
     assert saddle == 1 and abs(dE_saddle) < 1e-12
     assert stable == 0 and dE_stable < -0.1
+
+
+@pytest.mark.parametrize("below, counted", [(0.1, 0), (10.0, 1)])
+def test_a_negative_eigenvalue_within_round_off_of_zero_is_not_counted(below, counted):
+    """The homogeneous stretch-0.5 state's tangent, shifted on the displacements so that the
+    Schur complement's lowest eigenvalue is -below x NEUTRAL x (mean |diagonal| of K_uu): a
+    tenth of the bound is a neutral mode and not counted, ten times the bound is."""
+    from fem.newton import NEUTRAL
+
+    solver = uniaxial_solver(40.0, 0.5)
+    state = _homogeneous_half_stretch(solver.solid)
+    K = solver.tangent(state).tocsc()
+    n = solver.n_free_u
+    B = sp.diags(np.r_[np.ones(n), np.zeros(K.shape[0] - n)])
+    omega0 = solver.lowest_modes(state, k=1)[0][0]
+    assert omega0 < 0
+    scale = (np.abs(K.diagonal()[:n]).mean() - omega0) / (1.0 + below * NEUTRAL)
+    shifted = (K - (omega0 + below * NEUTRAL * scale) * B).tocsc()
+    assert np.abs(shifted.diagonal()[:n]).mean() == pytest.approx(scale, rel=1e-12)
+    dense = shifted.toarray()
+    schur = dense[:n, :n] - dense[:n, n:] @ np.linalg.solve(dense[n:, n:], dense[n:, :n])
+    lowest = np.linalg.eigvalsh(schur)[:2]
+    assert lowest[0] == pytest.approx(-below * NEUTRAL * scale, rel=1e-3) and lowest[1] > 0
+    assert solver._negative_count(shifted) - solver.solid.n_p == 1
+    assert solver.unstable_directions(state, K=shifted) == counted
