@@ -19,13 +19,16 @@ from fem_vs_lattice.scenes.registry import get_scene
 CELL = {"h": 4, "L": 2022, "H": 1000, "R": 2000.0, "sigma": 1.5, "rc": 6.0, "Gs": 2.0, "Gf": 200.0}
 EPS = (0.1, 0.5)
 STRAINS = (0.0, 0.025, 0.05, 0.075, 0.1, 0.15)
-#: the map's own sweeps (first the points run again with a later core where an earlier one
-#: stopped), then the design curves that hold points of the map's cell; a point found in more
-#: than one file is taken from the first
-FILES = ("pulloff-preload-fem-eps0.1-retry", "pulloff-preload-fem-eps0.5-retry",
+#: the map's own sweeps, the later cores' first (a point run again where an earlier core stopped),
+#: then the design curves that hold points of the map's cell; a point found in more than one
+#: file is taken from the first
+FILES = ("pulloff-preload-fem-eps0.1-published-strain0.025", "pulloff-preload-fem-eps0.5-travel6.5",
+         "pulloff-preload-fem-eps0.5-travel9", "pulloff-preload-fem-eps0.5-default",
+         "pulloff-preload-fem-eps0.5-published", "pulloff-preload-fem-eps0.1-shallow-strain0.1-0.15",
+         "pulloff-preload-fem-eps0.1-published-strain0.075",
+         "pulloff-preload-fem-eps0.1-retry", "pulloff-preload-fem-eps0.5-retry",
          "pulloff-preload-fem-eps0.1-shallow", "pulloff-preload-fem-eps0.1-published",
-         "pulloff-preload-fem-eps0.5-shallow", "pulloff-preload-fem-eps0.5-default",
-         "pulloff-preload-fem-eps0.5-published",
+         "pulloff-preload-fem-eps0.5-shallow",
          "pulloff-strain-sweep-fem", "pulloff-strain-sweep-fem-published",
          "pulloff-eps-sweep-fem", "pulloff-eps-sweep-fem-published")
 #: the paper's readings on the map: (eps, strain) -> (key, value) of `paper_pulloff_reading`
@@ -51,6 +54,13 @@ def deepest_below_crest(rec):
     if stated:
         return stated["deepest_below_crest"]
     return rec["params"]["max_depth"] - rec["params"]["initial_gap"]
+
+
+def path_seconds(rec):
+    """The wall time of the point's wrinkled path, the part resumed from a checkpoint included
+    (the record's own wall time counts from the resume; the flat path is shared by the strains
+    of one eps and indentation)."""
+    return rec.get("size", {}).get("wrinkled", {}).get("wall_time_s", rec["wall_time_s"])
 
 
 def _level(rec):
@@ -142,7 +152,7 @@ def section(where):
                 rows.append((f"{eps:g}", f"{strain:g}", _level(rec), f"{deepest_below_crest(rec):.2f}", f"{pre:.2f}",
                              f"{r['pull_off_force']:.3f}", f"{r['flat_pull_off_force']:.3f}",
                              f"{norm:.3f}", {1: "enhanced", -1: "weakened", 0: "1"}[side_of_one(norm)],
-                             r["max_contacts"], f"{rec['wall_time_s']:.0f}", f"`{name}`"))
+                             r["max_contacts"], f"{path_seconds(rec):.0f}", f"`{name}`"))
             if (eps, strain) in READINGS:
                 key, value = READINGS[(eps, strain)]
                 for pre, norm, rec, _ in pts:
@@ -166,7 +176,9 @@ def section(where):
             "above the highest crest (`--set max_depth=T`) and the published protocol "
             "(`--set protocol=published`, the star). Above 1 the wrinkles enhance the adhesion, "
             "below 1 they weaken it; the boundary at one strain is where the curve crosses 1, "
-            f"linear in the preload between its neighbours. Files: {files}; commands in each file.\n\n"
+            f"linear in the preload between its neighbours. Files: {files}; commands in each file. "
+            "The cost column is the wrinkled path's wall time (the part before a resume from a "
+            "checkpoint included), with one to three other runs on the two cores.\n\n"
             + table(["eps", "strain", "boundary along the preload"], boundary)
             + "\nThe paper's readings (Sec. 5.2 at eps 0.1, Sec. 5.3 at strain 0.1; its protocol is "
               "the published one) at each preload of the map:\n\n"
@@ -174,7 +186,7 @@ def section(where):
             + "\nEvery point of the map:\n\n"
             + table(["eps", "strain", "indentation", "deepest below crest", "preload", "pull-off", "flat pull-off",
                      "normalized",
-                     "side", "max contacts", "wall (s)", "file"], rows)
+                     "side", "max contacts", "wrinkled path (s)", "file"], rows)
             + code_versions([rec for pts in points.values() for _, _, rec, _ in pts])
             + (f"\nFewer than four preloads so far: {'; '.join(gaps)}.\n" if gaps else "")
             + "".join(f"\n- stopped: `{n}` at {o}: {e}\n" for n, o, e in failures)
