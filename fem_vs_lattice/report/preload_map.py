@@ -57,10 +57,12 @@ def deepest_below_crest(rec):
 
 
 def path_seconds(rec):
-    """The wall time of the point's wrinkled path, the part resumed from a checkpoint included
-    (the record's own wall time counts from the resume; the flat path is shared by the strains
-    of one eps and indentation)."""
-    return rec.get("size", {}).get("wrinkled", {}).get("wall_time_s", rec["wall_time_s"])
+    """The wall time of the point's wrinkled path (the flat cell's: its flat path), the part
+    resumed from a checkpoint included (the record's own wall time counts from the resume; the
+    flat path is shared by the strains of one eps and indentation)."""
+    size = rec.get("size", {})
+    path = size.get("wrinkled") or size.get("flat") or {}
+    return path.get("wall_time_s", rec["wall_time_s"])
 
 
 def _level(rec):
