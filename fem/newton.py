@@ -465,11 +465,17 @@ class NewtonSolver:
         strain 0.025 (``reports/data/pulloff-preload-fem-eps0.1-published.json``)."""
         if not n_negative:
             return n_negative
-        n_u = self.n_free_u
-        scale = float(np.abs(K.diagonal()[:n_u]).mean())
-        B = sp.diags(np.concatenate([np.ones(n_u), np.zeros(K.shape[0] - n_u)]))
+        scale, B = self._eigen_metric(K)
         shifted = self._factorize((K + NEUTRAL * scale * B).tocsc())[1]()
         return n_negative if shifted is None else shifted
+
+    def _eigen_metric(self, K):
+        """(s, B) of the stability's eigenproblem K x = omega B x: s the mean |diagonal| of K_uu,
+        the scale of the eigenvalues (bounds and shifts are set relative to it), and B the
+        identity on the displacement unknowns, zero on the pressures."""
+        n_u = self.n_free_u
+        B = sp.diags(np.concatenate([np.ones(n_u), np.zeros(K.shape[0] - n_u)])).tocsc()
+        return float(np.abs(K.diagonal()[:n_u]).mean()), B
 
     def lowest_modes(self, state, k=6):
         """The k algebraically smallest eigenvalues of the energy Hessian w.r.t. the free
@@ -480,8 +486,7 @@ class NewtonSolver:
         unstable. Returns (omega, modes), modes as full displacement vectors (n_u x k)."""
         K = self.tangent(state).tocsc()
         n_u = self.n_free_u
-        scale = float(np.abs(K.diagonal()[:n_u]).mean())
-        B = sp.diags(np.concatenate([np.ones(n_u), np.zeros(self.solid.n_p)])).tocsc()
+        scale, B = self._eigen_metric(K)
         sigma = -1e-8 * scale
         for _ in range(60):
             n_below = self._negative_count((K - sigma * B).tocsc())

@@ -31,15 +31,15 @@ full Hessian by default, CG where it finds no minimum).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Callable
 
 import numpy as np
 
-from .builders import Lattice, Material, bilayer, indenter_arc
+from .builders import Grading, Lattice, Material, bilayer, graded_bilayer, indenter_arc
 from .engine import Closing, LatticeSession
 from .indent import MIN_RADIUS, indenter_pair_commands, interacting_reach
-from .relax import MIN_STYLES, IndenterRelaxation
+from .relax import IndenterRelaxation, check_min_style
 from .wrinkle import BilayerCompression, seed_imperfection
 
 __all__ = ["CompressedBilayer", "compression_parameters", "compressed_bilayer", "PulloffSession"]
@@ -60,9 +60,13 @@ class CompressedBilayer:
     force_evaluations: int       # of the compression when it was computed
 
 
-def _bilayer_lattice(Gs, lam_s, Gf, lam_f, h, L, H):
-    return bilayer(int(L), int(H) - int(h), int(h), Material(Gs, lam_s), Material(Gf, lam_f),
-                   periodic_x=True)
+def _bilayer_lattice(Gs, lam_s, Gf, lam_f, h, L, H, grading: Grading | None = None):
+    """The periodic bilayer, uniform or graded by ``grading`` (`builders.graded_bilayer`)."""
+    if grading is None:
+        return bilayer(int(L), int(H) - int(h), int(h), Material(Gs, lam_s), Material(Gf, lam_f),
+                       periodic_x=True)
+    return graded_bilayer(int(L), int(H), int(h), Material(Gs, lam_s), Material(Gf, lam_f), grading,
+                          periodic_x=True)
 
 
 def _wave_count(mode_y):
@@ -72,21 +76,22 @@ def _wave_count(mode_y):
 
 
 def compression_parameters(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, force_tolerance=1e-6,
-                           seed_amplitude=0.01, strain_step=0.01) -> dict:
+                           seed_amplitude=0.01, strain_step=0.01, grading: Grading | None = None) -> dict:
     """Everything that decides `compressed_bilayer`'s result (with its defaults): the key under
-    which a caller caches it."""
+    which a caller caches it (a graded bilayer's grading in it, the uniform one's key as it was)."""
     if not (isinstance(strain, (int, float)) and 0 <= strain < 0.5):
         raise ValueError(f"compressive strain must be in [0, 0.5), got {strain!r}")
     return dict(Gs=Gs, lam_s=lam_s, Gf=Gf, lam_f=lam_f, h=int(h), L=int(L), H=int(H),
                 strain=float(strain), force_tolerance=force_tolerance,
                 seed_amplitude=seed_amplitude, strain_step=strain_step,
-                protocol=COMPRESSION_PROTOCOL)
+                protocol=COMPRESSION_PROTOCOL, **({"grading": asdict(grading)} if grading else {}))
 
 
 def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *,
                        progress: Callable[[str], None] | None = None, **options) -> CompressedBilayer:
     """The bilayer compressed to ``strain`` by minimisation; ``options``: ``force_tolerance``,
-    ``seed_amplitude``, ``strain_step`` (`compression_parameters`).
+    ``seed_amplitude``, ``strain_step``, ``grading`` (`compression_parameters`; a graded bilayer
+    is minimised by Newton, `wrinkle.check_minimiser`, the uniform one by LAMMPS's CG).
 
     Path: flat compression to 0.002 of strain past the lattice's onset (`critical_strain` of
     `BilayerCompression`), the critical mode added with largest vertical displacement
@@ -94,11 +99,13 @@ def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *,
     ``strain_step``. Below onset the flat state is the answer.
     """
     p = compression_parameters(Gs, lam_s, Gf, lam_f, h, L, H, strain, **options)
+    grading = options.get("grading")
     if strain == 0:
-        lat = _bilayer_lattice(Gs, lam_s, Gf, lam_f, h, L, H)
+        lat = _bilayer_lattice(Gs, lam_s, Gf, lam_f, h, L, H, grading)
         return CompressedBilayer(lat.positions.copy(), float(L), 0.0, None, 0)
     say = progress or (lambda message: None)
-    with BilayerCompression(Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=p["force_tolerance"]) as cell:
+    with BilayerCompression(Gs, lam_s, Gf, lam_f, h, L, H, force_tolerance=p["force_tolerance"],
+                            min_style="cg" if grading is None else "newton", grading=grading) as cell:
         e_c, mode = cell.critical_strain()
         say(f"lattice onset strain {e_c:.5f}")
         cell.reset()
@@ -145,13 +152,15 @@ def cell_arc(R, rc, initial_gap, max_depth, box, center=(0.0, 0.0)):
 
 
 class PulloffSession(Closing):
-    """One LAMMPS session: the compressed periodic bilayer and the rigid indenter above its crest."""
+    """One LAMMPS session: the compressed periodic bilayer and the rigid indenter above its crest.
+
+    ``grading``: the bilayer's (`builders.Grading`, None: uniform), the one it was compressed with;
+    a graded bilayer is relaxed by Newton only (`relax.check_min_style`)."""
 
     def __init__(self, compressed: CompressedBilayer, Gs, lam_s, Gf, lam_f, h, L, H, R, eps,
                  sigma, rc, *, initial_gap=6.0, max_depth=12.0, force_tolerance=1e-6,
-                 neighbor_skin=1.0, min_style="cg", workdir=None):
-        if min_style not in MIN_STYLES:
-            raise ValueError(f"min_style must be one of {MIN_STYLES}, got {min_style!r}")
+                 neighbor_skin=1.0, min_style="cg", workdir=None, grading: Grading | None = None):
+        check_min_style(min_style, tied=grading is not None)   # before LAMMPS starts
         for name, v in (("R", R), ("eps", eps), ("sigma", sigma), ("rc", rc),
                         ("initial_gap", initial_gap), ("max_depth", max_depth),
                         ("force_tolerance", force_tolerance), ("neighbor_skin", neighbor_skin)):
@@ -163,7 +172,7 @@ class PulloffSession(Closing):
         if not rc > sigma:
             raise ValueError(f"cutoff rc = {rc:g} must exceed sigma = {sigma:g}")
         self.R, self.initial_gap, self.rc = float(R), float(initial_gap), float(rc)
-        solid = _bilayer_lattice(Gs, lam_s, Gf, lam_f, h, L, H)
+        solid = _bilayer_lattice(Gs, lam_s, Gf, lam_f, h, L, H, grading)
         if compressed.positions.shape != solid.positions.shape:
             raise ValueError("the compressed state does not belong to this bilayer "
                              f"({compressed.positions.shape} positions, the bilayer has "
@@ -196,7 +205,8 @@ class PulloffSession(Closing):
                                bonds=solid.bonds, bond_type=solid.bond_type, bond_K=solid.bond_K,
                                elements=solid.elements, element_type=solid.element_type,
                                materials=solid.materials, box=((0.0, box), solid.box[1]),
-                               periodic_x=True, groups=groups)
+                               periodic_x=True, groups=groups, element_area=solid.element_area,
+                               ties=solid.ties)
         y_box = (float(positions[:, 1].min()) - 1.0, float(positions[:, 1].max()) + 1.0)
         # max_step 0.01: the stiff-film bilayer stalls CG at LAMMPS's default (lattice.wrinkle)
         self.session = LatticeSession(self.lattice, box=((0.0, box), y_box), workdir=workdir,

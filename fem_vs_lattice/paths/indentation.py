@@ -243,7 +243,7 @@ def lattice_compression(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, cache_dir=None
     bilayer = (Gs, lam_s, Gf, lam_f, h, L, H)
     params = compression_parameters(*bilayer, strain, **options)
     if strain == 0:
-        return compressed_bilayer(*bilayer, 0.0), False
+        return compressed_bilayer(*bilayer, 0.0, grading=options.get("grading")), False
 
     def compute():
         c = compressed_bilayer(*bilayer, strain, progress=progress, **options)
@@ -251,7 +251,8 @@ def lattice_compression(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, cache_dir=None
                     force_evaluations=c.force_evaluations)
 
     def check(a):
-        shape = compressed_bilayer(*bilayer, 0.0).positions.shape     # the flat bilayer: no work
+        # the flat bilayer: no work
+        shape = compressed_bilayer(*bilayer, 0.0, grading=options.get("grading")).positions.shape
         shapes = {k: v.shape for k, v in a.items()}
         if shapes != dict(positions=shape, box_length=(), critical_strain=(), force_evaluations=()):
             raise Unreadable(f"arrays of shapes {shapes}, not a compressed bilayer of {shape[0]} atoms")
@@ -265,13 +266,14 @@ def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *
                      retract_to=None,
                      controls: PathControls | None = None, force_tolerance=1e-6, min_style="newton",
                      cache_dir=None, progress=None, dump_path=None, keep_surfaces=True, checkpoint=None,
-                     checkpoint_every=300.0) -> dict:
+                     checkpoint_every=300.0, grading=None) -> dict:
     """The lattice pull-off path of the periodic bilayer compressed to ``strain``
     (:func:`lattice_compression`, cached in ``cache_dir``; `lattice.pulloff.PulloffSession`)
     through the driver: :func:`follow_indentation`'s record plus ``atoms``, ``x_axis``,
     ``box_length``, ``centers`` (indenter centre per point), ``critical_strain``,
     ``compression_from_cache``, ``compression_force_evaluations`` and the solver's counts.
-    ``checkpoint``: the path is saved there and resumed from it (keyed by the parameters)."""
+    ``checkpoint``: the path is saved there and resumed from it (keyed by the parameters).
+    ``grading``: a graded bilayer's `lattice.builders.Grading` (None: the uniform one)."""
     from lattice.pulloff import PulloffSession
 
     from fem_vs_lattice.physics.adhesion import gap_to_cylinder, lattice_adhesion_law
@@ -284,13 +286,13 @@ def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *
     bilayer = (Gs, lam_s, Gf, lam_f, h, L, H)
     compressed, from_cache = lattice_compression(
         *bilayer, strain, force_tolerance=1e-6, cache_dir=cache_dir,
-        progress=lambda m: progress and print(f"compression: {m}", file=sys.stderr))
+        progress=lambda m: progress and print(f"compression: {m}", file=sys.stderr), grading=grading)
     with PulloffSession(compressed, *bilayer, R, eps, sigma, rc, initial_gap=initial_gap, max_depth=max_depth,
-                        force_tolerance=force_tolerance, min_style=min_style) as s:
+                        force_tolerance=force_tolerance, min_style=min_style, grading=grading) as s:
         solver = LatticeIndentation(s, s.surface, gap_function=gap_to_cylinder, contact_edge_gap=contact_edge_gap(law),
                                     x_axis=s.x_axis, keep_surfaces=keep_surfaces)
         key = dict(bilayer=bilayer, R=R, eps=eps, sigma=sigma, rc=rc, strain=strain, initial_gap=initial_gap,
-                   force_tolerance=force_tolerance, min_style=min_style, atoms=s.atoms)
+                   force_tolerance=force_tolerance, min_style=min_style, grading=repr(grading), atoms=s.atoms)
         out = follow_indentation(solver, solver.start(), controls, max_depth=max_depth, retract_to=retract_to,
                                  progress=progress,
                                  snapshot=solver.snapshot(dump_path) if dump_path else None,

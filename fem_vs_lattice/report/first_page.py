@@ -281,11 +281,17 @@ def _protocol_verdict(holds, published, published_holds, unstated):
 # ---------------------------------------------------------------------------------- page
 
 def _jkr_pairs():
+    """(R, lattice, FEM on the same domain, FEM on the paper's domain) of the committed JKR runs:
+    the reduced domain, then the paper's (the lattice graded, `jkr-lattice-paper-R*`), whose
+    same-domain FEM run is the paper-domain one."""
     out = []
     for R, lat, fem, paper in ((90, "jkr-lattice-R90-200x100", "jkr-fem-R90-200x100", "jkr-fem-R90"),
                                (200, "jkr-lattice", "jkr-fem-same-domain", "jkr-fem"),
-                               (400, "jkr-lattice-R400-200x100", "jkr-fem-R400-200x100", "jkr-fem-R400")):
-        recs = [load_record(n) for n in (lat, fem, paper)]
+                               (400, "jkr-lattice-R400-200x100", "jkr-fem-R400-200x100", "jkr-fem-R400"),
+                               (90, "jkr-lattice-paper-R90", "jkr-fem-R90", None),
+                               (200, "jkr-lattice-paper-R200", "jkr-fem", None),
+                               (400, "jkr-lattice-paper-R400", "jkr-fem-R400", None)):
+        recs = [load_record(n) for n in (lat, fem)] + [paper and load_record(paper)]
         if recs[0] and recs[1]:
             out.append((R, *recs))
     return out

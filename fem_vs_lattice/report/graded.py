@@ -15,6 +15,36 @@ def _verdict(error, target):
     return f"{'within' if abs(error) <= target else 'outside'} the target ({error:+.3%}, target {target:.1%})"
 
 
+#: the small pull-off cross-check scene on a body 100 deep, uniform and graded lattice
+DEEP_PULLOFF = ("pulloff-lattice-deep-uniform", "pulloff-lattice-deep-graded")
+
+
+def _deep_pulloff():
+    """The pull-off cross-check scene 100 deep, the graded lattice against the uniform."""
+    recs = [load_record(n) for n in DEEP_PULLOFF]
+    if not all(recs):
+        return ""
+    u, g = recs
+    p = g["params"]
+    rows = []
+    for name, rec in (("uniform", u), ("graded", g)):
+        r, size = rec["result"], rec["size"]
+        evaluations = sum(size[k]["force_evaluations"] for k in ("wrinkled", "flat") if k in size)
+        rows.append((name, f"{size['atoms']:,}", f"{r['pull_off_force']:.4f}", f"{r['flat_pull_off_force']:.4f}",
+                     f"{r['normalized_pull_off']:.4f}", f"{evaluations:,}", f"{rec['wall_time_s']:.0f}"))
+    errors = {k: g["result"][k] / u["result"][k] - 1.0
+              for k in ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")}
+    return (f"\nPull-off on the small cross-check scene 100 deep ({p['L']} x {p['H']}, h = {p['h']}, "
+            f"R = {p['R']:g}, eps {p['eps']:g}, strain {p['strain']:g}, travel {p['max_depth']:g}; graded "
+            f"{p['fine_rows']} fine rows, coarsest spacing {p['coarsest_spacing']}): "
+            + ", ".join(f"`{n}`" for n in DEEP_PULLOFF) + ", commands in the files.\n\n"
+            + table(["lattice", "atoms", "pull-off force", "flat pull-off", "normalized",
+                     "force evaluations", "wall (s)"], rows)
+            + "\nGraded against uniform: pull-off " + _verdict(errors["pull_off_force"], PULL_OFF_TARGET)
+            + f"; flat pull-off {errors['flat_pull_off_force']:+.3%}; normalized "
+            f"{errors['normalized_pull_off']:+.3%}.\n")
+
+
 def section(quick, where):
     data = load_record(DATA)
     if not data:
@@ -50,5 +80,17 @@ def section(quick, where):
                          [("uniform", f"{u['pull_off_force']:.4f}", f"{u['pull_off_depth']:.3f}"),
                           ("graded", f"{g['pull_off_force']:.4f}", f"{g['pull_off_depth']:.3f}")])
                  + f"\nPull-off, graded against uniform: {_verdict(jkr['relative_error'], PULL_OFF_TARGET)}.\n")
+    cell = data.get("onset_pulloff")
+    if cell:
+        b = cell["bilayer"]
+        rows = [(c["fine_rows"], c["coarsest_spacing"], f"{c['atoms']:,}", f"{c['critical_strain']:.6f}",
+                 f"{c['change_from_finest']:+.3%}", f"{c['wall_time_s']:.0f}") for c in cell["graded"]]
+        text += (f"\nWrinkle onset of the pull-off scene's bilayer (h = {b['h']}) on {cell['L']} x {cell['H']}, "
+                 "the paper's cell made divisible by the coarsest spacing (2022 = 2 x 1011). The uniform "
+                 "lattice (2 million atoms) does not fit this machine; the fine band is chosen by the "
+                 "change of the onset as it doubles:\n\n"
+                 + table(["fine rows", "coarsest spacing", "atoms", "onset strain",
+                          "against the deepest band", "wall (s)"], rows))
+    text += _deep_pulloff()
     return text + ("\nWall times were measured with other runs sharing the two cores; the uniform "
                    "JKR record is older than the graded run (see its provenance).\n")

@@ -24,8 +24,8 @@ from fem_vs_lattice.paths.indentation import (depth_controls, fem_indentation, l
                                                step_counts)
 from fem_vs_lattice.paths.measures import pull_off_index
 from fem_vs_lattice.physics.references import fit_jkr_gamma, jkr_pull_off_contact_radius, jkr_pull_off_force
-from fem_vs_lattice.scenes.parameters import (adhesion_parameters, check_adhesion, grading_parameters,
-                                               grading_record, lattice_grading)
+from fem_vs_lattice.scenes.parameters import (adhesion_parameters, check_adhesion, check_grading,
+                                               grading_parameters, grading_record, lattice_grading)
 from fem_vs_lattice.scenes.base import NoResult, Parameter, Scene, SceneError
 
 
@@ -34,25 +34,13 @@ def check_parameters(solver, p):
     (`parameters.check_adhesion`); the lattice's block rules (`lattice.indent.check_block`:
     even L, R, depth of H, the interacting arc inside the block); for a graded lattice Newton
     only (`lattice.relax.check_min_style`: LAMMPS's minimisers cannot keep the hanging nodes
-    tied), the fine band deep enough to hold every solid atom the indenter's pairs can reach
-    (rc below the deepest indenter point: the L-J law acts on the paper's spacing-1 lattice only),
-    and a layout that fits L x H (`lattice.builders.graded_layout`)."""
+    tied), the fine band deep enough and a layout that fits (`parameters.check_grading`)."""
     check_adhesion(p)
     if solver == "lattice":
-        from lattice.builders import graded_layout
         from lattice.indent import check_block
-        from lattice.relax import check_min_style
 
         check_block(p["R"], p["sigma"], p["rc"], p["L"], p["H"], p["initial_gap"], p["max_depth"])
-        grading = lattice_grading(p)
-        if grading is not None:
-            check_min_style(p["min_style"], tied=True)
-            reach = p["rc"] + max(0.0, p["max_depth"] - p["initial_gap"])
-            if grading.fine_rows < reach:
-                raise SceneError(f"fine_rows = {grading.fine_rows} is too shallow: the indenter's "
-                                 f"pairs reach rc + (max_depth - initial_gap) = {reach:g} rows "
-                                 f"below the surface, all of which must be of spacing 1")
-            graded_layout(p["L"], p["H"], [p["H"]], grading)
+        check_grading(p, [p["H"]], p["rc"] + max(0.0, p["max_depth"] - p["initial_gap"]))
 
 
 def problem_size(solver, p):

@@ -61,6 +61,26 @@ def lattice_grading(p):
     return Grading(p["fine_rows"], p["coarsest_spacing"], p["transition_rows"])
 
 
+def check_grading(p, layer_rows, reach, periodic_x=False):
+    """Rules of a graded lattice (`lattice_grading`; nothing to check for the uniform one): Newton
+    only (`lattice.relax.check_min_style`: LAMMPS's minimisers cannot keep the hanging nodes
+    tied), the fine band at least ``reach`` rows deep (every solid atom the indenter's pairs can
+    reach: the L-J law acts on the paper's spacing-1 lattice only), and a layout of the layers
+    ``layer_rows`` (from the bottom) that fits L x H (`lattice.builders.graded_layout`)."""
+    grading = lattice_grading(p)
+    if grading is None:
+        return
+    from lattice.builders import graded_layout
+    from lattice.relax import check_min_style
+
+    check_min_style(p["min_style"], tied=True)
+    if grading.fine_rows < reach:
+        raise SceneError(f"fine_rows = {grading.fine_rows} is too shallow: the indenter's pairs "
+                         f"reach rc + (deepest travel below the surface) = {reach:g} rows below "
+                         f"the surface, all of which must be of spacing 1")
+    graded_layout(p["L"], p["H"], layer_rows, grading, periodic_x=periodic_x)
+
+
 def grading_record(grading, H):
     """The record's statement of a lattice ``grading`` over ``H`` rows: its parameters and bands
     (spacing, rows) from the bottom; None for the uniform lattice."""

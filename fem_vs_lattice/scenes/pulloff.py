@@ -14,6 +14,12 @@ everything else is measured here, once, for both:
   appeared (a wrinkle snapped into contact);
 * pull-off: the most tensile force on retraction (`paths.measures.pull_off_index`), and
   ``normalized_pull_off`` = wrinkled / flat.
+
+The lattice may be graded (``coarsest_spacing`` above 1, ``fine_rows``, ``transition_rows``;
+`lattice.builders.Grading`) as in the `jkr` scene: the film and the substrate's top rows at
+spacing 1 over the whole cell, bands of doubling spacing below, compressed and indented by Newton
+(the hanging nodes tied). The coarsest spacing must divide L: the paper's 2022 = 2 x 1011 allows
+2 only, a cell of 2016 up to 32.
 """
 from __future__ import annotations
 
@@ -28,7 +34,8 @@ from fem_vs_lattice.paths.indentation import (depth_controls, fem_pull_off, latt
                                                print_progress, step_counts)
 from fem_vs_lattice.paths.measures import pull_off_index
 from fem_vs_lattice.physics.references import wrinkle_wavelength
-from fem_vs_lattice.scenes.parameters import adhesion_parameters, bilayer_parameters, check_adhesion
+from fem_vs_lattice.scenes.parameters import (adhesion_parameters, bilayer_parameters, check_adhesion, check_grading,
+                                               grading_parameters, grading_record, lattice_grading)
 from fem_vs_lattice.scenes.base import NoResult, Parameter, Scene, SceneError
 
 
@@ -61,6 +68,7 @@ def check_parameters(solver, p):
             raise SceneError(f"indenter radius R = {p['R']:g} is too small for the lattice: need "
                              f"R >= {MIN_RADIUS:g} lattice spacings")
         cell_arc(p["R"], p["rc"], start, depth, p["L"] * (1.0 - p["strain"]))
+        check_grading(p, [p["H"] - p["h"], p["h"]], p["rc"] + max(0.0, depth - start), periodic_x=True)
 
 
 #: the published input's indentation (h = 4, strain 0.1, R = 2000, cell 2022 x 1000): the
@@ -129,8 +137,17 @@ def protocol_record(p, gap, max_depth, published_start, wrinkled):
 
 
 def problem_size(solver, p):
-    """Atoms of the lattice's periodic bilayer (the indenter's left out); {} for the FEM."""
-    return {"atoms": p["L"] * (p["H"] + 1)} if solver == "lattice" else {}
+    """Atoms of the lattice's periodic bilayer, uniform or graded (the indenter's left out; a
+    graded bilayer is built to count them: numpy, far cheaper than any run); {} for the FEM."""
+    if solver != "lattice":
+        return {}
+    grading = lattice_grading(p)
+    if grading is None:
+        return {"atoms": p["L"] * (p["H"] + 1)}
+    from lattice.builders import Material, graded_bilayer
+
+    return {"atoms": graded_bilayer(p["L"], p["H"], p["h"], Material(p["Gs"], p["lam_s"]),
+                                    Material(p["Gf"], p["lam_f"]), grading).n_atoms}
 
 
 def _overlaps(a, b):
@@ -269,9 +286,10 @@ def _run_lattice(p):
                               jump_force=p["force_deviation"])
 
     bilayer = tuple(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H"))
+    grading = lattice_grading(p)
 
     def crest_rise():
-        cell = lattice_compression(*bilayer, PUBLISHED["strain"], force_tolerance=1e-6,
+        cell = lattice_compression(*bilayer, PUBLISHED["strain"], force_tolerance=1e-6, grading=grading,
                                    cache_dir=store.folder(store.LATTICE_CELLS))[0]
         return float(cell.positions[:, 1].max()) - p["H"]
 
@@ -285,7 +303,7 @@ def _run_lattice(p):
                                cache_dir=store.folder(store.LATTICE_CELLS),
                                progress=print_progress(f"pulloff/lattice/{name}"),
                                dump_path=artefacts.path(f"pulloff-lattice-{name}.dump"),
-                               checkpoint=_checkpoint("lattice", p, name, strain))
+                               checkpoint=_checkpoint("lattice", p, name, strain), grading=grading)
         c, counts = out["curve"], out["solver_counts"]
         run = dict(depth=c["depth"], force=c["force"], phase=c["phase"], jump=c["jump"],
                    surfaces=out["surfaces"], centers=out["centers"], x_axis=out["x_axis"])
@@ -300,7 +318,7 @@ def _run_lattice(p):
     for name, strain in _paths(p):
         runs[name], size[name] = _cached_path("lattice", p, name, strain, lambda: path(name, strain))
     runs.setdefault("wrinkled", runs["flat"])
-    size["atoms"] = size["flat"]["atoms"]
+    size.update(atoms=size["flat"]["atoms"], grading=grading_record(grading, p["H"]))
     return _summarise(p, runs["wrinkled"], runs["flat"], start), size
 
 
@@ -400,6 +418,7 @@ PULLOFF = Scene(
         Parameter("min_style", "newton", "", "depth steps' minimiser: newton (Hessian of lattice "
                   "and indenter pairs on LAMMPS forces, CG where it fails) or cg (CG, then FIRE)",
                   kind=str, choices=("newton", "cg"), solvers=("lattice",)),
+        *grading_parameters("rows of spacing 1 from the top (film included)"),
     ),
     result_keys=("pull_off_force", "flat_pull_off_force", "normalized_pull_off", "force_jumps",
                  "curve"),

@@ -15,10 +15,15 @@ on the 200 x 100 block, graded (spacing 1 in the top JKR_GRADING.fine_rows rows,
 is read, not rerun). A graded path that stops (no LAMMPS minimiser behind Newton and L-BFGS)
 is recorded with where it stopped and the pull-off it had reached.
 
+``onset-pulloff``: the same onset on the pull-off scene's bilayer (h = 4) in the paper's cell,
+1000 deep, 2016 long (2022 = 2 x 1011 allows no coarse spacing above 2; 2016 = 63 x 32), graded
+to spacing 32 with PULLOFF_FINE_ROWS fine rows. The uniform lattice (2 million atoms) does not fit
+here: the fine rows are chosen by the convergence of the onset as they double.
+
 Atoms and wall time (one core) of every case are recorded.
 
 Run:  python -m fem_vs_lattice.studies.benchmarks.graded [onset-uniform] [onset-graded] [jkr]
-(all by default; each part replaces its own entries in the record).
+[onset-pulloff] (the first three by default; each part replaces its own entries in the record).
 Writes reports/data/graded-lattice.json.
 """
 from __future__ import annotations
@@ -43,14 +48,17 @@ GRADINGS = ((5, 4), (10, 4), (20, 4), (40, 4), (10, 2), (20, 2), (10, 8), (20, 8
 JKR_UNIFORM = ROOT / "reports" / "data" / "jkr-lattice-R90-200x100.json"
 #: (fine_rows, coarsest_spacing, transition_rows) of the graded JKR block
 JKR_GRADING = (20, 8, 4)
+#: the pull-off scene's bilayer (h = 4) and cell, graded to PULLOFF_COARSEST below the fine rows
+PULLOFF_BILAYER, PULLOFF_L, PULLOFF_H, PULLOFF_COARSEST = (2.0, 40.0, 200.0, 4000.0, 4), 2016, 1000, 32
+PULLOFF_FINE_ROWS = (10, 20, 40, 80)
 
 
-def onset_case(grading) -> dict:
+def onset_case(grading, bilayer=BILAYER, length=L, height=H) -> dict:
     """Critical strain, atoms and wall time of one lattice (None: the uniform one)."""
     from lattice.wrinkle import BilayerCompression
 
     tic = time.perf_counter()
-    with BilayerCompression(*BILAYER, L, H, min_style="newton", grading=grading) as cell:
+    with BilayerCompression(*bilayer, length, height, min_style="newton", grading=grading) as cell:
         e_c, _ = cell.critical_strain(xtol=XTOL)
         atoms = cell.atoms
     case = {"atoms": atoms, "critical_strain": float(e_c), "wall_time_s": time.perf_counter() - tic}
@@ -125,6 +133,16 @@ def main(parts):
     if "jkr" in parts:
         record["jkr"] = jkr_case()
         print(f"jkr: {record['jkr']['graded']}", file=sys.stderr)
+    if "onset-pulloff" in parts:
+        cases = []
+        for fine in PULLOFF_FINE_ROWS:
+            cases.append(onset_case(Grading(fine, PULLOFF_COARSEST, 4), PULLOFF_BILAYER, PULLOFF_L, PULLOFF_H))
+            print(f"onset, pull-off cell: {cases[-1]}", file=sys.stderr)
+        for case in cases:   # against the deepest fine band
+            case["change_from_finest"] = case["critical_strain"] / cases[-1]["critical_strain"] - 1.0
+        record["onset_pulloff"] = {"L": PULLOFF_L, "H": PULLOFF_H, "xtol": XTOL,
+                                   "bilayer": dict(zip(("Gs", "lam_s", "Gf", "lam_f", "h"), PULLOFF_BILAYER)),
+                                   "graded": cases}
     write_json(OUT, provenance.update(record))
 
 
