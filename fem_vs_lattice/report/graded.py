@@ -15,34 +15,48 @@ def _verdict(error, target):
     return f"{'within' if abs(error) <= target else 'outside'} the target ({error:+.3%}, target {target:.1%})"
 
 
-#: the small pull-off cross-check scene on a body 100 deep, uniform and graded lattice
-DEEP_PULLOFF = ("pulloff-lattice-deep-uniform", "pulloff-lattice-deep-graded")
+#: the small pull-off cross-check scene on a body 100 deep: the uniform lattice, then graded ones,
+#: at the path's default smallest depth step and at 0.002
+DEEP_PULLOFF = ("pulloff-lattice-deep-uniform", "pulloff-lattice-deep-graded", "pulloff-lattice-deep-graded-fine40",
+                "pulloff-lattice-deep-graded-fine84", "pulloff-lattice-deep-uniform-step0.002",
+                "pulloff-lattice-deep-graded-step0.002")
 
 
 def _deep_pulloff():
-    """The pull-off cross-check scene 100 deep, the graded lattice against the uniform."""
-    recs = [load_record(n) for n in DEEP_PULLOFF]
-    if not all(recs):
+    """The pull-off cross-check scene 100 deep, graded lattices against the uniform one at the
+    same smallest depth step."""
+    recs = [(n, load_record(n)) for n in DEEP_PULLOFF]
+    recs = [(n, r) for n, r in recs if r]
+    uniform = {r["params"]["min_step"]: r for _, r in recs if r["params"]["coarsest_spacing"] == 1}
+    if not uniform or len(recs) == len(uniform):
         return ""
-    u, g = recs
-    p = g["params"]
-    rows = []
-    for name, rec in (("uniform", u), ("graded", g)):
-        r, size = rec["result"], rec["size"]
+    rows, worst, flat = [], 0.0, []
+    for name, rec in recs:
+        p, r, size = rec["params"], rec["result"], rec["size"]
+        ref = uniform.get(p["min_step"])
+        graded = p["coarsest_spacing"] > 1
+        errors = [r[k] / ref["result"][k] - 1.0 if graded and ref else None
+                  for k in ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")]
+        if graded and ref:
+            worst = max(worst, errors[0], key=abs)
+            flat.append((p["fine_rows"], errors[1]))
         evaluations = sum(size[k]["force_evaluations"] for k in ("wrinkled", "flat") if k in size)
-        rows.append((name, f"{size['atoms']:,}", f"{r['pull_off_force']:.4f}", f"{r['flat_pull_off_force']:.4f}",
-                     f"{r['normalized_pull_off']:.4f}", f"{evaluations:,}", f"{rec['wall_time_s']:.0f}"))
-    errors = {k: g["result"][k] / u["result"][k] - 1.0
-              for k in ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")}
-    return (f"\nPull-off on the small cross-check scene 100 deep ({p['L']} x {p['H']}, h = {p['h']}, "
-            f"R = {p['R']:g}, eps {p['eps']:g}, strain {p['strain']:g}, travel {p['max_depth']:g}; graded "
-            f"{p['fine_rows']} fine rows, coarsest spacing {p['coarsest_spacing']}): "
-            + ", ".join(f"`{n}`" for n in DEEP_PULLOFF) + ", commands in the files.\n\n"
-            + table(["lattice", "atoms", "pull-off force", "flat pull-off", "normalized",
-                     "force evaluations", "wall (s)"], rows)
-            + "\nGraded against uniform: pull-off " + _verdict(errors["pull_off_force"], PULL_OFF_TARGET)
-            + f"; flat pull-off {errors['flat_pull_off_force']:+.3%}; normalized "
-            f"{errors['normalized_pull_off']:+.3%}.\n")
+        rows.append((f"`{name}`", p["fine_rows"] if graded else "-", p["coarsest_spacing"], f"{p['min_step']:g}",
+                     f"{size['atoms']:,}", f"{r['pull_off_force']:.4f}", f"{r['flat_pull_off_force']:.4f}",
+                     f"{r['normalized_pull_off']:.4f}", f"{r['flat']['pull_off_depth']:.4f}",
+                     *("-" if e is None else f"{e:+.3%}" for e in errors),
+                     f"{evaluations:,}", f"{rec['wall_time_s']:.0f}"))
+    p = recs[0][1]["params"]
+    return (f"\nPull-off on the small cross-check scene 100 deep instead of 20 ({p['L']} x {p['H']}, "
+            f"h = {p['h']}, R = {p['R']:g}, eps {p['eps']:g}, strain {p['strain']:g}, travel "
+            f"{p['max_depth']:g}), each graded lattice against the uniform one at the same smallest "
+            "depth step (`min_step`); commands in the files:\n\n"
+            + table(["record", "fine rows", "coarsest spacing", "min_step", "atoms", "pull-off", "flat pull-off",
+                     "normalized", "flat pull-off depth", "pull-off vs uniform", "flat vs uniform",
+                     "normalized vs uniform", "force evaluations", "wall (s)"], rows)
+            + f"\nWrinkled pull-off, graded against uniform, worst case: {_verdict(worst, PULL_OFF_TARGET)}. "
+            f"The flat pull-off differs by {min(e for _, e in flat):+.3%} to {max(e for _, e in flat):+.3%} "
+            f"over fine bands of {min(f for f, _ in flat)} to {max(f for f, _ in flat)} rows.\n")
 
 
 def section(quick, where):
@@ -84,12 +98,13 @@ def section(quick, where):
     if cell:
         b = cell["bilayer"]
         rows = [(c["fine_rows"], c["coarsest_spacing"], f"{c['atoms']:,}", f"{c['critical_strain']:.6f}",
-                 f"{c['change_from_finest']:+.3%}", f"{c['wall_time_s']:.0f}") for c in cell["graded"]]
+                 c["n_waves"], f"{c['change_from_finest']:+.3%}", f"{c['wall_time_s']:.0f}")
+                for c in cell["graded"]]
         text += (f"\nWrinkle onset of the pull-off scene's bilayer (h = {b['h']}) on {cell['L']} x {cell['H']}, "
                  "the paper's cell made divisible by the coarsest spacing (2022 = 2 x 1011). The uniform "
                  "lattice (2 million atoms) does not fit this machine; the fine band is chosen by the "
                  "change of the onset as it doubles:\n\n"
-                 + table(["fine rows", "coarsest spacing", "atoms", "onset strain",
+                 + table(["fine rows", "coarsest spacing", "atoms", "onset strain", "waves",
                           "against the deepest band", "wall (s)"], rows))
     text += _deep_pulloff()
     return text + ("\nWall times were measured with other runs sharing the two cores; the uniform "

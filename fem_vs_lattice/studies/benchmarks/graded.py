@@ -16,8 +16,9 @@ is read, not rerun). A graded path that stops (no LAMMPS minimiser behind Newton
 is recorded with where it stopped and the pull-off it had reached.
 
 ``onset-pulloff``: the same onset on the pull-off scene's bilayer (h = 4) in the paper's cell,
-1000 deep, 2016 long (2022 = 2 x 1011 allows no coarse spacing above 2; 2016 = 63 x 32), graded
-to spacing 32 with PULLOFF_FINE_ROWS fine rows. The uniform lattice (2 million atoms) does not fit
+1000 deep, 2032 long (2022 = 2 x 1011 allows no coarse spacing above 2; 2032 = 127 x 16 holds the
+25 wrinkles of the FEM's 2022 cell, L / (Eq. 3's wavelength) = 25.1, where 2016 is closer to 24
+and its lattice's critical mode has 24), graded to spacing 16 with PULLOFF_FINE_ROWS fine rows. The uniform lattice (2 million atoms) does not fit
 here: the fine rows are chosen by the convergence of the onset as they double.
 
 Atoms and wall time (one core) of every case are recorded.
@@ -49,19 +50,24 @@ JKR_UNIFORM = ROOT / "reports" / "data" / "jkr-lattice-R90-200x100.json"
 #: (fine_rows, coarsest_spacing, transition_rows) of the graded JKR block
 JKR_GRADING = (20, 8, 4)
 #: the pull-off scene's bilayer (h = 4) and cell, graded to PULLOFF_COARSEST below the fine rows
-PULLOFF_BILAYER, PULLOFF_L, PULLOFF_H, PULLOFF_COARSEST = (2.0, 40.0, 200.0, 4000.0, 4), 2016, 1000, 32
-PULLOFF_FINE_ROWS = (10, 20, 40, 80)
+PULLOFF_BILAYER, PULLOFF_L, PULLOFF_H, PULLOFF_COARSEST = (2.0, 40.0, 200.0, 4000.0, 4), 2032, 1000, 16
+PULLOFF_FINE_ROWS = (10, 20, 40)
 
 
 def onset_case(grading, bilayer=BILAYER, length=L, height=H) -> dict:
-    """Critical strain, atoms and wall time of one lattice (None: the uniform one)."""
+    """Critical strain, waves of the critical mode in the cell, atoms and wall time of one
+    lattice (None: the uniform one)."""
     from lattice.wrinkle import BilayerCompression
+
+    from fem_vs_lattice.physics.surface import dominant_wave_count
 
     tic = time.perf_counter()
     with BilayerCompression(*bilayer, length, height, min_style="newton", grading=grading) as cell:
-        e_c, _ = cell.critical_strain(xtol=XTOL)
+        e_c, mode = cell.critical_strain(xtol=XTOL)
         atoms = cell.atoms
-    case = {"atoms": atoms, "critical_strain": float(e_c), "wall_time_s": time.perf_counter() - tic}
+        n_waves = dominant_wave_count(cell.lattice.positions[cell.top, 0], mode[cell.top, 1], length)
+    case = {"atoms": atoms, "critical_strain": float(e_c), "n_waves": n_waves,
+            "wall_time_s": time.perf_counter() - tic}
     if grading is not None:
         case.update(fine_rows=grading.fine_rows, transition_rows=grading.transition_rows,
                     coarsest_spacing=grading.coarsest_spacing)
