@@ -328,8 +328,10 @@ def page(quick, links):
         jkr = jkr_table(_jkr_pairs())
         pulloff = pulloff_table(_pulloff_groups(committed_records()))
         scope = ("The committed runs in `reports/data/`, each made by the command its detail page "
-                 "gives. The lattice runs reduced domains (its cost at the paper's sizes is the open "
-                 "problem); the FEM runs both, so the FEM on the paper's domain links the two.")
+                 "gives. The uniform lattice runs reduced domains; on the paper's domains the lattice "
+                 "is graded (spacing 1 in the top rows, coarser below), where it has been run (the "
+                 "wrinkling cell, the JKR block); the FEM runs both, so the FEM on the paper's domain "
+                 "links the two.")
         claim_text = ("\n## The paper's claims\n\n"
                       + table(["claim", "this project", "verdict", "protocol, data"], claims()))
     targets = ", ".join(f"{k} {v:.0%}" for k, v in TARGETS.items())

@@ -19,7 +19,7 @@ The lattice may be graded (``coarsest_spacing`` above 1, ``fine_rows``, ``transi
 `lattice.builders.Grading`) as in the `jkr` scene: the film and the substrate's top rows at
 spacing 1 over the whole cell, bands of doubling spacing below, compressed and indented by Newton
 (the hanging nodes tied). The coarsest spacing must divide L: the paper's 2022 = 2 x 1011 allows
-2 only; 2032 (127 x 16) holds the same 25 wrinkles (`fem_vs_lattice.studies.benchmarks.graded`).
+2 only; 2032 = 127 x 16 allows up to 16 (L over Eq. 3's wavelength: 25.1, 2022's 25.0).
 """
 from __future__ import annotations
 
