@@ -196,20 +196,22 @@ def claims():
                          f"{lat['result']['amplitude_curve']['strain'][-1]:.3f} ({cell})",
                          _verdict(_ratio(doubling, 0.2), 0.10) + "; lattice not reached",
                          f"`wrinkle-fem`, `{name}`"))
-    jkr = load_record("jkr-lattice")
-    if jkr:
-        g = jkr["result"]["gamma_fit"]
-        rows.append(("Sec. 4: Eq. 4 fits the lattice's P(a) with gamma = 1.76",
-                     f"lattice gamma {g:.3f} (R = 200, 200 x 100)",
-                     _verdict(_ratio(g, PAPER["gamma_fit"]), TARGETS["pull-off force"]), "`jkr-lattice`"))
-    for R, name in ((90, "jkr-fem-R90"), (200, "jkr-fem"), (400, "jkr-fem-R400")):
-        rec = load_record(name)
-        if rec:
-            P = rec["result"]["pull_off_force"]
-            paper = jkr_pull_off_force(rec["params"]["G"], R, PAPER["gamma_fit"])
-            rows.append((f"Sec. 4, Fig. 3e: pull-off follows Eq. 5, R = {R}",
-                         f"FEM {P:.2f} on 1000 x 800, Eq. 5 with gamma 1.76: {paper:.2f}",
-                         _verdict(_ratio(P, paper), TARGETS["pull-off force"]), f"`{name}`"))
+    for name in ("jkr-lattice", "jkr-lattice-paper-R90", "jkr-lattice-paper-R200", "jkr-lattice-paper-R400"):
+        jkr = load_record(name)
+        if jkr:
+            g, p = jkr["result"]["gamma_fit"], jkr["params"]
+            rows.append(("Sec. 4: Eq. 4 fits the lattice's P(a) with gamma = 1.76",
+                         f"lattice gamma {g:.3f} (R = {p['R']:g}, {p['L']} x {p['H']})",
+                         _verdict(_ratio(g, PAPER["gamma_fit"]), TARGETS["pull-off force"]), f"`{name}`"))
+    for R, fem in ((90, "jkr-fem-R90"), (200, "jkr-fem"), (400, "jkr-fem-R400")):
+        for solver, name, where in (("FEM", fem, ""), ("lattice", f"jkr-lattice-paper-R{R}", " (graded)")):
+            rec = load_record(name)
+            if rec:
+                P = rec["result"]["pull_off_force"]
+                paper = jkr_pull_off_force(rec["params"]["G"], R, PAPER["gamma_fit"])
+                rows.append((f"Sec. 4, Fig. 3e: pull-off follows Eq. 5, R = {R}",
+                             f"{solver} {P:.2f} on 1000 x 800{where}, Eq. 5 with gamma 1.76: {paper:.2f}",
+                             _verdict(_ratio(P, paper), TARGETS["pull-off force"]), f"`{name}`"))
     for curve, key, fixed in (("pulloff-strain-sweep-fem", "strain", ("eps", 0.1)),
                               ("pulloff-eps-sweep-fem", "eps", ("strain", 0.1))):
         by_protocol = [(name, protocol, sorted(_sweep_points(name), key=lambda r: r["params"][key]))
