@@ -76,7 +76,27 @@ def test_the_graded_page_reads_the_graded_jkr_against_the_uniform_lattice(monkey
                                     "graded": {"fine_rows": 20, "coarsest_spacing": 8, "atoms": 50, "wall_time_s": 3.0,
                                                "pull_off_force": 20.1, "pull_off_depth": 1.01, "failure": None},
                                     "relative_error": 0.005}}
-    monkeypatch.setattr(rg, "load_record", lambda name: data)
+    monkeypatch.setattr(rg, "load_record", lambda name: data if name == rg.DATA else None)
     text = rg.section(False, None)
     assert "| graded | 20.1000 | 1.010 |" in text
     assert "outside the target (+0.500%, target 0.3%)" in text
+
+
+def test_the_graded_page_compares_each_deep_pull_off_with_the_uniform_lattice_at_its_own_step(monkeypatch):
+    import fem_vs_lattice.report.graded as rg
+
+    def record(spacing, min_step, pull_off, flat):
+        size = {"wrinkled": {"force_evaluations": 10}, "flat": {"force_evaluations": 5}, "atoms": 100 // spacing}
+        return {"params": {"coarsest_spacing": spacing, "fine_rows": 20, "min_step": min_step, "L": 84, "H": 100,
+                           "h": 2, "R": 30.0, "eps": 0.5, "strain": 0.08, "max_depth": 4.5},
+                "result": {"pull_off_force": pull_off, "flat_pull_off_force": flat,
+                           "normalized_pull_off": pull_off / flat, "flat": {"pull_off_depth": 1.8}},
+                "size": size, "wall_time_s": 1.0}
+    records = {"pulloff-lattice-deep-uniform": record(1, 0.01, 10.0, 20.0),
+               "pulloff-lattice-deep-graded": record(4, 0.01, 10.02, 20.0),
+               "pulloff-lattice-deep-uniform-step0.002": record(1, 0.002, 11.0, 20.0),
+               "pulloff-lattice-deep-graded-step0.002": record(4, 0.002, 10.945, 20.0)}
+    monkeypatch.setattr(rg, "load_record", records.get)
+    text = rg._deep_pulloff()
+    assert "| +0.200% | +0.000% | +0.200% |" in text       # against the uniform at 0.01, not at 0.002
+    assert "worst case: outside the target (-0.500%, target 0.3%)" in text
