@@ -243,7 +243,7 @@ def lattice_compression(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, cache_dir=None
     bilayer = (Gs, lam_s, Gf, lam_f, h, L, H)
     params = compression_parameters(*bilayer, strain, **options)
     if strain == 0:
-        return compressed_bilayer(*bilayer, 0.0, grading=options.get("grading")), False
+        return compressed_bilayer(*bilayer, 0.0, **options), False
 
     def compute():
         c = compressed_bilayer(*bilayer, strain, progress=progress, **options)
@@ -251,8 +251,7 @@ def lattice_compression(Gs, lam_s, Gf, lam_f, h, L, H, strain, *, cache_dir=None
                     force_evaluations=c.force_evaluations)
 
     def check(a):
-        # the flat bilayer: no work
-        shape = compressed_bilayer(*bilayer, 0.0, grading=options.get("grading")).positions.shape
+        shape = compressed_bilayer(*bilayer, 0.0, **options).positions.shape     # the flat bilayer: no work
         shapes = {k: v.shape for k, v in a.items()}
         if shapes != dict(positions=shape, box_length=(), critical_strain=(), force_evaluations=()):
             raise Unreadable(f"arrays of shapes {shapes}, not a compressed bilayer of {shape[0]} atoms")

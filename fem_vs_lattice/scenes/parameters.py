@@ -81,6 +81,19 @@ def check_grading(p, layer_rows, reach, periodic_x=False):
     graded_layout(p["L"], p["H"], layer_rows, grading, periodic_x=periodic_x)
 
 
+def bilayer_atoms(p, H):
+    """Atoms of the lattice's periodic bilayer L wide and ``H`` rows deep, uniform or graded by the
+    parameters' grading (`lattice_grading`; a graded one is built to count them: numpy, far
+    cheaper than any run)."""
+    grading = lattice_grading(p)
+    if grading is None:
+        return p["L"] * (H + 1)
+    from lattice.builders import Material, graded_bilayer
+
+    return graded_bilayer(p["L"], H, p["h"], Material(p["Gs"], p["lam_s"]), Material(p["Gf"], p["lam_f"]),
+                          grading).n_atoms
+
+
 def grading_record(grading, H):
     """The record's statement of a lattice ``grading`` over ``H`` rows: its parameters and bands
     (spacing, rows) from the bottom; None for the uniform lattice."""

@@ -34,8 +34,8 @@ from fem_vs_lattice.paths.indentation import (depth_controls, fem_pull_off, latt
                                                print_progress, step_counts)
 from fem_vs_lattice.paths.measures import pull_off_index
 from fem_vs_lattice.physics.references import wrinkle_wavelength
-from fem_vs_lattice.scenes.parameters import (adhesion_parameters, bilayer_parameters, check_adhesion, check_grading,
-                                               grading_parameters, grading_record, lattice_grading)
+from fem_vs_lattice.scenes.parameters import (adhesion_parameters, bilayer_atoms, bilayer_parameters, check_adhesion,
+                                               check_grading, grading_parameters, grading_record, lattice_grading)
 from fem_vs_lattice.scenes.base import NoResult, Parameter, Scene, SceneError
 
 
@@ -137,17 +137,9 @@ def protocol_record(p, gap, max_depth, published_start, wrinkled):
 
 
 def problem_size(solver, p):
-    """Atoms of the lattice's periodic bilayer, uniform or graded (the indenter's left out; a
-    graded bilayer is built to count them: numpy, far cheaper than any run); {} for the FEM."""
-    if solver != "lattice":
-        return {}
-    grading = lattice_grading(p)
-    if grading is None:
-        return {"atoms": p["L"] * (p["H"] + 1)}
-    from lattice.builders import Material, graded_bilayer
-
-    return {"atoms": graded_bilayer(p["L"], p["H"], p["h"], Material(p["Gs"], p["lam_s"]),
-                                    Material(p["Gf"], p["lam_f"]), grading).n_atoms}
+    """Atoms of the lattice's periodic bilayer, uniform or graded (`parameters.bilayer_atoms`; the
+    indenter's left out); {} for the FEM."""
+    return {"atoms": bilayer_atoms(p, p["H"])} if solver == "lattice" else {}
 
 
 def _overlaps(a, b):

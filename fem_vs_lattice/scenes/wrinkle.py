@@ -13,7 +13,8 @@ import sys
 import numpy as np
 
 from fem_vs_lattice import artefacts
-from fem_vs_lattice.scenes.parameters import bilayer_parameters, grading_parameters, grading_record, lattice_grading
+from fem_vs_lattice.scenes.parameters import (bilayer_atoms, bilayer_parameters, grading_parameters, grading_record,
+                                               lattice_grading)
 from fem_vs_lattice.scenes.base import NoResult, Parameter, Scene, SceneError
 from fem_vs_lattice.physics.surface import (PERIOD_DOUBLING_RATIO, dominant_wave_count, onset_from_amplitude,
                       period_doubling_ratio, surface_amplitude)
@@ -66,18 +67,9 @@ def check_parameters(solver, p):
 
 
 def problem_size(solver, p):
-    """Atoms of the lattice's periodic bilayer (a graded one is built to count them: numpy, far
-    cheaper than any run); {} for the FEM."""
-    if solver != "lattice":
-        return {}
-    grading = lattice_grading(p)
-    if grading is None:
-        return {"atoms": p["L"] * (p["lattice_H"] + 1)}
-    from lattice.builders import Material, graded_bilayer
-
-    lattice = graded_bilayer(p["L"], p["lattice_H"], p["h"], Material(p["Gs"], p["lam_s"]),
-                             Material(p["Gf"], p["lam_f"]), grading)
-    return {"atoms": lattice.n_atoms}
+    """Atoms of the lattice's periodic bilayer, uniform or graded (`parameters.bilayer_atoms`); {}
+    for the FEM."""
+    return {"atoms": bilayer_atoms(p, p["lattice_H"])} if solver == "lattice" else {}
 
 
 def check_onset(critical_strain, strain_max):

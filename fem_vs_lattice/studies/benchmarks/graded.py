@@ -18,8 +18,9 @@ is recorded with where it stopped and the pull-off it had reached.
 ``onset-pulloff``: the same onset on the pull-off scene's bilayer (h = 4) in the paper's cell,
 1000 deep, 2032 long (2022 = 2 x 1011 allows no coarse spacing above 2; 2032 = 127 x 16, and
 L / (Eq. 3's wavelength) is 25.1 against 2022's 25.0), graded to spacing 16 with
-PULLOFF_FINE_ROWS fine rows; the record states the waves of each critical mode. The uniform lattice (2 million atoms) does not fit
-here: the fine rows are chosen by the convergence of the onset as they double.
+PULLOFF_FINE_ROWS fine rows; the record states the waves of each critical mode. The uniform
+lattice (2 million atoms) does not fit here: the fine rows are chosen by the convergence of the
+onset as they double.
 
 Atoms and wall time (one core) of every case are recorded.
 
