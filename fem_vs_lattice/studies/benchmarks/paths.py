@@ -39,6 +39,7 @@ CASES = {
     "fem-jkr-R90": ("jkr", "fem", ["R=90"], True),
     "fem-jkr-R400": ("jkr", "fem", ["R=400"], False),
     "lattice-jkr-R50-100x50": ("jkr", "lattice", ["R=50", "L=100", "H=50"], True),
+    "lattice-jkr-graded-R90-200x100": ("jkr", "lattice", ["R=90", "L=200", "H=100", "coarsest_spacing=8"], True),
     "fem-pulloff-small": ("pulloff", "fem", SMALL_PULLOFF + ["cells_per_wavelength=32"], True),
     "lattice-pulloff-small": ("pulloff", "lattice", SMALL_PULLOFF, True),
     "fem-pulloff-paper": ("pulloff", "fem", [], False),
