@@ -23,6 +23,10 @@ from .builders import Lattice
 
 # d(a x b)/da = R b with R the rotation by -90 degrees: a x b = a^T R b
 _R = np.array([[0.0, 1.0], [-1.0, 0.0]])
+# d2A over an element's 8 dofs, constant (A is bilinear in a and b): a = S_a x, b = S_b x with
+# S_a = (e1 - e2), S_b = (e4 - e3) per atom slot
+_S_A, _S_B = np.array([1.0, -1.0, 0.0, 0.0]), np.array([0.0, 0.0, -1.0, 1.0])
+_D2A = 0.5 * (np.kron(np.outer(_S_A, _S_B), _R) + np.kron(np.outer(_S_B, _S_A), _R.T))
 
 
 def _minimum_image(lattice: Lattice, d, box_length):
@@ -81,20 +85,54 @@ def energy_and_forces(lattice: Lattice, x, box_length=None):
     return energy, f
 
 
+class _Pattern:
+    """The sparsity of a lattice's Hessian, fixed by its springs and elements: the CSR structure
+    and, for every element entry, its slot in the CSR data (entries of one slot are summed), with
+    the springs' constant part already summed. Built once per lattice (`_pattern`); each
+    assembly is then a weighted bincount instead of a COO-to-CSR conversion with its sort
+    (benchmark case ``lattice-jkr-graded-R90-200x100`` of `fem_vs_lattice.studies.benchmarks.paths`)."""
+
+    def __init__(self, lattice: Lattice):
+        self.source = (lattice.bonds, lattice.elements, lattice.n_atoms)
+        n = 2 * lattice.n_atoms
+        K = lattice.bond_K[lattice.bond_type - 1]
+        i, j = lattice.bonds[:, 0], lattice.bonds[:, 1]
+        rows, cols, vals = [], [], []
+        for c in (0, 1):
+            for p, q, sign in ((i, i, 1), (j, j, 1), (i, j, -1), (j, i, -1)):
+                rows.append(2 * p + c)
+                cols.append(2 * q + c)
+                vals.append(sign * 2.0 * K)
+        dofs = (2 * lattice.elements[:, :, None] + np.arange(2)).reshape(-1, 8)
+        rows.append(np.repeat(dofs, 8, axis=1).ravel())
+        cols.append(np.tile(dofs, (1, 8)).ravel())
+        keys, slot = np.unique(np.concatenate(rows).astype(np.int64) * n + np.concatenate(cols),
+                               return_inverse=True)
+        self.shape, self.nnz = (n, n), len(keys)
+        self.indices = (keys % n).astype(np.int32)
+        self.indptr = np.concatenate(([0], np.cumsum(np.bincount(keys // n, minlength=n)))).astype(np.int32)
+        springs = sum(len(v) for v in vals)
+        self.springs = np.bincount(slot[:springs], weights=np.concatenate(vals), minlength=self.nnz)
+        self.element_slot = slot[springs:]
+
+    def matrix(self, element_values) -> sp.csr_matrix:
+        data = self.springs + np.bincount(self.element_slot, weights=element_values, minlength=self.nnz)
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
+
+
+def _pattern(lattice: Lattice) -> _Pattern:
+    """The lattice's `_Pattern`, kept on it (rebuilt if its springs or elements were replaced)."""
+    pattern = lattice.__dict__.get("_hessian_pattern")
+    if pattern is None or any(a is not b for a, b in zip(pattern.source[:2], (lattice.bonds, lattice.elements))) \
+            or pattern.source[2] != lattice.n_atoms:
+        pattern = lattice.__dict__["_hessian_pattern"] = _Pattern(lattice)
+    return pattern
+
+
 def stiffness_matrix(lattice: Lattice, x, box_length=None) -> sp.csr_matrix:
-    """Sparse (2n, 2n) Hessian of the lattice energy at positions x; dof 2i+c is atom i, axis c."""
-    n = lattice.n_atoms
-    rows, cols, vals = [], [], []
-
-    # springs: 2K per pair, the same in every configuration
-    K = lattice.bond_K[lattice.bond_type - 1]
-    i, j = lattice.bonds[:, 0], lattice.bonds[:, 1]
-    for c in (0, 1):
-        for p, q, s in ((i, i, 1), (j, j, 1), (i, j, -1), (j, i, -1)):
-            rows.append(2 * p + c)
-            cols.append(2 * q + c)
-            vals.append(s * 2 * K)
-
+    """Sparse (2n, 2n) Hessian of the lattice energy at positions x; dof 2i+c is atom i, axis c.
+    The springs' part is constant; the area terms' is assembled into the lattice's fixed pattern
+    (`_Pattern`)."""
     # area terms: dA/dx per element as an (e, 8) vector over the dofs of its four atoms
     a, b = _element_vectors(lattice, x, box_length)
     A = 0.5 * np.einsum("ei,ij,ej->e", a, _R, b)
@@ -104,14 +142,5 @@ def stiffness_matrix(lattice: Lattice, x, box_length=None) -> sp.csr_matrix:
     grad[:, 0], grad[:, 1] = dA_da, -dA_da
     grad[:, 3], grad[:, 2] = dA_db, -dA_db
     grad = grad.reshape(-1, 8)
-    # d2A: a = S_a x, b = S_b x with S_a = (e1 - e2), S_b = (e4 - e3) per atom slot
-    s_a, s_b = np.array([1.0, -1.0, 0.0, 0.0]), np.array([0.0, 0.0, -1.0, 1.0])
-    d2A = 0.5 * (np.kron(np.outer(s_a, s_b), _R) + np.kron(np.outer(s_b, s_a), _R.T))
-    local = d2E[:, None, None] * grad[:, :, None] * grad[:, None, :] + dE[:, None, None] * d2A
-    dofs = (2 * lattice.elements[:, :, None] + np.arange(2)).reshape(-1, 8)
-    rows.append(np.repeat(dofs, 8, axis=1).ravel())
-    cols.append(np.tile(dofs, (1, 8)).ravel())
-    vals.append(local.ravel())
-
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(2 * n, 2 * n))
+    local = d2E[:, None, None] * grad[:, :, None] * grad[:, None, :] + dE[:, None, None] * _D2A
+    return _pattern(lattice).matrix(local.ravel())
