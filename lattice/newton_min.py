@@ -77,16 +77,6 @@ DAMPING = 1e-7
 #: that is a little shorter than the smallest sufficient shift would give
 SHIFT_GROWTH = 10.0
 
-#: chord (modified Newton) steps: after a full step of an unshifted positive definite Hessian
-#: the next step reuses its factorisation (a solve, no assembly or factorisation) while the last
-#: step cut the largest force by at least this factor; a chord step that would move an atom more
-#: than ``max_move`` or that the energy refuses is not taken (a fresh factorisation instead).
-#: Near a minimum the Hessian changes little over a step, so the chord converges nearly as fast
-#: as Newton at a fraction of the cost; the minimum's inertia is that of the kept factorisation,
-#: as the last full step's already was. The case ``lattice-jkr-graded-R90-200x100`` of
-#: `fem_vs_lattice.studies.benchmarks.paths` measures it
-CHORD_CONTRACTION = 0.25
-
 #: the first Levenberg-Marquardt shift (times the mean |diagonal| of the Hessian); below it the
 #: shift is not continued (module docstring)
 FIRST_SHIFT = 1e-3
@@ -237,32 +227,13 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     shifted = False          # the last step was shifted (its Hessian was not positive definite)
     energy, r = evaluate(x)
     clean_step = False       # the last step was a full Newton step of a positive definite Hessian
-    chord = None             # (factorisation, largest force before the last step) for chord steps
-
-    def acceptable(e_trial, r_trial, fmax):
-        # round-off of the total energy: accept a rise below it when the force falls
-        return e_trial <= energy + max(roundoff, ENERGY_ROUNDOFF * abs(energy)) and (
-            e_trial < energy or np.abs(r_trial).max() < fmax)
-
     for iteration in range(max_iterations):
         fmax = float(np.abs(r).max())
         if fmax <= force_tolerance and clean_step:
             # converged by a full step of an unshifted, positive definite Hessian: its inertia,
-            # at an earlier iterate, is the minimum's (the step was below the tolerance's
+            # at the last-but-one iterate, is the minimum's (the step was below the tolerance's
             # reach), as the FEM's Newton takes it; no factorisation more
             return stats(True, iteration, fmax)
-        if chord is not None and fmax <= CHORD_CONTRACTION * chord[1]:
-            # a chord step (CHORD_CONTRACTION): the kept factorisation's, taken whole or not at all
-            step = _solve(chord[0], r)
-            if np.abs(step).max() <= max_move:
-                trial = x + reduction.expand(step).reshape(x.shape)
-                e_trial, r_trial = evaluate(trial)
-                if acceptable(e_trial, r_trial, fmax):
-                    chord = (chord[0], fmax)
-                    x, energy, r = trial, e_trial, r_trial
-                    continue
-                session.set_positions(x)   # refused: the session holds the last accepted state
-        chord = None
         K = stiffness_matrix(lattice, x, box_length)
         if extra_hessian is not None:
             K_extra, used = extra_hessian(x)
@@ -339,15 +310,15 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         for _ in range(max_backtracks):
             trial = x + reduction.expand(alpha * step).reshape(x.shape)
             e_trial, r_trial = evaluate(trial)
-            if acceptable(e_trial, r_trial, fmax):
+            # round-off of the total energy: accept a rise below it when the force falls
+            if e_trial <= energy + max(roundoff, ENERGY_ROUNDOFF * abs(energy)) and (
+                    e_trial < energy or np.abs(r_trial).max() < fmax):
                 break
             alpha *= 0.25
             clean_step = False
         else:
             session.set_positions(x)
             return stats(False, iteration, fmax)
-        if clean_step:
-            chord = (lu, fmax)
         x, energy, r = trial, e_trial, r_trial
     return stats(False, max_iterations, float(np.abs(r).max()))
 
