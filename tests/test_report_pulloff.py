@@ -100,3 +100,47 @@ def test_the_graded_page_compares_each_deep_pull_off_with_the_uniform_lattice_at
     text = rg._deep_pulloff()
     assert "| +0.200% | +0.000% | +0.200% |" in text       # against the uniform at 0.01, not at 0.002
     assert "worst case: outside the target (-0.500%, target 0.3%)" in text
+
+
+def test_the_pull_off_cell_onset_study_keeps_each_band_and_resumes_at_the_one_it_was_on(monkeypatch, tmp_path):
+    import json
+
+    import pytest
+
+    import fem_vs_lattice.report.graded as rg
+    import fem_vs_lattice.studies.benchmarks.graded as bg
+    from fem_vs_lattice.provenance import Provenance
+
+    out = tmp_path / "graded-lattice.json"
+    computed = []
+
+    class Stopped(Exception):
+        pass
+
+    def fake_case(grading, bilayer, length, height):
+        computed.append(grading.fine_rows)
+        if grading.fine_rows == 40:
+            raise Stopped                      # the session stops during the deepest band
+        return {"atoms": 1000 * grading.fine_rows, "critical_strain": 0.0237 + 1e-6 * grading.fine_rows,
+                "n_waves": 24, "wall_time_s": 1.0, "fine_rows": grading.fine_rows,
+                "transition_rows": 4, "coarsest_spacing": 16}
+    monkeypatch.setattr(bg, "OUT", out)
+    monkeypatch.setattr(bg, "onset_case", fake_case)
+    with pytest.raises(Stopped):
+        bg.onset_pulloff({"command": "c"}, Provenance("c"))
+    cell = json.loads(out.read_text())["onset_pulloff"]
+    assert [c["fine_rows"] for c in cell["graded"]] == [10, 20] and cell["complete"] is False
+    assert cell["graded"][0]["change_from_finest"] == pytest.approx(-1e-5 / 0.02372)
+    monkeypatch.setattr(rg, "load_record", lambda name: json.loads(out.read_text()) if name == rg.DATA else None)
+    text = rg.section(False, None)
+    assert "the deepest here has 20 fine rows" in text
+    assert "25.12 waves in 2032" in text and "critical mode has 24 (wavelength 84.67)" in text
+    # the next run takes the finished bands from the record and computes the deepest one only
+    computed.clear()
+    monkeypatch.setattr(bg, "onset_case", lambda grading, *args: (computed.append(grading.fine_rows), {
+        "atoms": 40000, "critical_strain": 0.02374, "n_waves": 24, "wall_time_s": 1.0,
+        "fine_rows": grading.fine_rows, "transition_rows": 4, "coarsest_spacing": 16})[1])
+    bg.onset_pulloff(json.loads(out.read_text()), Provenance("c"))
+    cell = json.loads(out.read_text())["onset_pulloff"]
+    assert computed == [40] and cell["complete"] is True
+    assert [c["fine_rows"] for c in cell["graded"]] == [10, 20, 40]

@@ -104,7 +104,10 @@ def section(quick, where):
         text += (f"\nWrinkle onset of the pull-off scene's bilayer (h = {b['h']}) on {cell['L']} x {cell['H']}, "
                  "the paper's cell made divisible by the coarsest spacing (2022 = 2 x 1011). The uniform "
                  "lattice (2 million atoms) does not fit this machine; the fine band is chosen by the "
-                 "change of the onset as it doubles:\n\n"
+                 "change of the onset as it doubles"
+                 + ("" if cell.get("complete", True) else
+                    f" (not all bands have finished: the deepest here has {cell['graded'][-1]['fine_rows']} fine rows)")
+                 + ":\n\n"
                  + table(["fine rows", "coarsest spacing", "atoms", "onset strain", "waves",
                           "against the deepest band", "wall (s)"], rows))
         wavelength = wrinkle_wavelength(b["h"], b["Gs"], b["Gf"])

@@ -141,16 +141,37 @@ def main(parts):
         record["jkr"] = jkr_case()
         print(f"jkr: {record['jkr']['graded']}", file=sys.stderr)
     if "onset-pulloff" in parts:
-        cases = []
-        for fine in PULLOFF_FINE_ROWS:
-            cases.append(onset_case(Grading(fine, PULLOFF_COARSEST, 4), PULLOFF_BILAYER, PULLOFF_L, PULLOFF_H))
-            print(f"onset, pull-off cell: {cases[-1]}", file=sys.stderr)
-        for case in cases:   # against the deepest fine band
-            case["change_from_finest"] = case["critical_strain"] / cases[-1]["critical_strain"] - 1.0
+        onset_pulloff(record, provenance)
+    write_json(OUT, provenance.update(record))
+
+
+def onset_pulloff(record, provenance):
+    """The onset on the pull-off cell for each of PULLOFF_FINE_ROWS, written after each band (an
+    hour or more each at 40 fine rows here): a band already in the record, computed by the same
+    lattice code, is taken from it, so a stopped run resumes at the band it was on. Until the
+    deepest band is in, the record says ``complete: false`` and each band's change is against the
+    deepest band so far."""
+    from lattice.builders import Grading
+
+    from fem_vs_lattice.store import code_version
+
+    version = code_version("lattice")
+    done = {c["fine_rows"]: c for c in record.get("onset_pulloff", {}).get("graded", [])
+            if c.get("code_version") == version}
+    cases = []
+    for fine in PULLOFF_FINE_ROWS:
+        case = done.get(fine)
+        if case is None:
+            case = onset_case(Grading(fine, PULLOFF_COARSEST, 4), PULLOFF_BILAYER, PULLOFF_L, PULLOFF_H)
+            case["code_version"] = version
+            print(f"onset, pull-off cell: {case}", file=sys.stderr)
+        cases.append(case)
+        for c in cases:   # against the deepest fine band so far
+            c["change_from_finest"] = c["critical_strain"] / cases[-1]["critical_strain"] - 1.0
         record["onset_pulloff"] = {"L": PULLOFF_L, "H": PULLOFF_H, "xtol": XTOL,
                                    "bilayer": dict(zip(("Gs", "lam_s", "Gf", "lam_f", "h"), PULLOFF_BILAYER)),
-                                   "graded": cases}
-    write_json(OUT, provenance.update(record))
+                                   "graded": cases, "complete": len(cases) == len(PULLOFF_FINE_ROWS)}
+        write_json(OUT, provenance.update(record))
 
 
 if __name__ == "__main__":
