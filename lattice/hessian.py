@@ -93,7 +93,7 @@ class _Pattern:
     (benchmark case ``lattice-jkr-graded-R90-200x100`` of `fem_vs_lattice.studies.benchmarks.paths`)."""
 
     def __init__(self, lattice: Lattice):
-        self.source = (lattice.bonds, lattice.elements, lattice.n_atoms)
+        self.bonds, self.elements, self.n_atoms = lattice.bonds, lattice.elements, lattice.n_atoms
         n = 2 * lattice.n_atoms
         K = lattice.bond_K[lattice.bond_type - 1]
         i, j = lattice.bonds[:, 0], lattice.bonds[:, 1]
@@ -123,8 +123,8 @@ class _Pattern:
 def _pattern(lattice: Lattice) -> _Pattern:
     """The lattice's `_Pattern`, kept on it (rebuilt if its springs or elements were replaced)."""
     pattern = lattice.__dict__.get("_hessian_pattern")
-    if pattern is None or any(a is not b for a, b in zip(pattern.source[:2], (lattice.bonds, lattice.elements))) \
-            or pattern.source[2] != lattice.n_atoms:
+    if (pattern is None or pattern.bonds is not lattice.bonds or pattern.elements is not lattice.elements
+            or pattern.n_atoms != lattice.n_atoms):
         pattern = lattice.__dict__["_hessian_pattern"] = _Pattern(lattice)
     return pattern
 

@@ -18,7 +18,7 @@ Newton's steps converge to a saddle whose negative eigenvalue is below the shift
 wrinkle's phase on the lattice, neutral but for its discreteness). A shifted step is not damped
 again (below): its shift is above the damping's. The case ``lattice-jkr-graded-R90-200x100`` of
 `fem_vs_lattice.studies.benchmarks.paths` measures these rules against factorising K at every
-iterate (the same path, 18 % fewer factorisations).
+iterate.
 No atom moves more than `max_move` in one step, and a step is accepted only if the energy does
 not rise (backtracking). The result is a minimum: the
 largest force component at or below the tolerance with a Hessian that is positive definite up to

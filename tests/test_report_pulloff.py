@@ -137,9 +137,12 @@ def test_the_pull_off_cell_onset_study_keeps_each_band_and_resumes_at_the_one_it
     assert "25.12 waves in 2032" in text and "critical mode has 24 (wavelength 84.67)" in text
     # the next run takes the finished bands from the record and computes the deepest one only
     computed.clear()
-    monkeypatch.setattr(bg, "onset_case", lambda grading, *args: (computed.append(grading.fine_rows), {
-        "atoms": 40000, "critical_strain": 0.02374, "n_waves": 24, "wall_time_s": 1.0,
-        "fine_rows": grading.fine_rows, "transition_rows": 4, "coarsest_spacing": 16})[1])
+
+    def deepest_case(grading, bilayer, length, height):
+        computed.append(grading.fine_rows)
+        return {"atoms": 40000, "critical_strain": 0.02374, "n_waves": 24, "wall_time_s": 1.0,
+                "fine_rows": grading.fine_rows, "transition_rows": 4, "coarsest_spacing": 16}
+    monkeypatch.setattr(bg, "onset_case", deepest_case)
     bg.onset_pulloff(json.loads(out.read_text()), Provenance("c"))
     cell = json.loads(out.read_text())["onset_pulloff"]
     assert computed == [40] and cell["complete"] is True

@@ -110,13 +110,13 @@ def section(quick, where):
                  + ":\n\n"
                  + table(["fine rows", "coarsest spacing", "atoms", "onset strain", "waves",
                           "against the deepest band", "wall (s)"], rows))
-        wavelength = wrinkle_wavelength(b["h"], b["Gs"], b["Gf"])
+        wavelength, onset = wrinkle_wavelength(b["h"], b["Gs"], b["Gf"]), wrinkle_onset_strain(b["Gs"], b["Gf"])
         finest = cell["graded"][-1]
-        text += (f"\nEq. 3 gives onset {wrinkle_onset_strain(b['Gs'], b['Gf']):.5f} and wavelength "
+        text += (f"\nEq. 3 gives onset {onset:.5f} and wavelength "
                  f"{wavelength:.2f}, {cell['L'] / wavelength:.2f} waves in {cell['L']} (the FEM's pull-off "
                  f"cell is seeded with the nearest whole number, {round(cell['L'] / wavelength)}); the "
                  f"lattice's critical mode has {finest['n_waves']} (wavelength {cell['L'] / finest['n_waves']:.2f}), "
-                 f"onset {finest['critical_strain'] / wrinkle_onset_strain(b['Gs'], b['Gf']) - 1:+.1%} "
+                 f"onset {finest['critical_strain'] / onset - 1:+.1%} "
                  "from Eq. 3.\n")
     text += _deep_pulloff()
     return text + ("\nWall times were measured with other runs sharing the two cores; the uniform "
