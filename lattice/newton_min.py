@@ -63,7 +63,9 @@ NEUTRAL = 1e-10
 
 
 #: the round-off test of a negative eigenvalue (NEUTRAL) is made only where the largest force is
-#: below this multiple of the tolerance: one more factorisation, worth it only near a minimum
+#: below this multiple of the tolerance, or below SADDLE_FORCE, where a saddle would be left along
+#: its lowest mode: one more factorisation, worth it only near an equilibrium. Along a neutral
+#: mode (the wrinkles' phase) the energy falls in round-off only, and that descent finds nothing
 NEUTRAL_CHECK = 100.0
 
 #: the shift (times the mean |diagonal| of the Hessian) that damps a step moving an atom more
@@ -248,7 +250,8 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         if not continued:
             lu, n_negative = symmetric_lu(K, ordered)
             factorizations += 1
-        if n_negative != 0 and fmax <= NEUTRAL_CHECK * force_tolerance:
+        if n_negative != 0 and (fmax <= NEUTRAL_CHECK * force_tolerance
+                               or fmax < SADDLE_FORCE):
             # a negative eigenvalue within round-off of zero: the wrinkles' phase along the
             # periodic cell, neutral but for the lattice's discreteness (seen: -3e-12 with a
             # mean diagonal of 350); a real soft mode is orders of magnitude stiffer. Only

@@ -46,7 +46,7 @@ __all__ = ["CompressedBilayer", "compression_parameters", "compressed_bilayer", 
 
 #: Version of the compression protocol, one of `compression_parameters` (bump it when the
 #: protocol changes).
-COMPRESSION_PROTOCOL = 1
+COMPRESSION_PROTOCOL = 2
 
 
 @dataclass
@@ -93,10 +93,11 @@ def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *,
     ``seed_amplitude``, ``strain_step``, ``grading`` (`compression_parameters`; a graded bilayer
     is minimised by Newton, `wrinkle.check_minimiser`, the uniform one by LAMMPS's CG).
 
-    Path: flat compression to 0.002 of strain past the lattice's onset (`critical_strain` of
-    `BilayerCompression`), the critical mode added with largest vertical displacement
-    ``seed_amplitude`` (plus 1 % of a period-doubling component), then increments of at most
-    ``strain_step``. Below onset the flat state is the answer.
+    Path: the flat state at 0.002 of strain past the lattice's onset (`critical_strain` of
+    `BilayerCompression`) with the critical mode added (plus 1 % of a period-doubling component)
+    at the amplitude, at least ``seed_amplitude``, that minimises the energy along it
+    (`BilayerCompression.wrinkled_start`, as the wrinkle scene starts), then increments of at
+    most ``strain_step``. Below onset the flat state is the answer.
     """
     p = compression_parameters(Gs, lam_s, Gf, lam_f, h, L, H, strain, **options)
     grading = options.get("grading")
@@ -113,17 +114,12 @@ def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *,
             cell.compress_to(strain)
         else:
             first = min(strain, e_c + 0.002)
-            # start CG at the flat equilibrium (Newton on a column, `flat_state`), not at the
-            # affinely compressed guess; most of the cost left (7.2e4 of 1.06e5 evaluations at
-            # 379 x 20) is the seed's slow growth this close to onset
-            cell.displace(cell.flat_state(first) / [1.0 - first, 1.0 / (1.0 - first)]
-                          - cell.positions())
-            cell.compress_to(first)
-            cell.displace(seed_imperfection(cell.lattice.positions, mode, p["seed_amplitude"], L,
-                                            _wave_count(mode[cell.top, 1]), 0.01))
+            direction = seed_imperfection(cell.lattice.positions, mode, 1.0, L,
+                                          _wave_count(mode[cell.top, 1]), 0.01)
             n = max(1, int(math.ceil((strain - first) / p["strain_step"] - 1e-9)))
-            for e in np.linspace(first, strain, n + 1):
-                cell.compress_to(float(e))
+            for k, e in enumerate(np.linspace(first, strain, n + 1)):
+                cell.compress_to(float(e), cell.wrinkled_start(first, direction, p["seed_amplitude"])
+                                 if k == 0 else None)
                 say(f"compressed to {e:.4f} ({cell.force_evaluations} force evaluations)")
         return CompressedBilayer(cell.positions(), cell.box_length(), float(strain), float(e_c),
                                  int(cell.force_evaluations))

@@ -291,6 +291,16 @@ class BilayerCompression(Closing):
                               options={"xatol": 1e-3 * a})
         return float(res.x) if res.fun < e_a else a
 
+    def wrinkled_start(self, strain, direction, smallest):
+        """Start of the first minimisation past the onset, in the box of `strain`: the flat state
+        (`flat_state`) plus `direction` (an imperfection, largest y displacement 1) at the
+        amplitude >= `smallest` that minimises the energy along it (`amplitude_along`). The
+        flat state is a saddle there; from a small seed on it Newton's shifted steps and CG grow
+        the wrinkle slowly along a nearly flat valley."""
+        self.change_box(strain)
+        flat = self.flat_state(strain)
+        return flat + self.amplitude_along(flat, direction, smallest) * direction
+
     def reset(self):
         """Back to the reference box and positions."""
         self.session.commands(f"change_box all x final 0.0 {self.L} units box")

@@ -159,12 +159,10 @@ def _run_lattice(p):
         headline = _headline_strains(strains, e_c)
         profiles = []
         for e in strains:
-            start = predictor.predict(e)
             if e >= e_c and not predictor.wrinkled:
-                # the flat state is a saddle from here on: start on the critical mode, at the
-                # amplitude that minimises the energy along it (at least the seed's)
-                cell.change_box(e)
-                start = start + cell.amplitude_along(start, direction, seed) * direction
+                start = cell.wrinkled_start(e, direction, seed)
+            else:
+                start = predictor.predict(e)
             cell.compress_to(e, start)
             predictor.record(e, cell.positions())
             if e in headline:
