@@ -234,7 +234,10 @@ def _plain(obj):
 
 
 def _path_key(p, strain, settings):
-    return dict(p, strain=strain, **({"settings": settings} if settings else {}))
+    """The parameters a path depends on: the cell's strain replaced by the path's own, and the
+    FEM seed's wave count left out of the flat path (nothing to seed)."""
+    key = {k: v for k, v in p.items() if not (strain == 0 and k == "n_waves")}
+    return dict(key, strain=strain, **({"settings": settings} if settings else {}))
 
 
 def _path_file(solver, p, name, strain, settings=None, suffix=".json"):
@@ -324,7 +327,7 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
     law = lattice_adhesion_law(p["eps"], p["sigma"], p["rc"])
     folder = artefacts.folder()
     # the seed's wave count; the compression then picks the pattern it reaches
-    n_waves = max(1, int(round(p["L"] / wrinkle_wavelength(p["h"], p["Gs"], p["Gf"]))))
+    n_waves = p["n_waves"] or max(1, int(round(p["L"] / wrinkle_wavelength(p["h"], p["Gs"], p["Gf"]))))
     mesh = {"cells_per_wavelength": p["cells_per_wavelength"], **(wrinkle_mesh or {})}
     controls = depth_controls("fem", p["Gs"], law.gamma, p["R"], **(depth_steps or {}))
     settings = {k: v for k, v in (("wrinkle_mesh", wrinkle_mesh), ("depth_steps", depth_steps)) if v}
@@ -394,6 +397,10 @@ PULLOFF = Scene(
                   "(reports/data/pulloff-paper-mesh.json); a small cylinder (R = 30, "
                   "contact a few units wide) and a stiffer film need more: the cross-check scenes "
                   "use 32, Gf/Gs = 1000 64", kind=int, minimum=3, solvers=("fem",)),
+        Parameter("n_waves", 0, "", "FEM cell: wrinkles the compression is seeded with; 0 = L "
+                  "over Eq. 3's wavelength, rounded (the lattice seeds its own critical mode: the "
+                  "FEM on the lattice's count compares like with like)", kind=int, minimum=-1,
+                  solvers=("fem",)),
         Parameter("depth_step", 0.25, "r0", "first depth step (adaptive after)", minimum=0,
                   solvers=("lattice",)),
         Parameter("min_step", 0.01, "r0", "smallest depth step, to which the end of a branch "
