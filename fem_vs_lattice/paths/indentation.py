@@ -153,10 +153,12 @@ def indentation_record(path) -> dict:
 
 def step_counts(record) -> dict:
     """What a run's size states of its path (an `indentation_record`): accepted steps, corrector
-    runs, descents and the cost per kind of solver call (evaluations, factorisations, seconds of
-    accepted and rejected correctors, descents, refinements)."""
+    runs, the rejected ones by reason (not converged, unstable, another signature, too large a
+    force change: `continuation`), descents and the cost per kind of solver call (evaluations,
+    factorisations, seconds of accepted and rejected correctors, descents, refinements)."""
     counts = record["counts"]
     return {"accepted_steps": record["accepted_steps"], "correctors": counts["correctors"],
+            "rejected": {k[len("rejected_"):]: v for k, v in counts.items() if k.startswith("rejected_")},
             "descents": counts["descents"], "cost": counts.get("cost", {})}
 
 
