@@ -105,7 +105,7 @@ def test_the_fem_cell_mesh_is_a_scene_parameter_checked_before_any_work(monkeypa
     assert meshes == [{"cells_per_wavelength": 16}, {"cells_per_wavelength": 12, "film_layers": 3}]
 
 
-def test_the_fem_seed_s_wave_count_is_eq3_s_unless_given_and_the_flat_path_ignores_it(monkeypatch):
+def test_the_fem_seed_s_wave_count_is_eq3_s_unless_given(monkeypatch):
     from fem import pulloff
     from fem_vs_lattice.scenes import pulloff as scene_pulloff
 
@@ -125,9 +125,6 @@ def test_the_fem_seed_s_wave_count_is_eq3_s_unless_given_and_the_flat_path_ignor
         with pytest.raises(RuntimeError, match="stop here"):
             scene_pulloff.run_fem(get_scene("pulloff").resolve("fem", {"L": 2032, "n_waves": n}))
     assert seeds == [25, 24]   # 2032 / 80.9 (Eq. 3) rounds to 25
-    p0, p24 = (get_scene("pulloff").resolve("fem", {"n_waves": n}) for n in (0, 24))
-    assert scene_pulloff._path_key(p0, 0.0, None) == scene_pulloff._path_key(p24, 0.0, None)
-    assert scene_pulloff._path_key(p0, 0.1, None) != scene_pulloff._path_key(p24, 0.1, None)
 
 
 def test_the_published_protocol_starts_108_above_the_flat_surface_less_the_crest_s_rise():

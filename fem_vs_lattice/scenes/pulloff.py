@@ -234,10 +234,9 @@ def _plain(obj):
 
 
 def _path_key(p, strain, settings):
-    """The parameters a path depends on: the cell's strain replaced by the path's own, and the
-    FEM seed's wave count left out of the flat path (nothing to seed)."""
-    key = {k: v for k, v in p.items() if not (strain == 0 and k == "n_waves")}
-    return dict(key, strain=strain, **({"settings": settings} if settings else {}))
+    """The parameters a path depends on, the cell's strain replaced by the path's own (the FEM's
+    ``n_waves`` stays in the flat path's: its mesh has ``cells_per_wavelength`` per wave)."""
+    return dict(p, strain=strain, **({"settings": settings} if settings else {}))
 
 
 def _path_file(solver, p, name, strain, settings=None, suffix=".json"):
