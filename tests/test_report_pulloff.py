@@ -147,3 +147,23 @@ def test_the_pull_off_cell_onset_study_keeps_each_band_and_resumes_at_the_one_it
     cell = json.loads(out.read_text())["onset_pulloff"]
     assert computed == [40] and cell["complete"] is True
     assert [c["fine_rows"] for c in cell["graded"]] == [10, 20, 40]
+
+
+def test_the_graded_page_shows_the_paper_cell_pull_off_with_the_wave_count_of_each_run(monkeypatch):
+    import fem_vs_lattice.report.graded as rg
+
+    def record(solver, waves, normalized):
+        size = {"wrinkled": {"n_waves": waves}, "dofs": 27854} if solver == "fem" else {"atoms": 57785}
+        return {"solver": solver, "size": size, "wall_time_s": 600.0,
+                "result": {"pull_off_force": 20.0 * normalized, "flat_pull_off_force": 20.0,
+                           "normalized_pull_off": normalized, "force_jumps": [{}] * waves}}
+    records = {"pulloff-fem-paper-L2032": record("fem", 25, 0.5275),
+               "pulloff-fem-paper-L2032-24waves": record("fem", 24, 0.5237)}
+    monkeypatch.setattr(rg, "load_record", records.get)
+    text = rg._paper_cell_pulloff(24)
+    assert "| `pulloff-fem-paper-L2032` | fem | 25 | 27,854 unknowns | 10.5500 | 20.0000 | 0.5275 | 25 | 600 |" in text
+    assert "| `pulloff-fem-paper-L2032-24waves` | fem | 24 |" in text and "lattice" not in text.split("\n\n")[1]
+    records["pulloff-lattice-paper-L2032"] = record("lattice", 0, 0.55)
+    assert "| `pulloff-lattice-paper-L2032` | lattice | 24 | 57,785 atoms |" in rg._paper_cell_pulloff(24)
+    monkeypatch.setattr(rg, "load_record", lambda name: None)
+    assert rg._paper_cell_pulloff(24) == ""

@@ -60,6 +60,33 @@ def _deep_pulloff():
             f"over fine bands of {min(f for f, _ in flat)} to {max(f for f, _ in flat)} rows.\n")
 
 
+#: pull-off on the graded stand-in for the paper's cell (L = 2032): the FEM seeded with Eq. 3's 25
+#: waves and with the lattice's 24, and the lattice
+PAPER_CELL_PULLOFF = ("pulloff-fem-paper-L2032", "pulloff-fem-paper-L2032-24waves", "pulloff-lattice-paper-L2032")
+
+
+def _paper_cell_pulloff(lattice_waves):
+    """The pull-off scene on the L = 2032 cell: each committed record's normalized pull-off with
+    the wave count it ran on (the FEM's seed; the lattice's critical mode, ``lattice_waves``)."""
+    recs = [(n, load_record(n)) for n in PAPER_CELL_PULLOFF]
+    recs = [(n, r) for n, r in recs if r]
+    if not recs:
+        return ""
+    rows = []
+    for name, rec in recs:
+        r, size = rec["result"], rec["size"]
+        fem = rec["solver"] == "fem"
+        waves = size["wrinkled"]["n_waves"] if fem else lattice_waves
+        rows.append((f"`{name}`", rec["solver"], waves,
+                     f"{size['dofs']:,} unknowns" if fem else f"{size['atoms']:,} atoms",
+                     f"{r['pull_off_force']:.4f}", f"{r['flat_pull_off_force']:.4f}", f"{r['normalized_pull_off']:.4f}",
+                     len(r["force_jumps"]), f"{rec['wall_time_s']:.0f}"))
+    return ("\nThe pull-off scene (eps 0.1, strain 0.1, R = 2000) on this cell; commands in the files. "
+            "Eq. 3's wave count and the lattice's differ by one, so the FEM runs both:\n\n"
+            + table(["record", "solver", "waves", "size", "pull-off", "flat pull-off", "normalized",
+                     "contact jumps", "wall (s)"], rows))
+
+
 def section(quick, where):
     data = load_record(DATA)
     if not data:
@@ -118,6 +145,7 @@ def section(quick, where):
                  f"lattice's critical mode has {finest['n_waves']} (wavelength {cell['L'] / finest['n_waves']:.2f}), "
                  f"onset {finest['critical_strain'] / onset - 1:+.1%} "
                  "from Eq. 3.\n")
+        text += _paper_cell_pulloff(finest["n_waves"])
     text += _deep_pulloff()
     return text + ("\nWall times were measured with other runs sharing the two cores; the uniform "
                    "JKR record is older than the graded run (see its provenance).\n")
