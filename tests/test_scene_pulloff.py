@@ -81,49 +81,46 @@ def test_the_flat_path_is_computed_once_for_every_strain_of_a_sweep(tmp_path, mo
     assert calls[-1] == "flat eps 0.25"
 
 
-def test_the_fem_cell_mesh_is_a_scene_parameter_checked_before_any_work(monkeypatch):
+def _fem_cell_arguments(monkeypatch, name, runs):
+    """The argument ``name`` the FEM pull-off passes to the wrinkled cell for each (parameters,
+    keywords of `run_fem`) of ``runs``, each run stopped there."""
     from fem import pulloff
     from fem_vs_lattice.scenes import pulloff as scene_pulloff
+
+    seen = []
+
+    def stop(*args, **kwargs):
+        seen.append(kwargs[name])
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(pulloff, "wrinkled_indentation", stop)
+    monkeypatch.setattr(scene_pulloff, "_cached_path", lambda solver, p, n, strain, compute, settings=None: compute())
+    for p, keywords in runs:
+        with pytest.raises(RuntimeError, match="stop here"):
+            scene_pulloff.run_fem(p, **keywords)
+    return seen
+
+
+def test_the_fem_cell_mesh_is_a_scene_parameter_checked_before_any_work(monkeypatch):
 
     with pytest.raises(ValueError, match="cells_per_wavelength must be an even integer >= 4, got 15"):
         get_scene("pulloff").run("fem", {"cells_per_wavelength": 15})
     with pytest.raises(SceneError, match="read by the fem solver only"):
         get_scene("pulloff").run("lattice", {"cells_per_wavelength": 16})
-    meshes = []
-
-    def stop(*args, wrinkle_mesh, **kwargs):
-        meshes.append(wrinkle_mesh)
-        raise RuntimeError("stop here")
-
-    monkeypatch.setattr(pulloff, "wrinkled_indentation", stop)
-    monkeypatch.setattr(scene_pulloff, "_cached_path", lambda solver, p, name, strain, compute, settings=None: compute())
     p = get_scene("pulloff").resolve("fem")
-    for mesh in (None, {"cells_per_wavelength": 12, "film_layers": 3}):
-        with pytest.raises(RuntimeError, match="stop here"):
-            scene_pulloff.run_fem(p, wrinkle_mesh=mesh)
+    meshes = _fem_cell_arguments(monkeypatch, "wrinkle_mesh", [
+        (p, {}), (p, {"wrinkle_mesh": {"cells_per_wavelength": 12, "film_layers": 3}})])
     # the paper-size default, then a ladder rung's mesh over it
     assert meshes == [{"cells_per_wavelength": 16}, {"cells_per_wavelength": 12, "film_layers": 3}]
 
 
 def test_the_fem_seed_s_wave_count_is_eq3_s_unless_given(monkeypatch):
-    from fem import pulloff
-    from fem_vs_lattice.scenes import pulloff as scene_pulloff
-
     with pytest.raises(SceneError, match="n_waves must be > -1"):
         get_scene("pulloff").run("fem", {"n_waves": -2})
     with pytest.raises(SceneError, match="read by the fem solver only"):
         get_scene("pulloff").run("lattice", {"n_waves": 24})
-    seeds = []
-
-    def stop(*args, n_waves, **kwargs):
-        seeds.append(n_waves)
-        raise RuntimeError("stop here")
-
-    monkeypatch.setattr(pulloff, "wrinkled_indentation", stop)
-    monkeypatch.setattr(scene_pulloff, "_cached_path", lambda solver, p, name, strain, compute, settings=None: compute())
-    for n in (0, 24):
-        with pytest.raises(RuntimeError, match="stop here"):
-            scene_pulloff.run_fem(get_scene("pulloff").resolve("fem", {"L": 2032, "n_waves": n}))
+    seeds = _fem_cell_arguments(monkeypatch, "n_waves", [
+        (get_scene("pulloff").resolve("fem", {"L": 2032, "n_waves": n}), {}) for n in (0, 24)])
     assert seeds == [25, 24]   # 2032 / 80.9 (Eq. 3) rounds to 25
 
 
