@@ -197,6 +197,9 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     hanging nodes first put on their masters' interpolation. Returns NewtonStats; not
     ``converged`` (the session then holds the last accepted state) when no shift makes the
     Hessian positive definite, the backtracking finds no descent, or the iterations run out.
+    A converged state is a minimum up to neutral modes: a negative eigenvalue within NEUTRAL of
+    zero, or one along which a move of 1e-3 lowers the energy neither way
+    (`_descend_along_lowest_mode`), is taken as neutral.
 
     ``extra_hessian(x) -> (sparse (2n, 2n) matrix, force evaluations it made)``: the Hessian of
     the energy terms LAMMPS adds to the lattice's own (an indenter's pair interaction,
@@ -269,11 +272,14 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             # near an unstable equilibrium (the wrinkles past period doubling, seen 8 -> 4 waves):
             # shifted steps are tiny there; leave it along the most negative mode instead
             moved = _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered)
-            if moved is None:
-                return stats(False, iteration, fmax)
-            bends += 1
-            x, energy, r = moved
-            continue
+            if moved is not None:
+                bends += 1
+                x, energy, r = moved
+                continue
+            # the energy falls neither way along the mode: it is neutral at the energy's
+            # resolution (a graded cell's wrinkle phase, a few 1e-10 of the mean diagonal, above
+            # NEUTRAL), and the Newton step below, damped along it, goes on
+            n_negative = 0
         if n_negative or continued:
             # shift K by mu I until it is positive definite (inertia): a Levenberg-Marquardt step,
             # which goes downhill along the negative modes (their component is r.phi / (lam + mu))

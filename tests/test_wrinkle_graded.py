@@ -37,8 +37,10 @@ def test_graded_scene_wrinkles_as_the_uniform_one(uniform_and_graded):
         _amplitude_at(uniform, AMPLITUDE_STRAIN), rel=5e-3)
     assert (g["n_waves"], g["wave_count_at_end"]) == (u["n_waves"], u["wave_count_at_end"]) == (2, 2)
     assert g["period_doubling_strain"] is None
-    # Newton alone stops short at some strains of this path; L-BFGS and Newton after it finish
-    assert graded["size"]["newton"]["fallbacks"] > 0
+    # the wrinkles' phase is nearly neutral (along it the energy falls by less than its
+    # round-off): Newton treats it as neutral and finishes every strain without L-BFGS
+    # (`newton_min.newton_minimize`; the fall-back itself: tests/test_lattice_graded.py)
+    assert graded["size"]["newton"]["fallbacks"] == 0
 
 
 def test_graded_record_states_its_grading_and_the_estimated_atoms(uniform_and_graded):
