@@ -46,8 +46,10 @@ CASES = {
     "fem-pulloff-337x30": ("pulloff", "fem", ["h=2", "L=337", "H=30", "R=1000", "eps=0.5", "strain=0.1",
                                               "max_depth=6.2", "cells_per_wavelength=32"], True),
     "lattice-jkr-R200-200x100": ("jkr", "lattice", ["L=200", "H=100"], False),
+    # the cross-check's travel (reports/data/pulloff-crosscheck.json): at a travel of 10 the
+    # solid rises to within rc of the arc's unbuilt part at depth 9.5 and the run refuses
     "lattice-pulloff-337x30": ("pulloff", "lattice", ["h=2", "L=337", "H=30", "R=1000", "eps=0.5",
-                                                       "strain=0.1", "max_depth=10"], False),
+                                                       "strain=0.1", "max_depth=6.2"], False),
 }
 
 #: the factorisation of one lattice Hessian in either ordering (`paths.lattice_indentation.lattice_ordering`)
