@@ -6,8 +6,8 @@ Three stages:
 1. **Compression** (`compressed_bilayer`): the periodic bilayer of `lattice.wrinkle` (bottom row
    held in y) is compressed to ``strain`` by energy minimisation only (no MD): the flat state is
    compressed to just past the lattice's own onset strain, the critical mode is added as an
-   imperfection (`seed_imperfection`, with its small period-doubling component), then the strain
-   is raised in increments. At strain 0 there is nothing to compute. The result (positions, box
+   imperfection (`seed_imperfection`, with its small period-doubling component) at the amplitude
+   that minimises the energy along it, then the strain is raised in increments. At strain 0 there is nothing to compute. The result (positions, box
    length) is decided by `compression_parameters` alone: the caller caches it under them, so an
    eps sweep or a resumed run never recomputes it.
 2. **Indentation** and 3. **retraction** (`pull_off`): a new LAMMPS session holds the compressed
