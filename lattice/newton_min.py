@@ -258,8 +258,8 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             # a negative eigenvalue within round-off of zero: the wrinkles' phase along the
             # periodic cell, neutral but for the lattice's discreteness (seen: -3e-12 with a
             # mean diagonal of 350); a real soft mode is orders of magnitude stiffer. Only
-            # looked at near convergence: further away the shifted step below goes downhill
-            # along such a mode as well
+            # looked at near an equilibrium (NEUTRAL_CHECK): further away the shifted step below
+            # goes downhill along such a mode as well
             if symmetric_lu(K + NEUTRAL * scale * sp.identity(K.shape[0], format="csc"), ordered)[1] == 0:
                 n_negative = 0
             factorizations += 1

@@ -7,9 +7,10 @@ Three stages:
    held in y) is compressed to ``strain`` by energy minimisation only (no MD): the flat state is
    compressed to just past the lattice's own onset strain, the critical mode is added as an
    imperfection (`seed_imperfection`, with its small period-doubling component) at the amplitude
-   that minimises the energy along it, then the strain is raised in increments. At strain 0 there is nothing to compute. The result (positions, box
-   length) is decided by `compression_parameters` alone: the caller caches it under them, so an
-   eps sweep or a resumed run never recomputes it.
+   that minimises the energy along it, then the strain is raised in increments. At strain 0 there
+   is nothing to compute. The result (positions, box length) is decided by
+   `compression_parameters` alone: the caller caches it under them, so an eps sweep or a resumed
+   run never recomputes it.
 2. **Indentation** and 3. **retraction** (`pull_off`): a new LAMMPS session holds the compressed
    solid (type 1, bottom row held in y, periodic in x) and a rigid arc of L-J particles spaced 1 on
    a circle of radius R (type 2). The solid is translated in x (a symmetry of the periodic cell)

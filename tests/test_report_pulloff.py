@@ -155,15 +155,17 @@ def test_the_graded_page_shows_the_paper_cell_pull_off_with_the_wave_count_of_ea
     def record(solver, waves, normalized):
         size = {"wrinkled": {"n_waves": waves}, "dofs": 27854} if solver == "fem" else {"atoms": 57785}
         return {"solver": solver, "size": size, "wall_time_s": 600.0,
+                "params": {"eps": 0.1, "strain": 0.1, "R": 2000.0},
                 "result": {"pull_off_force": 20.0 * normalized, "flat_pull_off_force": 20.0,
                            "normalized_pull_off": normalized, "force_jumps": [{}] * waves}}
     records = {"pulloff-fem-paper-L2032": record("fem", 25, 0.5275),
                "pulloff-fem-paper-L2032-24waves": record("fem", 24, 0.5237)}
     monkeypatch.setattr(rg, "load_record", records.get)
-    text = rg._paper_cell_pulloff(24)
+    text = rg._paper_cell_pulloff(24, 25)
+    assert "(eps 0.1, strain 0.1, R = 2000)" in text and "wave count (25) and the lattice's (24)" in text
     assert "| `pulloff-fem-paper-L2032` | fem | 25 | 27,854 unknowns | 10.5500 | 20.0000 | 0.5275 | 25 | 600 |" in text
     assert "| `pulloff-fem-paper-L2032-24waves` | fem | 24 |" in text and "lattice" not in text.split("\n\n")[1]
     records["pulloff-lattice-paper-L2032"] = record("lattice", 0, 0.55)
-    assert "| `pulloff-lattice-paper-L2032` | lattice | 24 | 57,785 atoms |" in rg._paper_cell_pulloff(24)
+    assert "| `pulloff-lattice-paper-L2032` | lattice | 24 | 57,785 atoms |" in rg._paper_cell_pulloff(24, 25)
     monkeypatch.setattr(rg, "load_record", lambda name: None)
-    assert rg._paper_cell_pulloff(24) == ""
+    assert rg._paper_cell_pulloff(24, 25) == ""

@@ -65,9 +65,10 @@ def _deep_pulloff():
 PAPER_CELL_PULLOFF = ("pulloff-fem-paper-L2032", "pulloff-fem-paper-L2032-24waves", "pulloff-lattice-paper-L2032")
 
 
-def _paper_cell_pulloff(lattice_waves):
+def _paper_cell_pulloff(lattice_waves, eq3_waves):
     """The pull-off scene on the L = 2032 cell: each committed record's normalized pull-off with
-    the wave count it ran on (the FEM's seed; the lattice's critical mode, ``lattice_waves``)."""
+    the wave count it ran on (the FEM's seed; the lattice's critical mode, ``lattice_waves``;
+    ``eq3_waves``: Eq. 3's whole number of waves in the cell)."""
     recs = [(n, load_record(n)) for n in PAPER_CELL_PULLOFF]
     recs = [(n, r) for n, r in recs if r]
     if not recs:
@@ -81,8 +82,10 @@ def _paper_cell_pulloff(lattice_waves):
                      f"{size['dofs']:,} unknowns" if fem else f"{size['atoms']:,} atoms",
                      f"{r['pull_off_force']:.4f}", f"{r['flat_pull_off_force']:.4f}", f"{r['normalized_pull_off']:.4f}",
                      len(r["force_jumps"]), f"{rec['wall_time_s']:.0f}"))
-    return ("\nThe pull-off scene (eps 0.1, strain 0.1, R = 2000) on this cell; commands in the files. "
-            "Eq. 3's wave count and the lattice's differ by one, so the FEM runs both:\n\n"
+    p = recs[0][1]["params"]
+    return (f"\nThe pull-off scene (eps {p['eps']:g}, strain {p['strain']:g}, R = {p['R']:g}) on this "
+            f"cell; commands in the files. Eq. 3's wave count ({eq3_waves}) and the lattice's "
+            f"({lattice_waves}) differ, so the FEM runs both:\n\n"
             + table(["record", "solver", "waves", "size", "pull-off", "flat pull-off", "normalized",
                      "contact jumps", "wall (s)"], rows))
 
@@ -145,7 +148,7 @@ def section(quick, where):
                  f"lattice's critical mode has {finest['n_waves']} (wavelength {cell['L'] / finest['n_waves']:.2f}), "
                  f"onset {finest['critical_strain'] / onset - 1:+.1%} "
                  "from Eq. 3.\n")
-        text += _paper_cell_pulloff(finest["n_waves"])
+        text += _paper_cell_pulloff(finest["n_waves"], round(cell["L"] / wavelength))
     text += _deep_pulloff()
     return text + ("\nWall times were measured with other runs sharing the two cores; the uniform "
                    "JKR record is older than the graded run (see its provenance).\n")
