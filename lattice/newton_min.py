@@ -332,6 +332,141 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     return stats(False, max_iterations, float(np.abs(r).max()))
 
 
+#: L-BFGS's memory (curvature pairs) in `preconditioned_descent`
+DESCENT_MEMORY = 10
+
+#: the largest atom move of one `preconditioned_descent` step. A descent should end in the basin
+#: it falls into, as a quasi-static snap does; longer steps pass over shallow minima: with 0.2 the
+#: lattice JKR R = 50 case of the paths benchmark had 49 jumps instead of 62 (0.05 and 0.02) and
+#: a gamma fit 0.7 % off; the 62 are the Newton descents' 65 but for three intermediate states
+#: that lost stability 0.01 to 0.02 deeper (reports/data/paths-benchmark.json)
+DESCENT_MAX_MOVE = 0.05
+
+#: `preconditioned_descent` refactorises its preconditioner after this many successive iterations
+#: whose step the line search had to cut: the Hessian it was factorised at no longer models the
+#: energy
+DESCENT_REFRESH = 3
+
+
+def _positive_definite_shift(K, ordered, scale):
+    """(lu, mu, factorisations) of K + mu I with the smallest mu of 0, FIRST_SHIFT x scale,
+    x SHIFT_GROWTH ... that is positive definite (inertia); lu None where even 1e3 x scale is not."""
+    eye = sp.identity(K.shape[0], format="csc")
+    mu, tries = 0.0, 0
+    while mu <= 1e3 * scale:
+        lu, n_negative = symmetric_lu(K + mu * eye if mu else K, ordered)
+        tries += 1
+        if n_negative == 0:
+            return lu, mu, tries
+        mu = FIRST_SHIFT * scale if mu == 0.0 else mu * SHIFT_GROWTH
+    return None, mu, tries
+
+
+def preconditioned_descent(session, lattice, free, box_length, handoff,
+                           extra_hessian=None, ordered=False, max_iterations=500,
+                           max_move=DESCENT_MAX_MOVE, max_backtracks=12):
+    """Descend from the session's positions (past the end of a stable branch: a snap) towards the
+    minimum below, by L-BFGS preconditioned with the factorised Hessian (Nocedal and Wright,
+    Alg. 7.4, with H0 = (K + mu I)^-1, mu the smallest positive definite shift of
+    `_positive_definite_shift`), in the unknowns ``free`` as `newton_minimize` takes them.
+    Stops where the largest force is at or below ``handoff`` (Newton then converges in a few
+    iterations and checks the minimum's inertia) and returns NewtonStats (``converged``: it got
+    there). Each iteration is one solve with the factorisation and one force evaluation (more if
+    the Armijo backtracking cuts the step); the preconditioner is refactorised at the current
+    iterate after DESCENT_REFRESH successive iterations whose step the line search had to cut.
+
+    Why: a Newton descent through a snap refactorises at every iterate (two or three
+    factorisations each, with the shift search), and the snap takes tens of iterates; a
+    factorisation of a large lattice costs hundreds of solves (the paths benchmark's
+    ``lattice-*`` cases count both ways). No atom moves more than ``max_move`` in one step
+    (DESCENT_MAX_MOVE); the Armijo backtracking takes the minimiser of the quadratic through the
+    energy, its slope and the trial (Nocedal and Wright, Sec. 3.5), within [0.1, 0.5] of the
+    trial step. The start need not be stable; the preconditioner is K's smallest positive
+    definite shift there."""
+    evaluations = factorizations = 0
+    reduction = Reduction(lattice, free)
+    roundoff = energy_roundoff(lattice)
+
+    def evaluate(x):
+        nonlocal evaluations
+        evaluations += 1
+        try:
+            session.set_positions(x)
+        except LatticeError:
+            return np.inf, None
+        return float(session.lmp.get_thermo("pe")), reduction.force(session.last_forces())
+
+    def precondition(x):
+        nonlocal evaluations, factorizations
+        K = stiffness_matrix(lattice, x, box_length)
+        if extra_hessian is not None:
+            K_extra, used = extra_hessian(x)
+            evaluations += used
+            K = K + K_extra
+        K = reduction.matrix(K)
+        lu, _, tries = _positive_definite_shift(K, ordered, _scale(K))
+        factorizations += tries
+        return lu
+
+    x = tie_positions(lattice, session.positions(), box_length)
+    energy, r = evaluate(x)
+    fmax = float(np.abs(r).max())
+    if fmax <= handoff:
+        return NewtonStats(True, 0, evaluations, factorizations, fmax, 0)
+    lu = precondition(x)
+    if lu is None:
+        return NewtonStats(False, 0, evaluations, factorizations, fmax, 0)
+    pairs = []                                     # (s, y, 1 / y.s), oldest first
+    cut = 0                                        # successive iterations whose step was cut
+    for iteration in range(max_iterations):
+        if fmax <= handoff:
+            return NewtonStats(True, iteration, evaluations, factorizations, fmax, 0)
+        if cut >= DESCENT_REFRESH:
+            lu = precondition(x)
+            if lu is None:
+                break
+            pairs, cut = [], 0
+        # two-loop recursion on the gradient g = -r
+        q = -r.copy()
+        alphas = []
+        for s_i, y_i, rho in reversed(pairs):
+            a = rho * (s_i @ q)
+            alphas.append(a)
+            q -= a * y_i
+        z = _solve(lu, q)
+        for (s_i, y_i, rho), a in zip(pairs, reversed(alphas)):
+            z += s_i * (a - rho * (y_i @ z))
+        d = -z
+        slope = -(r @ d)                            # g . d
+        if not slope < 0.0:                         # not downhill: forget the curvature pairs
+            pairs = []
+            d = _solve(lu, r)
+            slope = -(r @ d)
+        alpha = full = min(1.0, max_move / max(float(np.abs(reduction.expand(d)).max()), 1e-300))
+        for _ in range(max_backtracks):
+            trial = x + reduction.expand(alpha * d).reshape(x.shape)
+            e_trial, r_trial = evaluate(trial)
+            if e_trial <= energy + 1e-4 * alpha * slope + roundoff:
+                break
+            # the minimiser of the quadratic through the energy, its slope at 0 and the trial,
+            # kept within [0.1, 0.5] of the trial step (Nocedal and Wright, Sec. 3.5)
+            curvature = e_trial - energy - slope * alpha if np.isfinite(e_trial) else np.inf
+            alpha = float(np.clip(-slope * alpha * alpha / (2.0 * curvature), 0.1 * alpha, 0.5 * alpha))
+        else:
+            session.set_positions(x)
+            break
+        cut = cut + 1 if alpha < full else 0
+        s_step, y_step = alpha * d, r - r_trial     # y = g_new - g_old
+        sy = float(s_step @ y_step)
+        if sy > 1e-12 * float(np.linalg.norm(s_step) * np.linalg.norm(y_step)):
+            pairs.append((s_step, y_step, 1.0 / sy))
+            if len(pairs) > DESCENT_MEMORY:
+                pairs.pop(0)
+        x, energy, r = trial, e_trial, r_trial
+        fmax = float(np.abs(r).max())
+    return NewtonStats(fmax <= handoff, iteration, evaluations, factorizations, fmax, 0)
+
+
 def lbfgs_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=20000,
                    restarts=5):
     """Minimise as `newton_minimize` does (same unknowns `free`, hanging nodes tied) by L-BFGS:

@@ -7,8 +7,10 @@ pairs act (``pair_coeff 1 2``, `indent.indenter_pair_commands`) and the indenter
 so the pair energy is a sum over solid atoms of a function of that atom's position alone: its
 Hessian in the solid's dofs is block diagonal, one 2x2 block per solid atom within reach, written
 in closed form from the lj/cut law (`pair_hessian`; the forces and energies stay LAMMPS's, and a
-test holds the blocks against differences of LAMMPS's forces). Where Newton does not reach a
-minimum in its budget (a snap to another branch far from the start), LAMMPS's CG goes on from
+test holds the blocks against differences of LAMMPS's forces). A descent past the end of a
+stable branch (a snap) goes first by L-BFGS preconditioned with the factorised Hessian
+(`newton_min.preconditioned_descent`: a solve per iterate instead of a factorisation), then Newton
+checks its minimum. Where Newton does not reach a minimum in its budget, LAMMPS's CG goes on from
 Newton's last state (as below).
 
 ``min_style="cg"``: LAMMPS's CG (restarted by the engine while it stalls), restarted
@@ -38,7 +40,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .engine import LatticeSession, MinimizationFailed
-from .newton_min import load_tangent, newton_minimize, tied_fallback
+from .newton_min import NewtonStats, load_tangent, newton_minimize, preconditioned_descent, tied_fallback
 from .ties import Reduction, has_ties
 
 __all__ = ["MIN_STYLES", "NEWTON_ITERATIONS", "check_min_style", "pair_hessian",
@@ -141,7 +143,7 @@ class IndenterRelaxation:
         return load_tangent(self.session.lattice, x, self.free, self.box_length, K_pair, -(K_pair @ e_y),
                             self.ordered)
 
-    def __call__(self, newton_iterations=NEWTON_ITERATIONS, fallback=True, shifts=True):
+    def __call__(self, newton_iterations=NEWTON_ITERATIONS, fallback=True, shifts=True, descent=False):
         """Relax from the session's positions. Returns (force evaluations, iterations, largest
         residual force, minimiser used: "none" (already in equilibrium), "newton" (a minimum:
         its Hessian positive definite), "newton+cg" / "newton+cg+fire" (Newton found none in
@@ -151,19 +153,36 @@ class IndenterRelaxation:
         last state), as does a tied lattice's L-BFGS that does not reach one. The residual is
         the largest component of the forces on the unknowns (T^T f on a tied lattice: a hanging
         node's own force is not zero at a tied equilibrium). ``shifts=False``: Newton fails at the
-        first indefinite Hessian (`newton_min.newton_minimize`), for a path's corrector."""
+        first indefinite Hessian (`newton_min.newton_minimize`), for a path's corrector.
+
+        ``descent=True``: from a state past the end of a stable branch (a snap), the preconditioned
+        L-BFGS of `newton_min.preconditioned_descent` goes first, down to the force tolerance, and
+        Newton then checks (and polishes) its minimum, the inertia included, even where the forces
+        are already within the tolerance. A Newton descent through a snap refactorises at every
+        iterate, and there are tens of them (the paths benchmark's ``lattice-*`` cases)."""
         s = self.session
         self.counts["calls"] += 1
         self.evaluations += 1
         forces = s.forces()
         residual = float(np.abs(forces if self.reduction is None
                                 else self.reduction.force(forces)).max())
-        if residual <= s.force_tolerance:
-            return 1, 0, residual, "none"
         if self.min_style == "cg":
+            if residual <= s.force_tolerance:
+                return 1, 0, residual, "none"
             evals, iters, residual, used = self._lammps()
             return 1 + evals, iters, residual, used
+        descended = NewtonStats(True, 0, 0, 0, residual, 0)
+        if descent:
+            descended = preconditioned_descent(s, s.lattice, self.free, self.box_length, s.force_tolerance,
+                                               extra_hessian=self._pair_hessian,
+                                               ordered=self.ordered)
+            self.evaluations += descended.force_evaluations
+            self.counts["factorizations"] += descended.factorizations
+        elif residual <= s.force_tolerance:
+            return 1, 0, residual, "none"
         stats = self._newton(newton_iterations, shifts)
+        stats.force_evaluations += descended.force_evaluations
+        stats.iterations += descended.iterations
         if stats.converged:
             self.counts["newton"] += 1
             return 1 + stats.force_evaluations, stats.iterations, stats.max_force, "newton"

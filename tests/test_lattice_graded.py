@@ -292,3 +292,20 @@ def test_the_energys_round_off_is_taken_at_the_gross_size_of_its_terms():
     film = Material(100.0, 1000.0)
     lat = graded_bilayer(16, 20, 2, SUBSTRATE, film, GRADING)
     assert energy_roundoff(lat) == pytest.approx(ENERGY_ROUNDOFF * (2.0 * 16 * 18 + 100.0 * 16 * 2))
+
+
+@pytest.mark.parametrize("grading", [None, Grading(fine_rows=12, coarsest_spacing=4, transition_rows=2)],
+                         ids=["uniform", "graded"])
+def test_the_preconditioned_descent_reaches_newtons_minimum_with_fewer_factorisations(grading):
+    # the indenter moved 4.2 at once: the solid snaps into contact (a descent's job)
+    found = {}
+    for descent in (False, True):
+        with IndentationSession(*JKR_BLOCK, max_depth=6.0, min_style="newton", grading=grading) as s:
+            s.move_indenter(-4.2)
+            _, _, residual, used = s.relaxation(descent=descent)
+            assert used == "newton" and residual <= 1e-6
+            found[descent] = (s.contact_force(), s.relaxation.counts["factorizations"])
+    # measured: -7.8838971 both (uniform), -7.8838857 and -7.8838868 (graded); 23 factorisations
+    # by Newton alone, 5 with the descent first
+    assert found[True][0] == pytest.approx(found[False][0], rel=1e-6)
+    assert found[True][1] <= found[False][1] / 3

@@ -6,8 +6,9 @@ depth and extrapolates the solid along the branch (with the session's ``solid_di
 which unwraps a periodic cell). The corrector is Newton with the lattice's Hessian plus the
 indenter pairs' (`lattice.relax.IndenterRelaxation` without its fall-back, at most
 ``corrector_iterations``, failing at the first indefinite Hessian: the stable branch has ended
-there); the descent is the same relaxation with its full Newton budget and
-LAMMPS's CG and FIRE behind it, finished by Newton so that its minimum is checked. Newton's
+there); the descent is the relaxation's descent (``descent=True``: L-BFGS preconditioned with the
+factorised Hessian, then Newton with its full budget, LAMMPS's CG and FIRE behind it, finished by
+Newton so that its minimum is checked). Newton's
 minima are stable by construction: it stops only where the largest force is below the
 tolerance *and* the factorised Hessian has no negative pivot.
 """
@@ -94,7 +95,7 @@ class LatticeIndentation:
             s.set_positions(self._plain[1])
         try:
             if descent:
-                evals, iters, residual, used = self.relaxation()
+                evals, iters, residual, used = self.relaxation(descent=True)
                 if used != "newton" and used != "none":
                     # LAMMPS's minimiser found the minimum: Newton checks (and polishes) it
                     more = self.relaxation(fallback=False)
