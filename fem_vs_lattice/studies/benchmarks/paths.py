@@ -10,7 +10,8 @@ the scene's headline numbers (pull-off force, normalized pull-off, gamma fit) an
 run record gives (evaluations, factorisations, Newton iterations, accepted steps). Results go to
 ``reports/data/paths-benchmark.json`` (written atomically after every run; a case already there
 with the same commits is not run again; a case's earlier runs, of other commits, move to its
-``earlier`` list). The machine is shared: compare counts and ratios.
+``earlier`` list); each run's full record (its jump table, its curve) is kept in
+``cache/benchmarks/paths/CASE-COMMIT.json``. The machine is shared: compare counts and ratios.
 The case ``lattice-ordering-200x100`` times one factorisation of the lattice JKR block's Hessian
 in SuperLU's minimum-degree order and in the nested dissection the lattice's Newton now uses.
 """
@@ -95,8 +96,14 @@ def _commit(tree):
                           text=True, check=True).stdout.strip()
 
 
-def _run(tree, scene, solver, overrides, python):
-    """One scene run in ``tree`` with an empty run cache; returns the measured record."""
+#: where each run's full record is kept (git-ignored, regenerable by the benchmark): the data file
+#: holds the headline numbers only, the records hold the jump tables to compare old and new
+RECORDS = os.path.join(ROOT, "cache", "benchmarks", "paths")
+
+
+def _run(tree, scene, solver, overrides, python, keep=None):
+    """One scene run in ``tree`` with an empty run cache; returns the measured record's headline
+    numbers and counts. ``keep``: a path the full record is copied to."""
     with tempfile.TemporaryDirectory() as runs:
         out = os.path.join(runs, "record.json")
         cmd = [python, "-m", "fem_vs_lattice", "run", scene, "--solver", solver, "--json", out]
@@ -110,6 +117,9 @@ def _run(tree, scene, solver, overrides, python):
             return {"failed": proc.stderr.strip().splitlines()[-1:] or ["exit " + str(proc.returncode)],
                     "wall_time_s": wall}
         record = read_json(out)
+        if keep is not None:
+            os.makedirs(os.path.dirname(keep), exist_ok=True)
+            write_json(keep, record)
     result, size = record["result"], record["size"]
     return {"wall_time_s": wall, **{k: result[k] for k in HEADLINE if k in result},
             "jumps": len(result.get("jumps") or result.get("force_jumps") or []), "size": size}
@@ -149,7 +159,8 @@ def main(argv=None):
             if entry.get("new", {}).get("commit") != new_commit:
                 if "new" in entry:       # a run of another commit is kept, not overwritten
                     entry.setdefault("earlier", []).append(entry.pop("new"))
-                entry["new"] = dict(_run(ROOT, scene, solver, overrides, python), commit=new_commit)
+                entry["new"] = dict(_run(ROOT, scene, solver, overrides, python,
+                                         os.path.join(RECORDS, f"{name}-{new_commit}.json")), commit=new_commit)
             if (old_affordable or args.old_everywhere) and not args.no_old \
                     and entry.get("old", {}).get("commit") != args.old:
                 if "old" in entry:       # an older comparison is kept, not overwritten
@@ -158,7 +169,8 @@ def main(argv=None):
                     worktree = tempfile.mkdtemp(prefix="fvl-old-core-")
                     subprocess.run(["git", "-C", ROOT, "worktree", "add", "--detach", worktree, args.old],
                                    check=True, capture_output=True)
-                entry["old"] = dict(_run(worktree, scene, solver, overrides, python), commit=args.old)
+                entry["old"] = dict(_run(worktree, scene, solver, overrides, python,
+                                         os.path.join(RECORDS, f"{name}-{args.old}.json")), commit=args.old)
             entry["command"] = command
             # read again before writing: another benchmark process may have added its cases
             data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
