@@ -148,6 +148,31 @@ def _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered=False,
     return best
 
 
+class _Energy:
+    """Energy and reduced forces (T^T f) of the session at positions x, one counted force evaluation
+    each (``count``); an inverted element has no energy (inf, None)."""
+
+    def __init__(self, session, reduction):
+        self.session, self.reduction, self.count = session, reduction, 0
+
+    def __call__(self, x):
+        self.count += 1
+        try:
+            self.session.set_positions(x)
+        except LatticeError:
+            return np.inf, None
+        return float(self.session.lmp.get_thermo("pe")), self.reduction.force(self.session.last_forces())
+
+
+def _reduced_hessian(lattice, x, box_length, extra_hessian, reduction):
+    """(T^T (K + K_extra) T, the force evaluations ``extra_hessian`` made) at x."""
+    K, used = stiffness_matrix(lattice, x, box_length), 0
+    if extra_hessian is not None:
+        K_extra, used = extra_hessian(x)
+        K = K + K_extra
+    return reduction.matrix(K), used
+
+
 @dataclass
 class NewtonStats:
     converged: bool
@@ -210,22 +235,14 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     curvature instead of shifting or leaving a saddle: on the way from a predicted start to the
     stable equilibrium near it the Hessian is positive definite, and an indefinite one means the
     stable branch has ended there (the caller shortens the step or descends)."""
-    lmp = session.lmp
-    evaluations = factorizations = bends = 0
+    hessian_evaluations = factorizations = bends = 0
     reduction = Reduction(lattice, free)
     roundoff = energy_roundoff(lattice)
-
-    def evaluate(x):
-        nonlocal evaluations
-        evaluations += 1
-        try:
-            session.set_positions(x)
-        except LatticeError:  # an element inverted: no energy there
-            return np.inf, None
-        return float(lmp.get_thermo("pe")), reduction.force(session.last_forces())
+    evaluate = _Energy(session, reduction)
 
     def stats(converged, iteration, fmax):
-        return NewtonStats(converged, iteration, evaluations, factorizations, fmax, bends)
+        return NewtonStats(converged, iteration, evaluate.count + hessian_evaluations, factorizations,
+                           fmax, bends)
 
     x = tie_positions(lattice, session.positions(), box_length)
     shift = None
@@ -239,12 +256,8 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             # at the last-but-one iterate, is the minimum's (the step was below the tolerance's
             # reach), as the FEM's Newton takes it; no factorisation more
             return stats(True, iteration, fmax)
-        K = stiffness_matrix(lattice, x, box_length)
-        if extra_hessian is not None:
-            K_extra, used = extra_hessian(x)
-            evaluations += used
-            K = K + K_extra
-        K = reduction.matrix(K)
+        K, used = _reduced_hessian(lattice, x, box_length, extra_hessian, reduction)
+        hessian_evaluations += used
         scale = _scale(K)
         # the shift's continuation (docstring): after a shifted step, no unshifted factorisation
         continued = (shifted and shift >= FIRST_SHIFT * scale and fmax >= SADDLE_FORCE
@@ -383,44 +396,35 @@ def preconditioned_descent(session, lattice, free, box_length, handoff,
     energy, its slope and the trial (Nocedal and Wright, Sec. 3.5), within [0.1, 0.5] of the
     trial step. The start need not be stable; the preconditioner is K's smallest positive
     definite shift there."""
-    evaluations = factorizations = 0
+    hessian_evaluations = factorizations = 0
     reduction = Reduction(lattice, free)
     roundoff = energy_roundoff(lattice)
-
-    def evaluate(x):
-        nonlocal evaluations
-        evaluations += 1
-        try:
-            session.set_positions(x)
-        except LatticeError:
-            return np.inf, None
-        return float(session.lmp.get_thermo("pe")), reduction.force(session.last_forces())
+    evaluate = _Energy(session, reduction)
 
     def precondition(x):
-        nonlocal evaluations, factorizations
-        K = stiffness_matrix(lattice, x, box_length)
-        if extra_hessian is not None:
-            K_extra, used = extra_hessian(x)
-            evaluations += used
-            K = K + K_extra
-        K = reduction.matrix(K)
+        nonlocal hessian_evaluations, factorizations
+        K, used = _reduced_hessian(lattice, x, box_length, extra_hessian, reduction)
+        hessian_evaluations += used
         lu, _, tries = _positive_definite_shift(K, ordered, _scale(K))
         factorizations += tries
         return lu
+
+    def stats(converged, iteration, fmax):
+        return NewtonStats(converged, iteration, evaluate.count + hessian_evaluations, factorizations, fmax, 0)
 
     x = tie_positions(lattice, session.positions(), box_length)
     energy, r = evaluate(x)
     fmax = float(np.abs(r).max())
     if fmax <= handoff:
-        return NewtonStats(True, 0, evaluations, factorizations, fmax, 0)
+        return stats(True, 0, fmax)
     lu = precondition(x)
     if lu is None:
-        return NewtonStats(False, 0, evaluations, factorizations, fmax, 0)
+        return stats(False, 0, fmax)
     pairs = []                                     # (s, y, 1 / y.s), oldest first
     cut = 0                                        # successive iterations whose step was cut
     for iteration in range(max_iterations):
         if fmax <= handoff:
-            return NewtonStats(True, iteration, evaluations, factorizations, fmax, 0)
+            return stats(True, iteration, fmax)
         if cut >= DESCENT_REFRESH:
             lu = precondition(x)
             if lu is None:
@@ -464,7 +468,7 @@ def preconditioned_descent(session, lattice, free, box_length, handoff,
                 pairs.pop(0)
         x, energy, r = trial, e_trial, r_trial
         fmax = float(np.abs(r).max())
-    return NewtonStats(fmax <= handoff, iteration, evaluations, factorizations, fmax, 0)
+    return stats(fmax <= handoff, iteration, fmax)
 
 
 def lbfgs_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=20000,
