@@ -88,9 +88,15 @@ def section(quick, where):
     rows = []
     for name, entry in data["cases"].items():
         new, old = entry.get("new", {}), entry.get("old", {})
+        earlier = ""
+        if not old:
+            # no side-by-side run (the old core too slow here): the last earlier run that finished,
+            # of another commit and at another time, marked as such
+            old = next((e for e in reversed(entry.get("earlier", [])) if "failed" not in e), {})
+            earlier = " (earlier run, not side by side)" if old else ""
         key = "normalized_pull_off" if "normalized_pull_off" in new else "pull_off_force"
         wn, wo = _work(new), _work(old)
-        rows.append((name, f"`{entry['command']}`", f"`{old.get('commit', '-')}` / `{new.get('commit', '-')}`",
+        rows.append((name, f"`{entry['command']}`", f"`{old.get('commit', '-')}`{earlier} / `{new.get('commit', '-')}`",
                      _number(old.get("wall_time_s"), "{:.0f}"), _number(new.get("wall_time_s"), "{:.0f}"),
                      (f"{old['wall_time_s'] / new['wall_time_s']:.1f}x" if old.get("wall_time_s") and new.get("wall_time_s")
                       and "failed" not in old and "failed" not in new else "-"),
