@@ -352,7 +352,9 @@ DESCENT_MEMORY = 10
 #: it falls into, as a quasi-static snap does; longer steps pass over shallow minima: with 0.2 the
 #: lattice JKR R = 50 case of the paths benchmark had 49 jumps instead of 62 (0.05 and 0.02) and
 #: a gamma fit 0.7 % off; the 62 are the Newton descents' 65 but for three intermediate states
-#: that lost stability 0.01 to 0.02 deeper (reports/data/paths-benchmark.json)
+#: that lost stability 0.01 to 0.02 deeper (reports/data/paths-benchmark.json). Not settled by it:
+#: on the pull-off cross-check 337 x 30 the last two contacts let go in one descent (depth 1.12,
+#: with 0.05 and with 0.02), where the FEM lets one go and the other at depth 0.49
 DESCENT_MAX_MOVE = 0.05
 
 #: `preconditioned_descent` refactorises its preconditioner after this many successive iterations
