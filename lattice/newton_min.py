@@ -349,12 +349,12 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
 DESCENT_MEMORY = 10
 
 #: the largest atom move of one `preconditioned_descent` step. A descent should end in the basin
-#: it falls into, as a quasi-static snap does; longer steps pass over shallow minima: with 0.2 the
-#: lattice JKR R = 50 case of the paths benchmark had 49 jumps instead of 62 (0.05 and 0.02) and
-#: a gamma fit 0.7 % off; the 62 are the Newton descents' 65 but for three intermediate states
-#: that lost stability 0.01 to 0.02 deeper (reports/data/paths-benchmark.json). Not settled by it:
-#: on the pull-off cross-check 337 x 30 the last two contacts let go in one descent (depth 1.12,
-#: with 0.05 and with 0.02), where the FEM lets one go and the other at depth 0.49
+#: it falls into, as a quasi-static snap does; longer steps pass over shallow minima and merge
+#: site snaps that a path at the smallest depth step shows one by one. The lattice JKR cases of the
+#: paths benchmark (reports/data/paths-benchmark.json) measure it against the Newton descent:
+#: equal pull-offs, jump tables equal but for intermediate states that lose stability at the next
+#: depth step. Open: on the pull-off cross-check 337 x 30 the descent lets the last two contacts
+#: go at once, where the FEM and the Newton descent let them go one at a time
 DESCENT_MAX_MOVE = 0.05
 
 #: `preconditioned_descent` refactorises its preconditioner after this many successive iterations
@@ -391,8 +391,8 @@ def preconditioned_descent(session, lattice, free, box_length, handoff,
     iterate after DESCENT_REFRESH successive iterations whose step the line search had to cut.
 
     Why: a Newton descent through a snap refactorises at every iterate (two or three
-    factorisations each, with the shift search), and the snap takes tens of iterates; a
-    factorisation of a large lattice costs hundreds of solves (the paths benchmark's
+    factorisations each, with the shift search), and the snap takes tens of iterates, while a
+    solve with a factorisation costs a small part of the factorisation (the paths benchmark's
     ``lattice-*`` cases count both ways). No atom moves more than ``max_move`` in one step
     (DESCENT_MAX_MOVE); the Armijo backtracking takes the minimiser of the quadratic through the
     energy, its slope and the trial (Nocedal and Wright, Sec. 3.5), within [0.1, 0.5] of the
