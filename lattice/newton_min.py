@@ -108,19 +108,13 @@ def _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered=False,
     """From a near-saddle x, move along the eigenvector of K's lowest eigenvalue (shift-invert
     about a shift below the spectrum) towards the energy minimum along it: doubling from 1e-3
     (largest atom move) while the energy falls. Returns (x, energy, forces) or None if the energy
-    does not fall either way. The eigenvector is rank 0's (module docstring), from a fixed start
-    vector so that a run repeats itself. K is the Hessian in the unknowns of `reduction`
-    (`ties.Reduction`)."""
-    eye = sp.identity(K.shape[0], format="csc")
-    scale = _scale(K)
-    mu = 1e-3 * scale
-    while True:
-        lu, n_negative = symmetric_lu(K + mu * eye, ordered)
-        if n_negative == 0:
-            break
-        mu *= 4.0
-        if mu > 1e3 * scale:
-            return None
+    does not fall either way, and the factorisations made. The eigenvector is rank 0's (module
+    docstring), from a fixed start vector so that a run repeats itself. K is the Hessian in the
+    unknowns of `reduction` (`ties.Reduction`); the shift is the smallest positive definite one
+    above zero of `_positive_definite_shift`."""
+    lu, mu, tries = _positive_definite_shift(K, ordered, _scale(K), unshifted=False)
+    if lu is None:
+        return None, tries
     inverse = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
     _, vec = spla.eigsh(K, k=1, sigma=-mu, which="LM", OPinv=inverse, v0=start_vector(K.shape[0]))
     phi = mpi_world.bcast_array(vec[:, 0] / np.abs(vec[:, 0]).max())
@@ -143,9 +137,7 @@ def _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered=False,
         if candidate[1] < best[1]:
             best = candidate
         break
-    if best[2] is None:
-        return None
-    return best
+    return (None if best[2] is None else best), tries
 
 
 class _Energy:
@@ -284,7 +276,8 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         if n_negative and fmax < SADDLE_FORCE:
             # near an unstable equilibrium (the wrinkles past period doubling, seen 8 -> 4 waves):
             # shifted steps are tiny there; leave it along the most negative mode instead
-            moved = _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered)
+            moved, tries = _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered)
+            factorizations += tries
             if moved is not None:
                 bends += 1
                 x, energy, r = moved
@@ -353,8 +346,7 @@ DESCENT_MEMORY = 10
 #: site snaps that a path at the smallest depth step shows one by one. The lattice JKR cases of the
 #: paths benchmark (reports/data/paths-benchmark.json) measure it against the Newton descent:
 #: equal pull-offs, jump tables equal but for intermediate states that lose stability at the next
-#: depth step. Open: on the pull-off cross-check 337 x 30 the descent lets the last two contacts
-#: go at once, where the FEM and the Newton descent let them go one at a time
+#: depth step
 DESCENT_MAX_MOVE = 0.05
 
 #: `preconditioned_descent` refactorises its preconditioner after this many successive iterations
@@ -362,12 +354,22 @@ DESCENT_MAX_MOVE = 0.05
 #: energy
 DESCENT_REFRESH = 3
 
+#: `preconditioned_descent` refactorises a shifted preconditioner (an indefinite Hessian's) after
+#: this many iterations. A snap moves the state far from where it was factorised (past the fold);
+#: steps preconditioned by that Hessian long after cross the barrier into the next basin, where a
+#: quasi-static snap stops in the first one it reaches: on the pull-off cross-check 337 x 30 (case
+#: ``lattice-pulloff-337x30`` of the paths benchmark) the last two contacts then let go in one
+#: descent, where the FEM and the Newton descent let them go one at a time. An unshifted one (the
+#: Hessian positive definite: in a basin) is kept until the line search keeps cutting its steps
+DESCENT_AGE = 10
 
-def _positive_definite_shift(K, ordered, scale):
-    """(lu, mu, factorisations) of K + mu I with the smallest mu of 0, FIRST_SHIFT x scale,
-    x SHIFT_GROWTH ... that is positive definite (inertia); lu None where even 1e3 x scale is not."""
+
+def _positive_definite_shift(K, ordered, scale, unshifted=True):
+    """(lu, mu, factorisations) of K + mu I with the smallest mu of 0 (unless not ``unshifted``),
+    FIRST_SHIFT x scale, x SHIFT_GROWTH ... that is positive definite (inertia); lu None where even
+    1e3 x scale is not."""
     eye = sp.identity(K.shape[0], format="csc")
-    mu, tries = 0.0, 0
+    mu, tries = (0.0 if unshifted else FIRST_SHIFT * scale), 0
     while mu <= 1e3 * scale:
         lu, n_negative = symmetric_lu(K + mu * eye if mu else K, ordered)
         tries += 1
@@ -388,7 +390,8 @@ def preconditioned_descent(session, lattice, free, box_length, handoff,
     iterations and checks the minimum's inertia) and returns NewtonStats (``converged``: it got
     there). Each iteration is one solve with the factorisation and one force evaluation (more if
     the Armijo backtracking cuts the step); the preconditioner is refactorised at the current
-    iterate after DESCENT_REFRESH successive iterations whose step the line search had to cut.
+    iterate after DESCENT_REFRESH successive iterations whose step the line search had to cut,
+    and a shifted one after DESCENT_AGE iterations.
 
     Why: a Newton descent through a snap refactorises at every iterate (two or three
     factorisations each, with the shift search), and the snap takes tens of iterates, while a
@@ -407,9 +410,9 @@ def preconditioned_descent(session, lattice, free, box_length, handoff,
         nonlocal hessian_evaluations, factorizations
         K, used = _reduced_hessian(lattice, x, box_length, extra_hessian, reduction)
         hessian_evaluations += used
-        lu, _, tries = _positive_definite_shift(K, ordered, _scale(K))
+        lu, mu, tries = _positive_definite_shift(K, ordered, _scale(K))
         factorizations += tries
-        return lu
+        return lu, mu > 0.0
 
     def stats(converged, iteration, fmax):
         return NewtonStats(converged, iteration, evaluate.count + hessian_evaluations, factorizations, fmax, 0)
@@ -419,19 +422,21 @@ def preconditioned_descent(session, lattice, free, box_length, handoff,
     fmax = float(np.abs(r).max())
     if fmax <= handoff:
         return stats(True, 0, fmax)
-    lu = precondition(x)
+    lu, shifted = precondition(x)
     if lu is None:
         return stats(False, 0, fmax)
     pairs = []                                     # (s, y, 1 / y.s), oldest first
     cut = 0                                        # successive iterations whose step was cut
+    age = 0                                        # iterations since the last factorisation
     for iteration in range(max_iterations):
         if fmax <= handoff:
             return stats(True, iteration, fmax)
-        if cut >= DESCENT_REFRESH:
-            lu = precondition(x)
+        if cut >= DESCENT_REFRESH or (shifted and age >= DESCENT_AGE):
+            lu, shifted = precondition(x)
             if lu is None:
                 break
-            pairs, cut = [], 0
+            pairs, cut, age = [], 0, 0
+        age += 1
         # two-loop recursion on the gradient g = -r
         q = -r.copy()
         alphas = []
@@ -448,9 +453,10 @@ def preconditioned_descent(session, lattice, free, box_length, handoff,
             pairs = []
             d = _solve(lu, r)
             slope = -(r @ d)
-        alpha = full = min(1.0, max_move / max(float(np.abs(reduction.expand(d)).max()), 1e-300))
+        move = reduction.expand(d).reshape(x.shape)
+        alpha = full = min(1.0, max_move / max(float(np.abs(move).max()), 1e-300))
         for _ in range(max_backtracks):
-            trial = x + reduction.expand(alpha * d).reshape(x.shape)
+            trial = x + alpha * move
             e_trial, r_trial = evaluate(trial)
             if e_trial <= energy + 1e-4 * alpha * slope + roundoff:
                 break

@@ -40,7 +40,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .engine import LatticeSession, MinimizationFailed
-from .newton_min import NewtonStats, load_tangent, newton_minimize, preconditioned_descent, tied_fallback
+from .newton_min import load_tangent, newton_minimize, preconditioned_descent, tied_fallback
 from .ties import Reduction, has_ties
 
 __all__ = ["MIN_STYLES", "NEWTON_ITERATIONS", "check_min_style", "pair_hessian",
@@ -171,18 +171,19 @@ class IndenterRelaxation:
                 return 1, 0, residual, "none"
             evals, iters, residual, used = self._lammps()
             return 1 + evals, iters, residual, used
-        descended = NewtonStats(True, 0, 0, 0, residual, 0)
+        descent_evaluations = descent_iterations = 0
         if descent:
             descended = preconditioned_descent(s, s.lattice, self.free, self.box_length, s.force_tolerance,
                                                extra_hessian=self._pair_hessian,
                                                ordered=self.ordered)
-            self.evaluations += descended.force_evaluations
+            descent_evaluations, descent_iterations = descended.force_evaluations, descended.iterations
+            self.evaluations += descent_evaluations
             self.counts["factorizations"] += descended.factorizations
         elif residual <= s.force_tolerance:
             return 1, 0, residual, "none"
         stats = self._newton(newton_iterations, shifts)
-        stats.force_evaluations += descended.force_evaluations
-        stats.iterations += descended.iterations
+        stats.force_evaluations += descent_evaluations
+        stats.iterations += descent_iterations
         if stats.converged:
             self.counts["newton"] += 1
             return 1 + stats.force_evaluations, stats.iterations, stats.max_force, "newton"

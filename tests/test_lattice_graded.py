@@ -305,7 +305,7 @@ def test_the_preconditioned_descent_reaches_newtons_minimum_with_fewer_factorisa
             _, _, residual, used = s.relaxation(descent=descent)
             assert used == "newton" and residual <= 1e-6
             found[descent] = (s.contact_force(), s.relaxation.counts["factorizations"])
-    # measured: -7.8838971 both (uniform), -7.8838857 and -7.8838868 (graded); 23 factorisations
-    # by Newton alone, 5 with the descent first
+    # measured: -7.8838971 both (uniform), -7.8838857 and -7.8838860 (graded); 23 factorisations
+    # by Newton alone, 6 with the descent first
     assert found[True][0] == pytest.approx(found[False][0], rel=1e-6)
     assert found[True][1] <= found[False][1] / 3
