@@ -359,8 +359,10 @@ DESCENT_REFRESH = 3
 #: steps preconditioned by that Hessian long after cross the barrier into the next basin, where a
 #: quasi-static snap stops in the first one it reaches: on the pull-off cross-check 337 x 30 (case
 #: ``lattice-pulloff-337x30`` of the paths benchmark) the last two contacts then let go in one
-#: descent, where the FEM and the Newton descent let them go one at a time. An unshifted one (the
-#: Hessian positive definite: in a basin) is kept until the line search keeps cutting its steps
+#: descent, where the FEM and the Newton descent let them go one at a time (at the lattice's
+#: default depth steps; at coarser ones, smallest step 0.02 and force deviation 0.4, they still
+#: go at once: open). An unshifted one (the Hessian positive definite: in a basin) is kept until
+#: the line search keeps cutting its steps
 DESCENT_AGE = 10
 
 

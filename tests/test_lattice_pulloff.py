@@ -78,3 +78,31 @@ def test_wrinkled_surface_detaches_through_a_jump(wrinkled):
     assert abs(detach[-1]["detached_x"]) < 2.0 and detach[-1]["n_contacts_after"] == 0
     assert m["pull_off_force"] > 0
     assert m["pull_off_force"] == pytest.approx(wrinkled["pull_off_force"])
+
+
+def _detachments(record):
+    """(depth, contacts before, contacts after) of each retraction jump that loses a contact."""
+    return [(j["depth"], j["n_contacts_before"], j["n_contacts_after"]) for j in record["result"]["force_jumps"]
+            if j["phase"] == "retraction" and j["n_contacts_after"] < j["n_contacts_before"]]
+
+
+@pytest.mark.slow
+def test_the_cross_check_cell_lets_its_contacts_go_one_at_a_time_where_the_fem_does():
+    """The eight-wrinkle cross-check (337 x 30, 10,718 atoms, the lattice's default depth steps):
+    on retraction the crests let go one at a time, as in the FEM's committed run of the same
+    scene (reports/data/pulloff-crosscheck.json), each at the FEM's depth within 0.15. A descent
+    that passes the basin of one crest's state into the next lets two go at once (a stale shifted
+    preconditioner, `lattice.newton_min.DESCENT_AGE`)."""
+    import json
+    from pathlib import Path
+
+    from fem_vs_lattice.scenes.cases import CROSSCHECK
+    from fem_vs_lattice.scenes.registry import get_scene
+
+    fem = json.loads((Path(__file__).parents[1] / "reports" / "data" / "pulloff-crosscheck.json").read_text())["fem"]
+    lattice = get_scene("pulloff").run("lattice", CROSSCHECK)
+    found, expected = _detachments(lattice), _detachments(fem)
+    assert [(b, a) for _, b, a in found] == [(b, a) for _, b, a in expected] == [(4, 3), (3, 2), (2, 1), (1, 0)]
+    # measured: the lattice's depths 0.035 to 0.11 deeper than the FEM's (3.181, 2.072, 1.127,
+    # 0.538 against 3.072, 1.997, 1.093, 0.493)
+    assert all(abs(d - e) < 0.15 for (d, _, _), (e, _, _) in zip(found, expected))

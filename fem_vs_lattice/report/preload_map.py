@@ -22,7 +22,8 @@ STRAINS = (0.0, 0.025, 0.05, 0.075, 0.1, 0.15)
 #: the map's own sweeps, the later cores' first (a point run again where an earlier core stopped),
 #: then the design curves that hold points of the map's cell; a point found in more than one
 #: file is taken from the first
-FILES = ("pulloff-preload-fem-eps0.1-published-strain0.025", "pulloff-preload-fem-eps0.5-travel6.5",
+FILES = ("pulloff-preload-fem-eps0.5-shallow-strain0.1-0.15",
+         "pulloff-preload-fem-eps0.1-published-strain0.025", "pulloff-preload-fem-eps0.5-travel6.5",
          "pulloff-preload-fem-eps0.5-travel9", "pulloff-preload-fem-eps0.5-default",
          "pulloff-preload-fem-eps0.5-published", "pulloff-preload-fem-eps0.1-shallow-strain0.1-0.15",
          "pulloff-preload-fem-eps0.1-published-strain0.075",
