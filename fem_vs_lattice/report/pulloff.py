@@ -8,7 +8,7 @@ import numpy as np
 
 from fem_vs_lattice.physics.contact import contact_jumps, max_contact_half_width
 from fem_vs_lattice.provenance import path_reuse
-from fem_vs_lattice.scenes.cases import CROSSCHECK, CROSSCHECK_FEM, CROSSCHECK_LATTICE, PULLOFF_QUICK
+from fem_vs_lattice.scenes.cases import CROSSCHECK, CROSSCHECK_FEM, PULLOFF_QUICK
 from fem_vs_lattice.scenes.cases import PULLOFF_SMALL as SMALL  # the sweeps' and the ladder's scene
 from fem_vs_lattice.report import preload_map
 from fem_vs_lattice.report.summary import PAPER_DOUBLING_CHANGE, paper_crossover_reading, paper_pulloff_reading
@@ -24,7 +24,7 @@ QUICK = PULLOFF_QUICK
 #: the cross-check scenes, each {"fem": <run json>, "lattice": <run json>}: (label, data file,
 #: parameters, {solver: its own settings})
 CROSSCHECKS = (("cross-check", "pulloff-crosscheck", CROSSCHECK,
-                {"fem": CROSSCHECK_FEM, "lattice": CROSSCHECK_LATTICE}),
+                {"fem": CROSSCHECK_FEM, "lattice": {}}),
                ("small cross-check", "pulloff-crosscheck-small", SMALL, {"fem": CROSSCHECK_FEM, "lattice": {}}))
 #: committed FEM runs at the paper's size (label, data file)
 PAPER_POINTS = (("FEM, Sec. 5.1 (h = 2, eps = 0.5, strain 0.15)", "pulloff-fem-sec51"),

@@ -30,6 +30,3 @@ CROSSCHECK_FEM = {"cells_per_wavelength": 32}
 #: under a cylinder wide enough to touch four of them; travel 6.2 (the FEM's path ends in a snap
 #: it does not converge through near depth 6.5)
 CROSSCHECK = {"h": 2, "L": 337, "H": 30, "R": 1000, "eps": 0.5, "strain": 0.1, "max_depth": 6.2}
-#: the lattice's own depth-step settings of that run (coarser than its defaults, which spend
-#: their time at the smallest step through each crest's snap)
-CROSSCHECK_LATTICE = {"force_deviation": 0.4, "force_change": 4.0, "min_step": 0.02}
