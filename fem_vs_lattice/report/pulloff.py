@@ -71,7 +71,7 @@ def section(quick, where):
 
 #: sweeps of the small cross-check scene by both solvers: (key, title, files); a file is either
 #: {solver: {"points", "failures"}} or one per solver, as `fem-vs-lattice sweep` writes it
-SMALL_SWEEPS = (("eps", "over eps", ("pulloff-crosscheck-eps-sweep",)),
+SMALL_SWEEPS = (("eps", "over eps", ("pulloff-crosscheck-eps-sweep-fem", "pulloff-crosscheck-eps-sweep-lattice")),
                 ("strain", "over strain (the Fig. 5c analog at this size)",
                  ("pulloff-small-strain-sweep-fem", "pulloff-small-strain-sweep-lattice")))
 
