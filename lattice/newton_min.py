@@ -107,8 +107,8 @@ def energy_roundoff(lattice):
 def _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered=False, max_doublings=16):
     """From a near-saddle x, move along the eigenvector of K's lowest eigenvalue (shift-invert
     about a shift below the spectrum) towards the energy minimum along it: doubling from 1e-3
-    (largest atom move) while the energy falls. Returns (x, energy, forces) or None if the energy
-    does not fall either way, and the factorisations made. The eigenvector is rank 0's (module
+    (largest atom move) while the energy falls. Returns ((x, energy, forces), factorisations made),
+    with None for the triple if the energy does not fall either way. The eigenvector is rank 0's (module
     docstring), from a fixed start vector so that a run repeats itself. K is the Hessian in the
     unknowns of `reduction` (`ties.Reduction`); the shift is the smallest positive definite one
     above zero of `_positive_definite_shift`."""
@@ -367,9 +367,9 @@ DESCENT_AGE = 10
 
 
 def _positive_definite_shift(K, ordered, scale, unshifted=True):
-    """(lu, mu, factorisations) of K + mu I with the smallest mu of 0 (unless not ``unshifted``),
-    FIRST_SHIFT x scale, x SHIFT_GROWTH ... that is positive definite (inertia); lu None where even
-    1e3 x scale is not."""
+    """(lu, mu, factorisations) of K + mu I with the smallest mu of 0, FIRST_SHIFT x scale,
+    x SHIFT_GROWTH ... that is positive definite (inertia); lu None where even 1e3 x scale is not.
+    ``unshifted=False`` starts at FIRST_SHIFT x scale: K is known to be indefinite."""
     eye = sp.identity(K.shape[0], format="csc")
     mu, tries = (0.0 if unshifted else FIRST_SHIFT * scale), 0
     while mu <= 1e3 * scale:
