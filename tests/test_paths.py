@@ -129,6 +129,77 @@ def test_a_smooth_branch_has_no_jump_and_steps_grow():
     assert path.counts["descents"] == 0
 
 
+class StickSlip:
+    """The Prandtl-Tomlinson model: a particle x dragged by a spring from d over a periodic
+    potential, E(x; d) = (x - d)^2 / 2 - eta / (4 pi^2) cos(2 pi x), with eta > 1. Its stable
+    branches end where 1 + eta cos(2 pi x) = 0, at the loads D_STICK + n: a sawtooth of folds
+    exactly one period apart, as the lattice's contact edge snapping site by site."""
+
+    eta = 3.0
+
+    def __init__(self):
+        self.evaluations = 0
+
+    def energy(self, x, d):
+        return 0.5 * (x - d) ** 2 - self.eta / (4 * math.pi**2) * math.cos(2 * math.pi * x)
+
+    def gradient_hessian(self, x, d):
+        self.evaluations += 1
+        return (x - d + self.eta / (2 * math.pi) * math.sin(2 * math.pi * x),
+                1 + self.eta * math.cos(2 * math.pi * x))
+
+    def equilibrate(self, load, guess, *, descent=False):
+        x = float(guess)
+        for it in range(200 if descent else 8):
+            g, H = self.gradient_hessian(x, load)
+            if abs(g) < 1e-12 and H > 0:
+                return Equilibrium(load=load, state=x, energy=self.energy(x, load), force=load - x,
+                                   unstable_directions=0, iterations=it, measures={})
+            if H <= 0 and not descent:
+                raise NotConverged(f"negative curvature at d = {load}")
+            # a descent leaves the inflection of a fold by steps of 0.05 downhill, then Newton
+            x += -g / H if H > 1.0 or not descent else -math.copysign(0.05, g)
+        raise NotConverged(f"no equilibrium at d = {load}")
+
+    def predict(self, load, branch):
+        w = extrapolation_weights([e.load for e in branch], load)
+        return sum(wi * e.state for wi, e in zip(w, branch))
+
+    def counts(self):
+        return {"evaluations": self.evaluations}
+
+    @classmethod
+    def fold(cls):
+        """The load at the end of the stable branch of the well around x = 0."""
+        theta = math.acos(-1.0 / cls.eta)
+        return theta / (2 * math.pi) + cls.eta / (2 * math.pi) * math.sin(theta)
+
+
+def test_a_sawtooth_s_periodic_ends_are_aimed_at_located_alike_and_cost_fewer_correctors():
+    tol = 0.01
+    runs = {}
+    for aim in (False, True):
+        solver = StickSlip()
+        start = solver.equilibrate(0.0, 0.0, descent=True)
+        controls = PathControls(initial=0.25, tolerance=tol, max=0.5, max_force_change=0.5, max_force_deviation=0.1,
+                                jump_force=0.1, periodic_ends=aim)
+        runs[aim] = follow_path(solver, start, (Phase("forward", 1.0, 8.0),), controls)
+    folds = [StickSlip.fold() + n for n in range(8) if StickSlip.fold() + n < 8.0]
+    for path in runs.values():
+        assert path.complete and len(path.jumps) == len(folds) == 8
+        # every tooth's end located to the tolerance, the first state after it in the next well
+        for jump, fold in zip(path.jumps, folds):
+            assert fold - tol * 1.0001 <= jump["load_before"] <= fold < jump["load"] <= jump["load_before"] + tol * 1.0001
+            assert jump["force_after"] < jump["force_before"] - 0.5        # x slipped into the next well
+        for p in path.points:
+            g, H = StickSlip().gradient_hessian(p.load - p.force, p.load)   # x = d - force
+            assert abs(g) < 1e-10 and H > 0
+    plain, aimed = (runs[a].counts for a in (False, True))
+    # from the third tooth on, each end costs an aimed step and one or two probes, not a bisection
+    assert aimed["correctors"] < 0.7 * plain["correctors"]
+    assert aimed["rejected_not_converged"] < 0.5 * plain["rejected_not_converged"]
+
+
 def test_checkpoint_resumes_to_the_same_path(tmp_path, capfd):
     solver = SnapSpring()
     start = solver.equilibrate(-1.0, np.array([-1.2, -0.6]), descent=True)

@@ -82,7 +82,8 @@ class PathControls:
     force little but leaves the trend, ``jump_force`` (default ``max_force_change``): a force change off the
     branch's trend at the smallest step that marks a jump; ``predictor_order``: the degree of
     the polynomial extrapolation of the state through the last points of the branch (1: the
-    secant); ``max_points``: a path longer than this fails."""
+    secant); ``max_points``: a path longer than this fails; ``periodic_ends``: aim the steps at
+    the branch end that the phase's last ends predict (:func:`_expected_end`)."""
 
     initial: float = 0.25
     tolerance: float = 0.02
@@ -95,6 +96,7 @@ class PathControls:
     jump_force: float | None = None
     predictor_order: int = 1
     max_points: int = 5000
+    periodic_ends: bool = False
 
     def check(self):
         if not (0 < self.tolerance <= self.initial <= self.max):
@@ -331,6 +333,11 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
             h = min(h, abs(phase.target - last.load))
         if bracket is not None:
             h = min(h, abs(bracket - last.load))
+        controlled = None                # the step control's h where an aimed step replaces it
+        if controls.periodic_ends and bracket is None:
+            aimed = _aimed_step(_expected_end(path.points, phase, tol), last.load, d, tol)
+            if aimed is not None and aimed < h:
+                controlled, h = h, aimed
         h = max(h, min(tol, abs(phase.target - last.load)) if phase.target is not None else tol)
         load = last.load + d * h
         at_min = h <= tol * (1 + 1e-9)
@@ -393,6 +400,8 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
             bracket = None
         if jump or descent:
             h, bracket = controls.initial, None
+        elif controlled is not None:
+            h = controlled               # an aimed step says nothing of the branch's resolution
         elif bracket is None:
             growth = (controls.grow if new.iterations <= controls.target_iterations
                       else controls.target_iterations / new.iterations)
@@ -405,6 +414,43 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
         _release_states(path, controls.predictor_order + 2)
         path.stepping = dict(phase=phase.name, h=h, bracket=bracket)
         maybe_save()
+
+
+def _expected_end(points, phase, tolerance):
+    """The load where the current branch of ``phase`` is expected to end, or None: the last
+    branch end plus the distance between the last two, where the last three ends (each the
+    last stable load before a descent) are about equally spaced (the two distances within two
+    ``tolerance`` of each other). The rule of a sawtooth path: the lattice's contact edge
+    snaps site by site, each snap a fold about one site's travel of the edge after the last
+    (the paths benchmark's ``lattice-*`` cases)."""
+    ends = []
+    for i in range(len(points) - 1, 0, -1):
+        if points[i].phase != phase.name:
+            break
+        if points[i].descent and points[i - 1].phase == phase.name:
+            ends.append(points[i - 1].load)
+            if len(ends) == 3:
+                break
+    if len(ends) < 3:
+        return None
+    period, before = ends[0] - ends[1], ends[1] - ends[2]
+    if phase.direction * period <= 0 or abs(period - before) > 2.0 * tolerance:
+        return None
+    return ends[0] + period
+
+
+def _aimed_step(end, load, direction, tolerance):
+    """The step from ``load`` towards an expected branch ``end`` (`_expected_end`), or None: to
+    one ``tolerance`` short of it where it is further than two tolerances, else the smallest
+    step (a probe: where it fails, the branch's end is located to the tolerance), until the
+    load is a tolerance past the expected end, where the step control takes over again. A
+    branch that ends earlier fails the aimed step and is bisected as any other."""
+    if end is None:
+        return None
+    room = direction * (end - load)
+    if room >= 2.0 * tolerance:
+        return room - tolerance
+    return tolerance if room > -tolerance * (1 - 1e-9) else None
 
 
 def _trend(before, last, load):

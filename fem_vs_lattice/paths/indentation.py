@@ -49,7 +49,8 @@ def depth_controls(solver, G=None, gamma=None, R=None, **overrides) -> PathContr
     gamma and R are given, else 2.0; of the adhesion energy 4 gamma per contact segment (about
     two length units of adhered surface per contact edge) where gamma is given; the lattice's
     force may leave the branch's trend by :data:`LATTICE_FORCE_DEVIATION`, which also marks its
-    jumps. ``overrides``: any field of :class:`PathControls`."""
+    jumps, and its steps aim at the end of each tooth of its sawtooth (``periodic_ends``).
+    ``overrides``: any field of :class:`PathControls`."""
     if solver not in DEPTH_TOLERANCE:
         raise ValueError(f"solver must be one of {sorted(DEPTH_TOLERANCE)}, got {solver!r}")
     scale_known = all(v is not None and math.isfinite(v) and v > 0 for v in (G, gamma, R))
@@ -58,7 +59,8 @@ def depth_controls(solver, G=None, gamma=None, R=None, **overrides) -> PathContr
     settings = dict(initial=0.25, tolerance=DEPTH_TOLERANCE[solver], max=1.0 if solver == "fem" else 0.5,
                     max_force_change=dP, max_energy_change=4.0 * gamma if gamma_known else math.inf)
     if solver == "lattice":
-        settings.update(max_force_deviation=LATTICE_FORCE_DEVIATION, jump_force=LATTICE_FORCE_DEVIATION)
+        settings.update(max_force_deviation=LATTICE_FORCE_DEVIATION, jump_force=LATTICE_FORCE_DEVIATION,
+                        periodic_ends=True)
     settings.update(overrides)
     return PathControls(**settings)
 
