@@ -19,7 +19,10 @@ strain), each a monotone march of the load. The driver follows the *stable* bran
    load is tried again from the nearer start (a step that was only too long then succeeds and
    the bracket is gone). A trial of the smallest length ``tolerance`` that still fails locates
    the end of the stable branch (a fold: pull-in, pull-off, a wrinkle letting go) to within
-   ``tolerance`` in the load.
+   ``tolerance`` in the load. On a sawtooth (``periodic_ends``: the lattice's contact edge
+   snapping site by site) the steps aim at the end that the phase's last three, equally
+   spaced, ends predict: one ``tolerance`` short of it, then probes of that length
+   (:func:`_aimed_step`); an end that comes earlier fails the aimed step and is bisected.
 4. **Jump**: at a located branch end the solver descends (``descent=True``) from the last
    stable state with the load at the far end of the bracket, onto the branch it lands on. The
    point is marked as a jump when its force leaves the old branch's linear trend by more than
@@ -182,6 +185,11 @@ class PathFailed(RuntimeError):
 _REASONS = ("not_converged", "unstable", "signature", "force_change")
 #: successive parabolic refinements of one pull-off minimum at most (`_refine_minimum`)
 MAX_REFINEMENTS = 4
+#: the reach of an aimed branch end (`_expected_end`, `_aimed_step`), in path tolerances: the
+#: spacing of the last three ends may differ by this much, and the probes go on to this far past
+#: the expected end (the lattice's teeth lengthen by about 1 / R per tooth as a JKR contact widens;
+#: the paths benchmark's ``lattice-jkr-*`` cases)
+AIM_REACH = 3
 #: the kinds of solver call a path's cost is split into (`_charge`)
 _KINDS = ("accepted", "rejected", "descent", "refinement")
 
@@ -419,10 +427,10 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
 def _expected_end(points, phase, tolerance):
     """The load where the current branch of ``phase`` is expected to end, or None: the last
     branch end plus the distance between the last two, where the last three ends (each the
-    last stable load before a descent) are about equally spaced (the two distances within two
-    ``tolerance`` of each other). The rule of a sawtooth path: the lattice's contact edge
-    snaps site by site, each snap a fold about one site's travel of the edge after the last
-    (the paths benchmark's ``lattice-*`` cases)."""
+    last stable load before a descent) are about equally spaced (the two distances within
+    :data:`AIM_REACH` ``tolerance`` of each other). The rule of a sawtooth path: the lattice's
+    contact edge snaps site by site, each snap a fold about one site's travel of the edge after
+    the last."""
     ends = []
     for i in range(len(points) - 1, 0, -1):
         if points[i].phase != phase.name:
@@ -434,7 +442,7 @@ def _expected_end(points, phase, tolerance):
     if len(ends) < 3:
         return None
     period, before = ends[0] - ends[1], ends[1] - ends[2]
-    if phase.direction * period <= 0 or abs(period - before) > 2.0 * tolerance:
+    if phase.direction * period <= 0 or abs(period - before) > AIM_REACH * tolerance:
         return None
     return ends[0] + period
 
@@ -443,14 +451,14 @@ def _aimed_step(end, load, direction, tolerance):
     """The step from ``load`` towards an expected branch ``end`` (`_expected_end`), or None: to
     one ``tolerance`` short of it where it is further than two tolerances, else the smallest
     step (a probe: where it fails, the branch's end is located to the tolerance), until the
-    load is a tolerance past the expected end, where the step control takes over again. A
-    branch that ends earlier fails the aimed step and is bisected as any other."""
+    load is :data:`AIM_REACH` tolerances past the expected end, where the step control takes
+    over again. A branch that ends earlier fails the aimed step and is bisected as any other."""
     if end is None:
         return None
     room = direction * (end - load)
     if room >= 2.0 * tolerance:
         return room - tolerance
-    return tolerance if room > -tolerance * (1 - 1e-9) else None
+    return tolerance if room > -AIM_REACH * tolerance * (1 - 1e-9) else None
 
 
 def _trend(before, last, load):
