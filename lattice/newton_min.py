@@ -44,7 +44,6 @@ and forces) alternating with Newton.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,14 +91,6 @@ TIED_ROUNDS = 4
 
 #: round-off of the total energy relative to its gross size (`energy_roundoff`)
 ENERGY_ROUNDOFF = 1e-12
-
-#: the chord rule of `newton_minimize` (modified Newton, Shamanskii's; the FEM's is
-#: `fem.newton.NewtonSolver._chord_allowed`): after a full step of an unshifted, positive definite
-#: factorisation that cut the largest force by this factor or more, the iterate is deep in Newton's
-#: quadratic basin and the same factorisation is solved with again instead of a new one; the
-#: minimum's inertia is then that of the earlier iterate, as close to it. A depth step's corrector
-#: needs one factorisation instead of two (the paths benchmark's ``lattice-*`` cases)
-CHORD_CONTRACTION = 0.01
 
 
 def energy_roundoff(lattice):
@@ -250,7 +241,6 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     shifted = False          # the last step was shifted (its Hessian was not positive definite)
     energy, r = evaluate(x)
     clean_step = False       # the last step was a full Newton step of a positive definite Hessian
-    last_fmax = math.inf     # the largest force before the last step
     for iteration in range(max_iterations):
         fmax = float(np.abs(r).max())
         if fmax <= force_tolerance and clean_step:
@@ -258,70 +248,63 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             # at the last-but-one iterate, is the minimum's (the step was below the tolerance's
             # reach), as the FEM's Newton takes it; no factorisation more
             return stats(True, iteration, fmax)
-        # the chord rule (modified Newton): a full step of the last, positive definite factorisation
-        # that cut the largest force by CHORD_CONTRACTION or more is followed by another solve with it
-        chord = clean_step and fmax <= CHORD_CONTRACTION * last_fmax
-        if chord:
-            n_negative, mu = 0, 0.0
-        else:
-            K, used = _reduced_hessian(lattice, x, box_length, extra_hessian, reduction)
-            hessian_evaluations += used
-            scale = _scale(K)
-            # the shift's continuation (docstring): after a shifted step, no unshifted factorisation
-            continued = (shifted and shift >= FIRST_SHIFT * scale and fmax >= SADDLE_FORCE
-                         and fmax > NEUTRAL_CHECK * force_tolerance)
-            n_negative = 0
-            if not continued:
-                lu, n_negative = symmetric_lu(K, ordered)
-                factorizations += 1
-            if n_negative != 0 and (fmax <= NEUTRAL_CHECK * force_tolerance
-                                   or fmax < SADDLE_FORCE):
-                # a negative eigenvalue within round-off of zero: the wrinkles' phase along the
-                # periodic cell, neutral but for the lattice's discreteness (seen: -3e-12 with a
-                # mean diagonal of 350); a real soft mode is orders of magnitude stiffer. Only
-                # looked at near an equilibrium (NEUTRAL_CHECK): further away the shifted step below
-                # goes downhill along such a mode as well
-                if symmetric_lu(K + NEUTRAL * scale * sp.identity(K.shape[0], format="csc"), ordered)[1] == 0:
-                    n_negative = 0
-                factorizations += 1
-            if fmax <= force_tolerance and n_negative == 0:
-                return stats(True, iteration, fmax)
-            mu = 0.0
-            if n_negative and not shifts:
-                return stats(False, iteration, fmax)
-            if n_negative and fmax < SADDLE_FORCE:
-                # near an unstable equilibrium (the wrinkles past period doubling, seen 8 -> 4 waves):
-                # shifted steps are tiny there; leave it along the most negative mode instead
-                moved, tries = _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered)
-                factorizations += tries
-                if moved is not None:
-                    bends += 1
-                    x, energy, r = moved
-                    clean_step = False
-                    continue
-                # the energy falls neither way along the mode: it is neutral at the energy's
-                # resolution (a graded cell's wrinkle phase, a few 1e-10 of the mean diagonal, above
-                # NEUTRAL), and the Newton step below, damped along it, goes on
+        K, used = _reduced_hessian(lattice, x, box_length, extra_hessian, reduction)
+        hessian_evaluations += used
+        scale = _scale(K)
+        # the shift's continuation (docstring): after a shifted step, no unshifted factorisation
+        continued = (shifted and shift >= FIRST_SHIFT * scale and fmax >= SADDLE_FORCE
+                     and fmax > NEUTRAL_CHECK * force_tolerance)
+        n_negative = 0
+        if not continued:
+            lu, n_negative = symmetric_lu(K, ordered)
+            factorizations += 1
+        if n_negative != 0 and (fmax <= NEUTRAL_CHECK * force_tolerance
+                               or fmax < SADDLE_FORCE):
+            # a negative eigenvalue within round-off of zero: the wrinkles' phase along the
+            # periodic cell, neutral but for the lattice's discreteness (seen: -3e-12 with a
+            # mean diagonal of 350); a real soft mode is orders of magnitude stiffer. Only
+            # looked at near an equilibrium (NEUTRAL_CHECK): further away the shifted step below
+            # goes downhill along such a mode as well
+            if symmetric_lu(K + NEUTRAL * scale * sp.identity(K.shape[0], format="csc"), ordered)[1] == 0:
                 n_negative = 0
-            if n_negative or continued:
-                # shift K by mu I until it is positive definite (inertia): a Levenberg-Marquardt step,
-                # which goes downhill along the negative modes (their component is r.phi / (lam + mu))
+            factorizations += 1
+        if fmax <= force_tolerance and n_negative == 0:
+            return stats(True, iteration, fmax)
+        mu = 0.0
+        if n_negative and not shifts:
+            return stats(False, iteration, fmax)
+        if n_negative and fmax < SADDLE_FORCE:
+            # near an unstable equilibrium (the wrinkles past period doubling, seen 8 -> 4 waves):
+            # shifted steps are tiny there; leave it along the most negative mode instead
+            moved, tries = _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered)
+            factorizations += tries
+            if moved is not None:
                 bends += 1
-                mu = FIRST_SHIFT * scale if shift is None else shift
-                eye = sp.identity(K.shape[0], format="csc")
-                grew = False
-                while True:
-                    lu, n_negative = symmetric_lu(K + mu * eye, ordered)
-                    factorizations += 1
-                    if n_negative == 0:
-                        break
-                    mu *= SHIFT_GROWTH
-                    grew = True
-                    if mu > 1e3 * scale:
-                        return stats(False, iteration, fmax)
-                # the next search starts at this shift if it had to grow (one growth less failed),
-                # else one growth below it
-                shift = mu if grew else mu / SHIFT_GROWTH
+                x, energy, r = moved
+                continue
+            # the energy falls neither way along the mode: it is neutral at the energy's
+            # resolution (a graded cell's wrinkle phase, a few 1e-10 of the mean diagonal, above
+            # NEUTRAL), and the Newton step below, damped along it, goes on
+            n_negative = 0
+        if n_negative or continued:
+            # shift K by mu I until it is positive definite (inertia): a Levenberg-Marquardt step,
+            # which goes downhill along the negative modes (their component is r.phi / (lam + mu))
+            bends += 1
+            mu = FIRST_SHIFT * scale if shift is None else shift
+            eye = sp.identity(K.shape[0], format="csc")
+            grew = False
+            while True:
+                lu, n_negative = symmetric_lu(K + mu * eye, ordered)
+                factorizations += 1
+                if n_negative == 0:
+                    break
+                mu *= SHIFT_GROWTH
+                grew = True
+                if mu > 1e3 * scale:
+                    return stats(False, iteration, fmax)
+            # the next search starts at this shift if it had to grow (one growth less failed),
+            # else one growth below it
+            shift = mu if grew else mu / SHIFT_GROWTH
         shifted = mu > 0.0
         step = _solve(lu, r)
         if np.abs(step).max() < 1e-12:  # a saddle with no force off it: Newton stays there
@@ -351,7 +334,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         else:
             session.set_positions(x)
             return stats(False, iteration, fmax)
-        x, energy, r, last_fmax = trial, e_trial, r_trial, fmax
+        x, energy, r = trial, e_trial, r_trial
     return stats(False, max_iterations, float(np.abs(r).max()))
 
 
