@@ -114,3 +114,29 @@ def test_the_lattice_minimiser_is_a_choice_newton_by_default():
     assert get_scene("jkr").resolve("lattice")["min_style"] == "newton"
     with pytest.raises(SceneError, match=r"min_style must be one of \['newton', 'cg'\]"):
         get_scene("jkr").run("lattice", {"min_style": "fire"})
+
+
+def test_the_depth_weighted_gamma_fit_does_not_follow_where_the_path_put_its_points():
+    # a sawtooth about Eq. 4 (teeth of 0.2 in depth, zero mean each), sampled once evenly and once
+    # with five times the points in the last tenth of each tooth, where the driver's aimed steps
+    # and probes put them: the plain fit moves with the sampling, the depth-weighted one does not
+    from fem_vs_lattice.physics.references import fit_jkr_gamma
+    from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
+
+    G, R, gamma = 2.0, 200.0, 1.7
+    even = np.linspace(0.0, 4.0, 2001)
+    ends = even[(even / 0.2) % 1.0 > 0.9]
+    dense = np.sort(np.concatenate([even] + [ends + k * 0.2e-3 / 5 for k in range(1, 5)]))
+
+    def result(d):
+        a = 5.0 + 5.0 * d
+        P = jkr_force(a, G, R, gamma) + 2.0 * ((d / 0.2) % 1.0 - 0.5)
+        curve = dict(depth=list(d), contact_radius=list(a), force=list(P), phase=["approach"] * len(d))
+        return {"curve": curve}, a, P
+
+    (r_even, a_even, P_even), (r_dense, a_dense, P_dense) = result(even), result(dense)
+    plain = fit_jkr_gamma(a_even, P_even, G, R), fit_jkr_gamma(a_dense, P_dense, G, R)
+    weighted = depth_weighted_gamma_fit(r_even, G, R), depth_weighted_gamma_fit(r_dense, G, R)
+    assert weighted[0] == pytest.approx(gamma, rel=2e-3) and plain[0] == pytest.approx(gamma, rel=2e-3)
+    assert abs(plain[1] / plain[0] - 1) > 0.01                   # the plain fit follows the points
+    assert abs(weighted[1] / weighted[0] - 1) < 0.1 * abs(plain[1] / plain[0] - 1)

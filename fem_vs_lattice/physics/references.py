@@ -95,20 +95,23 @@ def jkr_pull_off_contact_radius(G, R, gamma):
     return (gamma / (2.0 * np.pi * G)) ** (1.0 / 3.0) * R ** (2.0 / 3.0)
 
 
-def fit_jkr_gamma(a, P, G, R):
+def fit_jkr_gamma(a, P, G, R, weights=None):
     """Least-squares gamma from (a, P) points and Eq. (4), G and R given (the paper's fit, Sec. 4).
 
     Eq. (4) is linear in q = sqrt(gamma): P = A(a) - B(a) q with A = pi G a^2/R and
-    B = 2 sqrt(2 pi G a), so minimising sum (P - A + B q)^2 over q >= 0 is closed form,
-    q = max(0, sum B (A - P) / sum B^2); returns gamma = q^2.
+    B = 2 sqrt(2 pi G a), so minimising sum w (P - A + B q)^2 over q >= 0 is closed form,
+    q = max(0, sum w B (A - P) / sum w B^2); returns gamma = q^2. ``weights`` w: one per point
+    (default 1).
     """
     a = np.asarray(a, dtype=float)
     P = np.asarray(P, dtype=float)
-    if a.shape != P.shape or a.size == 0 or np.any(a < 0):
-        raise ValueError(f"need matching non-empty a >= 0 and P, got shapes {a.shape}, {P.shape}")
+    w = np.ones_like(a) if weights is None else np.asarray(weights, dtype=float)
+    if a.shape != P.shape or w.shape != a.shape or a.size == 0 or np.any(a < 0) or np.any(w < 0):
+        raise ValueError(f"need matching non-empty a >= 0, P and weights >= 0, got shapes {a.shape}, "
+                         f"{P.shape}, {w.shape}")
     A = np.pi * G * a * a / R
     B = 2.0 * np.sqrt(2.0 * np.pi * G * a)
-    q = max(0.0, float(np.sum(B * (A - P)) / np.sum(B * B)))
+    q = max(0.0, float(np.sum(w * B * (A - P)) / np.sum(w * B * B)))
     return q * q
 
 

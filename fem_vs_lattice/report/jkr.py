@@ -12,7 +12,7 @@ from fem_vs_lattice.report.tools import (PAPER, REPORTS, fmt, load_record, plt, 
                            table)
 from fem_vs_lattice.results import read_json, write_figure
 from fem_vs_lattice.paths.measures import pull_off_index
-from fem_vs_lattice.scenes.jkr import branch_gamma_fits
+from fem_vs_lattice.scenes.jkr import branch_gamma_fits, depth_weighted_gamma_fit
 
 QUICK = JKR_QUICK
 
@@ -119,7 +119,8 @@ def _sweep(loaded, where):
                      rel(r["pull_off_force"], r["eq5_pull_off_force"]),
                      f"{r['pull_off_contact_radius']:.2f}",
                      rel(r["pull_off_contact_radius"], r["eq6_pull_off_contact_radius"]),
-                     fmt(r["gamma_fit"]), fmt(fits["approach"]), fmt(fits["retraction"]), _size(rec),
+                     fmt(r["gamma_fit"]), fmt(depth_weighted_gamma_fit(r, p["G"], p["R"])),
+                     fmt(fits["approach"]), fmt(fits["retraction"]), _size(rec),
                      f"{rec['wall_time_s']:.0f}", f"`{name}`"))
         series.setdefault(label, []).append((p["R"], r["pull_off_force"], r["pull_off_contact_radius"],
                                             f"{p['L']}x{p['H']}"))
@@ -155,11 +156,16 @@ def _sweep(loaded, where):
             "effects table, row `lattice-max-depth-9`): the lattice's cost is in the contact steps (the contact edge "
             "snaps site by site, each snap found by cutting the step to its minimum), and the "
             "first R = 90 lattice run (to depth 9) had only reached depth 4.57 (pull-in at 2.39) "
-            "after 27 min on this loaded machine and was stopped" + shallow + ". " + missing + "`gamma fit`: Eq. 4 fitted to all contact points; `approach` / "
+            "after 27 min on this loaded machine and was stopped" + shallow + ". " + missing + "`gamma fit`: Eq. 4 fitted to all contact points; `depth-weighted`: the same, each point "
+            "weighted by its share of the depth travel (`scenes.jkr.depth_weighted_gamma_fit`: the fit of "
+            "equal depth increments, as the paper's, which does not follow where the adaptive path put "
+            "its points; the plain fit does, by up to 0.6 % between two cores that locate the same "
+            "lattice snaps with different steps, the paths benchmark's `lattice-jkr-*` cases); `approach` / "
             "`retraction`: fitted to each branch alone (`scenes.jkr.branch_gamma_fits`; equal for "
             "a reversible interface). Commands: " + commands + "\n\n"
             + table(["R", "run", "domain", "pull-off force", "vs Eq. 5", "a at pull-off", "vs Eq. 6",
-                     "gamma fit", "approach", "retraction", "size", "wall (s)", "data"], rows)
+                     "gamma fit", "depth-weighted", "approach", "retraction", "size", "wall (s)", "data"],
+                    rows)
             + "\n![pull-off force and radius against R](jkr-radius.png)\n")
 
 

@@ -231,10 +231,11 @@ def _evaluations_text(lat):
                  "plus the wrinkle extrapolated in sqrt(strain - onset).")
     text += f" Onset (Hessian inertia): {s['force_evaluations_onset']} Newton iterations on a flat column."
     if strain_max < 0.25:
-        text += (" The lattice path stops short of 25 %: with strain_max=0.25 the increment to "
-                 "0.234 failed (Newton found no minimum, CG stalled at max force 1.4e-3 after "
-                 "20,000 iterations, and FIRE inverted an element near the surface): the snap to "
-                 "the period-doubled branch is not followed yet.")
+        text += (" The lattice path stops short of 25 %: with strain_max=0.25 (the same command) "
+                 "the increment to 0.234 failed and so did its halves down to 0.2266 (Newton found "
+                 "no minimum, LAMMPS's CG none in 20,000 iterations, and FIRE inverted an element "
+                 "of the film); the run refuses there: the snap to the "
+                 "period-doubled branch is not followed yet.")
     return text + "\n"
 
 

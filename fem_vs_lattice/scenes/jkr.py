@@ -70,6 +70,25 @@ def contact_checks(depth, radii, max_depth):
             "stable equilibrium"]
 
 
+def depth_weighted_gamma_fit(result, G, R):
+    """gamma from Eq. 4 fitted to the in-contact points (a > 0) of both branches, each weighted by
+    its share of its branch's depth travel (half the distance to each neighbour): the fit of the
+    paper's equal depth increments, whatever depths the path's adaptive steps chose. The plain
+    fit (``gamma_fit``) weighs every point alike, so a path that puts more points near the end of
+    each tooth of the lattice's sawtooth moves it (the paths benchmark's ``lattice-jkr-*`` cases:
+    up to 0.6 % where this fit moves 0.08 %)."""
+    c = result["curve"]
+    depth, a, P, phase = (np.asarray(c[k]) for k in ("depth", "contact_radius", "force", "phase"))
+    w = np.zeros(len(depth))
+    for name in ("approach", "retraction"):
+        idx = np.flatnonzero(phase == name)
+        half = 0.5 * np.abs(np.diff(depth[idx]))
+        w[idx[:-1]] += half
+        w[idx[1:]] += half
+    on = a > 0
+    return fit_jkr_gamma(a[on], P[on], G, R, w[on]) if on.sum() >= 3 else None
+
+
 def branch_gamma_fits(result, G, R):
     """gamma from Eq. 4 fitted separately to the in-contact points of approach and of retraction
     (a > 0). An ideal
