@@ -24,11 +24,23 @@ X_FOLD = math.sqrt((1 - K / A) / 3)
 D_FOLD = -X_FOLD + (A / K) * (X_FOLD - X_FOLD**3)        # d at x1 = -X_FOLD, by symmetry +d*
 
 
-class SnapSpring:
-    """A dense Newton solver of the two-degree-of-freedom model, with the PathSolver interface."""
+class _ToySolver:
+    """What the toy solvers below share of the PathSolver interface: the driver's extrapolation
+    as the predictor, and the count of gradient evaluations."""
 
     def __init__(self):
         self.evaluations = 0
+
+    def predict(self, load, branch):
+        w = extrapolation_weights([e.load for e in branch], load)
+        return sum(wi * e.state for wi, e in zip(w, branch))
+
+    def counts(self):
+        return {"evaluations": self.evaluations}
+
+
+class SnapSpring(_ToySolver):
+    """A dense Newton solver of the two-degree-of-freedom model, with the PathSolver interface."""
 
     @staticmethod
     def energy(x, d):
@@ -62,13 +74,6 @@ class SnapSpring:
                     step *= 0.5
             x = x + step
         raise NotConverged(f"no equilibrium at d = {load}")
-
-    def predict(self, load, branch):
-        w = extrapolation_weights([e.load for e in branch], load)
-        return sum(wi * e.state for wi, e in zip(w, branch))
-
-    def counts(self):
-        return {"evaluations": self.evaluations}
 
 
 def test_the_fold_closed_form():
@@ -129,16 +134,13 @@ def test_a_smooth_branch_has_no_jump_and_steps_grow():
     assert path.counts["descents"] == 0
 
 
-class StickSlip:
+class StickSlip(_ToySolver):
     """The Prandtl-Tomlinson model: a particle x dragged by a spring from d over a periodic
     potential, E(x; d) = (x - d)^2 / 2 - eta / (4 pi^2) cos(2 pi x), with eta > 1. Its stable
     branches end where 1 + eta cos(2 pi x) = 0, at the loads D_STICK + n: a sawtooth of folds
     exactly one period apart, as the lattice's contact edge snapping site by site."""
 
     eta = 3.0
-
-    def __init__(self):
-        self.evaluations = 0
 
     def energy(self, x, d):
         return 0.5 * (x - d) ** 2 - self.eta / (4 * math.pi**2) * math.cos(2 * math.pi * x)
@@ -160,13 +162,6 @@ class StickSlip:
             # a descent leaves the inflection of a fold by steps of 0.05 downhill, then Newton
             x += -g / H if H > 1.0 or not descent else -math.copysign(0.05, g)
         raise NotConverged(f"no equilibrium at d = {load}")
-
-    def predict(self, load, branch):
-        w = extrapolation_weights([e.load for e in branch], load)
-        return sum(wi * e.state for wi, e in zip(w, branch))
-
-    def counts(self):
-        return {"evaluations": self.evaluations}
 
     @classmethod
     def fold(cls):
