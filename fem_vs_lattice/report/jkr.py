@@ -159,8 +159,8 @@ def _sweep(loaded, where):
             "after 27 min on this loaded machine and was stopped" + shallow + ". " + missing + "`gamma fit`: Eq. 4 fitted to all contact points; `depth-weighted`: the same, each point "
             "weighted by its share of the depth travel (`scenes.jkr.depth_weighted_gamma_fit`: the fit of "
             "equal depth increments, as the paper's, which does not follow where the adaptive path put "
-            "its points; the plain fit does, by up to 0.6 % between two cores that locate the same "
-            "lattice snaps with different steps, the paths benchmark's `lattice-jkr-*` cases); `approach` / "
+            "its points; the plain fit does, between two cores that locate the same lattice snaps with "
+            "different steps, the paths benchmark's `lattice-jkr-*` cases); `approach` / "
             "`retraction`: fitted to each branch alone (`scenes.jkr.branch_gamma_fits`; equal for "
             "a reversible interface). Commands: " + commands + "\n\n"
             + table(["R", "run", "domain", "pull-off force", "vs Eq. 5", "a at pull-off", "vs Eq. 6",

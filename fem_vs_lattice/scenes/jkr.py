@@ -75,8 +75,8 @@ def depth_weighted_gamma_fit(result, G, R):
     its share of its branch's depth travel (half the distance to each neighbour): the fit of the
     paper's equal depth increments, whatever depths the path's adaptive steps chose. The plain
     fit (``gamma_fit``) weighs every point alike, so a path that puts more points near the end of
-    each tooth of the lattice's sawtooth moves it (the paths benchmark's ``lattice-jkr-*`` cases:
-    up to 0.6 % where this fit moves 0.08 %)."""
+    each tooth of the lattice's sawtooth moves it (the paths benchmark's ``lattice-jkr-*`` cases
+    and the report's JKR radius table)."""
     c = result["curve"]
     depth, a, P, phase = (np.asarray(c[k]) for k in ("depth", "contact_radius", "force", "phase"))
     w = np.zeros(len(depth))
