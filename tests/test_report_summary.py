@@ -1,15 +1,20 @@
 """The agreement summary reads every committed record kind and compares like with like."""
 import json
 
-from fem_vs_lattice.physics.references import jkr_pull_off_force
+import numpy as np
+
+from fem_vs_lattice.physics.references import jkr_force, jkr_pull_off_force
 from fem_vs_lattice.report.summary import _jkr_rows, committed_records
 
 
 def _jkr(solver, R, L, H, force):
+    a = np.linspace(2.0, 12.0, 6)  # contact points on Eq. 4 with gamma 1.7, unevenly spaced in depth
+    curve = {"depth": list(np.sqrt(a)), "contact_radius": list(a), "force": list(jkr_force(a, 2.0, R, 1.7)),
+             "phase": ["approach"] * len(a)}
     return {"scene": "jkr", "solver": solver,
             "params": {"G": 2.0, "lam": 40.0, "eps": 0.5, "sigma": 1.5, "rc": 6.0, "R": R, "L": L, "H": H},
             "result": {"pull_off_force": force, "pull_off_contact_radius": 10.0, "gamma_fit": 1.7,
-                       "gamma_predicted": 1.68}}
+                       "gamma_predicted": 1.68, "curve": curve}}
 
 
 def test_records_of_every_file_kind_are_found(tmp_path):
@@ -34,6 +39,8 @@ def test_lattice_and_fem_are_paired_only_on_the_same_domain():
     paper_domain = rows["JKR R = 200, 1000 x 800: pull-off force"]
     assert paper_domain[1] == "-" and paper_domain[5] == "-"
     assert float(paper_domain[3]) == float(f"{jkr_pull_off_force(2.0, 200.0, 1.68):.4g}")
+    gamma = rows["JKR R = 200, 200 x 100: gamma from the Eq. 4 fit (depth-weighted)"]
+    assert gamma[1:3] == ("1.7", "1.7")  # the fit of the records' curves
 
 
 def test_the_papers_design_curve_readings_are_checked_against_the_number():

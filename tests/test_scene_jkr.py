@@ -43,7 +43,8 @@ def _curve(a_approach, a_retraction, gamma_approach, gamma_retraction, R=100.0):
     P = np.concatenate([[0.0], jkr_force(a_approach, G, R, gamma_approach),
                         jkr_force(a_retraction, G, R, gamma_retraction), [0.0]])
     phase = ["approach"] * (1 + len(a_approach)) + ["retraction"] * (len(a_retraction) + 1)
-    return {"curve": {"contact_radius": list(a), "force": list(P), "phase": phase}}
+    depth = np.concatenate([[0.0], np.arange(1, len(a) - 1), [len(a)]])  # any points, distinct depths
+    return {"curve": {"depth": list(depth), "contact_radius": list(a), "force": list(P), "phase": phase}}
 
 
 def test_branch_fits_recover_each_branchs_gamma():

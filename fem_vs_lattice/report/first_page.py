@@ -16,6 +16,7 @@ from fem_vs_lattice.report.pulloff import QUICK as PULLOFF_QUICK
 from fem_vs_lattice.report.pulloff import doubling_reading, sec51_reading
 from fem_vs_lattice.report.summary import committed_records, paper_crossover_reading, paper_pulloff_reading
 from fem_vs_lattice.report.tools import PAPER, fmt, load_record, run_quick, side_of_one, table
+from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
 from fem_vs_lattice.report.wrinkle import QUICK as WRINKLE_QUICK
 
 #: lattice against FEM on the same domain: the largest relative difference that counts as
@@ -199,9 +200,10 @@ def claims():
     for name in ("jkr-lattice", "jkr-lattice-paper-R90", "jkr-lattice-paper-R200", "jkr-lattice-paper-R400"):
         jkr = load_record(name)
         if jkr:
-            g, p = jkr["result"]["gamma_fit"], jkr["params"]
+            p = jkr["params"]
+            g = depth_weighted_gamma_fit(jkr["result"], p["G"], p["R"])
             rows.append(("Sec. 4: Eq. 4 fits the lattice's P(a) with gamma = 1.76",
-                         f"lattice gamma {g:.3f} (R = {p['R']:g}, {p['L']} x {p['H']})",
+                         f"lattice gamma {g:.3f} (depth-weighted fit; R = {p['R']:g}, {p['L']} x {p['H']})",
                          _verdict(_ratio(g, PAPER["gamma_fit"]), TARGETS["pull-off force"]), f"`{name}`"))
     for R, fem in ((90, "jkr-fem-R90"), (200, "jkr-fem"), (400, "jkr-fem-R400")):
         for solver, name, where in (("FEM", fem, ""), ("lattice", f"jkr-lattice-paper-R{R}", " (graded)")):

@@ -73,7 +73,7 @@ def _section(records, where, commands):
         rows.append((label, f"{p['L']} x {p['H']}", p["R"], f"{r['pull_off_force']:.3f}",
                      f"{r['eq5_pull_off_force']:.3f}", rel(r["pull_off_force"], r["eq5_pull_off_force"]),
                      f"{r['pull_off_contact_radius']:.2f}", f"{r['eq6_pull_off_contact_radius']:.2f}",
-                     fmt(r["gamma_fit"]), f"{r['gamma_predicted']:.4f}", _size(rec),
+                     fmt(depth_weighted_gamma_fit(r, p["G"], p["R"])), f"{r['gamma_predicted']:.4f}", _size(rec),
                      f"{rec['wall_time_s']:.0f}"))
         c = r["curve"]
         ax1.plot(c["depth"], c["force"], ".-", ms=2, lw=0.8, label=label)
@@ -96,7 +96,7 @@ def _section(records, where, commands):
             "Eqs. 5-6 with the predicted gamma (registry-averaged lattice law). Commands: "
             + "; ".join(f"`{c}`" for c in commands) + "\n\n"
             + table(["run", "domain L x H", "R", "pull-off force", "Eq. 5", "vs Eq. 5", "a at pull-off",
-                      "Eq. 6", "gamma fit (Eq. 4)", "gamma predicted", "size", "wall (s)"], rows)
+                      "Eq. 6", "gamma fit (Eq. 4, depth-weighted)", "gamma predicted", "size", "wall (s)"], rows)
             + "\n![force-depth and force-contact curves](jkr-curves.png)\n")
 
 
@@ -119,7 +119,7 @@ def _sweep(loaded, where):
                      rel(r["pull_off_force"], r["eq5_pull_off_force"]),
                      f"{r['pull_off_contact_radius']:.2f}",
                      rel(r["pull_off_contact_radius"], r["eq6_pull_off_contact_radius"]),
-                     fmt(r["gamma_fit"]), fmt(depth_weighted_gamma_fit(r, p["G"], p["R"])),
+                     fmt(depth_weighted_gamma_fit(r, p["G"], p["R"])), fmt(r["gamma_fit"]),
                      fmt(fits["approach"]), fmt(fits["retraction"]), _size(rec),
                      f"{rec['wall_time_s']:.0f}", f"`{name}`"))
         series.setdefault(label, []).append((p["R"], r["pull_off_force"], r["pull_off_contact_radius"],
@@ -156,15 +156,17 @@ def _sweep(loaded, where):
             "effects table, row `lattice-max-depth-9`): the lattice's cost is in the contact steps (the contact edge "
             "snaps site by site, each snap found by cutting the step to its minimum), and the "
             "first R = 90 lattice run (to depth 9) had only reached depth 4.57 (pull-in at 2.39) "
-            "after 27 min on this loaded machine and was stopped" + shallow + ". " + missing + "`gamma fit`: Eq. 4 fitted to all contact points; `depth-weighted`: the same, each point "
+            "after 27 min on this loaded machine and was stopped" + shallow + ". " + missing + "`gamma fit`: Eq. 4 fitted to all contact points, each "
             "weighted by its share of the depth travel (`scenes.jkr.depth_weighted_gamma_fit`: the fit of "
-            "equal depth increments, as the paper's, which does not follow where the adaptive path put "
-            "its points; the plain fit does, between two cores that locate the same lattice snaps with "
-            "different steps, the paths benchmark's `lattice-jkr-*` cases); `approach` / "
+            "equal depth increments, as the paper's indenter moves 0.05 per relaxation, which does not "
+            "follow where the adaptive path put its points; the headline gamma of this report); "
+            "`per point`: the same fit with every point alike, which does follow them (between two cores "
+            "that locate the same lattice snaps with different steps: the paths benchmark's "
+            "`lattice-jkr-*` cases); `approach` / "
             "`retraction`: fitted to each branch alone (`scenes.jkr.branch_gamma_fits`; equal for "
             "a reversible interface). Commands: " + commands + "\n\n"
             + table(["R", "run", "domain", "pull-off force", "vs Eq. 5", "a at pull-off", "vs Eq. 6",
-                     "gamma fit", "depth-weighted", "approach", "retraction", "size", "wall (s)", "data"],
+                     "gamma fit", "per point", "approach", "retraction", "size", "wall (s)", "data"],
                     rows)
             + "\n![pull-off force and radius against R](jkr-radius.png)\n")
 
@@ -403,12 +405,12 @@ def _discreteness():
     ref_l, ref_f = cases.get("lattice"), cases.get("fem")
     rows = []
     for name, c in cases.items():
-        b = c["gamma_fit_branches"]
+        b = branch_gamma_fits(c, c["params"]["G"], c["params"]["R"])
         size = c["size"].get("atoms") or c["size"].get("dofs")
         rows.append((name, f"{c['pull_off_force']:.3f}",
                      rel(c["pull_off_force"], ref_l["pull_off_force"]) if ref_l else "-",
                      rel(c["pull_off_force"], ref_f["pull_off_force"]) if ref_f else "-",
-                     f"{c['pull_off_contact_radius']:.2f}", fmt(c["gamma_fit"]), fmt(b["approach"]),
+                     f"{c['pull_off_contact_radius']:.2f}", fmt(depth_weighted_gamma_fit(c, c["params"]["G"], c["params"]["R"])), fmt(b["approach"]),
                      fmt(b["retraction"]), c["size"].get("force_evaluations", "-"), size,
                      f"{c['wall_time_s']:.0f}"))
     p = data["case_parameters"]
@@ -416,8 +418,8 @@ def _discreteness():
             f"One setting changed at a time (cases described in "
             f"`fem_vs_lattice/studies/benchmarks/jkr_discreteness.py`). Command: `{DISCRETENESS}` "
             f"(data `reports/data/jkr-discreteness.json`).\n\n"
-            + table(["case", "pull-off force", "vs lattice", "vs FEM", "a at pull-off", "gamma fit",
-                     "approach", "retraction", "force evaluations", "size", "wall (s)"], rows))
+            + table(["case", "pull-off force", "vs lattice", "vs FEM", "a at pull-off",
+                     "gamma fit (depth-weighted)", "approach", "retraction", "force evaluations", "size", "wall (s)"], rows))
 
 
 def _surface_stiffness():

@@ -15,6 +15,7 @@ from fem_vs_lattice.physics.references import (jkr_pull_off_contact_radius, jkr_
                          wrinkle_wavelength)
 from fem_vs_lattice.report.tools import PAPER, REPORTS, fmt, rel, table
 from fem_vs_lattice.results import read_json
+from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
 
 #: the paper's reading of its design curves (Sec. 5.2-5.3; qualitative, no numbers given): the
 #: normalized pull-off (wrinkled / flat) at a point, as above, below or about 1
@@ -163,9 +164,8 @@ def _jkr_rows(records):
             fv = fem[1]["result"][key] if fem else None
             rows.append((f"JKR R = {R:g}, {domain}: {label}", fmt(lv), fmt(fv), fmt(formula),
                          fmt(paper_value), rel(lv, fv), rel(fv, formula), rel(lv, paper_value), files))
-        lv = lat[1]["result"]["gamma_fit"] if lat else None
-        fv = fem[1]["result"]["gamma_fit"] if fem else None
-        gamma_rows.append((f"JKR R = {R:g}, {domain}: gamma from the Eq. 4 fit", fmt(lv), fmt(fv),
+        lv, fv = (depth_weighted_gamma_fit(rec[1]["result"], 2.0, R) if rec else None for rec in (lat, fem))
+        gamma_rows.append((f"JKR R = {R:g}, {domain}: gamma from the Eq. 4 fit (depth-weighted)", fmt(lv), fmt(fv),
                            fmt(gamma), fmt(PAPER["gamma_fit"]), rel(lv, fv), rel(fv, gamma),
                            rel(lv, PAPER["gamma_fit"]), files))
     return gamma_rows + rows

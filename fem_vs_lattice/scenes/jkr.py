@@ -70,36 +70,44 @@ def contact_checks(depth, radii, max_depth):
             "stable equilibrium"]
 
 
-def depth_weighted_gamma_fit(result, G, R):
-    """gamma from Eq. 4 fitted to the in-contact points (a > 0) of both branches, each weighted by
-    its share of its branch's depth travel (half the distance to each neighbour): the fit of the
-    paper's equal depth increments, whatever depths the path's adaptive steps chose. The plain
-    fit (``gamma_fit``) weighs every point alike, so a path that puts more points near the end of
-    each tooth of the lattice's sawtooth moves it (the paths benchmark's ``lattice-jkr-*`` cases
-    and the report's JKR radius table)."""
-    c = result["curve"]
-    depth, a, P, phase = (np.asarray(c[k]) for k in ("depth", "contact_radius", "force", "phase"))
+def depth_weights(curve):
+    """Each point's share of its branch's depth travel (half the distance to each neighbour on
+    its branch): the weights that make a fit over an adaptive path the fit of equal depth
+    increments, the paper's sampling (its indenter moves 0.05 per relaxation)."""
+    depth, phase = np.asarray(curve["depth"]), np.asarray(curve["phase"])
     w = np.zeros(len(depth))
     for name in ("approach", "retraction"):
         idx = np.flatnonzero(phase == name)
         half = 0.5 * np.abs(np.diff(depth[idx]))
         w[idx[:-1]] += half
         w[idx[1:]] += half
+    return w
+
+
+def depth_weighted_gamma_fit(result, G, R):
+    """gamma from Eq. 4 fitted to the in-contact points (a > 0) of both branches, each weighted by
+    its share of the depth travel (`depth_weights`): the project's headline gamma, whatever depths
+    the path's adaptive steps chose. The plain fit (``gamma_fit``, every point alike) follows
+    them: a path that puts more points near the end of each tooth of the lattice's sawtooth moves
+    it (the paths benchmark's ``lattice-jkr-*`` cases and the report's JKR radius table)."""
+    c = result["curve"]
+    a, P = np.asarray(c["contact_radius"]), np.asarray(c["force"])
     on = a > 0
-    return fit_jkr_gamma(a[on], P[on], G, R, w[on]) if on.sum() >= 3 else None
+    return fit_jkr_gamma(a[on], P[on], G, R, depth_weights(c)[on]) if on.sum() >= 3 else None
 
 
 def branch_gamma_fits(result, G, R):
-    """gamma from Eq. 4 fitted separately to the in-contact points of approach and of retraction
-    (a > 0). An ideal
-    reversible interface gives the same gamma on both; contact-edge pinning (lattice trapping)
-    lowers it on approach and raises it on retraction. Returns {"approach", "retraction"}."""
+    """gamma from Eq. 4 fitted separately to the in-contact points (a > 0) of approach and of
+    retraction, weighted as the headline fit (`depth_weights`). An ideal reversible interface
+    gives the same gamma on both; contact-edge pinning (lattice trapping) lowers it on approach
+    and raises it on retraction. Returns {"approach", "retraction"}."""
     c = result["curve"]
     a, P, phase = np.asarray(c["contact_radius"]), np.asarray(c["force"]), np.asarray(c["phase"])
+    w = depth_weights(c)
     fits = {}
     for name in ("approach", "retraction"):
         on = (phase == name) & (a > 0)
-        fits[name] = fit_jkr_gamma(a[on], P[on], G, R) if on.sum() >= 3 else None
+        fits[name] = fit_jkr_gamma(a[on], P[on], G, R, w[on]) if on.sum() >= 3 else None
     return fits
 
 
@@ -110,7 +118,7 @@ def _summarise(p, depth, force, phase, radii, jumps):
     a, P = np.asarray(radii), np.asarray(force)
     touching = a > 0
     gamma_fit = fit_jkr_gamma(a[touching], P[touching], p["G"], p["R"]) if touching.sum() >= 3 else None
-    return {
+    result = {
         "pull_off_force": float(-P[i]),
         "pull_off_depth": float(depth[i]),
         "pull_off_contact_radius": float(a[i]),
@@ -124,6 +132,8 @@ def _summarise(p, depth, force, phase, radii, jumps):
                   "contact_radius": [float(r) for r in a], "phase": list(phase)},
         "checks": checks,
     }
+    result["gamma_fit_depth_weighted"] = depth_weighted_gamma_fit(result, p["G"], p["R"])
+    return result
 
 
 def run_lattice(p, *, controls=None, registry_shift=0.0, dump_path="default", progress="default"):
@@ -196,7 +206,7 @@ JKR = Scene(
                   kind=str, choices=("newton", "cg"), solvers=("lattice",)),
     ),
     result_keys=("pull_off_force", "pull_off_contact_radius", "gamma_predicted", "gamma_fit",
-                 "curve"),
+                 "gamma_fit_depth_weighted", "curve"),
     runners={"lattice": lambda p: run_lattice(p)[:2], "fem": lambda p: run_fem(p)[:2]},
     rules=check_parameters,
     size=problem_size,
