@@ -281,6 +281,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             if moved is not None:
                 bends += 1
                 x, energy, r = moved
+                clean_step = False   # the new state's own Hessian must show it is a minimum
                 continue
             # the energy falls neither way along the mode: it is neutral at the energy's
             # resolution (a graded cell's wrinkle phase, a few 1e-10 of the mean diagonal, above
