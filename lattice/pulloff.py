@@ -212,13 +212,14 @@ class PulloffSession(Closing):
                                       extra_setup=[f"pair_style lj/cut {rc:.15g}"])
         s = self.session
         s.commands(*indenter_pair_commands(eps, sigma, neighbor_skin))
+        # the published set-up: the bottom row held in y only, so the periodic solid is free to
+        # slide in x and every equilibrium has no lateral force on the indenter. A bottom atom
+        # held in x would hold contact states with a lateral force (seen: 0.86 against a normal
+        # force of 19 after pull-in, the contact under a tilt) through its own point compliance,
+        # which depends on the bottom row's spacing; the pull-off followed it
+        # (`tests/test_pulloff_graded.py`). Before contact the slide is a nearly neutral mode,
+        # which Newton's neutral-mode rule takes (`newton_min.newton_minimize`).
         s.hold("bottom", x=False, y=True)
-        # the periodic solid is free to slide in x: a zero mode that the indenter's weak lateral
-        # pull turns into a very soft one, along which CG crawls (the crest drifts under the
-        # axis). One bottom atom held in x removes it and nothing else.
-        bottom = solid.groups["bottom"]
-        s.define_group("pin", [int(bottom[np.argmin(np.abs(x[bottom, 0] - self.x_axis))]) + 1])
-        s.hold("pin", x=True, y=True)
         self.indenter_fix = s.hold("indenter", x=True, y=True)
         self.indenter0 = arc.copy()
         self._lowest = int(np.argmin(arc[:, 1]))

@@ -27,6 +27,32 @@ def test_flat_thin_film_pull_off_follows_jkr_eq5():
     assert pull_in and min(j["force_after"] - j["force_before"] for j in pull_in) < -5.0
 
 
+def test_the_flat_cell_slides_to_no_lateral_force_and_its_pull_off_does_not_follow_the_bottom_row(monkeypatch):
+    # the published set-up holds the bottom row in y only: the periodic solid slides, so no
+    # equilibrium carries a lateral force, and nothing at the bottom can hold one. A bottom atom
+    # held in x did (0.86 after pull-in) through its own compliance, and the pull-off followed the
+    # bottom row's spacing: measured 19.276 uniform against 19.180 graded (-0.50 %); free,
+    # 19.8158 against 19.8160
+    from lattice.builders import Grading
+    from lattice.pulloff import PulloffSession
+
+    lateral, normal = [], []
+
+    def contact_force(session):
+        fx, fy = session.session.held_force(session.indenter_fix)
+        lateral.append(abs(fx))
+        normal.append(abs(fy))
+        return float(fy)
+
+    monkeypatch.setattr(PulloffSession, "contact_force", contact_force)
+    flat = dict(WRINKLED, R=30.0, eps=EPS, sigma=SIGMA, rc=RC, strain=0.0, max_depth=4.5, force_tolerance=1e-4)
+    uniform = lattice_pull_off(**flat)
+    graded = lattice_pull_off(**flat, grading=Grading(12, 2, 4))
+    assert max(normal) > 10.0 and max(lateral) < 1e-5 * max(normal)
+    assert graded["atoms"] < 0.75 * uniform["atoms"]
+    assert graded["pull_off_force"] == pytest.approx(uniform["pull_off_force"], rel=1e-4)
+
+
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("pulloff-cache")
