@@ -129,6 +129,6 @@ def test_the_cross_check_cell_lets_its_contacts_go_one_at_a_time_where_the_fem_d
     lattice = get_scene("pulloff").run("lattice", CROSSCHECK)
     found, expected = _detachments(lattice), _detachments(fem)
     assert [(b, a) for _, b, a in found] == [(b, a) for _, b, a in expected] == [(4, 3), (3, 2), (2, 1), (1, 0)]
-    # measured: the lattice's depths 0.035 to 0.11 deeper than the FEM's (3.181, 2.072, 1.127,
-    # 0.538 against 3.072, 1.997, 1.093, 0.493)
+    # measured: the lattice's depths -0.02 to +0.06 from the FEM's (3.053, 2.058, 1.124, 0.532
+    # against 3.072, 1.997, 1.092, 0.492)
     assert all(abs(d - e) < 0.15 for (d, _, _), (e, _, _) in zip(found, expected))

@@ -42,16 +42,16 @@ def test_the_graded_cell_gives_the_uniform_cells_pull_off_and_states_its_grading
                                          "bands_from_bottom": [[4, 18], [2, 4], [1, 20]]}
     assert graded["size"]["atoms"] < 0.3 * uniform["size"]["atoms"]
     u, g = uniform["result"], graded["result"]
-    # measured (reports/graded.md): pull-off 12.7944 against 12.7656 (+0.23 %), flat 19.3487
-    # against 19.4065 (-0.30 %, the same with 40 and 84 fine rows), normalized +0.53 %; 2,357
-    # atoms against 8,531
+    # measured (reports/graded.md): pull-off 13.0280 against 13.0291 (-0.008 %), flat 19.6611
+    # against 19.6584 (+0.014 %), normalized -0.02 %; 2,357 atoms against 8,531: within the
+    # graded lattice's 0.3 % target, the solid sliding free in x (a bottom atom held in x made the
+    # flat -0.30 %)
     assert u["pull_off_force"] > 5.0
-    assert g["pull_off_force"] == pytest.approx(u["pull_off_force"], rel=3e-3)
-    assert g["flat_pull_off_force"] == pytest.approx(u["flat_pull_off_force"], rel=5e-3)
-    assert g["normalized_pull_off"] == pytest.approx(u["normalized_pull_off"], rel=1e-2)
+    for key in ("pull_off_force", "flat_pull_off_force", "normalized_pull_off"):
+        assert g[key] == pytest.approx(u[key], rel=3e-3)
     assert g["max_contacts"] == u["max_contacts"]
     # the flat path's pull-in: where it starts (to the smallest depth step) and the force it
-    # releases in all (measured -11.041 in one jump against -0.564 and -10.443 in two)
+    # releases in all (measured -11.048 in one jump against -0.564 and -10.449 in two)
     pull_in = [[j for j in r["flat"]["force_jumps"] if j["size"] < 0] for r in (u, g)]
     assert pull_in[1][0]["depth"] == pytest.approx(pull_in[0][0]["depth"], abs=0.01)
     assert sum(j["size"] for j in pull_in[1]) == pytest.approx(sum(j["size"] for j in pull_in[0]), rel=1e-2)
