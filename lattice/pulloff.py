@@ -214,11 +214,11 @@ class PulloffSession(Closing):
         s.commands(*indenter_pair_commands(eps, sigma, neighbor_skin))
         # the published set-up: the bottom row held in y only, so the periodic solid is free to
         # slide in x and every equilibrium has no lateral force on the indenter. A bottom atom
-        # held in x would hold contact states with a lateral force (seen: 0.86 against a normal
-        # force of 19 after pull-in, the contact under a tilt) through its own point compliance,
-        # which depends on the bottom row's spacing; the pull-off followed it
-        # (`tests/test_pulloff_graded.py`). Before contact the slide is a nearly neutral mode,
-        # which Newton's neutral-mode rule takes (`newton_min.newton_minimize`).
+        # held in x would hold contact states with a lateral force through its own point
+        # compliance, which depends on the bottom row's spacing, and the pull-off with it (the
+        # flat cell uniform against graded, `tests/test_lattice_pulloff.py`). Before contact the
+        # slide is a nearly neutral mode, which Newton's neutral-mode rule takes
+        # (`newton_min.newton_minimize`).
         s.hold("bottom", x=False, y=True)
         self.indenter_fix = s.hold("indenter", x=True, y=True)
         self.indenter0 = arc.copy()
