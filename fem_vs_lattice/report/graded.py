@@ -4,12 +4,18 @@ onset on the paper's wrinkling cell for several gradings, and the JKR pull-off, 
 ``reports/data/graded-lattice.json`` (`fem_vs_lattice.studies.benchmarks.graded`)."""
 from __future__ import annotations
 
+import numpy as np
+
 from fem_vs_lattice.physics.references import wrinkle_onset_strain, wrinkle_wavelength
 from fem_vs_lattice.report.tools import load_record, table
 
 DATA = "graded-lattice"
-#: the issue's accuracy targets against the uniform lattice: onset strain, JKR pull-off force
-ONSET_TARGET, PULL_OFF_TARGET = 1e-3, 3e-3
+#: the issue's accuracy targets against the uniform lattice: onset strain, JKR pull-off force,
+#: wrinkle amplitude at 10 % strain
+ONSET_TARGET, PULL_OFF_TARGET, AMPLITUDE_TARGET = 1e-3, 3e-3, 5e-3
+#: the paper's wrinkling cell, uniform (to 10 %) and graded, and the strain their amplitudes are
+#: compared at
+WRINKLE_PAIR, AMPLITUDE_STRAIN = ("wrinkle-lattice-paper-uniform", "wrinkle-lattice-paper-graded"), 0.1
 
 
 def _verdict(error, target):
@@ -63,6 +69,25 @@ def _deep_pulloff():
 #: pull-off on the graded stand-in for the paper's cell (L = 2032): the FEM seeded with Eq. 3's 25
 #: waves and with the lattice's 24, and the lattice
 PAPER_CELL_PULLOFF = ("pulloff-fem-paper-L2032", "pulloff-fem-paper-L2032-24waves", "pulloff-lattice-paper-L2032")
+
+
+def _wrinkle_amplitude():
+    """The wrinkle amplitude of the paper's wrinkling cell, graded against uniform, at the uniform
+    path's last strain up to `AMPLITUDE_STRAIN` (the graded curve interpolated there: the two
+    lattices' strain grids start from their own onsets)."""
+    uniform, graded = (load_record(n) for n in WRINKLE_PAIR)
+    if not (uniform and graded):
+        return ""
+    cu, cg = uniform["result"]["amplitude_curve"], graded["result"]["amplitude_curve"]
+    su = [s for s in cu["strain"] if s <= AMPLITUDE_STRAIN + 1e-9]
+    strain = su[-1]
+    a_u = cu["amplitude"][len(su) - 1]
+    a_g = float(np.interp(strain, cg["strain"], cg["amplitude"]))
+    p = uniform["params"]
+    return (f"\nWrinkle amplitude on {p['L']} x {p['lattice_H']} at strain {strain:.4f}: uniform "
+            f"{a_u:.4f} (`{WRINKLE_PAIR[0]}`, {uniform['size']['atoms']:,} atoms, {uniform['wall_time_s']:.0f} s), "
+            f"graded {a_g:.4f} (`{WRINKLE_PAIR[1]}`, {graded['size']['atoms']:,} atoms, interpolated to that "
+            f"strain): {_verdict(a_g / a_u - 1, AMPLITUDE_TARGET)}.\n")
 
 
 def _paper_cell_pulloff(lattice_waves, eq3_waves):
@@ -149,6 +174,6 @@ def section(quick, where):
                  f"onset {finest['critical_strain'] / onset - 1:+.1%} "
                  "from Eq. 3.\n")
         text += _paper_cell_pulloff(finest["n_waves"], round(cell["L"] / wavelength))
-    text += _deep_pulloff()
+    text += _wrinkle_amplitude() + _deep_pulloff()
     return text + ("\nWall times were measured with other runs sharing the two cores; the uniform "
                    "JKR record is older than the graded run (see its provenance).\n")
