@@ -125,14 +125,19 @@ def _wrinkle_rows(records):
     for lat in [(s, r) for s, r in runs if r["solver"] == "lattice"]:
         same = [(s, r) for s, r in runs if r["solver"] == "fem" and depth(r) == depth(lat[1])]
         fem = same[-1] if same else (None, None)
-        depths = " / ".join(f"{s} {_domain(item[1])}" for s, item in (("lattice", lat), ("FEM", fem)) if item[1])
+        graded = " graded" if lat[1]["params"].get("coarsest_spacing", 1) > 1 else ""
+        depths = " / ".join(f"{s} {_domain(item[1])}" for s, item in ((f"lattice{graded}", lat), ("FEM", fem))
+                            if item[1])
         for label, key, formula, paper_value in (
                 ("onset strain", "critical_strain", eq_e, PAPER["wrinkle_strain"]),
                 ("wavelength at onset (deformed)", "wavelength", eq_l, PAPER["wrinkle_wavelength"]),
                 ("period-doubling strain", "period_doubling_strain", None, 0.2)):
             lv = lat[1]["result"].get(key)
             fv = fem[1]["result"].get(key) if fem[1] else None
-            rows.append((f"wrinkle ({depths}): {label}", fmt(lv), fmt(fv), fmt(formula), fmt(paper_value),
+            # a path that found no period doubling says how far it went
+            shown = (f"none to {lat[1]['params']['strain_max']:g}" if lv is None and key == "period_doubling_strain"
+                     else fmt(lv))
+            rows.append((f"wrinkle ({depths}): {label}", shown, fmt(fv), fmt(formula), fmt(paper_value),
                          rel(lv, fv), rel(fv, formula), rel(lv, paper_value),
                          ", ".join(s for s, _ in (lat, fem) if s)))
     return rows
