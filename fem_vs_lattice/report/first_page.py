@@ -16,8 +16,8 @@ from fem_vs_lattice.report.pulloff import QUICK as PULLOFF_QUICK
 from fem_vs_lattice.report.pulloff import doubling_reading, sec51_reading
 from fem_vs_lattice.report.summary import committed_records, paper_crossover_reading, paper_pulloff_reading
 from fem_vs_lattice.report.tools import PAPER, fmt, load_record, run_quick, side_of_one, table
-from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
 from fem_vs_lattice.report.wrinkle import QUICK as WRINKLE_QUICK
+from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
 
 #: lattice against FEM on the same domain: the largest relative difference that counts as
 #: agreement, per quantity (the project's targets for the cross-check)

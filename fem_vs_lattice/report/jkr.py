@@ -405,12 +405,13 @@ def _discreteness():
     ref_l, ref_f = cases.get("lattice"), cases.get("fem")
     rows = []
     for name, c in cases.items():
-        b = branch_gamma_fits(c, c["params"]["G"], c["params"]["R"])
+        G, R = c["params"]["G"], c["params"]["R"]
+        b = branch_gamma_fits(c, G, R)
         size = c["size"].get("atoms") or c["size"].get("dofs")
         rows.append((name, f"{c['pull_off_force']:.3f}",
                      rel(c["pull_off_force"], ref_l["pull_off_force"]) if ref_l else "-",
                      rel(c["pull_off_force"], ref_f["pull_off_force"]) if ref_f else "-",
-                     f"{c['pull_off_contact_radius']:.2f}", fmt(depth_weighted_gamma_fit(c, c["params"]["G"], c["params"]["R"])), fmt(b["approach"]),
+                     f"{c['pull_off_contact_radius']:.2f}", fmt(depth_weighted_gamma_fit(c, G, R)), fmt(b["approach"]),
                      fmt(b["retraction"]), c["size"].get("force_evaluations", "-"), size,
                      f"{c['wall_time_s']:.0f}"))
     p = data["case_parameters"]

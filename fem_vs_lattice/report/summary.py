@@ -169,7 +169,8 @@ def _jkr_rows(records):
             fv = fem[1]["result"][key] if fem else None
             rows.append((f"JKR R = {R:g}, {domain}: {label}", fmt(lv), fmt(fv), fmt(formula),
                          fmt(paper_value), rel(lv, fv), rel(fv, formula), rel(lv, paper_value), files))
-        lv, fv = (depth_weighted_gamma_fit(rec[1]["result"], 2.0, R) if rec else None for rec in (lat, fem))
+        lv, fv = (depth_weighted_gamma_fit(rec[1]["result"], rec[1]["params"]["G"], R) if rec else None
+                  for rec in (lat, fem))
         gamma_rows.append((f"JKR R = {R:g}, {domain}: gamma from the Eq. 4 fit (depth-weighted)", fmt(lv), fmt(fv),
                            fmt(gamma), fmt(PAPER["gamma_fit"]), rel(lv, fv), rel(fv, gamma),
                            rel(lv, PAPER["gamma_fit"]), files))
