@@ -751,15 +751,24 @@ class NewtonSolver:
         return best[0], best[1], best[2], p_hat_at(best[2], best[1])
 
     def _leave_unstable(self, state, rec, o: NewtonOptions | None = None):
-        """If ``state`` is an unstable equilibrium (a negative Hessian eigenvalue), push it along
+        """If ``state`` is an unstable equilibrium (a negative Hessian eigenvalue), leave it along
         the lowest mode and descend again, so the path continues on a stable branch (e.g. the
-        wrinkled one past the onset of a surface instability)."""
+        wrinkled one past the onset of a surface instability).
+
+        The first departure is a small push (``perturbation`` times the smallest element size):
+        it selects the branch next to the saddle. A descent that lands on a saddle again (or
+        whose push fell back onto it) is in a flat valley, and there each small push gains next
+        to nothing: a wrinkled film drifting under the paper's indenter landed on 50 saddles in a
+        row, each 5e-6 of an energy of 2e5 below the last. From such a saddle the mode is
+        followed down as far as the energy falls (:meth:`_down_the_mode`, the line search along
+        a direction of negative curvature) before descending."""
         o = o or self.options
         if self._h_min is None:
             x = self.solid.mesh.p[:, self.solid.mesh.t]
             area = 0.5 * np.abs((x[0, 1] - x[0, 0]) * (x[1, 2] - x[1, 0]) - (x[0, 2] - x[0, 0]) * (x[1, 1] - x[1, 0]))
             self._h_min = float(np.sqrt(area.min()))
-        for _ in range(o.max_branch_switches):
+        step = o.perturbation * self._h_min
+        for switch in range(o.max_branch_switches):
             n_unstable = rec.unstable_directions
             if n_unstable is None:
                 n_unstable = self.unstable_directions(state)
@@ -768,17 +777,17 @@ class NewtonSolver:
             _, modes = self.lowest_modes(state, k=1)
             mode = modes[:, 0] / np.abs(modes[:, 0]).max()
             E0 = self.total_energy(state)
-            for sign in (1.0, -1.0):
-                trial = State(state.t, state.u + sign * o.perturbation * self._h_min * mode, state.p)
-                if self.solid.min_jacobian(trial.u) > 0:
-                    break
             rec.branch_switches += 1
             rec.unstable_directions = None       # counted afresh for the new equilibrium
-            new = self._newton(self._trial(self.constraints.restrict(trial.u), state.t)[0], rec, o=o)
-            if self.total_energy(new) >= E0:
-                # the small push fell back onto the saddle: go along the mode, both ways, as far
-                # as the energy keeps falling, and descend from the lowest point found
-                start = self._down_the_mode(state, mode, E0, o.perturbation * self._h_min)
+            new = None
+            if switch == 0:
+                for sign in (1.0, -1.0):
+                    trial = State(state.t, state.u + sign * step * mode, state.p)
+                    if self.solid.min_jacobian(trial.u) > 0:
+                        break
+                new = self._newton(self._trial(self.constraints.restrict(trial.u), state.t)[0], rec, o=o)
+            if new is None or self.total_energy(new) >= E0:
+                start = self._down_the_mode(state, mode, E0, step)
                 if start is None:
                     raise _StepFailed("perturbing an unstable equilibrium did not lower the energy")
                 rec.unstable_directions = None

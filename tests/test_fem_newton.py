@@ -291,6 +291,35 @@ def test_a_push_too_small_to_leave_a_saddle_is_followed_down_the_mode():
     assert solver.total_energy(buckled) < E0 - 1e-4
 
 
+def test_a_descent_that_lands_on_a_saddle_again_follows_the_mode_down():
+    """The first departure from a saddle is the small push; where its descent lands on a saddle
+    again (here: the push's descent is made to stop at once, on the pushed, still unstable
+    state), the next departure follows the mode down (`NewtonSolver._down_the_mode`) instead
+    of pushing again, and ends on the stable branch."""
+    solver = uniaxial_solver(40.0, 0.5, NewtonOptions(on_unstable="perturb", max_iterations=200))
+    homogeneous = _homogeneous_half_stretch(solver.solid)
+    E0 = solver.total_energy(homogeneous)
+    newton, down = solver._newton, solver._down_the_mode
+    calls = []
+
+    def stop_once(start, rec, **kw):
+        calls.append("newton")
+        return start if calls.count("newton") == 2 else newton(start, rec, **kw)
+
+    def spy(*args, **kw):
+        calls.append("down")
+        return down(*args, **kw)
+
+    solver._newton, solver._down_the_mode = stop_once, spy
+    rec = StepRecord(1.0, 1.0, False)
+    buckled = solver.equilibrate(homogeneous, record=rec)
+    # equilibrate's own Newton, the push's (stopped), then down the mode and its descent
+    assert calls[:4] == ["newton", "newton", "down", "newton"]
+    assert rec.branch_switches >= 2
+    assert solver.unstable_directions(buckled) == 0
+    assert solver.total_energy(buckled) < E0 - 1e-4
+
+
 def test_the_levenberg_marquardt_shift_follows_the_trust_region_rule():
     """A full step lowers the shift a level (none below the first), a step of at least a quarter
     keeps it, a shorter one raises it a level; an unshifted iteration stays unshifted."""

@@ -46,7 +46,9 @@ def descent_options(corrector: NewtonOptions):
     converged, to be pushed off again, or on which it spent its iterations (case
     ``fem-pulloff-337x30`` of ``fem_vs_lattice.studies.benchmarks.paths``). A descent that
     converges onto a saddle all the same (a crest of a wrinkled surface between letting go and
-    holding on) is pushed along its lowest mode and descends again (``on_unstable="perturb"``):
+    holding on) leaves it along its lowest mode and descends again (``on_unstable="perturb"``;
+    a small push first, down the mode from a saddle it lands on again:
+    `fem.newton.NewtonSolver._leave_unstable`):
     a snap of a wrinkled surface can pass a saddle for each crest that lets go or holds on on its
     way. Each switch lowers the energy, so the cap only bounds the cost: 50, two per crest of the
     paper's 25-wrinkle cell (three were too few for the four-wrinkle cell of
