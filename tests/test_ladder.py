@@ -28,6 +28,18 @@ def test_cheapest_is_the_fastest_run_under_each_threshold():
     assert c["fem"]["1%"]["wall_time_s"] == 0.5
 
 
+def test_a_scene_rung_whose_paths_came_from_the_path_cache_costs_its_paths_own_times():
+    """The run of a rung whose path another run had computed took next to no time: its cost is
+    the sum of its paths' own times (the rung that showed 0.0 s and was picked as cheapest)."""
+    fresh = {"wall_time_s": 16.0, "size": {"dofs": 10, "wrinkled": {"wall_time_s": 8.3, "path_from_cache": False},
+                                           "flat": {"wall_time_s": 7.3, "path_from_cache": False}}}
+    assert ladder._scene_rung_time(fresh) == 16.0
+    cached = {"wall_time_s": 0.04, "size": {"dofs": 10, "wrinkled": {"wall_time_s": 8.3, "path_from_cache": True},
+                                            "flat": {"wall_time_s": 7.3, "path_from_cache": False}}}
+    assert ladder._scene_rung_time(cached) == pytest.approx(15.6)
+    assert ladder._scene_rung_time({"wall_time_s": 3.0, "size": {"atoms": 5}}) == 3.0
+
+
 @pytest.fixture()
 def runs(tmp_path, monkeypatch):
     monkeypatch.setenv("FEM_VS_LATTICE_RUNS", str(tmp_path))

@@ -82,6 +82,28 @@ def test_the_graded_page_reads_the_graded_jkr_against_the_uniform_lattice(monkey
     assert "outside the target (+0.500%, target 0.3%)" in text
 
 
+def test_the_graded_page_grades_the_larger_jkr_block_on_force_and_contact_half_width(monkeypatch):
+    import fem_vs_lattice.report.graded as rg
+
+    def record(spacing, pull_off, half_width):
+        depth = [0.0, 1.0, 2.0, 1.0, 0.0]
+        curve = {"depth": depth, "force": [0.0, -5.0, 10.0, -pull_off, -1.0],
+                 "contact_radius": [0.0, 10.0, 20.0, half_width, 0.0],
+                 "phase": ["approach"] * 3 + ["retraction"] * 2}
+        return {"params": {"coarsest_spacing": spacing, "fine_rows": 20, "L": 400, "H": 200, "R": 200.0,
+                           "eps": 0.5, "G": 2.0},
+                "result": {"pull_off_force": pull_off, "pull_off_depth": 1.0, "pull_off_contact_radius": half_width,
+                           "curve": curve},
+                "size": {"atoms": 1000 // spacing, "force_evaluations": 10, "factorizations": 5}, "wall_time_s": 1.0}
+    records = dict(zip(rg.JKR_PAIR, (record(1, 30.0, 20.0), record(8, 30.06, 21.5))))
+    monkeypatch.setattr(rg, "load_record", records.get)
+    text = rg._jkr_pair()
+    assert "graded against uniform: within the target (+0.200%, target 0.3%)" in text
+    assert "+1.50 spacings, outside the target of 1" in text
+    records[rg.JKR_PAIR[1]] = None
+    assert rg._jkr_pair() == ""
+
+
 def test_the_graded_page_compares_each_deep_pull_off_with_the_uniform_lattice_at_its_own_step(monkeypatch):
     import fem_vs_lattice.report.graded as rg
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from fem_vs_lattice.physics.references import wrinkle_onset_strain, wrinkle_wavelength
 from fem_vs_lattice.report.tools import load_record, table
+from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
 
 DATA = "graded-lattice"
 #: the issue's accuracy targets against the uniform lattice: onset strain, JKR pull-off force,
@@ -20,6 +21,40 @@ WRINKLE_PAIR, AMPLITUDE_STRAIN = ("wrinkle-lattice-paper-uniform", "wrinkle-latt
 
 def _verdict(error, target):
     return f"{'within' if abs(error) <= target else 'outside'} the target ({error:+.3%}, target {target:.1%})"
+
+
+#: JKR, R = 200 on 400 x 200: the uniform lattice and the graded one, each run by the scene
+JKR_PAIR = ("jkr-lattice-R200-400x200", "jkr-lattice-R200-400x200-graded")
+#: the issue's target for the contact half-width at pull-off: one lattice spacing
+HALF_WIDTH_TARGET = 1.0
+
+
+def _jkr_pair():
+    """JKR on the larger block, graded against uniform: pull-off force (target
+    `PULL_OFF_TARGET`), contact half-width at pull-off (target `HALF_WIDTH_TARGET` spacings) and
+    the depth-weighted Eq. 4 fit of gamma, with each path's cost."""
+    recs = [load_record(n) for n in JKR_PAIR]
+    if not all(recs):
+        return ""
+    rows = []
+    for name, rec in zip(JKR_PAIR, recs):
+        r, p, size = rec["result"], rec["params"], rec["size"]
+        rows.append((f"`{name}`", p["fine_rows"] if p["coarsest_spacing"] > 1 else "-", p["coarsest_spacing"],
+                     f"{size['atoms']:,}", f"{r['pull_off_force']:.4f}", f"{r['pull_off_depth']:.4f}",
+                     f"{r['pull_off_contact_radius']:.2f}", f"{depth_weighted_gamma_fit(r, p['G'], p['R']):.4f}",
+                     f"{size['force_evaluations']:,}", f"{size['factorizations']:,}", f"{rec['wall_time_s']:.0f}"))
+    u, g = (rec["result"] for rec in recs)
+    p = recs[0]["params"]
+    width = g["pull_off_contact_radius"] - u["pull_off_contact_radius"]
+    return (f"\nJKR, R = {p['R']:g} on {p['L']} x {p['H']} (eps {p['eps']:g}), each lattice run by the "
+            "scene (commands in the files):\n\n"
+            + table(["record", "fine rows", "coarsest spacing", "atoms", "pull-off force", "pull-off depth",
+                     "contact half-width at pull-off", "gamma (Eq. 4, depth-weighted)", "force evaluations",
+                     "factorisations", "wall (s)"], rows)
+            + f"\nPull-off, graded against uniform: "
+            f"{_verdict(g['pull_off_force'] / u['pull_off_force'] - 1, PULL_OFF_TARGET)}. Contact half-width at "
+            f"pull-off: {width:+.2f} spacings, {'within' if abs(width) <= HALF_WIDTH_TARGET else 'outside'} the "
+            f"target of {HALF_WIDTH_TARGET:g}.\n")
 
 
 #: the small pull-off cross-check scene on a body 100 deep: the uniform lattice, then graded ones,
@@ -174,6 +209,6 @@ def section(quick, where):
                  f"onset {finest['critical_strain'] / onset - 1:+.1%} "
                  "from Eq. 3.\n")
         text += _paper_cell_pulloff(finest["n_waves"], round(cell["L"] / wavelength))
-    text += _wrinkle_amplitude() + _deep_pulloff()
+    text += _jkr_pair() + _wrinkle_amplitude() + _deep_pulloff()
     return text + ("\nWall times were measured with other runs sharing the two cores; the uniform "
                    "JKR record is older than the graded run (see its provenance).\n")

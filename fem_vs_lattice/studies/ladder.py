@@ -253,6 +253,17 @@ def _finished(prefix, same):
     return None if best is None else best[1]
 
 
+def _scene_rung_time(rec):
+    """A scene rung's wall time: the run's, unless one of its paths came from the path cache
+    (`scenes.pulloff`, shared with any run of the same path), when the run did not pay for it
+    and its time is the sum of its paths' own times, which each path keeps from when it was
+    computed."""
+    paths = [v for v in rec["size"].values() if isinstance(v, dict) and "path_from_cache" in v]
+    if any(path["path_from_cache"] for path in paths):
+        return sum(path["wall_time_s"] for path in paths)
+    return rec["wall_time_s"]
+
+
 def run_rung(scene, solver, route, knobs):
     """(result, size, wall_time_s, reused) of one rung, from a finished record when there is
     one (``reused``: it was)."""
@@ -264,7 +275,7 @@ def run_rung(scene, solver, route, knobs):
         if rec is None:
             rec = cached_run(scene, solver, params)
             reused = rec["provenance"]["from_cache"]
-        return rec["result"], rec["size"], rec["wall_time_s"], reused
+        return rec["result"], rec["size"], _scene_rung_time(rec), reused
     fixed = FIXED[scene]
     rec = _finished(f"ladder-{scene}-{solver}",
                     lambda r: r.get("knobs") == knobs and r.get("fixed") == fixed and "result" in r)
