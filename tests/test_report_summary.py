@@ -43,6 +43,14 @@ def test_lattice_and_fem_are_paired_only_on_the_same_domain():
     assert gamma[1:3] == ("1.7", "1.7")  # the fit of the records' curves
 
 
+def test_a_domain_with_a_uniform_and_a_graded_lattice_run_shows_the_uniform_one():
+    graded = _jkr("lattice", 200.0, 400, 200, 30.3)
+    graded["params"]["coarsest_spacing"] = 8
+    records = [("g", graded), ("u", _jkr("lattice", 200.0, 400, 200, 30.2))]
+    row = {r[0]: r for r in _jkr_rows(records)}["JKR R = 200, 400 x 200: pull-off force"]
+    assert row[1] == "30.2" and row[-1] == "u"
+
+
 def test_the_papers_design_curve_readings_are_checked_against_the_number():
     from fem_vs_lattice.report.summary import paper_pulloff_reading
 

@@ -110,6 +110,11 @@ def _domain(rec):
     return f"{p['L']} x {p.get('lattice_H', p.get('H'))}"
 
 
+def _coarsest(rec):
+    """The coarsest lattice spacing of a run (1: the uniform lattice, or the FEM)."""
+    return rec["params"].get("coarsest_spacing", 1)
+
+
 def _wrinkle_rows(records):
     """Paper bilayer (Gf/Gs = 100, h = 2): each lattice run against the FEM run on a cell of the
     same depth (of several, the file listed last; sweep points are not paired)."""
@@ -125,7 +130,7 @@ def _wrinkle_rows(records):
     for lat in [(s, r) for s, r in runs if r["solver"] == "lattice"]:
         same = [(s, r) for s, r in runs if r["solver"] == "fem" and depth(r) == depth(lat[1])]
         fem = same[-1] if same else (None, None)
-        graded = " graded" if lat[1]["params"].get("coarsest_spacing", 1) > 1 else ""
+        graded = " graded" if _coarsest(lat[1]) > 1 else ""
         depths = " / ".join(f"{s} {_domain(item[1])}" for s, item in ((f"lattice{graded}", lat), ("FEM", fem))
                             if item[1])
         for label, key, formula, paper_value in (
@@ -152,7 +157,10 @@ def _jkr_rows(records):
         p = rec["params"]
         if (p["G"], p["lam"], p["eps"], p["sigma"], p["rc"]) != (2.0, 40.0, 0.5, 1.5, 6.0):
             continue  # extreme cases live in the stability matrix
-        groups.setdefault((float(p["R"]), _domain(rec)), {}).setdefault(rec["solver"], (stem, rec))
+        group = groups.setdefault((float(p["R"]), _domain(rec)), {})
+        # one record per solver: the first file, but the uniform lattice over a graded one
+        if rec["solver"] not in group or _coarsest(rec) < _coarsest(group[rec["solver"]][1]):
+            group[rec["solver"]] = (stem, rec)
     rows, gamma_rows = [], []
     for (R, domain), by_solver in sorted(groups.items()):
         lat, fem = by_solver.get("lattice"), by_solver.get("fem")
