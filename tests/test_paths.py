@@ -552,3 +552,34 @@ def test_the_pull_off_minimum_is_located_by_successive_parabolas_to_the_toleranc
     assert abs(best.load - 0.3) < controls.tolerance
     loads = [p.load for p in path.points]
     assert loads == sorted(loads, reverse=True)    # inserted in load order
+
+
+def test_the_lattice_ordering_is_the_one_with_fewer_entries_in_the_factors():
+    """`lattice_ordering` returns the nested dissection where its factors are smaller than
+    SuperLU's minimum degree's, else None (minimum degree): checked against both factorisations
+    on a uniform block and on a graded periodic bilayer."""
+    import scipy.sparse as sp
+
+    from fem.ordering import nested_dissection
+    from fem_vs_lattice.paths.lattice_indentation import lattice_ordering
+    from lattice.builders import Grading, Material, block, graded_bilayer
+    from lattice.hessian import stiffness_matrix
+    from lattice.linalg import symmetric_lu
+    from lattice.ties import Reduction, hanging_dofs
+
+    chosen = []
+    for lattice, box in ((block(60, 30, Material(2.0, 40.0)), None),
+                         (graded_bilayer(128, 64, 2, Material(2.0, 40.0), Material(200.0, 4000.0), Grading(8, 4, 2)),
+                          128.0)):
+        bottom = np.flatnonzero(lattice.positions[:, 1] == lattice.positions[:, 1].min())
+        free = np.setdiff1d(np.arange(2 * lattice.n_atoms), np.union1d(2 * bottom + 1, hanging_dofs(lattice)))
+        K = Reduction(lattice, free).matrix(stiffness_matrix(lattice, lattice.positions, box))
+        K = (K + 1e-8 * np.abs(K.diagonal()).mean() * sp.identity(K.shape[0], format="csc")).tocsc()
+        perm = nested_dissection(K, lattice.positions[free // 2])
+        entries = {"dissection": symmetric_lu(K[perm][:, perm].tocsc(), natural=True)[0].nnz,
+                   "minimum degree": symmetric_lu(K)[0].nnz}
+        out = lattice_ordering(lattice, free, box)
+        chosen.append("minimum degree" if out is None else "dissection")
+        assert entries[chosen[-1]] == min(entries.values())
+        if out is not None:
+            assert np.array_equal(np.sort(out), np.arange(len(free)))

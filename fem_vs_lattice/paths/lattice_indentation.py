@@ -41,20 +41,32 @@ TANGENT_RATE_LIMIT = 1.5
 
 
 def lattice_ordering(lattice, free, box_length=None):
-    """The geometric nested dissection (`fem.ordering.nested_dissection`: a generic graph
-    ordering, written once in the project) of the lattice Hessian's ``free`` dofs (``box_length``:
-    of a periodic cell), from the lattice's positions: fewer entries in the factors and a faster
-    factorisation than SuperLU's minimum degree, recomputed for every matrix (the case
-    ``lattice-ordering-200x100`` of `fem_vs_lattice.studies.benchmarks.paths`). On a graded lattice the
-    pattern is that of the reduced Hessian T^T K T (`lattice.ties.Reduction`), which Newton
-    factorises."""
+    """The fill-reducing ordering of the lattice Hessian's ``free`` dofs (``box_length``: of a
+    periodic cell) that puts fewer entries into the factors of the Hessian at the lattice's
+    positions: the geometric nested dissection (`fem.ordering.nested_dissection`, a generic graph
+    ordering written once in the project), returned as the permutation, or SuperLU's minimum
+    degree, returned as None. One factorisation in each, once per path (the pattern does not
+    change); the fill decides, not a timing, so every run and every MPI rank chooses alike.
+    Dissection wins on the uniform lattice and minimum degree on a graded one, whose coarse
+    elements and ties the geometric cuts serve badly (the ``lattice-ordering-*`` cases of
+    `fem_vs_lattice.studies.benchmarks.paths`). On a graded lattice the pattern is that of the
+    reduced Hessian T^T K T (`lattice.ties.Reduction`), which Newton factorises."""
+    import scipy.sparse as sp
+
     from fem.ordering import nested_dissection
     from lattice.hessian import stiffness_matrix
+    from lattice.linalg import symmetric_lu
     from lattice.ties import Reduction
 
     x = lattice.positions
     K = Reduction(lattice, free).matrix(stiffness_matrix(lattice, x, box_length))
-    return nested_dissection(K, x.reshape(-1, 2)[np.asarray(free) // 2])
+    # a small shift keeps the pivots off zero (a free slide of a periodic cell is a zero mode);
+    # the fill of diagonal pivoting does not depend on the values
+    K = (K + 1e-8 * float(np.abs(K.diagonal()).mean()) * sp.identity(K.shape[0], format="csc")).tocsc()
+    perm = nested_dissection(K, x.reshape(-1, 2)[np.asarray(free) // 2])
+    dissected = symmetric_lu(K[perm][:, perm].tocsc(), natural=True)[0].nnz
+    minimum_degree = symmetric_lu(K)[0].nnz
+    return perm if dissected < minimum_degree else None
 
 
 class LatticeIndentation:
@@ -76,8 +88,9 @@ class LatticeIndentation:
         self._tangent = (None, None)          # (state, its depth tangent) of the last one-point branch
         self._plain = (None, None)            # (the last tangent start, the same without the tangent)
         if self.relaxation.free is not None:
-            self.relaxation.use_ordering(lattice_ordering(session.session.lattice, self.relaxation.free,
-                                                          self.relaxation.box_length))
+            perm = lattice_ordering(session.session.lattice, self.relaxation.free, self.relaxation.box_length)
+            if perm is not None:
+                self.relaxation.use_ordering(perm)
 
     def start(self):
         """The relaxed state at depth 0."""

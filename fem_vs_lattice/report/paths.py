@@ -108,14 +108,20 @@ def section(quick, where):
                      + _number(wn.get("force_evaluations", wn.get("evaluations")), "{:.0f}"),
                      "; ".join(x for x in (f"old failed: {old['failed']}" if "failed" in old else "",
                                            f"new failed: {new['failed']}" if "failed" in new else "") if x)))
-    o = data.get("ordering")
-    ordering = ("" if not o else
-                f"\nOne factorisation of the lattice JKR block's Hessian ({o['dofs']:,} free dofs, case "
-                f"`lattice-ordering-200x100`): SuperLU's minimum degree {o['minimum_degree']['factorization_s']:.2f} s "
-                f"with {o['minimum_degree']['factor_entries']:.2e} entries in the factors; the nested dissection "
-                f"the lattice's Newton uses {o['nested_dissection']['factorization_s']:.2f} s with "
-                f"{o['nested_dissection']['factor_entries']:.2e} (its ordering, once per path: "
-                f"{o['nested_dissection_ordering_s']:.2f} s).\n")
+    orderings = data.get("orderings", {})
+    ordering = ("" if not orderings else
+                "\nOne factorisation of a lattice Hessian (free dofs at the lattice's positions) in SuperLU's "
+                "minimum degree and in the geometric nested dissection; the lattice's Newton takes the one "
+                "with fewer entries in the factors (`paths.lattice_indentation.lattice_ordering`, once per "
+                "path):\n\n"
+                + table(["case", "atoms", "free dofs", "minimum degree (s)", "its factor entries",
+                         "nested dissection (s)", "its factor entries", "dissection's ordering (s)", "chosen"],
+                        [(f"`{name}`", f"{o['atoms']:,}", f"{o['dofs']:,}",
+                          f"{o['minimum_degree']['factorization_s']:.2f}", f"{o['minimum_degree']['factor_entries']:.2e}",
+                          f"{o['nested_dissection']['factorization_s']:.2f}",
+                          f"{o['nested_dissection']['factor_entries']:.2e}",
+                          f"{o['nested_dissection_ordering_s']:.2f}", o["chosen"].replace("_", " "))
+                         for name, o in orderings.items()]))
     return head + table(["case", "command", "commits old / new", "old wall (s)", "new wall (s)", "wall old / new", "number", "old", "new",
                          "new vs old", "Newton iterations old / new", "factorisations old / new",
                          "evaluations old / new", "note"], rows) + \

@@ -12,8 +12,10 @@ run record gives (evaluations, factorisations, Newton iterations, accepted steps
 with the same commits is not run again; a case's earlier runs, of other commits, move to its
 ``earlier`` list); each run's full record (its jump table, its curve) is kept in
 ``cache/benchmarks/paths/CASE-COMMIT.json``. The machine is shared: compare counts and ratios.
-The case ``lattice-ordering-200x100`` times one factorisation of the lattice JKR block's Hessian
-in SuperLU's minimum-degree order and in the nested dissection the lattice's Newton now uses.
+The ``lattice-ordering-*`` cases time one factorisation of a lattice Hessian in SuperLU's
+minimum-degree order and in the geometric nested dissection, with the entries of each one's
+factors and the one `paths.lattice_indentation.lattice_ordering` chooses (fewer entries): the
+uniform JKR block (200 x 100) and the graded pull-off cell of the paper's size (2032 x 1000).
 """
 from __future__ import annotations
 
@@ -54,36 +56,57 @@ CASES = {
 }
 
 #: the factorisation of one lattice Hessian in either ordering (`paths.lattice_indentation.lattice_ordering`)
-ORDERING_CASE = "lattice-ordering-200x100"
+ORDERING_CASES = ("lattice-ordering-200x100", "lattice-ordering-paper-pulloff")
 
 
-def _ordering_case(L=200, H=100, repeats=3):
-    """Seconds and factor entries of one factorisation of the JKR block's Hessian (its free dofs,
-    at the start) with SuperLU's minimum degree of A^T + A against the nested dissection."""
+def _ordering_matrix(name):
+    """(lattice, free dofs, box length) of an ordering case: the JKR block's session, or the
+    pull-off scene's graded bilayer on the paper's cell (h = 4, 20 fine rows, coarsest spacing 16,
+    periodic in x, the bottom row held in y, as `lattice.pulloff.PulloffSession` holds it)."""
     import numpy as np
-    from scipy.sparse.linalg import splu
 
-    from lattice.hessian import stiffness_matrix
+    from lattice.builders import Grading, Material, graded_bilayer
     from lattice.indent import IndentationSession
+    from lattice.ties import hanging_dofs
+
+    if name == "lattice-ordering-200x100":
+        with IndentationSession(2.0, 40.0, 200.0, 0.5, 1.5, 6.0, 200, 100, max_depth=9.0, min_style="newton") as s:
+            return s.session.lattice, s.session.free_dofs(), None
+    L = 2032
+    lattice = graded_bilayer(L, 1000, 4, Material(2.0, 40.0), Material(200.0, 4000.0), Grading(20, 16, 4))
+    bottom = np.flatnonzero(lattice.positions[:, 1] == lattice.positions[:, 1].min())
+    free = np.setdiff1d(np.arange(2 * lattice.n_atoms), np.union1d(2 * bottom + 1, hanging_dofs(lattice)))
+    return lattice, free, float(L)
+
+
+def _ordering_case(name, repeats=3):
+    """Seconds and factor entries of one factorisation of the case's Hessian (its free dofs, at
+    the lattice's positions, reduced on a graded lattice) with SuperLU's minimum degree of
+    A^T + A and with the nested dissection, and the ordering `lattice_ordering` chooses."""
+    import numpy as np
+    import scipy.sparse as sp
+
+    from fem.ordering import nested_dissection
+    from lattice.hessian import stiffness_matrix
+    from lattice.linalg import symmetric_lu
+    from lattice.ties import Reduction
 
     from fem_vs_lattice.paths.lattice_indentation import lattice_ordering
 
-    with IndentationSession(2.0, 40.0, 200.0, 0.5, 1.5, 6.0, L, H, max_depth=9.0, min_style="newton") as s:
-        lattice, free = s.session.lattice, s.session.free_dofs()
-        K = stiffness_matrix(lattice, lattice.positions, None).tocsr()[free][:, free].tocsc()
-        tic = time.perf_counter()
-        perm = lattice_ordering(lattice, free)
-        ordering_s = time.perf_counter() - tic
-    out = {"dofs": int(K.shape[0]), "nested_dissection_ordering_s": ordering_s}
-    for name, A, spec in (("minimum_degree", K, "MMD_AT_PLUS_A"),
-                          ("nested_dissection", K[perm][:, perm].tocsc(), "NATURAL")):
+    lattice, free, box = _ordering_matrix(name)
+    K = Reduction(lattice, free).matrix(stiffness_matrix(lattice, lattice.positions, box))
+    K = (K + 1e-8 * float(np.abs(K.diagonal()).mean()) * sp.identity(K.shape[0], format="csc")).tocsc()
+    tic = time.perf_counter()
+    perm = nested_dissection(K, lattice.positions[np.asarray(free) // 2])
+    out = {"atoms": int(lattice.n_atoms), "dofs": int(K.shape[0]), "nested_dissection_ordering_s": time.perf_counter() - tic,
+           "chosen": "minimum_degree" if lattice_ordering(lattice, free, box) is None else "nested_dissection"}
+    for key, A, natural in (("minimum_degree", K, False), ("nested_dissection", K[perm][:, perm].tocsc(), True)):
         times = []
         for _ in range(repeats):
             tic = time.perf_counter()
-            lu = splu(A, permc_spec=spec, diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+            lu, negative = symmetric_lu(A, natural=natural)
             times.append(time.perf_counter() - tic)
-        out[name] = {"factorization_s": min(times), "factor_entries": int(lu.L.nnz + lu.U.nnz),
-                     "negative_pivots": int(np.count_nonzero(lu.U.diagonal() < 0))}
+        out[key] = {"factorization_s": min(times), "factor_entries": int(lu.nnz), "negative_pivots": negative}
     return out
 
 
@@ -128,13 +151,13 @@ def _run(tree, scene, solver, overrides, python, keep=None):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--old", help="commit of the old core (each row of the data file names the one it ran)")
-    ap.add_argument("--cases", default=",".join([*CASES, ORDERING_CASE]), help="comma-separated case names")
+    ap.add_argument("--cases", default=",".join([*CASES, *ORDERING_CASES]), help="comma-separated case names")
     ap.add_argument("--no-old", action="store_true", help="run this checkout's core only")
     ap.add_argument("--old-everywhere", action="store_true",
                     help="run the old core also on the cases where it is marked too slow")
     args = ap.parse_args(argv)
     names = [n for n in args.cases.split(",") if n]
-    unknown = [n for n in names if n not in CASES and n != ORDERING_CASE]
+    unknown = [n for n in names if n not in CASES and n not in ORDERING_CASES]
     if unknown:
         raise SystemExit(f"unknown case(s) {unknown}; allowed: {', '.join(CASES)}")
     if not args.no_old and not args.old:
@@ -146,10 +169,11 @@ def main(argv=None):
     worktree = None
     try:
         for name in names:
-            if name == ORDERING_CASE:
-                ordering = _ordering_case()
+            if name in ORDERING_CASES:
+                ordering = _ordering_case(name)
                 data = read_json(OUT) if os.path.exists(OUT) else {"cases": {}}
-                data["ordering"] = ordering
+                data.pop("ordering", None)         # the single case of an earlier version
+                data.setdefault("orderings", {})[name] = ordering
                 write_json(OUT, provenance.update(data))
                 continue
             scene, solver, overrides, old_affordable = CASES[name]
