@@ -757,9 +757,9 @@ class NewtonSolver:
 
         The first departure is a small push (``perturbation`` times the smallest element size):
         it selects the branch next to the saddle. A descent that lands on a saddle again (or
-        whose push fell back onto it) is in a flat valley, and there each small push gains next
-        to nothing: a wrinkled film drifting under the paper's indenter landed on 50 saddles in a
-        row, each 5e-6 of an energy of 2e5 below the last. From such a saddle the mode is
+        whose push fell back onto it) is in a flat valley, where each small push gains next to
+        nothing and the descent lands on the next near-stationary point (a wrinkled film drifting
+        under a wide indenter, saddle after saddle). From such a saddle the mode is
         followed down as far as the energy falls (:meth:`_down_the_mode`, the line search along
         a direction of negative curvature) before descending."""
         o = o or self.options
