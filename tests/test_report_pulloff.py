@@ -44,6 +44,23 @@ def test_the_preload_map_boundary_is_where_the_normalized_pull_off_crosses_one_l
     assert boundary_text([(2.0, 0.5), (60.0, 0.9)]) == "weakened at every preload (2.0 to 60.0)"
 
 
+def test_each_solver_s_turn_to_enhanced_is_bracketed_and_the_two_turns_are_bounded_apart():
+    from fem_vs_lattice.report.pulloff import _enhancement_onset, enhancement_turns, turns_apart
+
+    def at(**n):
+        return {solver: {"normalized_pull_off": v} for solver, v in n.items()}
+    by_travel = {7.5: at(fem=0.63, lattice=0.64), 7.75: at(fem=0.63), 8.0: at(fem=1.69, lattice=0.64),
+                 8.125: at(lattice=1.67), 9.0: at(fem=1.69, lattice=1.67)}
+    turns = enhancement_turns(by_travel)
+    assert turns == {"fem": (7.75, 8.0), "lattice": (8.0, 8.125)}
+    # the FEM turns in (7.75, 8], the lattice in (8, 8.125]: anywhere from 0 to 0.375 apart
+    assert turns_apart(turns["fem"], turns["lattice"]) == (0.0, 0.375)
+    assert turns_apart((1.0, 2.0), (3.0, 3.5)) == (1.0, 2.5) == turns_apart((3.0, 3.5), (1.0, 2.0))
+    text = _enhancement_onset(by_travel)
+    assert "between 0 and 0.375 apart in travel" in text and "at most 1.6%" in text
+    assert enhancement_turns({7.5: at(fem=0.6), 9.0: at(fem=0.7)}) == {}
+
+
 def test_the_preload_map_takes_each_point_once_and_reads_the_preload_off_the_wrinkled_path(monkeypatch):
     import fem_vs_lattice.report.preload_map as pm
     from fem_vs_lattice.scenes.registry import get_scene

@@ -144,3 +144,19 @@ def test_first_page_gives_each_scene_its_verdicts_and_the_paper_s_claims():
     claims_in_order = [claim for claim, *_ in rows]
     assert claims_in_order.index(five) + 1 == len(claims_in_order) - claims_in_order[::-1].index(five) - 1
     assert sum(v.startswith(("agrees", "DISAGREES")) for v in verdicts.values()) == len(verdicts)
+
+
+def test_a_pull_off_point_between_the_two_solvers_turns_is_told_with_both_turns(monkeypatch):
+    import fem_vs_lattice.report.first_page as fp
+
+    def rec(solver, travel, force):
+        return {"params": {"h": 2, "R": 30.0, "Gf": 200.0, "Gs": 2.0, "L": 84, "H": 20, "strain": 0.08,
+                           "eps": 0.5, "max_depth": travel},
+                "result": {"pull_off_force": force, "normalized_pull_off": force / 20.0}, "solver": solver}
+    pairs = [(rec("lattice", 7.0, 12.7), rec("fem", 7.0, 12.6)), (rec("lattice", 8.0, 12.7), rec("fem", 8.0, 33.8)),
+             (rec("lattice", 9.0, 33.5), rec("fem", 9.0, 33.8))]
+    monkeypatch.setattr(fp, "preload_turns", lambda params: {"fem": (7.875, 7.9375), "lattice": (8.0625, 8.09375)})
+    row = fp.pulloff_table({"84 x 20": pairs}).splitlines()[-1]
+    assert "DIFFERS (-62.4%, target 10%) at travel 8 (strain 0.08, eps 0.5)" in row
+    assert ("the FEM's turns between travel 7.875 and 7.9375, the lattice's between 8.0625 and 8.09375, "
+            "at most 0.21875 apart; the other 2 points within 0.9%") in row

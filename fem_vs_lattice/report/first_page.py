@@ -13,7 +13,7 @@ from fem_vs_lattice.physics.references import jkr_pull_off_force, wrinkle_onset_
 from fem_vs_lattice.report.jkr import QUICK as JKR_QUICK
 from fem_vs_lattice.report.jkr import branch_offsets
 from fem_vs_lattice.report.pulloff import QUICK as PULLOFF_QUICK
-from fem_vs_lattice.report.pulloff import doubling_reading, sec51_reading
+from fem_vs_lattice.report.pulloff import CASE_KEYS, doubling_reading, preload_turns, sec51_reading, turns_apart
 from fem_vs_lattice.report.summary import committed_records, paper_crossover_reading, paper_pulloff_reading
 from fem_vs_lattice.report.tools import PAPER, fmt, load_record, run_quick, side_of_one, table
 from fem_vs_lattice.report.wrinkle import QUICK as WRINKLE_QUICK
@@ -108,8 +108,7 @@ def _pulloff_groups(records):
         if rec["scene"] != "pulloff":
             continue
         p = rec["params"]
-        key = tuple(float(p[k]) for k in ("h", "R", "Gf", "Gs", "L", "H", "strain", "eps", "max_depth")) \
-            + (p.get("protocol", "default"),)
+        key = tuple(float(p[k]) for k in (*CASE_KEYS, "max_depth")) + (p.get("protocol", "default"),)
         pairs.setdefault(key, {})[rec["solver"]] = rec
     groups = {}
     for key, by in sorted(pairs.items()):
@@ -141,9 +140,15 @@ def pulloff_table(groups):
         if straddles and abs(norm[worst]) > TARGETS["normalized pull-off"]:
             same = [abs(d) for side, d in zip(sides, norm) if side > 0]
             q = lat["params"]
+            turns = preload_turns(q)
+            where = ""
+            if {"fem", "lattice"} <= turns.keys():
+                (fa, fb), (la, lb) = turns["fem"], turns["lattice"]
+                where = (f": the FEM's turns between travel {fa:g} and {fb:g}, the lattice's between {la:g} "
+                         f"and {lb:g}, at most {turns_apart(turns['fem'], turns['lattice'])[1]:g} apart")
             verdict += (f" at travel {q['max_depth']:g} (strain {q['strain']:g}, eps {q['eps']:g}), where one "
                         f"solver is enhanced and the other not yet: the travel at which the pull-off turns "
-                        f"enhanced differs (pull-off page, preload)"
+                        f"enhanced differs (pull-off page, preload){where}"
                         + (f"; the other {len(same)} points within {max(same):.1%}" if same else ""))
         rows.append((label, ", ".join(f"{e:g}" for e in strains), ", ".join(f"{e:g}" for e in eps),
                      ", ".join(f"{e:g}" for e in travels), len(pairs), f"{max(force, key=abs):+.1%}", verdict))

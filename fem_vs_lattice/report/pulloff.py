@@ -102,14 +102,14 @@ def _small_sweeps(where):
 #: the preload study of the small cross-check scene: sweeps over the travel (more than one file
 #: per solver: travels run apart)
 PRELOAD = ("pulloff-small-preload-fem", "pulloff-small-preload-fem-deep", "pulloff-small-preload-fem-mid",
-           "pulloff-small-preload-lattice", "pulloff-small-preload-lattice-shallow",
-           "pulloff-small-preload-lattice-deep", "pulloff-small-preload-lattice-mid")
+           "pulloff-small-preload-fem-fine", "pulloff-small-preload-lattice", "pulloff-small-preload-lattice-shallow",
+           "pulloff-small-preload-lattice-deep", "pulloff-small-preload-lattice-mid",
+           "pulloff-small-preload-lattice-fine")
 
 
-def _preload(where):
-    """Normalized pull-off against how deep the cylinder went (the deepest point below the
-    highest crest; the table adds the preload, the largest compressive force before retraction),
-    both solvers on the small cross-check scene, the travel varied."""
+def _preload_runs():
+    """The preload study's points by solver, sorted by travel, and the travels that failed in
+    every file of their solver (as text)."""
     runs, failures = {}, []
     for name in PRELOAD:
         data = load_record(name)
@@ -118,11 +118,46 @@ def _preload(where):
                                           key=lambda r: r["params"]["max_depth"])
             failures += [(data["solver"], float(r["overrides"]["max_depth"]), r["error"])
                          for r in data["points"] if "error" in r]
-    if not runs:
-        return ""
     # a travel that failed in one file and was run again in another is a result
     failures = [f"{solver} at travel {travel:g}: {error}" for solver, travel, error in failures
                 if not any(r["params"]["max_depth"] == travel for r in runs.get(solver, []))]
+    return runs, failures
+
+
+def _by_travel(runs):
+    by_travel = {}
+    for solver, recs in runs.items():
+        for r in recs:
+            by_travel.setdefault(r["params"]["max_depth"], {})[solver] = r["result"]
+    return by_travel
+
+
+#: the parameters that make two pull-off runs the same physical case for both solvers (the
+#: travel aside): a solver's own settings (mesh, grading) are left out
+CASE_KEYS = ("h", "R", "Gf", "Gs", "L", "H", "strain", "eps")
+
+
+def same_case(p, q):
+    """Whether two pull-off runs' parameters are the same case (`CASE_KEYS`, the protocol)."""
+    return all(float(p[k]) == float(q[k]) for k in CASE_KEYS) \
+        and p.get("protocol", "default") == q.get("protocol", "default")
+
+
+def preload_turns(params):
+    """`enhancement_turns` of the committed preload study's points of the case ``params``
+    (`same_case`; {} where the study has none)."""
+    runs = {solver: [r for r in recs if same_case(r["params"], params)]
+            for solver, recs in _preload_runs()[0].items()}
+    return enhancement_turns(_by_travel(runs))
+
+
+def _preload(where):
+    """Normalized pull-off against how deep the cylinder went (the deepest point below the
+    highest crest; the table adds the preload, the largest compressive force before retraction),
+    both solvers on the small cross-check scene, the travel varied."""
+    runs, failures = _preload_runs()
+    if not runs:
+        return ""
     fig, ax = plt.subplots(figsize=(5, 3.5))
     for solver, recs in runs.items():
         ax.plot([r["result"]["protocol"]["deepest_below_crest"] for r in recs],
@@ -132,10 +167,7 @@ def _preload(where):
     ax.set_ylabel("normalized pull-off")
     ax.legend(fontsize=8)
     save(fig, where, "pulloff-small-preload.png")
-    by_travel = {}
-    for solver, recs in runs.items():
-        for r in recs:
-            by_travel.setdefault(r["params"]["max_depth"], {})[solver] = r["result"]
+    by_travel = _by_travel(runs)
     rows, apart = [], []
     for travel, by in sorted(by_travel.items()):
         lat, fem = by.get("lattice"), by.get("fem")
@@ -165,25 +197,48 @@ def _preload(where):
             + "\n![normalized pull-off against preload, both solvers](pulloff-small-preload.png)\n")
 
 
-def _enhancement_onset(by_travel):
-    """Where each solver's normalized pull-off first crosses 1 (the travels either side), and
-    how far apart the two solvers are at the travels where both lie on the same side of 1."""
-    text, same_side = [], []
+def enhancement_turns(by_travel):
+    """{solver: (a, b)}: the travels either side of the first crossing of 1 of each solver's
+    normalized pull-off, over ``{travel: {solver: result}}``; a solver that never crosses is
+    left out. Where both cross, their turns lie between `turns_apart` of each other."""
+    turns = {}
     for solver in ("fem", "lattice"):
         pts = [(t, by[solver]["normalized_pull_off"]) for t, by in sorted(by_travel.items()) if solver in by]
-        onset = next(((a, b) for (a, ya), (b, yb) in zip(pts, pts[1:]) if side_of_one(ya) * side_of_one(yb) < 0), None)
-        if onset:
-            text.append(f"the {'FEM' if solver == 'fem' else 'lattice'}'s between travel {onset[0]:g} and {onset[1]:g}")
+        turn = next(((a, b) for (a, ya), (b, yb) in zip(pts, pts[1:]) if side_of_one(ya) * side_of_one(yb) < 0), None)
+        if turn:
+            turns[solver] = turn
+    return turns
+
+
+def turns_apart(one, other):
+    """(least, most) distance between a turn inside the bracket ``one`` = (a, b) and one inside
+    ``other``."""
+    return max(0.0, one[0] - other[1], other[0] - one[1]), max(one[1] - other[0], other[1] - one[0])
+
+
+def _enhancement_onset(by_travel):
+    """Where each solver's normalized pull-off first crosses 1 (the travels either side), how
+    far apart the two turns can be, and how far apart the two solvers are at the travels where
+    both lie on the same side of 1."""
+    turns = enhancement_turns(by_travel)
+    if not turns:
+        return ""
+    text = [f"the {'FEM' if solver == 'fem' else 'lattice'}'s between travel {a:g} and {b:g}"
+            for solver, (a, b) in turns.items()]
+    same_side = []
     for by in by_travel.values():
         if "fem" in by and "lattice" in by:
             f, l = by["fem"]["normalized_pull_off"], by["lattice"]["normalized_pull_off"]
             if side_of_one(f) * side_of_one(l) > 0:
                 same_side.append(abs(l / f - 1))
-    if not text:
-        return ""
+    apart = ""
+    if len(turns) == 2:
+        least, most = turns_apart(turns["fem"], turns["lattice"])
+        apart = (f", so the two turns lie between {least:g} and {most:g} apart in travel (the lattice "
+                 f"spacing is 1); a point between them is enhanced in one solver and weakened in the other")
     return (" The pull-off turns from weakened to enhanced (the cylinder presses into the next troughs) "
-            + " and ".join(text) + (f"; at the travels where both solvers are on the same side of 1 they "
-                                    f"differ by at most {max(same_side):.1%}." if same_side else "."))
+            + " and ".join(text) + apart + (f"; at the travels where both solvers are on the same side of 1 "
+                                            f"they differ by at most {max(same_side):.1%}." if same_side else "."))
 
 
 def _two_solver_sweep(key, title, points, failures, where, files):
