@@ -61,6 +61,24 @@ def test_each_solver_s_turn_to_enhanced_is_bracketed_and_the_two_turns_are_bound
     assert enhancement_turns({7.5: at(fem=0.6), 9.0: at(fem=0.7)}) == {}
 
 
+def test_a_preload_study_reads_sweeps_and_cross_check_records_and_leaves_out_points_without_a_protocol(monkeypatch):
+    import fem_vs_lattice.report.pulloff as rp
+
+    def point(travel, normalized, protocol=True):
+        result = {"normalized_pull_off": normalized}
+        if protocol:
+            result["protocol"] = {"deepest_below_crest": travel - 6.0, "largest_compressive_force": -0.1,
+                                  "largest_contact_half_width": 3.0}
+        return {"params": {"max_depth": travel}, "overrides": {"max_depth": str(travel)}, "result": result}
+    files = {"cc": {"lattice": point(6.2, 0.58), "fem": point(6.2, 0.58, protocol=False)},
+             "sweep": {"solver": "fem", "points": [point(8.0, 0.61), {"overrides": {"max_depth": "10"},
+                                                                       "error": "PathFailed: no equilibrium"}]}}
+    monkeypatch.setattr(rp, "load_record", files.get)
+    runs, failures = rp._preload_runs(("cc", "sweep", "missing"))
+    assert {s: [r["params"]["max_depth"] for r in recs] for s, recs in runs.items()} == {"lattice": [6.2], "fem": [8.0]}
+    assert failures == ["fem at travel 10: PathFailed: no equilibrium"]
+
+
 def test_the_preload_map_takes_each_point_once_and_reads_the_preload_off_the_wrinkled_path(monkeypatch):
     import fem_vs_lattice.report.preload_map as pm
     from fem_vs_lattice.scenes.registry import get_scene

@@ -99,25 +99,36 @@ def _small_sweeps(where):
     return text
 
 
-#: the preload study of the small cross-check scene: sweeps over the travel (more than one file
-#: per solver: travels run apart)
-PRELOAD = ("pulloff-small-preload-fem", "pulloff-small-preload-fem-deep", "pulloff-small-preload-fem-mid",
-           "pulloff-small-preload-fem-fine", "pulloff-small-preload-lattice", "pulloff-small-preload-lattice-shallow",
-           "pulloff-small-preload-lattice-deep", "pulloff-small-preload-lattice-mid",
-           "pulloff-small-preload-lattice-fine")
+#: the preload studies of the cross-check scenes, both solvers, the travel varied: (title,
+#: scene, figure, files). A file is a sweep over the travel (`fem-vs-lattice sweep`; more than one
+#: per solver: travels run apart) or a cross-check record {solver: record}
+PRELOAD_STUDIES = (
+    ("small cross-check scene", SMALL, "pulloff-small-preload.png",
+     ("pulloff-small-preload-fem", "pulloff-small-preload-fem-deep", "pulloff-small-preload-fem-mid",
+      "pulloff-small-preload-fem-fine", "pulloff-small-preload-lattice", "pulloff-small-preload-lattice-shallow",
+      "pulloff-small-preload-lattice-deep", "pulloff-small-preload-lattice-mid",
+      "pulloff-small-preload-lattice-fine")),
+    ("cross-check scene 337 x 30", CROSSCHECK, "pulloff-crosscheck-preload.png",
+     ("pulloff-crosscheck", "pulloff-crosscheck-preload-fem", "pulloff-crosscheck-preload-lattice")),
+)
 
 
-def _preload_runs():
-    """The preload study's points by solver, sorted by travel, and the travels that failed in
-    every file of their solver (as text)."""
+def _preload_runs(names):
+    """The points of the files ``names`` by solver, sorted by travel, and the travels that failed
+    in every file of their solver (as text). A point without the protocol's record (a record from
+    before it existed) is left out: the study reads its deepest point and preload."""
     runs, failures = {}, []
-    for name in PRELOAD:
+    for name in names:
         data = load_record(name)
-        if data:
-            runs[data["solver"]] = sorted(runs.get(data["solver"], []) + [r for r in data["points"] if "result" in r],
-                                          key=lambda r: r["params"]["max_depth"])
-            failures += [(data["solver"], float(r["overrides"]["max_depth"]), r["error"])
-                         for r in data["points"] if "error" in r]
+        if not data:
+            continue
+        sweeps = [data] if "points" in data else [{"solver": solver, "points": [rec]} for solver, rec in data.items()]
+        for sweep in sweeps:
+            points = [r for r in sweep["points"] if "result" in r and r["result"].get("protocol")]
+            runs[sweep["solver"]] = sorted(runs.get(sweep["solver"], []) + points,
+                                           key=lambda r: r["params"]["max_depth"])
+            failures += [(sweep["solver"], float(r["overrides"]["max_depth"]), r["error"])
+                         for r in sweep["points"] if "error" in r]
     # a travel that failed in one file and was run again in another is a result
     failures = [f"{solver} at travel {travel:g}: {error}" for solver, travel, error in failures
                 if not any(r["params"]["max_depth"] == travel for r in runs.get(solver, []))]
@@ -146,16 +157,22 @@ def same_case(p, q):
 def preload_turns(params):
     """`enhancement_turns` of the committed preload study's points of the case ``params``
     (`same_case`; {} where the study has none)."""
-    runs = {solver: [r for r in recs if same_case(r["params"], params)]
-            for solver, recs in _preload_runs()[0].items()}
+    runs = {}
+    for _, _, _, names in PRELOAD_STUDIES:
+        for solver, recs in _preload_runs(names)[0].items():
+            runs.setdefault(solver, []).extend(r for r in recs if same_case(r["params"], params))
     return enhancement_turns(_by_travel(runs))
 
 
 def _preload(where):
+    return "".join(_preload_study(*study, where) for study in PRELOAD_STUDIES)
+
+
+def _preload_study(title, scene, figure, names, where):
     """Normalized pull-off against how deep the cylinder went (the deepest point below the
     highest crest; the table adds the preload, the largest compressive force before retraction),
-    both solvers on the small cross-check scene, the travel varied."""
-    runs, failures = _preload_runs()
+    both solvers on a cross-check scene, the travel varied."""
+    runs, failures = _preload_runs(names)
     if not runs:
         return ""
     fig, ax = plt.subplots(figsize=(5, 3.5))
@@ -166,7 +183,7 @@ def _preload(where):
     ax.set_xlabel("deepest point below the highest crest (r0)")
     ax.set_ylabel("normalized pull-off")
     ax.legend(fontsize=8)
-    save(fig, where, "pulloff-small-preload.png")
+    save(fig, where, figure)
     by_travel = _by_travel(runs)
     rows, apart = [], []
     for travel, by in sorted(by_travel.items()):
@@ -184,17 +201,18 @@ def _preload(where):
     verdict = (f"Where both solvers reached a travel, their normalized pull-offs differ by at most "
                f"{max(apart):.1%} (target 10 %)." if apart else "No travel was reached by both solvers.")
     verdict += _enhancement_onset(by_travel)
-    command = run_command("pulloff", {**SMALL, "max_depth": "T"}).replace("--set max_depth=T", "--vary max_depth=...")
-    return ("\n### Preload: normalized pull-off against how deep the cylinder went (small "
-            "cross-check scene)\n\n" + verdict + " The travel from the start (6 above the highest "
+    command = run_command("pulloff", {**scene, "max_depth": "T"}).replace("--set max_depth=T", "--vary max_depth=...")
+    return (f"\n### Preload: normalized pull-off against how deep the cylinder went ({title})\n\n"
+            + verdict + " The travel from the start (6 above the highest "
             "crest) sets how deep the cylinder goes and the preload (the largest compressive force "
-            "before retraction; 0 where the contact stayed tensile throughout); files " + ", ".join(f"`reports/data/{n}.json`" for n in PRELOAD)
+            "before retraction; 0 where the contact stayed tensile throughout); files "
+            + ", ".join(f"`reports/data/{n}.json`" for n in names)
             + f", command `{command.replace('run pulloff', 'sweep pulloff')}` (the FEM's with "
-            f"`--set cells_per_wavelength=32`).\n\n"
+            + " ".join(f"`--set {k}={v}`" for k, v in CROSSCHECK_FEM.items()) + ").\n\n"
             + table(["travel", "deepest below crest", "preload lattice", "FEM", "largest contact "
                      "half-width lattice", "FEM", "normalized lattice", "FEM", "lattice vs FEM"], rows)
             + "".join(f"\n- stopped: {m}\n" for m in failures)
-            + "\n![normalized pull-off against preload, both solvers](pulloff-small-preload.png)\n")
+            + f"\n![normalized pull-off against preload, both solvers, {title}]({figure})\n")
 
 
 def enhancement_turns(by_travel):
