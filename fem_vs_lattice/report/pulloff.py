@@ -109,7 +109,8 @@ PRELOAD_STUDIES = (
       "pulloff-small-preload-lattice-deep", "pulloff-small-preload-lattice-mid",
       "pulloff-small-preload-lattice-fine")),
     ("cross-check scene 337 x 30", CROSSCHECK, "pulloff-crosscheck-preload.png",
-     ("pulloff-crosscheck", "pulloff-crosscheck-preload-fem", "pulloff-crosscheck-preload-lattice")),
+     ("pulloff-crosscheck", "pulloff-crosscheck-preload-fem-travel6.2", "pulloff-crosscheck-preload-fem",
+      "pulloff-crosscheck-preload-lattice")),
 )
 
 
