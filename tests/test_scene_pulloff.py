@@ -161,3 +161,22 @@ def test_the_protocol_record_states_the_published_start_and_where_the_path_began
     q = get_scene("pulloff").resolve("fem")
     plain = protocol_record(q, *protocol(q, lambda: 1 / 0)[:2], None, wrinkled)
     assert plain["start_gap"] == 6.0 and plain["deepest_below_crest"] == 6.0 and "path_start_gap" not in plain
+
+
+@pytest.mark.parametrize("protocol, hint", [("published", "the published protocol retracts 27.5 only"),
+                                            ("default", None)])
+def test_a_path_whose_retraction_ends_still_attached_has_no_pull_off(monkeypatch, protocol, hint):
+    import fem_vs_lattice.scenes.pulloff as sp
+    from fem_vs_lattice.scenes.base import NoResult
+
+    def measured(n_contacts):
+        # the most tensile force is the last point's, and the indenter holds on there
+        curve = {"depth": [1.0, 0.0, -1.0], "force": [5.0, -40.0, -63.0], "n_contacts": [1, 3, n_contacts]}
+        return {"max_contacts": 3, "curve": curve, "pull_off_force": 63.0}
+    paths = iter([measured(0), measured(2)])            # the wrinkled path let go, the flat one not
+    monkeypatch.setattr(sp, "measure_path", lambda raw, R, edge: next(paths))
+    p = {"eps": 1.0, "sigma": 1.5, "rc": 6.0, "R": 2000.0, "max_depth": 12.0, "protocol": protocol}
+    with pytest.raises(NoResult, match="the flat path's retraction ended at depth -1 with the indenter still "
+                                       r"attached \(2 contact segments, force -63\): no pull-off") as refused:
+        sp._summarise(p, None, None, (6.0, 12.0, None, None))
+    assert (hint in str(refused.value)) if hint else "published" not in str(refused.value)

@@ -201,6 +201,14 @@ def _summarise(p, wrinkled, flat, start):
             raise NoResult(f"no contact reached on the {name} path: the indenter went to depth "
                            f"{max(m['curve']['depth']):.3g} (max_depth = {p['max_depth']:g}) and "
                            f"never touched the surface; raise max_depth (it must exceed initial_gap)")
+        if m["curve"]["n_contacts"][-1] > 0:
+            # a pull-off is the most tensile force of a retraction that let go: one still attached
+            # at its end may yet pull harder (the published protocol retracts a fixed distance)
+            raise NoResult(f"the {name} path's retraction ended at depth {m['curve']['depth'][-1]:.4g} "
+                           f"with the indenter still attached ({m['curve']['n_contacts'][-1]} contact "
+                           f"segments, force {m['curve']['force'][-1]:.4g}): no pull-off"
+                           + (f"; the published protocol retracts {PUBLISHED['retraction']:g} only"
+                              if p.get("protocol") == "published" else ""))
     if not f["pull_off_force"] > 0:
         raise NoResult(f"the flat reference did not pull off under tension (most tensile "
                            f"retraction force {-f['pull_off_force']:.4g}): no normalisation")
@@ -215,8 +223,8 @@ def _summarise(p, wrinkled, flat, start):
             "protocol": protocol_record(p, gap, max_depth, published_start, w),
             "checks": [f"contact reached on both paths (up to {w['max_contacts']} contacts on the "
                        f"wrinkled one)", "flat path pulled off under tension",
-                       "both paths complete: approach to max_depth and retraction past pull-off, "
-                       "every point a stable equilibrium"]}
+                       "both paths complete: approach to max_depth and retraction until the indenter "
+                       "let go, every point a stable equilibrium"]}
 
 
 def _paths(p):
