@@ -226,3 +226,24 @@ def test_the_graded_page_shows_the_paper_cell_pull_off_with_the_wave_count_of_ea
     assert "| `pulloff-lattice-paper-L2032` | lattice | 24 | 57,785 atoms |" in rg._paper_cell_pulloff(24, 25)
     monkeypatch.setattr(rg, "load_record", lambda name: None)
     assert rg._paper_cell_pulloff(24, 25) == ""
+
+
+def test_the_preload_map_refuses_a_committed_point_whose_retraction_ended_attached(monkeypatch):
+    import fem_vs_lattice.report.preload_map as pm
+    from fem_vs_lattice.scenes.registry import get_scene
+
+    def point(strain, n_last):
+        params = get_scene("pulloff").resolve("fem", {"strain": str(strain), "protocol": "published"})
+        curve = {"depth": [1.0, -8.23], "force": [-59.4, -21.9], "n_contacts": [2, n_last]}
+        flat = {"curve": {"depth": [1.0, -8.23], "force": [-61.5, 0.0], "n_contacts": [1, 0]}}
+        return {"params": params, "overrides": {"strain": str(strain), "protocol": "published"},
+                "result": {"curve": curve, "flat": flat, "normalized_pull_off": 0.97,
+                           "protocol": {"largest_compressive_force": 40.0}}}
+    monkeypatch.setattr(pm, "load_record", lambda name: {"points": [point(0.025, 1), point(0.05, 0)]})
+    monkeypatch.setattr(pm, "preload", lambda r: 40.0)
+    points, failures = pm.map_points(files=("f",))
+    assert [k for k in points] == [(0.1, 0.05)]
+    (name, overrides, error), = failures
+    assert overrides["strain"] == "0.025" and error == (
+        "NoResult: the wrinkled path's retraction ended at depth -8.23 with the indenter still attached "
+        "(1 contact segments, force -21.9): no pull-off (read off the record)")

@@ -87,3 +87,14 @@ def max_contact_half_width(r):
     of result ``r``, or None if nothing touched."""
     spans = [max(b for _, b in segs) - min(a for a, _ in segs) for segs in r["curve"]["contacts"] if segs]
     return 0.5 * max(spans) if spans else None
+
+
+def still_attached(r):
+    """Where the path of result ``r`` ends with the indenter still in contact: the message
+    (depth, contact segments, force of its last point), else None. A pull-off is the most tensile
+    force of a retraction that let go; one still attached at its end may yet pull harder."""
+    curve = r["curve"]
+    if not (curve.get("n_contacts") or [0])[-1]:      # a record without contact counts: unknown
+        return None
+    return (f"retraction ended at depth {curve['depth'][-1]:.4g} with the indenter still attached "
+            f"({curve['n_contacts'][-1]} contact segments, force {curve['force'][-1]:.4g}): no pull-off")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from fem_vs_lattice.report.summary import paper_pulloff_reading
+from fem_vs_lattice.physics.contact import still_attached
 from fem_vs_lattice.report.tools import code_versions, load_record, plt, save, side_of_one, table
 from fem_vs_lattice.scenes.registry import get_scene
 
@@ -98,8 +99,14 @@ def map_points(files=FILES):
                 continue
             if _key(p) in seen:
                 continue
-            seen.add(_key(p))
             r = rec["result"]
+            # a record from before the scene refused a path that ended attached: refused here
+            attached = next((f"the {n} path's {still_attached(m)}" for n, m in (("wrinkled", r), ("flat", r.get("flat")))
+                             if m and still_attached(m)), None)
+            if attached:
+                failed.append((name, rec["overrides"], f"NoResult: {attached} (read off the record)"))
+                continue
+            seen.add(_key(p))
             points.setdefault((p["eps"], p["strain"]), []).append((preload(r), r["normalized_pull_off"], rec, name))
     # a point that stopped is listed once, from the first file that holds it (the later core's)
     scene = get_scene("pulloff")

@@ -29,7 +29,7 @@ import numpy as np
 
 from fem_vs_lattice import artefacts, store
 from fem_vs_lattice.physics.adhesion import gap_to_cylinder, lattice_adhesion_law
-from fem_vs_lattice.physics.contact import contact_edge_gap, contact_segments, max_contact_half_width
+from fem_vs_lattice.physics.contact import contact_edge_gap, contact_segments, max_contact_half_width, still_attached
 from fem_vs_lattice.paths.indentation import (depth_controls, fem_pull_off, lattice_compression, lattice_pull_off,
                                                print_progress, step_counts)
 from fem_vs_lattice.paths.measures import pull_off_index
@@ -201,12 +201,9 @@ def _summarise(p, wrinkled, flat, start):
             raise NoResult(f"no contact reached on the {name} path: the indenter went to depth "
                            f"{max(m['curve']['depth']):.3g} (max_depth = {p['max_depth']:g}) and "
                            f"never touched the surface; raise max_depth (it must exceed initial_gap)")
-        if m["curve"]["n_contacts"][-1] > 0:
-            # a pull-off is the most tensile force of a retraction that let go: one still attached
-            # at its end may yet pull harder (the published protocol retracts a fixed distance)
-            raise NoResult(f"the {name} path's retraction ended at depth {m['curve']['depth'][-1]:.4g} "
-                           f"with the indenter still attached ({m['curve']['n_contacts'][-1]} contact "
-                           f"segments, force {m['curve']['force'][-1]:.4g}): no pull-off"
+        attached = still_attached(m)
+        if attached:
+            raise NoResult(f"the {name} path's {attached}"
                            + (f"; the published protocol retracts {PUBLISHED['retraction']:g} only"
                               if p.get("protocol") == "published" else ""))
     if not f["pull_off_force"] > 0:
