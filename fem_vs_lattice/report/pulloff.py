@@ -123,7 +123,8 @@ def _preload_runs(names):
         data = load_record(name)
         if not data:
             continue
-        sweeps = [data] if "points" in data else [{"solver": solver, "points": [rec]} for solver, rec in data.items()]
+        sweeps = [data] if "points" in data else [{"solver": solver, "points": [data[solver]]}
+                                                  for solver in ("fem", "lattice") if solver in data]
         for sweep in sweeps:
             points = [r for r in sweep["points"] if "result" in r and r["result"].get("protocol")]
             runs[sweep["solver"]] = sorted(runs.get(sweep["solver"], []) + points,
