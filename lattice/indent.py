@@ -196,6 +196,8 @@ class IndentationSession(Closing):
         self.reach = check_block(self.R, self.sigma, self.rc, self.L, self.H, self.initial_gap,
                                  self.max_depth, registry_shift)
         self.registry_shift = float(registry_shift)
+        #: what widens the kept arc where the solid reaches its end (`interacting_reach`)
+        self.arc_remedy = "increase max_depth (the kept arc grows with it)"
         self.force_tolerance = _positive("force_tolerance", force_tolerance)
         # rows that can come within rc + skin of the indenter (the surface under it may be
         # compressed, never by half)

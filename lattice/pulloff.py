@@ -148,6 +148,14 @@ def cell_arc(R, rc, initial_gap, max_depth, box, center=(0.0, 0.0)):
     return reach, arc
 
 
+def arc_remedy(reach, rc, initial_gap, max_depth, box):
+    """What widens the kept arc (of ``reach``, `cell_arc`'s) where the solid comes within rc of
+    its end: a deeper ``max_depth``, unless the periodic cell of length ``box`` caps it."""
+    if reach >= interacting_reach(rc, initial_gap, max_depth):
+        return "increase max_depth (the kept arc grows with it)"
+    return f"the arc is as wide as the periodic cell of length {box:.1f} allows: widen L or lower R"
+
+
 class PulloffSession(Closing):
     """One LAMMPS session: the compressed periodic bilayer and the rigid indenter above its crest.
 
@@ -187,6 +195,7 @@ class PulloffSession(Closing):
         self.reach, arc = cell_arc(R, rc, initial_gap, max_depth, box,
                                    (self.x_axis, self.top0 + initial_gap + R))
         self.arc_top = float(arc[:, 1].max() - arc[:, 1].min())
+        self.arc_remedy = arc_remedy(self.reach, rc, initial_gap, max_depth, box)
         n0 = solid.n_atoms
         self.n_solid = n0
         self.solid = np.arange(n0)

@@ -132,3 +132,15 @@ def test_the_cross_check_cell_lets_its_contacts_go_one_at_a_time_where_the_fem_d
     # measured: the lattice's depths -0.02 to +0.06 from the FEM's (3.053, 2.058, 1.124, 0.532
     # against 3.072, 1.997, 1.092, 0.492)
     assert all(abs(d - e) < 0.15 for (d, _, _), (e, _, _) in zip(found, expected))
+
+
+def test_the_arc_s_refusal_names_the_cell_where_the_cell_and_not_max_depth_caps_the_arc():
+    from lattice.pulloff import arc_remedy, cell_arc
+    # the 337 x 30 cross-check at strain 0.1 pressed to travel 10: R = 1000 in a cell 303.3 long
+    box = 337 * 0.9
+    reach, _ = cell_arc(1000.0, 6.0, 6.0, 10.0, box)
+    assert arc_remedy(reach, 6.0, 6.0, 10.0, box) == ("the arc is as wide as the periodic cell of "
+                                                      "length 303.3 allows: widen L or lower R")
+    # the small cross-check's R = 30 in its 77-long cell: the arc is the one max_depth asks for
+    reach, _ = cell_arc(30.0, 6.0, 6.0, 8.0, 84 * 0.92)
+    assert arc_remedy(reach, 6.0, 6.0, 8.0, 84 * 0.92) == "increase max_depth (the kept arc grows with it)"

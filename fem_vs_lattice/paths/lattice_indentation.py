@@ -121,7 +121,7 @@ class LatticeIndentation:
         x = s.positions()
         if not self._clear_of_dropped_arc(x, load):
             message = (f"the solid rose to within rc of the part of the indenter arc that was not built, at "
-                       f"depth {load:.4g}: increase max_depth (the kept arc grows with it)")
+                       f"depth {load:.4g}: {s.arc_remedy}")
             # a trial step there is only rejected; a descent (the branch has ended) stops the path
             raise (SolverRefused if descent else NotConverged)(message)
         return self.measure(x, load, iters, 0 if used != "none" else None)
