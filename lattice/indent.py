@@ -44,12 +44,15 @@ from .builders import Grading, Lattice, Material, block, graded_block, indenter_
 from .engine import Closing, LatticeSession
 from .relax import IndenterRelaxation, check_min_style
 
-__all__ = ["IndentationLattice", "indentation_lattice", "interacting_reach", "indenter_pair_commands",
+__all__ = ["DEEPER_ARC", "IndentationLattice", "indentation_lattice", "interacting_reach", "indenter_pair_commands",
            "IndentationSession", "MIN_RADIUS"]
 
 #: The smallest indenter radius accepted: a circle of particles spaced 1 needs R >= 2 to have
 #: more than a handful of particles within the interaction range of a lattice site.
 MIN_RADIUS = 2.0
+
+#: the remedy where the solid reaches the end of a kept arc that ``max_depth`` sizes
+DEEPER_ARC = "increase max_depth (the kept arc grows with it)"
 
 
 def _positive(name, value):
@@ -197,7 +200,7 @@ class IndentationSession(Closing):
                                  self.max_depth, registry_shift)
         self.registry_shift = float(registry_shift)
         #: what widens the kept arc where the solid reaches its end (`interacting_reach`)
-        self.arc_remedy = "increase max_depth (the kept arc grows with it)"
+        self.arc_remedy = DEEPER_ARC
         self.force_tolerance = _positive("force_tolerance", force_tolerance)
         # rows that can come within rc + skin of the indenter (the surface under it may be
         # compressed, never by half)

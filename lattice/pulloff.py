@@ -39,7 +39,7 @@ import numpy as np
 
 from .builders import Grading, Lattice, Material, bilayer, graded_bilayer, indenter_arc
 from .engine import Closing, LatticeSession
-from .indent import MIN_RADIUS, indenter_pair_commands, interacting_reach
+from .indent import DEEPER_ARC, MIN_RADIUS, indenter_pair_commands, interacting_reach
 from .relax import IndenterRelaxation, check_min_style
 from .wrinkle import BilayerCompression, seed_imperfection
 
@@ -152,7 +152,7 @@ def arc_remedy(reach, rc, initial_gap, max_depth, box):
     """What widens the kept arc (of ``reach``, `cell_arc`'s) where the solid comes within rc of
     its end: a deeper ``max_depth``, unless the periodic cell of length ``box`` caps it."""
     if reach >= interacting_reach(rc, initial_gap, max_depth):
-        return "increase max_depth (the kept arc grows with it)"
+        return DEEPER_ARC
     return f"the arc is as wide as the periodic cell of length {box:.1f} allows: widen L or lower R"
 
 

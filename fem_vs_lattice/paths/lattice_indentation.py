@@ -47,13 +47,12 @@ def lattice_ordering(lattice, free, box_length=None):
     ordering written once in the project), returned as the permutation, or SuperLU's minimum
     degree, returned as None. One factorisation in each, once per path (the pattern does not
     change); the fill decides, not a timing, so every run and every MPI rank chooses alike.
-    Dissection wins on the uniform JKR blocks (200 x 100, 400 x 200) and minimum degree on a
-    graded lattice, whose coarse elements and ties the geometric cuts serve badly (the
-    ``lattice-ordering-*`` cases of `fem_vs_lattice.studies.benchmarks.paths`), and on the thin
-    periodic 337 x 30 pull-off cell, compressed (2.46e6 entries against 2.65e6). The ordering
-    changes the round-off, and a descent's basin can follow it: on that cell two contacts then
-    let go at once on retraction where the dissection let them go one at a time
-    (`tests/test_lattice_pulloff.py`, a slow test that fails since this rule). On a graded lattice the pattern is that of the
+    Dissection wins on the uniform JKR blocks and minimum degree on a graded lattice, whose coarse
+    elements and ties the geometric cuts serve badly (the ``lattice-ordering-*`` cases of
+    `fem_vs_lattice.studies.benchmarks.paths`); on a thin periodic cell either may win. The
+    ordering sets the round-off, and where a snap's descent has two basins within reach the
+    round-off can choose between them (the slow cross-check test of
+    `tests/test_lattice_pulloff.py`). On a graded lattice the pattern is that of the
     reduced Hessian T^T K T (`lattice.ties.Reduction`), which Newton factorises."""
     import scipy.sparse as sp
 

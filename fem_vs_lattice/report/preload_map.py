@@ -101,10 +101,10 @@ def map_points(files=FILES):
                 continue
             r = rec["result"]
             # a record from before the scene refused a path that ended attached: refused here
-            attached = next((f"the {n} path's {still_attached(m)}" for n, m in (("wrinkled", r), ("flat", r.get("flat")))
-                             if m and still_attached(m)), None)
-            if attached:
-                failed.append((name, rec["overrides"], f"NoResult: {attached} (read off the record)"))
+            attached = [(n, still_attached(m)) for n, m in (("wrinkled", r), ("flat", r.get("flat"))) if m]
+            refused = next((f"the {n} path's {a}" for n, a in attached if a), None)
+            if refused:
+                failed.append((name, rec["overrides"], f"NoResult: {refused} (read off the record)"))
                 continue
             seen.add(_key(p))
             points.setdefault((p["eps"], p["strain"]), []).append((preload(r), r["normalized_pull_off"], rec, name))

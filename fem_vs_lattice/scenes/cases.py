@@ -27,7 +27,6 @@ PULLOFF_SMALL = dict(h=2, L=84, H=20, R=30.0, eps=0.5, strain=0.08, max_depth=4.
 CROSSCHECK_FEM = {"cells_per_wavelength": 32}
 #: the cross-check scene both solvers run, reduced so that the lattice fits this machine: eight
 #: wrinkles of the paper's h = 2 bilayer at the paper's strain 0.1 on the lattice's reduced depth,
-#: under a cylinder wide enough to touch four of them; travel 6.2 (chosen when the FEM's path
-#: stopped in a snap near depth 6.5; today's path core goes through it: the report's preload
-#: study of this scene runs to travel 10)
+#: under a cylinder wide enough to touch four of them; travel 6.2, the reference travel (the
+#: report's preload study of this scene runs deeper ones)
 CROSSCHECK = {"h": 2, "L": 337, "H": 30, "R": 1000, "eps": 0.5, "strain": 0.1, "max_depth": 6.2}
