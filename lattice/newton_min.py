@@ -173,6 +173,11 @@ class NewtonStats:
     factorizations: int
     max_force: float
     negative_curvature_steps: int
+    #: a converged Newton run's unshifted factorisation at its minimum, without a negative pivot,
+    #: which a corrector at the next load may reuse (`preconditioned_descent`'s
+    #: ``preconditioner``); None otherwise (also where the minimum was reached by a clean step,
+    #: whose factorisation was at the iterate before it)
+    factor: object = None
 
 
 def start_vector(n):
@@ -184,6 +189,15 @@ def start_vector(n):
 def _solve(lu, r):
     """The factorised system's solution for r, rank 0's on every rank (a step that moves atoms)."""
     return mpi_world.bcast_array(lu.solve(r))
+
+
+def positive_definite_factor(lattice, x, free, box_length, extra_hessian=None, ordered=False):
+    """(the factorisation of the Hessian at x in the unknowns ``free``, or None where it has a
+    negative pivot; the force evaluations ``extra_hessian`` made): the preconditioner of a
+    corrector from the minimum x (`preconditioned_descent`)."""
+    K, used = _reduced_hessian(lattice, x, box_length, extra_hessian, Reduction(lattice, free))
+    lu, n_negative = symmetric_lu(K, ordered)
+    return (lu if n_negative == 0 else None), used
 
 
 def _scale(K):
@@ -232,9 +246,9 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     roundoff = energy_roundoff(lattice)
     evaluate = _Energy(session, reduction)
 
-    def stats(converged, iteration, fmax):
+    def stats(converged, iteration, fmax, factor=None):
         return NewtonStats(converged, iteration, evaluate.count + hessian_evaluations, factorizations,
-                           fmax, bends)
+                           fmax, bends, factor)
 
     x = tie_positions(lattice, session.positions(), box_length)
     shift = None
@@ -258,6 +272,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
         if not continued:
             lu, n_negative = symmetric_lu(K, ordered)
             factorizations += 1
+        definite = not continued and n_negative == 0
         if n_negative != 0 and (fmax <= NEUTRAL_CHECK * force_tolerance
                                or fmax < SADDLE_FORCE):
             # a negative eigenvalue within round-off of zero: the wrinkles' phase along the
@@ -269,7 +284,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
                 n_negative = 0
             factorizations += 1
         if fmax <= force_tolerance and n_negative == 0:
-            return stats(True, iteration, fmax)
+            return stats(True, iteration, fmax, lu if definite else None)
         mu = 0.0
         if n_negative and not shifts:
             return stats(False, iteration, fmax)
@@ -384,7 +399,8 @@ def _positive_definite_shift(K, ordered, scale, unshifted=True):
 
 def preconditioned_descent(session, lattice, free, box_length, handoff,
                            extra_hessian=None, ordered=False, max_iterations=500,
-                           max_move=DESCENT_MAX_MOVE, max_backtracks=12):
+                           max_move=DESCENT_MAX_MOVE, max_backtracks=12, preconditioner=None,
+                           corrector=False):
     """Descend from the session's positions (past the end of a stable branch: a snap) towards the
     minimum below, by L-BFGS preconditioned with the factorised Hessian (Nocedal and Wright,
     Alg. 7.4, with H0 = (K + mu I)^-1, mu the smallest positive definite shift of
@@ -403,7 +419,15 @@ def preconditioned_descent(session, lattice, free, box_length, handoff,
     (DESCENT_MAX_MOVE); the Armijo backtracking takes the minimiser of the quadratic through the
     energy, its slope and the trial (Nocedal and Wright, Sec. 3.5), within [0.1, 0.5] of the
     trial step. The start need not be stable; the preconditioner is K's smallest positive
-    definite shift there."""
+    definite shift there.
+
+    As a corrector (the modified Newton method with L-BFGS updates): ``preconditioner``, a
+    positive definite factorisation to start from instead (a converged Newton run's
+    `NewtonStats.factor` at the last load), and ``corrector=True``: stop, not converged, at the
+    first step along which the energy's curvature (s . y) is negative (``negative_curvature_steps``
+    1: the fail-fast rule of `newton_minimize` with ``shifts=False``, seen along the steps taken)
+    or that moves an atom more than ``max_move`` (a nearly neutral mode, the phase of a wrinkled
+    cell's pattern, which the stale factorisation cannot resolve and Newton damps)."""
     hessian_evaluations = factorizations = 0
     reduction = Reduction(lattice, free)
     roundoff = energy_roundoff(lattice)
@@ -417,15 +441,16 @@ def preconditioned_descent(session, lattice, free, box_length, handoff,
         factorizations += tries
         return lu, mu > 0.0
 
-    def stats(converged, iteration, fmax):
-        return NewtonStats(converged, iteration, evaluate.count + hessian_evaluations, factorizations, fmax, 0)
+    def stats(converged, iteration, fmax, negative_curvature=0):
+        return NewtonStats(converged, iteration, evaluate.count + hessian_evaluations, factorizations, fmax,
+                           negative_curvature)
 
     x = tie_positions(lattice, session.positions(), box_length)
     energy, r = evaluate(x)
     fmax = float(np.abs(r).max())
     if fmax <= handoff:
         return stats(True, 0, fmax)
-    lu, shifted = precondition(x)
+    lu, shifted = (preconditioner, False) if preconditioner is not None else precondition(x)
     if lu is None:
         return stats(False, 0, fmax)
     pairs = []                                     # (s, y, 1 / y.s), oldest first
@@ -458,6 +483,8 @@ def preconditioned_descent(session, lattice, free, box_length, handoff,
             slope = -(r @ d)
         move = reduction.expand(d).reshape(x.shape)
         alpha = full = min(1.0, max_move / max(float(np.abs(move).max()), 1e-300))
+        if corrector and full < 1.0:
+            return stats(False, iteration, fmax)
         for _ in range(max_backtracks):
             trial = x + alpha * move
             e_trial, r_trial = evaluate(trial)
@@ -473,6 +500,8 @@ def preconditioned_descent(session, lattice, free, box_length, handoff,
         cut = cut + 1 if alpha < full else 0
         s_step, y_step = alpha * d, r - r_trial     # y = g_new - g_old
         sy = float(s_step @ y_step)
+        if corrector and sy < 0.0:
+            return stats(False, iteration + 1, float(np.abs(r_trial).max()), 1)
         if sy > 1e-12 * float(np.linalg.norm(s_step) * np.linalg.norm(y_step)):
             pairs.append((s_step, y_step, 1.0 / sy))
             if len(pairs) > DESCENT_MEMORY:

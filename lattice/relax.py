@@ -10,7 +10,8 @@ in closed form from the lj/cut law (`pair_hessian`; the forces and energies stay
 test holds the blocks against differences of LAMMPS's forces). A descent past the end of a
 stable branch (a snap) goes first by L-BFGS preconditioned with the factorised Hessian
 (`newton_min.preconditioned_descent`: a solve per iterate instead of a factorisation), then Newton
-checks its minimum. Where Newton does not reach a minimum in its budget, LAMMPS's CG goes on from
+checks its minimum. A path's corrector (``preconditioner``) goes first by the same L-BFGS
+preconditioned with the last minimum's factorisation: the modified Newton method. Where Newton does not reach a minimum in its budget, LAMMPS's CG goes on from
 Newton's last state (as below).
 
 ``min_style="cg"``: LAMMPS's CG (restarted by the engine while it stalls), restarted
@@ -40,7 +41,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .engine import LatticeSession, MinimizationFailed
-from .newton_min import load_tangent, newton_minimize, preconditioned_descent, tied_fallback
+from .newton_min import (load_tangent, newton_minimize, positive_definite_factor, preconditioned_descent,
+                         tied_fallback)
 from .ties import Reduction, has_ties
 
 __all__ = ["MIN_STYLES", "NEWTON_ITERATIONS", "check_min_style", "pair_hessian",
@@ -54,6 +56,10 @@ MIN_STYLES = ("newton", "cg")
 #: are so nonlinear that the quadratic model holds only for moves of about 1e-3, so Newton gets
 #: room for the snap before CG (far more force evaluations for the same step) takes over.
 NEWTON_ITERATIONS = 100
+
+#: the modified Newton iterations of a corrector that reuses the last minimum's factorisation
+#: (``preconditioner``) before Newton goes on with factorisations of its own
+REUSE_ITERATIONS = 20
 
 
 def check_min_style(min_style, tied=False):
@@ -116,9 +122,10 @@ class IndenterRelaxation:
         self.free = session.free_dofs() if min_style == "newton" else None
         self.reduction = Reduction(session.lattice, self.free) if self.tied else None
         self.ordered = False
+        self.factor = None          # `NewtonStats.factor` of the last call's converged Newton run
         self.evaluations = 0
         self.counts = {"calls": 0, "newton": 0, "cg_fallbacks": 0, "fire_fallbacks": 0,
-                       "lbfgs_fallbacks": 0, "factorizations": 0}
+                       "lbfgs_fallbacks": 0, "factorizations": 0, "modified_newton": 0}
 
     def use_ordering(self, permutation):
         """List the free dofs in this fill-reducing permutation (of ``free``), in which every
@@ -128,6 +135,17 @@ class IndenterRelaxation:
 
     def _pair_hessian(self, x):
         return pair_hessian(x, self.in_reach, self.indenter, *self.pair, self.box_length), 0
+
+    def factor_at(self, x):
+        """The factorisation of the Hessian at the minimum ``x``, None where it is not positive
+        definite (`newton_min.positive_definite_factor`): a corrector's preconditioner."""
+        if self.free is None:
+            return None
+        lu, used = positive_definite_factor(self.session.lattice, x, self.free, self.box_length,
+                                            self._pair_hessian, self.ordered)
+        self.evaluations += used
+        self.counts["factorizations"] += 1
+        return lu
 
     def depth_tangent(self, x):
         """dx/d(depth) at the equilibrium ``x`` (`newton_min.load_tangent`): the indenter moves
@@ -143,7 +161,8 @@ class IndenterRelaxation:
         return load_tangent(self.session.lattice, x, self.free, self.box_length, K_pair, -(K_pair @ e_y),
                             self.ordered)
 
-    def __call__(self, newton_iterations=NEWTON_ITERATIONS, fallback=True, shifts=True, descent=False):
+    def __call__(self, newton_iterations=NEWTON_ITERATIONS, fallback=True, shifts=True, descent=False,
+                 preconditioner=None):
         """Relax from the session's positions. Returns (force evaluations, iterations, largest
         residual force, minimiser used: "none" (already in equilibrium), "newton" (a minimum:
         its Hessian positive definite), "newton+cg" / "newton+cg+fire" (Newton found none in
@@ -159,10 +178,20 @@ class IndenterRelaxation:
         L-BFGS of `newton_min.preconditioned_descent` goes first, down to the force tolerance, and
         Newton then checks (and polishes) its minimum, the inertia included, even where the forces
         are already within the tolerance. A Newton descent through a snap refactorises at every
-        iterate, and there are tens of them (the paths benchmark's ``lattice-*`` cases)."""
+        iterate, and there are tens of them (the paths benchmark's ``lattice-*`` cases).
+
+        ``preconditioner`` (with ``shifts=False`` and ``fallback=False``: a path's corrector): the
+        modified Newton method first, the same L-BFGS preconditioned with this factorisation (the
+        last load's minimum's, :meth:`factor_at`; no new factorisation) for at most
+        :data:`REUSE_ITERATIONS` iterations, failing at negative curvature along a step as Newton
+        fails at an indefinite Hessian; Newton then checks its minimum (one factorisation, whose
+        inertia certifies it and which is left in ``factor`` for the next corrector) or goes on
+        where it stopped. A corrector iterate costs a solve and a force evaluation instead of a
+        factorisation (the ``lattice-*`` cases of the paths benchmark)."""
         s = self.session
         self.counts["calls"] += 1
         self.evaluations += 1
+        self.factor = None
         forces = s.forces()
         residual = float(np.abs(forces if self.reduction is None
                                 else self.reduction.force(forces)).max())
@@ -181,6 +210,20 @@ class IndenterRelaxation:
             self.counts["factorizations"] += descended.factorizations
         elif residual <= s.force_tolerance:
             return 1, 0, residual, "none"
+        elif preconditioner is not None:
+            if shifts or fallback:
+                raise ValueError("a preconditioner is the fail-fast corrector's: shifts=False, fallback=False")
+            chord = preconditioned_descent(s, s.lattice, self.free, self.box_length, s.force_tolerance,
+                                           extra_hessian=self._pair_hessian, ordered=self.ordered,
+                                           max_iterations=REUSE_ITERATIONS, preconditioner=preconditioner,
+                                           corrector=True)
+            descent_evaluations, descent_iterations = chord.force_evaluations, chord.iterations
+            self.evaluations += descent_evaluations
+            self.counts["factorizations"] += chord.factorizations
+            self.counts["modified_newton"] += chord.iterations
+            if chord.negative_curvature_steps:
+                raise MinimizationFailed(f"negative curvature along a corrector step (largest force "
+                                         f"{chord.max_force:.3g}): the stable branch has ended", chord)
         stats = self._newton(newton_iterations, shifts)
         stats.force_evaluations += descent_evaluations
         stats.iterations += descent_iterations
@@ -215,6 +258,8 @@ class IndenterRelaxation:
                                 ordered=self.ordered, shifts=shifts)
         self.evaluations += stats.force_evaluations
         self.counts["factorizations"] += stats.factorizations
+        if stats.converged:
+            self.factor = stats.factor
         return stats
 
     def _lammps(self):

@@ -309,3 +309,38 @@ def test_the_preconditioned_descent_reaches_newtons_minimum_with_fewer_factorisa
     # by Newton alone, 6 with the descent first
     assert found[True][0] == pytest.approx(found[False][0], rel=1e-6)
     assert found[True][1] <= found[False][1] / 3
+
+
+@pytest.mark.parametrize("grading", [None, Grading(fine_rows=12, coarsest_spacing=4, transition_rows=2)],
+                         ids=["uniform", "graded"])
+def test_a_corrector_that_reuses_the_last_minimums_factorisation_reaches_newtons_minimum(grading):
+    """The modified Newton corrector (``preconditioner``): from a minimum in adhesive contact, the
+    indenter moved back a small depth step; the L-BFGS preconditioned with the last minimum's
+    factorisation must land where a fresh Newton run does, and Newton then factorises once, to
+    certify the minimum by its inertia."""
+    found = {}
+    for reuse in (False, True):
+        with IndentationSession(*JKR_BLOCK, max_depth=6.0, min_style="newton", grading=grading) as s:
+            s.move_indenter(-4.2)
+            s.relaxation(descent=True)
+            before = s.relaxation.counts["factorizations"]
+            factor = s.relaxation.factor_at(s.positions()) if reuse else None
+            assert (factor is not None) == reuse              # the minimum's Hessian is positive definite
+            s.move_indenter(0.02)                         # a retraction step
+            _, _, residual, used = s.relaxation(12, fallback=False, shifts=False, preconditioner=factor)
+            assert used == "newton" and residual <= 1e-6
+            found[reuse] = (s.contact_force(), s.positions(), s.relaxation.counts["factorizations"] - before)
+    assert found[True][0] == pytest.approx(found[False][0], rel=1e-6)
+    assert np.abs(found[True][1] - found[False][1]).max() < 1e-5
+    # the factorisation at the last minimum and the one that certifies the new one
+    assert found[True][2] == 2 < found[False][2]
+
+
+def test_the_reusing_corrector_is_only_the_fail_fast_one():
+    with IndentationSession(*JKR_BLOCK, max_depth=6.0, min_style="newton") as s:
+        s.move_indenter(-4.2)
+        s.relaxation(descent=True)
+        factor = s.relaxation.factor_at(s.positions())
+        s.move_indenter(0.02)
+        with pytest.raises(ValueError, match="a preconditioner is the fail-fast corrector's"):
+            s.relaxation(12, preconditioner=factor)

@@ -3,10 +3,13 @@ block) or `lattice.pulloff` (a periodic bilayer), load parameter = indenter dept
 
 The state is the (n, 2) array of all positions. A predictor moves the rigid indenter to the new
 depth and extrapolates the solid along the branch (with the session's ``solid_difference``,
-which unwraps a periodic cell). The corrector is Newton with the lattice's Hessian plus the
-indenter pairs' (`lattice.relax.IndenterRelaxation` without its fall-back, at most
-``corrector_iterations``, failing at the first indefinite Hessian: the stable branch has ended
-there); the descent is the relaxation's descent (``descent=True``: L-BFGS preconditioned with the
+which unwraps a periodic cell). The corrector is the modified Newton method first: L-BFGS
+preconditioned with the factorisation at the branch point the start was predicted from (the
+``preconditioner`` of `lattice.relax.IndenterRelaxation`: a solve per iterate, no factorisation),
+then Newton with the lattice's Hessian plus the indenter pairs' (without the relaxation's
+fall-back, at most ``corrector_iterations``, failing at the first indefinite Hessian or negative
+curvature along a modified Newton step: the stable branch has ended there), whose factorisation at
+the minimum certifies it and preconditions the next corrector; the descent is the relaxation's descent (``descent=True``: L-BFGS preconditioned with the
 factorised Hessian, then Newton with its full budget, LAMMPS's CG and FIRE behind it, finished by
 Newton so that its minimum is checked). Newton's
 minima are stable by construction: it stops only where the largest force is below the
@@ -30,6 +33,11 @@ __all__ = ["LatticeIndentation", "CORRECTOR_ITERATIONS"]
 #: converges in 2-6; one that needs more is too long or crosses the end of the branch, and the
 #: driver halves it instead.
 CORRECTOR_ITERATIONS = 12
+
+
+#: the factorisations at minima a lattice path keeps for its correctors (`LatticeIndentation`):
+#: the branch point's and those of the trials after it
+KEPT_FACTORS = 3
 
 
 #: the tangent predictor (`LatticeIndentation.predict`) is used only where no atom moves faster
@@ -90,6 +98,8 @@ class LatticeIndentation:
         self.relaxation = session.relaxation
         self._tangent = (None, None)          # (state, its depth tangent) of the last one-point branch
         self._plain = (None, None)            # (the last tangent start, the same without the tangent)
+        self._base = None                     # the branch point the last prediction started from
+        self._factors = []                    # (a minimum's state, its factorisation), the last few
         if self.relaxation.free is not None:
             perm = lattice_ordering(session.session.lattice, self.relaxation.free, self.relaxation.box_length)
             if perm is not None:
@@ -118,16 +128,35 @@ class LatticeIndentation:
                     iters += more[1]
             else:
                 evals, iters, residual, used = self.relaxation(self.corrector_iterations, fallback=False,
-                                                               shifts=False)
+                                                               shifts=False, preconditioner=self._base_factor())
         except MinimizationFailed as exc:
             raise NotConverged(str(exc)) from None
         x = s.positions()
+        if self.relaxation.factor is not None:
+            self._keep_factor(x, self.relaxation.factor)
         if not self._clear_of_dropped_arc(x, load):
             message = (f"the solid rose to within rc of the part of the indenter arc that was not built, at "
                        f"depth {load:.4g}: {s.arc_remedy}")
             # a trial step there is only rejected; a descent (the branch has ended) stops the path
             raise (SolverRefused if descent else NotConverged)(message)
         return self.measure(x, load, iters, 0 if used != "none" else None)
+
+    def _base_factor(self):
+        """The factorisation at the branch point the corrector's start was predicted from: the
+        one its Newton check left, else made afresh (after a jump, a resume), so that a path
+        depends on its points alone and resumes from a checkpoint to the same path."""
+        if self._base is None:
+            return None
+        for state, factor in self._factors:
+            if state is self._base:
+                return factor
+        factor = self.relaxation.factor_at(self._base)
+        self._keep_factor(self._base, factor)
+        return factor
+
+    def _keep_factor(self, state, factor):
+        # a few: a rejected trial's minimum must not push out the branch point's
+        self._factors = [(state, factor)] + self._factors[:KEPT_FACTORS - 1]
 
     def _clear_of_dropped_arc(self, x, load):
         """No solid atom within rc of the part of the indenter's circle that was not built: its
@@ -175,6 +204,7 @@ class LatticeIndentation:
         element, `equilibrate` starts from the one without it."""
         s = self.session
         last = branch[-1]
+        self._base = last.state
         x = last.state.copy()
         x[s.indenter, 1] = s.indenter0[:, 1] - load
         w = extrapolation_weights([e.load for e in branch], load)
