@@ -83,8 +83,8 @@ class IndentationProblem:
 
 
 def default_newton_options():
-    """Newton settings of an indentation problem's solver, a fail-fast corrector: tight
-    equilibrium (|R| <= 1e-9 of the force scale), at most 10 iterations, no cuts inside the solver
+    """Newton settings of an indentation problem's solver, a fail-fast corrector: equilibrium to
+    |R| <= 1e-5 of the force scale, at most 10 iterations, no cuts inside the solver
     (the caller steps the depth) and no Levenberg-Marquardt shift: an iterate whose Newton step is
     not a descent direction has an indefinite tangent, which on the way to a stable equilibrium
     near the predictor means the stable branch has ended there (a fold: pull-in, pull-off, a
@@ -102,6 +102,12 @@ def default_newton_options():
     3.0e5 / 3.4e4; R = 50 on 100 x 50 7.0e5 / 9.4e4; R = 200 1.1e6 / 4.8e5; R = 400 1.8e6 /
     6.3e5; R = 4000 (fine zone over the whole top, 13,885 unknowns) 1.5e8 / 1.4e6.
 
+    The tolerance: Newton's residual falls quadratically only below about 1e-2 (the adhesion
+    law's stiffness changes across a predictor's error at the contact edges), then by orders of
+    magnitude an iteration, so 1e-5 ends one or two iterations earlier than 1e-9 and leaves the
+    pull-off forces and gamma fits within 1e-3 of theirs (cases ``fem-jkr-*`` of the paths
+    benchmark, old core at 1e-9).
+
     The chord rule (`fem.newton.NewtonSolver._chord_allowed`) at a contraction of 0.01: past a
     step that cut the residual a hundredfold the last factorisation is used again: a chord step
     converges at about the contraction of the step before it, so at 0.01 it costs no extra
@@ -109,7 +115,7 @@ def default_newton_options():
     10-iteration cap. It pays where a factorisation costs several tangent assemblies (the
     paper-size pull-off cell); the counts of ``fem-jkr-R200`` and ``fem-pulloff-paper`` of the
     paths benchmark show what it saves."""
-    return NewtonOptions(rtol=1e-9, max_iterations=10, max_shifts=0, max_cuts=0, dt_initial=np.inf,
+    return NewtonOptions(rtol=1e-5, max_iterations=10, max_shifts=0, max_cuts=0, dt_initial=np.inf,
                          dt_max=np.inf, ordering="MMD_AT_PLUS_A", chord_contraction=0.01)
 
 
