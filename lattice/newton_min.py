@@ -357,6 +357,13 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
 #: L-BFGS's memory (curvature pairs) in `preconditioned_descent`
 DESCENT_MEMORY = 10
 
+#: the iterations of one `preconditioned_descent` at most. A wrinkle crest snapping into contact
+#: (or out of it) on the 337 x 30 cross-check cell takes 700-900; where L-BFGS stopped at 500, Newton
+#: and then LAMMPS's CG (10,000-45,000 iterations, twice as many force evaluations) went on, and
+#: those four descents were most of the path's cost (case ``lattice-pulloff-337x30`` of the paths
+#: benchmark)
+DESCENT_ITERATIONS = 5000
+
 #: the largest atom move of one `preconditioned_descent` step. A descent should end in the basin
 #: it falls into, as a quasi-static snap does; longer steps pass over shallow minima and merge
 #: site snaps that a path at the smallest depth step shows one by one. The lattice JKR cases of the
@@ -398,7 +405,7 @@ def _positive_definite_shift(K, ordered, scale, unshifted=True):
 
 
 def preconditioned_descent(session, lattice, free, box_length, handoff,
-                           extra_hessian=None, ordered=False, max_iterations=500,
+                           extra_hessian=None, ordered=False, max_iterations=DESCENT_ITERATIONS,
                            max_move=DESCENT_MAX_MOVE, max_backtracks=12, preconditioner=None,
                            corrector=False):
     """Descend from the session's positions (past the end of a stable branch: a snap) towards the
