@@ -380,12 +380,14 @@ DESCENT_REFRESH = 3
 #: `preconditioned_descent` refactorises a shifted preconditioner (an indefinite Hessian's) after
 #: this many iterations. A snap moves the state far from where it was factorised (past the fold);
 #: steps preconditioned by that Hessian long after cross the barrier into the next basin, where a
-#: quasi-static snap stops in the first one it reaches: on the pull-off cross-check 337 x 30 (case
-#: ``lattice-pulloff-337x30`` of the paths benchmark) the last two contacts then let go in one
-#: descent, where the FEM and the Newton descent let them go one at a time (at the lattice's
-#: default depth steps; at coarser ones, smallest step 0.02 and force deviation 0.4, they still
-#: go at once: open). An unshifted one (the Hessian positive definite: in a basin) is kept until
-#: the line search keeps cutting its steps
+#: quasi-static snap stops in the first one it reaches. An unshifted one (the Hessian positive
+#: definite: in a basin) is kept until the line search keeps cutting its steps. Not enough on the
+#: pull-off cross-check 337 x 30 (case ``lattice-pulloff-337x30`` of the paths benchmark): the
+#: first crest to let go on retraction takes a second with it in one descent (4 contacts to 2),
+#: where the FEM lets them go one at a time. A 3-contact minimum exists at that depth: slower
+#: descents (Newton's, or steepest descent refactorised at every step, both finished by LAMMPS's
+#: CG) end in it, and the L-BFGS steps pass it, of 0.01 as well as 0.05 at most (the slow test of
+#: `tests/test_lattice_pulloff.py` fails)
 DESCENT_AGE = 10
 
 
