@@ -361,7 +361,9 @@ DESCENT_MEMORY = 10
 #: (or out of it) on the 337 x 30 cross-check cell takes 700-900; where L-BFGS stopped at 500, Newton
 #: and then LAMMPS's CG (10,000-45,000 iterations, twice as many force evaluations) went on, and
 #: those four descents were most of the path's cost (case ``lattice-pulloff-337x30`` of the paths
-#: benchmark)
+#: benchmark: 20 times fewer force evaluations). Where CG finished a crest's release it stopped in
+#: the basin with one contact more than L-BFGS does: the cell's last two crests now let go in one
+#: descent as well (`DESCENT_AGE`)
 DESCENT_ITERATIONS = 5000
 
 #: the largest atom move of one `preconditioned_descent` step. A descent should end in the basin
