@@ -178,6 +178,8 @@ class NewtonStats:
     #: ``preconditioner``); None otherwise (also where the minimum was reached by a clean step,
     #: whose factorisation was at the iterate before it)
     factor: object = None
+    #: the positions ``factor`` was made at (the minimum's), None with it
+    factor_positions: object = None
 
 
 def start_vector(n):
@@ -206,18 +208,20 @@ def _scale(K):
     return mpi_world.bcast_object(float(np.abs(K.diagonal()).mean()))
 
 
-def load_tangent(lattice, x, free, box_length, extra_hessian, load_force, ordered=False):
-    """dx/dload at the equilibrium ``x`` (one factorisation): the solution of K dx = ``load_force``
+def load_tangent(lattice, x, free, box_length, extra_hessian, load_force, ordered=False, factor=None):
+    """dx/dload at the equilibrium ``x`` (one factorisation, none where ``factor``, K's positive
+    definite factorisation at x, is given): the solution of K dx = ``load_force``
     (the load's derivative of the forces at fixed positions, (2n,)) in the unknowns ``free`` (a
     graded lattice's hanging nodes following their masters), K the lattice's Hessian plus
     ``extra_hessian`` (a sparse (2n, 2n) matrix); dx is (n, 2) and None where K is not positive
     definite (no stable equilibrium to move along). The Euler predictor of a path."""
     reduction = Reduction(lattice, free)
-    K = reduction.matrix(stiffness_matrix(lattice, x, box_length) + extra_hessian)
-    lu, n_negative = symmetric_lu(K, ordered)
-    if n_negative != 0:
-        return None
-    return reduction.expand(_solve(lu, reduction.force(load_force))).reshape(x.shape)
+    if factor is None:
+        K = reduction.matrix(stiffness_matrix(lattice, x, box_length) + extra_hessian)
+        factor, n_negative = symmetric_lu(K, ordered)
+        if n_negative != 0:
+            return None
+    return reduction.expand(_solve(factor, reduction.force(load_force))).reshape(x.shape)
 
 
 def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,
@@ -246,9 +250,9 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     roundoff = energy_roundoff(lattice)
     evaluate = _Energy(session, reduction)
 
-    def stats(converged, iteration, fmax, factor=None):
+    def stats(converged, iteration, fmax, factor=None, at=None):
         return NewtonStats(converged, iteration, evaluate.count + hessian_evaluations, factorizations,
-                           fmax, bends, factor)
+                           fmax, bends, factor, at)
 
     x = tie_positions(lattice, session.positions(), box_length)
     shift = None
@@ -284,7 +288,7 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
                 n_negative = 0
             factorizations += 1
         if fmax <= force_tolerance and n_negative == 0:
-            return stats(True, iteration, fmax, lu if definite else None)
+            return stats(True, iteration, fmax, *((lu, x) if definite else ()))
         mu = 0.0
         if n_negative and not shifts:
             return stats(False, iteration, fmax)

@@ -122,7 +122,7 @@ class IndenterRelaxation:
         self.free = session.free_dofs() if min_style == "newton" else None
         self.reduction = Reduction(session.lattice, self.free) if self.tied else None
         self.ordered = False
-        self.factor = None          # `NewtonStats.factor` of the last call's converged Newton run
+        self.factor = None          # (positions, factorisation) of the last call's converged Newton run
         self.evaluations = 0
         self.counts = {"calls": 0, "newton": 0, "cg_fallbacks": 0, "fire_fallbacks": 0,
                        "lbfgs_fallbacks": 0, "factorizations": 0, "modified_newton": 0}
@@ -147,19 +147,19 @@ class IndenterRelaxation:
         self.counts["factorizations"] += 1
         return lu
 
-    def depth_tangent(self, x):
+    def depth_tangent(self, x, factor=None):
         """dx/d(depth) at the equilibrium ``x`` (`newton_min.load_tangent`): the indenter moves
         down rigidly, so the load's derivative of an atom's force is minus its pair Hessian block
         times e_y. None for LAMMPS's minimisers (no Hessian) or where the Hessian is not positive
-        definite."""
+        definite. ``factor``: the Hessian's factorisation at x (:meth:`factor_at`), if made."""
         if self.free is None:
             return None
         K_pair = self._pair_hessian(x)[0]
         e_y = np.zeros(K_pair.shape[0])
         e_y[1::2] = 1.0
-        self.counts["factorizations"] += 1
+        self.counts["factorizations"] += factor is None
         return load_tangent(self.session.lattice, x, self.free, self.box_length, K_pair, -(K_pair @ e_y),
-                            self.ordered)
+                            self.ordered, factor)
 
     def __call__(self, newton_iterations=NEWTON_ITERATIONS, fallback=True, shifts=True, descent=False,
                  preconditioner=None):
@@ -185,7 +185,8 @@ class IndenterRelaxation:
         last load's minimum's, :meth:`factor_at`; no new factorisation) for at most
         :data:`REUSE_ITERATIONS` iterations, failing at negative curvature along a step as Newton
         fails at an indefinite Hessian; Newton then checks its minimum (one factorisation, whose
-        inertia certifies it and which is left in ``factor`` for the next corrector) or goes on
+        inertia certifies it and which is left in ``factor``, with the positions it was made at, for
+        the next corrector) or goes on
         where it stopped. A corrector iterate costs a solve and a force evaluation instead of a
         factorisation (the ``lattice-*`` cases of the paths benchmark)."""
         s = self.session
@@ -259,7 +260,7 @@ class IndenterRelaxation:
         self.evaluations += stats.force_evaluations
         self.counts["factorizations"] += stats.factorizations
         if stats.converged:
-            self.factor = stats.factor
+            self.factor = (stats.factor_positions, stats.factor) if stats.factor is not None else None
         return stats
 
     def _lammps(self):

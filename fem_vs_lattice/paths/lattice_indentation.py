@@ -132,8 +132,10 @@ class LatticeIndentation:
         except MinimizationFailed as exc:
             raise NotConverged(str(exc)) from None
         x = s.positions()
-        if self.relaxation.factor is not None:
-            self._keep_factor(x, self.relaxation.factor)
+        if self.relaxation.factor is not None and np.array_equal(self.relaxation.factor[0], x):
+            # kept only where it was made at the positions read back (LAMMPS may wrap an atom
+            # into a periodic cell): a resumed path makes it afresh from these, to the same bits
+            self._keep_factor(x, self.relaxation.factor[1])
         if not self._clear_of_dropped_arc(x, load):
             message = (f"the solid rose to within rc of the part of the indenter arc that was not built, at "
                        f"depth {load:.4g}: {s.arc_remedy}")
@@ -212,7 +214,10 @@ class LatticeIndentation:
             x[s.solid] += wi * s.solid_difference(e.state, last.state)
         if len(branch) == 1:
             if self._tangent[0] is not last.state:
-                self._tangent = (last.state, self.relaxation.depth_tangent(last.state))
+                # the corrector's preconditioner at this point serves the tangent too
+                factor = self._base_factor()
+                self._tangent = (last.state, None if factor is None else
+                                 self.relaxation.depth_tangent(last.state, factor))
             if self._tangent[1] is not None and np.abs(self._tangent[1][s.solid]).max() <= TANGENT_RATE_LIMIT:
                 plain = x.copy()
                 x[s.solid] += (load - last.load) * self._tangent[1][s.solid]
