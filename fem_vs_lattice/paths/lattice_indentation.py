@@ -29,10 +29,12 @@ from fem_vs_lattice.paths.measures import count_runs
 
 __all__ = ["LatticeIndentation", "CORRECTOR_ITERATIONS"]
 
-#: Newton iterations of a corrector run: from the extrapolated start a step on a smooth branch
-#: converges in 2-6; one that needs more is too long or crosses the end of the branch, and the
-#: driver halves it instead.
-CORRECTOR_ITERATIONS = 12
+#: Newton iterations of a corrector run after its modified Newton steps: from there a step on a
+#: smooth branch converges in a few; one that needs more is too long or crosses the end of the
+#: branch, and the driver halves it instead. 6 and 12 give the same path on the graded JKR block;
+#: on the small wrinkled cell, where Newton wanders along the pattern's nearly neutral phase before
+#: contact, 6 makes 0.57 times the factorisations (the ``lattice-*`` cases of the paths benchmark)
+CORRECTOR_ITERATIONS = 6
 
 
 #: the factorisations at minima a lattice path keeps for its correctors (`LatticeIndentation`):
