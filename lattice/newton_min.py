@@ -365,9 +365,7 @@ DESCENT_MEMORY = 10
 #: (or out of it) on the 337 x 30 cross-check cell takes 700-900; where L-BFGS stopped at 500, Newton
 #: and then LAMMPS's CG (10,000-45,000 iterations, twice as many force evaluations) went on, and
 #: those four descents were most of the path's cost (case ``lattice-pulloff-337x30`` of the paths
-#: benchmark: 20 times fewer force evaluations). Where CG finished a crest's release it stopped in
-#: the basin with one contact more than L-BFGS does: the cell's last two crests now let go in one
-#: descent as well (`DESCENT_AGE`)
+#: benchmark)
 DESCENT_ITERATIONS = 5000
 
 #: the largest atom move of one `preconditioned_descent` step. A descent should end in the basin
@@ -387,13 +385,13 @@ DESCENT_REFRESH = 3
 #: this many iterations. A snap moves the state far from where it was factorised (past the fold);
 #: steps preconditioned by that Hessian long after cross the barrier into the next basin, where a
 #: quasi-static snap stops in the first one it reaches. An unshifted one (the Hessian positive
-#: definite: in a basin) is kept until the line search keeps cutting its steps. Not enough on the
-#: pull-off cross-check 337 x 30 (case ``lattice-pulloff-337x30`` of the paths benchmark): the
-#: first crest to let go on retraction takes a second with it in one descent (4 contacts to 2),
-#: where the FEM lets them go one at a time. A 3-contact minimum exists at that depth: slower
-#: descents (Newton's, or steepest descent refactorised at every step, both finished by LAMMPS's
-#: CG) end in it, and the L-BFGS steps pass it, of 0.01 as well as 0.05 at most (the slow test of
-#: `tests/test_lattice_pulloff.py` fails)
+#: definite: in a basin) is kept until the line search keeps cutting its steps. Where a crest's
+#: release has two basins within reach, the L-BFGS steps can still pass the nearer one, of 0.01
+#: as well as 0.05 at most: from a start a little past the fold of the pull-off cross-check
+#: 337 x 30 (the paths benchmark's ``lattice-pulloff-337x30``) they go from 4 contacts to 2, where
+#: slower descents (Newton's, or steepest descent refactorised at every step, both finished by
+#: LAMMPS's CG) stop at 3; from the starts the default corrector budget brackets
+#: (`fem_vs_lattice.paths.lattice_indentation.CORRECTOR_ITERATIONS`) they stop at 3, as the FEM does
 DESCENT_AGE = 10
 
 

@@ -33,7 +33,11 @@ __all__ = ["LatticeIndentation", "CORRECTOR_ITERATIONS"]
 #: smooth branch converges in a few; one that needs more is too long or crosses the end of the
 #: branch, and the driver halves it instead. 6 and 12 give the same path on the graded JKR block;
 #: on the small wrinkled cell, where Newton wanders along the pattern's nearly neutral phase before
-#: contact, 6 makes 0.57 times the factorisations (the ``lattice-*`` cases of the paths benchmark)
+#: contact, 6 makes 0.57 times the factorisations. On the pull-off cross-check 337 x 30 the
+#: failing steps then bracket each fold more closely, so that its descents start nearer the fold:
+#: its crests let go one at a time on retraction, as in the FEM, where at 12 they went two by two
+#: (`lattice.newton_min.DESCENT_AGE`), at 1.8 times the wall time (the ``lattice-*`` cases of the
+#: paths benchmark)
 CORRECTOR_ITERATIONS = 6
 
 
