@@ -11,8 +11,8 @@ test holds the blocks against differences of LAMMPS's forces). A descent past th
 stable branch (a snap) goes first by L-BFGS preconditioned with the factorised Hessian
 (`newton_min.preconditioned_descent`: a solve per iterate instead of a factorisation), then Newton
 checks its minimum. A path's corrector (``preconditioner``) goes first by the same L-BFGS
-preconditioned with the last minimum's factorisation: the modified Newton method. Where Newton does not reach a minimum in its budget, LAMMPS's CG goes on from
-Newton's last state (as below).
+preconditioned with the last minimum's factorisation: the modified Newton method. Where Newton
+does not reach a minimum in its budget, LAMMPS's CG goes on from Newton's last state (as below).
 
 ``min_style="cg"``: LAMMPS's CG (restarted by the engine while it stalls), restarted
 ``cg_restarts`` more times, then finished by FIRE.

@@ -9,10 +9,10 @@ preconditioned with the factorisation at the branch point the start was predicte
 then Newton with the lattice's Hessian plus the indenter pairs' (without the relaxation's
 fall-back, at most ``corrector_iterations``, failing at the first indefinite Hessian or negative
 curvature along a modified Newton step: the stable branch has ended there), whose factorisation at
-the minimum certifies it and preconditions the next corrector; the descent is the relaxation's descent (``descent=True``: L-BFGS preconditioned with the
-factorised Hessian, then Newton with its full budget, LAMMPS's CG and FIRE behind it, finished by
-Newton so that its minimum is checked). Newton's
-minima are stable by construction: it stops only where the largest force is below the
+the minimum certifies it and preconditions the next corrector; the descent is the relaxation's
+descent (``descent=True``: L-BFGS preconditioned with the factorised Hessian, then Newton with its
+full budget, LAMMPS's CG and FIRE behind it, finished by Newton so that its minimum is checked).
+Newton's minima are stable by construction: it stops only where the largest force is below the
 tolerance *and* the factorised Hessian has no negative pivot.
 """
 from __future__ import annotations
@@ -247,4 +247,5 @@ class LatticeIndentation:
         c = self.relaxation.counts
         return {"evaluations": int(self.session.force_evaluations), "factorizations": int(c["factorizations"]),
                 "newton_minima": int(c["newton"]), "cg_fallbacks": int(c["cg_fallbacks"]),
-                "fire_fallbacks": int(c["fire_fallbacks"]), "lbfgs_fallbacks": int(c["lbfgs_fallbacks"])}
+                "fire_fallbacks": int(c["fire_fallbacks"]), "lbfgs_fallbacks": int(c["lbfgs_fallbacks"]),
+                "modified_newton_iterations": int(c["modified_newton"])}
