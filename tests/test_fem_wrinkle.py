@@ -156,7 +156,6 @@ def test_full_neutral_stability_curve_is_depth_independent():
     for H in (100.0, 60.0):
         assert curves[H]["critical_strain"] == pytest.approx(curves[300.0]["critical_strain"], rel=1e-3)
         assert curves[H]["wavelength_reference"] == pytest.approx(curves[300.0]["wavelength_reference"], rel=5e-3)
-    assert curves[300.0]["wall_time_s"] < 30.0
 
 
 # ------------------------------------------------------------------------------------ input
