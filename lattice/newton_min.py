@@ -44,7 +44,7 @@ and forces) alternating with Newton.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -177,9 +177,9 @@ class NewtonStats:
     #: which a corrector at the next load may reuse (`preconditioned_descent`'s
     #: ``preconditioner``); None otherwise (also where the minimum was reached by a clean step,
     #: whose factorisation was at the iterate before it)
-    factor: object = None
+    factor: object = field(default=None, repr=False)
     #: the positions ``factor`` was made at (the minimum's), None with it
-    factor_positions: object = None
+    factor_positions: object = field(default=None, repr=False)
 
 
 def start_vector(n):
