@@ -186,9 +186,11 @@ class IndenterRelaxation:
         :data:`REUSE_ITERATIONS` iterations, failing at negative curvature along a step as Newton
         fails at an indefinite Hessian; Newton then checks its minimum (one factorisation, whose
         inertia certifies it and which is left in ``factor``, with the positions it was made at, for
-        the next corrector) or goes on
-        where it stopped. A corrector iterate costs a solve and a force evaluation instead of a
-        factorisation (the ``lattice-*`` cases of the paths benchmark)."""
+        the next corrector) or goes on where it stopped. A corrector iterate costs a solve and a
+        force evaluation instead of a factorisation (the ``lattice-*`` cases of the paths
+        benchmark)."""
+        if preconditioner is not None and (shifts or fallback):
+            raise ValueError("a preconditioner is the fail-fast corrector's: shifts=False, fallback=False")
         s = self.session
         self.counts["calls"] += 1
         self.evaluations += 1
@@ -201,33 +203,21 @@ class IndenterRelaxation:
                 return 1, 0, residual, "none"
             evals, iters, residual, used = self._lammps()
             return 1 + evals, iters, residual, used
-        descent_evaluations = descent_iterations = 0
+        before = None                      # the L-BFGS run before Newton, if any
         if descent:
-            descended = preconditioned_descent(s, s.lattice, self.free, self.box_length, s.force_tolerance,
-                                               extra_hessian=self._pair_hessian,
-                                               ordered=self.ordered)
-            descent_evaluations, descent_iterations = descended.force_evaluations, descended.iterations
-            self.evaluations += descent_evaluations
-            self.counts["factorizations"] += descended.factorizations
+            before = self._lbfgs()
         elif residual <= s.force_tolerance:
             return 1, 0, residual, "none"
         elif preconditioner is not None:
-            if shifts or fallback:
-                raise ValueError("a preconditioner is the fail-fast corrector's: shifts=False, fallback=False")
-            chord = preconditioned_descent(s, s.lattice, self.free, self.box_length, s.force_tolerance,
-                                           extra_hessian=self._pair_hessian, ordered=self.ordered,
-                                           max_iterations=REUSE_ITERATIONS, preconditioner=preconditioner,
-                                           corrector=True)
-            descent_evaluations, descent_iterations = chord.force_evaluations, chord.iterations
-            self.evaluations += descent_evaluations
-            self.counts["factorizations"] += chord.factorizations
-            self.counts["modified_newton"] += chord.iterations
-            if chord.negative_curvature_steps:
+            before = self._lbfgs(max_iterations=REUSE_ITERATIONS, preconditioner=preconditioner, corrector=True)
+            self.counts["modified_newton"] += before.iterations
+            if before.negative_curvature_steps:
                 raise MinimizationFailed(f"negative curvature along a corrector step (largest force "
-                                         f"{chord.max_force:.3g}): the stable branch has ended", chord)
+                                         f"{before.max_force:.3g}): the stable branch has ended", before)
         stats = self._newton(newton_iterations, shifts)
-        stats.force_evaluations += descent_evaluations
-        stats.iterations += descent_iterations
+        if before is not None:
+            stats.force_evaluations += before.force_evaluations
+            stats.iterations += before.iterations
         if stats.converged:
             self.counts["newton"] += 1
             return 1 + stats.force_evaluations, stats.iterations, stats.max_force, "newton"
@@ -250,6 +240,16 @@ class IndenterRelaxation:
         evals, iters, residual, used = self._lammps()
         return (1 + stats.force_evaluations + evals, stats.iterations + iters, residual,
                 "newton+" + used)
+
+    def _lbfgs(self, **options):
+        """`newton_min.preconditioned_descent` from the session's positions down to the force
+        tolerance (``options``: its own), its counts added here."""
+        s = self.session
+        stats = preconditioned_descent(s, s.lattice, self.free, self.box_length, s.force_tolerance,
+                                       extra_hessian=self._pair_hessian, ordered=self.ordered, **options)
+        self.evaluations += stats.force_evaluations
+        self.counts["factorizations"] += stats.factorizations
+        return stats
 
     def _newton(self, iterations, shifts):
         """`newton_min.newton_minimize` from the session's positions, its counts added here."""
