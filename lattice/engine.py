@@ -43,10 +43,18 @@ class LatticeError(RuntimeError):
 
 
 class MinimizationFailed(RuntimeError):
-    """A minimisation ended without meeting the force tolerance."""
+    """A minimisation ended without meeting the force tolerance. The message ends with what the
+    minimiser spent (iterations, force evaluations, factorisations where it made some) and LAMMPS's
+    stopping criterion where it was LAMMPS's, read from ``stats`` (a :class:`MinimizationStats` or
+    a `lattice.newton_min.NewtonStats`)."""
 
     def __init__(self, message, stats):
-        super().__init__(f"{message}: {stats}")
+        spent = [f"{stats.iterations} iterations", f"{stats.force_evaluations} force evaluations"]
+        if getattr(stats, "factorizations", 0):
+            spent.append(f"{stats.factorizations} factorisations")
+        if getattr(stats, "stopping_criterion", None):
+            spent.append(f"LAMMPS stopped: {stats.stopping_criterion}")
+        super().__init__(f"{message}; {', '.join(spent)}")
         self.stats = stats
 
 
