@@ -109,15 +109,17 @@ def _descend_along_lowest_mode(K, x, reduction, energy, evaluate, ordered=False,
     about a shift below the spectrum) towards the energy minimum along it: doubling from 1e-3
     (largest atom move) while the energy falls. Returns ((x, energy, forces), factorisations made),
     with None for the triple if the energy does not fall either way. The eigenvector is rank 0's (module
-    docstring), from a fixed start vector so that a run repeats itself. K is the Hessian in the
-    unknowns of `reduction` (`ties.Reduction`); the shift is the smallest positive definite one
-    above zero of `_positive_definite_shift`."""
-    lu, mu, tries = _positive_definite_shift(K, ordered, _scale(K), unshifted=False)
+    docstring), from a fixed start vector so that a run repeats itself, with the sign of its
+    projection on that vector. K is the Hessian in the unknowns of `reduction` (`ties.Reduction`);
+    the shift is `_shift_below_spectrum`'s."""
+    lu, mu, tries = _shift_below_spectrum(K, ordered, _scale(K))
     if lu is None:
         return None, tries
     inverse = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
-    _, vec = spla.eigsh(K, k=1, sigma=-mu, which="LM", OPinv=inverse, v0=start_vector(K.shape[0]))
-    phi = mpi_world.bcast_array(vec[:, 0] / np.abs(vec[:, 0]).max())
+    v0 = start_vector(K.shape[0])
+    _, vec = spla.eigsh(K, k=1, sigma=-mu, which="LM", OPinv=inverse, v0=v0)
+    phi = vec[:, 0] / np.abs(vec[:, 0]).max()
+    phi = mpi_world.bcast_array(-phi if phi @ v0 < 0 else phi)
 
     def at(t):
         trial = x + reduction.expand(t * phi).reshape(x.shape)
@@ -225,7 +227,8 @@ def load_tangent(lattice, x, free, box_length, extra_hessian, load_force, ordere
 
 
 def newton_minimize(session, lattice, free, box_length, force_tolerance, max_iterations=25,
-                    max_backtracks=8, max_move=0.2, extra_hessian=None, ordered=False, shifts=True):
+                    max_backtracks=8, max_move=0.2, extra_hessian=None, ordered=False, shifts=True,
+                    descend=None):
     """Minimise the energy of `session` (a LatticeSession holding `lattice`) over the dofs `free`
     (indices into the (2n,) position vector; the others stay where they are, but for hanging
     nodes, which follow their masters and must not be listed) from its current positions, the
@@ -244,7 +247,15 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
     ``shifts=False``: a corrector that fails fast, not converged at the first iterate with negative
     curvature instead of shifting or leaving a saddle: on the way from a predicted start to the
     stable equilibrium near it the Hessian is positive definite, and an indefinite one means the
-    stable branch has ended there (the caller shortens the step or descends)."""
+    stable branch has ended there (the caller shortens the step or descends).
+
+    ``descend()`` (optional): the descent that goes on from the session's positions where Newton
+    has left a saddle along its lowest mode, before Newton resumes from where it stopped (a
+    path's descent passes `preconditioned_descent`). Along a nearly neutral unstable mode (the
+    wrinkles' phase on the paper's pull-off cell, a few 1e-8 of the mean diagonal) the forces
+    stay below the tolerance for moves of several units and Newton's shifted steps, a
+    factorisation each, crawl: 100 of them did not leave the slope, where the same push followed
+    by L-BFGS reached a stable minimum in two rounds."""
     hessian_evaluations = factorizations = bends = 0
     reduction = Reduction(lattice, free)
     roundoff = energy_roundoff(lattice)
@@ -300,6 +311,11 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
             if moved is not None:
                 bends += 1
                 x, energy, r = moved
+                if descend is not None:
+                    session.set_positions(x)
+                    descend()
+                    x = tie_positions(lattice, session.positions(), box_length)
+                    energy, r = evaluate(x)
                 clean_step = False   # the new state's own Hessian must show it is a minimum
                 continue
             # the energy falls neither way along the mode: it is neutral at the energy's
@@ -393,6 +409,26 @@ DESCENT_REFRESH = 3
 #: LAMMPS's CG) stop at 3; from the starts the default corrector budget brackets
 #: (`fem_vs_lattice.paths.lattice_indentation.CORRECTOR_ITERATIONS`) they stop at 3, as the FEM does
 DESCENT_AGE = 10
+
+
+def _shift_below_spectrum(K, ordered, scale):
+    """(lu, mu, factorisations) of K + mu I for the smallest mu among the decades of
+    `_positive_definite_shift`'s shift, down to NEUTRAL x scale, at which the inertia still shows
+    it positive definite: mu within a factor SHIFT_GROWTH above minus K's lowest eigenvalue
+    (Sylvester's spectrum slicing). Shift-invert Lanczos about -mu separates the lowest eigenvalue
+    from the next by the ratio of their distances to -mu: for a nearly neutral mode (seen
+    -6e-9 x scale, the next +2e-8, on the paper's graded pull-off cell) and mu = FIRST_SHIFT x
+    scale that ratio is 1 + 3e-5 and ARPACK takes minutes; a decade above the eigenvalue it is
+    about 4. lu None where no shift up to 1e3 x scale is positive definite."""
+    lu, mu, tries = _positive_definite_shift(K, ordered, scale, unshifted=False)
+    eye = sp.identity(K.shape[0], format="csc")
+    while lu is not None and mu / SHIFT_GROWTH >= NEUTRAL * scale:
+        smaller, n_negative = symmetric_lu(K + (mu / SHIFT_GROWTH) * eye, ordered)
+        tries += 1
+        if n_negative != 0:
+            break
+        lu, mu = smaller, mu / SHIFT_GROWTH
+    return lu, mu, tries
 
 
 def _positive_definite_shift(K, ordered, scale, unshifted=True):

@@ -178,7 +178,9 @@ class IndenterRelaxation:
         L-BFGS of `newton_min.preconditioned_descent` goes first, down to the force tolerance, and
         Newton then checks (and polishes) its minimum, the inertia included, even where the forces
         are already within the tolerance. A Newton descent through a snap refactorises at every
-        iterate, and there are tens of them (the paths benchmark's ``lattice-*`` cases).
+        iterate, and there are tens of them (the paths benchmark's ``lattice-*`` cases). Where
+        Newton's check finds a saddle, it leaves it along the lowest mode and the L-BFGS descends
+        again from there (`newton_min.newton_minimize`'s ``descend``).
 
         ``preconditioner`` (with ``shifts=False`` and ``fallback=False``: a path's corrector): the
         modified Newton method first, the same L-BFGS preconditioned with this factorisation (the
@@ -214,7 +216,7 @@ class IndenterRelaxation:
             if before.negative_curvature_steps:
                 raise MinimizationFailed(f"negative curvature along a corrector step (largest force "
                                          f"{before.max_force:.3g}): the stable branch has ended", before)
-        stats = self._newton(newton_iterations, shifts)
+        stats = self._newton(newton_iterations, shifts, descent)
         if before is not None:
             stats.force_evaluations += before.force_evaluations
             stats.iterations += before.iterations
@@ -229,7 +231,7 @@ class IndenterRelaxation:
             evaluations = self.evaluations
             more, lbfgs_evaluations, iterations = tied_fallback(
                 s, s.lattice, self.free, self.box_length, s.force_tolerance,
-                lambda: self._newton(NEWTON_ITERATIONS, shifts))   # near a minimum: the full budget
+                lambda: self._newton(NEWTON_ITERATIONS, shifts, descent))   # near a minimum: the full budget
             self.evaluations += lbfgs_evaluations
             if not more.converged:
                 raise MinimizationFailed(f"neither Newton nor L-BFGS found a minimum of the tied "
@@ -251,12 +253,15 @@ class IndenterRelaxation:
         self.counts["factorizations"] += stats.factorizations
         return stats
 
-    def _newton(self, iterations, shifts):
-        """`newton_min.newton_minimize` from the session's positions, its counts added here."""
+    def _newton(self, iterations, shifts, descent=False):
+        """`newton_min.newton_minimize` from the session's positions, its counts added here; in a
+        ``descent``, a saddle Newton leaves along its lowest mode is descended from by the
+        L-BFGS (its ``descend``)."""
         s = self.session
         stats = newton_minimize(s, s.lattice, self.free, self.box_length, s.force_tolerance,
                                 max_iterations=iterations, extra_hessian=self._pair_hessian,
-                                ordered=self.ordered, shifts=shifts)
+                                ordered=self.ordered, shifts=shifts,
+                                descend=self._lbfgs if descent else None)
         self.evaluations += stats.force_evaluations
         self.counts["factorizations"] += stats.factorizations
         if stats.converged:

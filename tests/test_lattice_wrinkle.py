@@ -70,6 +70,40 @@ class _FlatCell:
         return 1e6
 
 
+@pytest.mark.parametrize("descend", [False, True], ids=["newton", "newton+descent"])
+def test_newton_leaves_the_flat_saddle_past_onset_for_the_wrinkled_minimum(descend):
+    """The flat bilayer 30 % past its onset is a saddle with no force along its unstable mode:
+    Newton leaves it along the lowest mode (`lattice.newton_min._descend_along_lowest_mode`) and
+    goes on by its shifted steps, or, with ``descend`` (a path's descent), by L-BFGS from the
+    pushed state; both must end in the same stable wrinkled minimum.
+    Measured: energy 31.9107436237 both, amplitude 1.059252; 42 factorisations (13 bends)
+    against 10 (one bend, then 29 L-BFGS iterations)."""
+    from fem_vs_lattice.physics.surface import surface_amplitude
+    from lattice.newton_min import newton_minimize, preconditioned_descent
+
+    with BilayerCompression(2.0, 40.0, 200.0, 4000.0, 2, 40, 40, force_tolerance=1e-7,
+                            min_style="newton") as cell:
+        e_c, _ = cell.critical_strain()
+        strain = 1.3 * e_c
+        cell.change_box(strain)
+        cell.session.set_positions(cell.flat_state(strain))
+        free, box = cell._free_dofs(), cell.box_length()
+        runs = []
+
+        def descent():
+            runs.append(preconditioned_descent(cell.session, cell.lattice, free, box, 1e-7))
+
+        stats = newton_minimize(cell.session, cell.lattice, free, box, 1e-7, max_iterations=100,
+                                descend=descent if descend else None)
+        assert stats.converged and stats.negative_curvature_steps >= 1      # it left the saddle
+        assert bool(runs) == descend and all(r.converged for r in runs)
+        assert cell.session.energy() == pytest.approx(31.9107436237, rel=1e-9)
+        assert surface_amplitude(cell.surface()[2]) == pytest.approx(1.059252, rel=1e-5)
+        assert cell.lowest_modes(cell.positions(), strain, k=1)[0][0] > -1e-9
+        factorisations = stats.factorizations + sum(r.factorizations for r in runs)
+        assert factorisations <= (10 if descend else 42)
+
+
 def test_predictor_is_exact_for_square_root_growth():
     e_c = 0.02
     phi = np.arange(6.0).reshape(3, 2)
