@@ -251,11 +251,11 @@ def newton_minimize(session, lattice, free, box_length, force_tolerance, max_ite
 
     ``descend()`` (optional): the descent that goes on from the session's positions where Newton
     has left a saddle along its lowest mode, before Newton resumes from where it stopped (a
-    path's descent passes `preconditioned_descent`). Along a nearly neutral unstable mode (the
-    wrinkles' phase on the paper's pull-off cell, a few 1e-8 of the mean diagonal) the forces
-    stay below the tolerance for moves of several units and Newton's shifted steps, a
-    factorisation each, crawl: 100 of them did not leave the slope, where the same push followed
-    by L-BFGS reached a stable minimum in two rounds."""
+    path's descent passes `preconditioned_descent`). Along a weakly unstable mode (on the
+    paper's graded pull-off cell a few 1e-8 of the mean diagonal) the forces stay small over
+    moves of several units and Newton's shifted steps, a factorisation each, crawl down it,
+    where L-BFGS's steps cost a solve each (counted on the flat saddle past onset by
+    `tests/test_lattice_wrinkle.py::test_newton_leaves_the_flat_saddle_past_onset_for_the_wrinkled_minimum`)."""
     hessian_evaluations = factorizations = bends = 0
     reduction = Reduction(lattice, free)
     roundoff = energy_roundoff(lattice)
@@ -416,10 +416,10 @@ def _shift_below_spectrum(K, ordered, scale):
     `_positive_definite_shift`'s shift, down to NEUTRAL x scale, at which the inertia still shows
     it positive definite: mu within a factor SHIFT_GROWTH above minus K's lowest eigenvalue
     (Sylvester's spectrum slicing). Shift-invert Lanczos about -mu separates the lowest eigenvalue
-    from the next by the ratio of their distances to -mu: for a nearly neutral mode (seen
-    -6e-9 x scale, the next +2e-8, on the paper's graded pull-off cell) and mu = FIRST_SHIFT x
-    scale that ratio is 1 + 3e-5 and ARPACK takes minutes; a decade above the eigenvalue it is
-    about 4. lu None where no shift up to 1e3 x scale is positive definite."""
+    from the next by the ratio of their distances to -mu, which sets Lanczos's rate: for a weak
+    mode (lowest eigenvalue -6e-9 x scale, the next +2e-8) and mu = FIRST_SHIFT x scale that
+    ratio is 1 + 3e-5; a decade above the eigenvalue it is about 4. One factorisation per decade.
+    lu None where no shift up to 1e3 x scale is positive definite."""
     lu, mu, tries = _positive_definite_shift(K, ordered, scale, unshifted=False)
     eye = sp.identity(K.shape[0], format="csc")
     while lu is not None and mu / SHIFT_GROWTH >= NEUTRAL * scale:
