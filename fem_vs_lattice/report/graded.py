@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fem_vs_lattice.paths.indentation import DEPTH_TOLERANCE
+from fem_vs_lattice.physics.contact import contact_jumps
 from fem_vs_lattice.physics.references import wrinkle_onset_strain, wrinkle_wavelength
 from fem_vs_lattice.report.tools import load_record, table
 from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
@@ -102,8 +104,10 @@ def _deep_pulloff():
 
 
 #: pull-off on the graded stand-in for the paper's cell (L = 2032): the FEM seeded with Eq. 3's 25
-#: waves and with the lattice's 24, and the lattice
-PAPER_CELL_PULLOFF = ("pulloff-fem-paper-L2032", "pulloff-fem-paper-L2032-24waves", "pulloff-lattice-paper-L2032")
+#: waves and with the lattice's 24, and the lattice at the scene's strain and at the others of the
+#: paper's strain curve
+PAPER_CELL_PULLOFF = ("pulloff-fem-paper-L2032", "pulloff-fem-paper-L2032-24waves", "pulloff-lattice-paper-L2032",
+                      "pulloff-lattice-paper-L2032-strain0", "pulloff-lattice-paper-L2032-strain0.05")
 
 
 def _wrinkle_amplitude():
@@ -138,16 +142,54 @@ def _paper_cell_pulloff(lattice_waves, eq3_waves):
         r, size = rec["result"], rec["size"]
         fem = rec["solver"] == "fem"
         waves = size["wrinkled"]["n_waves"] if fem else lattice_waves
-        rows.append((f"`{name}`", rec["solver"], waves,
+        rows.append((f"`{name}`", rec["solver"], f"{rec['params']['strain']:g}", waves if rec["params"]["strain"] else "-",
                      f"{size['dofs']:,} unknowns" if fem else f"{size['atoms']:,} atoms",
+                     f"{DEPTH_TOLERANCE['fem'] if fem else rec['params']['min_step']:g}",
                      f"{r['pull_off_force']:.4f}", f"{r['flat_pull_off_force']:.4f}", f"{r['normalized_pull_off']:.4f}",
-                     len(r["force_jumps"]), f"{rec['wall_time_s']:.0f}"))
+                     len(contact_jumps(r)), f"{rec['wall_time_s']:.0f}"))
     p = recs[0][1]["params"]
-    return (f"\nThe pull-off scene (eps {p['eps']:g}, strain {p['strain']:g}, R = {p['R']:g}) on this "
+    return (f"\nThe pull-off scene (eps {p['eps']:g}, R = {p['R']:g}) on this "
             f"cell; commands in the files. Eq. 3's wave count ({eq3_waves}) and the lattice's "
             f"({lattice_waves}) differ, so the FEM runs both:\n\n"
-            + table(["record", "solver", "waves", "size", "pull-off", "flat pull-off", "normalized",
+            + table(["record", "solver", "strain", "waves", "size", "smallest depth step", "pull-off", "flat pull-off", "normalized",
                      "contact jumps", "wall (s)"], rows))
+
+
+#: the lattice pull-off path's smallest depth step (``min_step``: each snap is located to it) on
+#: the two reduced cross-check scenes, the scene's default 0.01 first: what locating the snaps
+#: only to 0.1, the published input's depth increment, costs in accuracy, where the paper's cell
+#: runs at it (record ``<stem>-<min_step>``)
+MIN_STEP_STUDY = {"small cross-check": "pulloff-lattice-step-small", "cross-check 337 x 30": "pulloff-lattice-step-337x30"}
+MIN_STEPS = (0.01, 0.02, 0.05, 0.1)
+
+
+def _min_step_study():
+    """Each reduced cross-check scene's lattice pull-off at each smallest depth step, against
+    the finest: pull-off, flat pull-off and normalized pull-off, with the paths' counts."""
+    rows = []
+    for scene, stem in MIN_STEP_STUDY.items():
+        recs = [(ms, load_record(f"{stem}-{ms:g}")) for ms in MIN_STEPS]
+        recs = [(ms, rec) for ms, rec in recs if rec]
+        finest = dict(recs).get(MIN_STEPS[0])
+        for ms, rec in recs:
+            r, size = rec["result"], rec["size"]
+            paths = [size[k] for k in ("wrinkled", "flat")]
+            errors = ["-" if finest is None or ms == MIN_STEPS[0] else f"{r[k] / finest['result'][k] - 1:+.2%}"
+                      for k in ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")]
+            rows.append((scene, f"`{stem}-{ms:g}`", f"{ms:g}", f"{size['atoms']:,}", f"{r['pull_off_force']:.4f}",
+                         f"{r['flat_pull_off_force']:.4f}", f"{r['normalized_pull_off']:.4f}", *errors,
+                         len(contact_jumps(r)), f"{sum(q['force_evaluations'] for q in paths):,}",
+                         f"{sum(q['factorizations'] for q in paths):,}",
+                         f"{sum(q['wall_time_s'] for q in paths):.0f}"))
+    if not rows:
+        return ""
+    return ("\nThe lattice pull-off's smallest depth step (`min_step`, to which each snap is located) on the "
+            "reduced cross-check scenes, each against its 0.01 (the scene's default); the paper's cell runs "
+            "at 0.1, the published input's depth increment (commands in the files; the paths' own wall "
+            "times, the compressed cells from the cache):\n\n"
+            + table(["scene", "record", "min_step", "atoms", "pull-off", "flat pull-off", "normalized",
+                     "pull-off vs 0.01", "flat vs 0.01", "normalized vs 0.01", "contact jumps",
+                     "force evaluations", "factorisations", "paths' wall (s)"], rows))
 
 
 def section(quick, where):
@@ -209,6 +251,6 @@ def section(quick, where):
                  f"onset {finest['critical_strain'] / onset - 1:+.1%} "
                  "from Eq. 3.\n")
         text += _paper_cell_pulloff(finest["n_waves"], round(cell["L"] / wavelength))
-    text += _jkr_pair() + _wrinkle_amplitude() + _deep_pulloff()
+    text += _jkr_pair() + _wrinkle_amplitude() + _deep_pulloff() + _min_step_study()
     return text + ("\nWall times were measured with other runs sharing the two cores; the uniform "
                    "JKR record is older than the graded run (see its provenance).\n")
