@@ -379,6 +379,31 @@ def test_depth_path_goes_on_while_a_wrinkle_still_adheres_after_the_force_passes
     assert -min(p.force for p in path.points) == pytest.approx(14.0, abs=20 * tol)
 
 
+def test_a_coarse_path_still_locates_the_pull_off_s_snap_to_the_pull_off_tolerance():
+    # steps of 0.1 through the path; the two releases on retraction, each ending the most tensile
+    # stretch so far, are located to 0.01 as on a path of 0.01 throughout, the pull-in only to 0.1
+    from fem_vs_lattice.paths import depth_phases
+
+    fine, coarse = 0.01, 0.1
+    paths = {}
+    for name, controls in (("fine", PathControls(initial=0.25, tolerance=fine, max=0.5, max_force_change=2.0)),
+                           ("coarse", PathControls(initial=0.25, tolerance=coarse, max=0.5, max_force_change=2.0,
+                                                   pull_off_tolerance=fine))):
+        solver = TwoWrinkles()
+        paths[name] = follow_path(solver, solver.equilibrate(0.0, 0), depth_phases(3.0), controls)
+    for path in paths.values():
+        pull_in, first, last = path.jumps
+        assert pull_in["phase"] == "approach" and first["phase"] == last["phase"] == "retraction"
+        assert first["load"] < 1.0 <= first["load_before"] <= first["load"] + fine * 1.0001
+        assert last["load"] < 0.3 <= last["load_before"] <= last["load"] + fine * 1.0001
+        assert -min(p.force for p in path.points) == pytest.approx(14.0, abs=20 * fine)
+    pull_in = paths["coarse"].jumps[0]
+    assert pull_in["load_before"] < 1.5 <= pull_in["load"] <= pull_in["load_before"] + coarse * 1.0001
+    assert paths["coarse"].counts["correctors"] < paths["fine"].counts["correctors"]
+    with pytest.raises(ValueError, match="pull_off_tolerance"):
+        PathControls(pull_off_tolerance=0.0).check()
+
+
 def _symmetric_matrices(n=40, count=6):
     """A sparse symmetric matrix shifted between consecutive eigenvalues: k = 0 .. count - 1
     negative eigenvalues (checked densely)."""

@@ -19,7 +19,8 @@ strain), each a monotone march of the load. The driver follows the *stable* bran
    load is tried again from the nearer start (a step that was only too long then succeeds and
    the bracket is gone). A trial of the smallest length ``tolerance`` that still fails locates
    the end of the stable branch (a fold: pull-in, pull-off, a wrinkle letting go) to within
-   ``tolerance`` in the load. On a sawtooth (``periodic_ends``: the lattice's contact edge
+   ``tolerance`` in the load (to ``pull_off_tolerance`` where that end may set the pull-off
+   force: :func:`_end_tolerance`). On a sawtooth (``periodic_ends``: the lattice's contact edge
    snapping site by site) the steps aim at the end that the phase's last three, equally
    spaced, ends predict: one ``tolerance`` short of it, then probes of that length
    (:func:`_aimed_step`); an end that comes earlier fails the aimed step and is bisected.
@@ -86,7 +87,10 @@ class PathControls:
     branch's trend at the smallest step that marks a jump; ``predictor_order``: the degree of
     the polynomial extrapolation of the state through the last points of the branch (1: the
     secant); ``max_points``: a path longer than this fails; ``periodic_ends``: aim the steps at
-    the branch end that the phase's last ends predict (:func:`_expected_end`)."""
+    the branch end that the phase's last ends predict (:func:`_expected_end`);
+    ``pull_off_tolerance`` (None: ``tolerance``; at most ``tolerance``): the tolerance to which a
+    branch end that may set the pull-off force is located (:func:`_end_tolerance`), and the
+    parabolic refinement's (:func:`_refine_minimum`)."""
 
     initial: float = 0.25
     tolerance: float = 0.02
@@ -100,16 +104,24 @@ class PathControls:
     predictor_order: int = 1
     max_points: int = 5000
     periodic_ends: bool = False
+    pull_off_tolerance: float | None = None
 
     def check(self):
         if not (0 < self.tolerance <= self.initial <= self.max):
             raise ValueError(f"need 0 < tolerance <= initial <= max for the path steps, got {self!r}")
         if not (self.grow >= 1 and self.target_iterations >= 1 and self.max_force_change > 0):
             raise ValueError(f"need grow >= 1, target_iterations >= 1, max_force_change > 0, got {self!r}")
+        if self.pull_off_tolerance is not None and not self.pull_off_tolerance > 0:
+            raise ValueError(f"need pull_off_tolerance > 0 (or None), got {self!r}")
 
     @property
     def jump(self):
         return self.max_force_change if self.jump_force is None else self.jump_force
+
+    @property
+    def pull_off_step(self):
+        """The smallest step at a branch end that may set the pull-off force."""
+        return self.tolerance if self.pull_off_tolerance is None else min(self.tolerance, self.pull_off_tolerance)
 
 
 @dataclass(frozen=True)
@@ -327,7 +339,7 @@ def _phase_done(path, phase):
 
 
 def _follow_phase(solver, path, phase, controls, progress, maybe_save):
-    d, tol = phase.direction, controls.tolerance
+    d = phase.direction
     resumed = path.stepping.get("phase") == phase.name
     h, bracket = (path.stepping["h"], path.stepping["bracket"]) if resumed else (controls.initial, None)
     counts = path.counts
@@ -341,14 +353,16 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
             h = min(h, abs(phase.target - last.load))
         if bracket is not None:
             h = min(h, abs(bracket - last.load))
+        tol, end_tol = controls.tolerance, _end_tolerance(path, phase, controls, last)
         controlled = None                # the step control's h where an aimed step replaces it
         if controls.periodic_ends and bracket is None:
-            aimed = _aimed_step(_expected_end(path.points, phase, tol), last.load, d, tol)
+            aimed = _aimed_step(_expected_end(path.points, phase, controls.tolerance), last.load, d,
+                                controls.tolerance)
             if aimed is not None and aimed < h:
                 controlled, h = h, aimed
-        h = max(h, min(tol, abs(phase.target - last.load)) if phase.target is not None else tol)
+        h = max(h, min(end_tol, abs(phase.target - last.load)) if phase.target is not None else end_tol)
         load = last.load + d * h
-        at_min = h <= tol * (1 + 1e-9)
+        at_min, at_end = h <= tol * (1 + 1e-9), h <= end_tol * (1 + 1e-9)
         counts["correctors"] += 1
         reason, new = None, None
         metered = _meter(solver)
@@ -370,17 +384,18 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
         # the point is taken unless the step is shortened or the branch ended (a descent follows)
         taken = reason is None or (at_min and reason not in ("not_converged", "unstable"))
         _charge(solver, counts, "accepted" if taken else "rejected", metered)
-        if reason is not None and not at_min:
+        branch_end = reason in ("not_converged", "unstable")
+        if reason is not None and not (at_end if branch_end else at_min):
             counts[f"rejected_{reason}"] += 1
             if reason == "force_change":
                 # resolution, not an event: shorten by the excess (the change is about linear in h)
                 h = max(tol, h * max(0.125, min(0.5, 0.7 / ratio)))
             else:
-                bracket, h = load, max(tol, 0.5 * h)
+                bracket, h = load, max(end_tol if branch_end else tol, 0.5 * h)
             continue
-        descent = reason in ("not_converged", "unstable")
+        descent = branch_end
         if descent:
-            # the stable branch has ended within `tol` of last.load: descend onto another one
+            # the stable branch has ended within `end_tol` of last.load: descend onto another one
             counts["descents"] += 1
             metered = _meter(solver)
             try:
@@ -418,10 +433,29 @@ def _follow_phase(solver, path, phase, controls, progress, maybe_save):
                 growth = min(growth, 0.7 / ratio)
             h = min(max(tol, h * min(max(growth, 0.5), controls.grow)), controls.max)
         if phase.refine_minimum:
-            _refine_minimum(solver, path, phase, counts, tol)
+            _refine_minimum(solver, path, phase, counts, controls.pull_off_step)
         _release_states(path, controls.predictor_order + 2)
         path.stepping = dict(phase=phase.name, h=h, bracket=bracket)
         maybe_save()
+
+
+def _end_tolerance(path, phase, controls, last):
+    """The tolerance to which a branch end ahead of ``last`` is located (the bisection's smallest
+    step): ``controls.pull_off_step`` where that end may set the pull-off force (a phase whose
+    force minima are refined, ``last`` tensile and the most tensile point of the phase so far),
+    else ``controls.tolerance``. Event location to the accuracy of the result: a coarse tolerance
+    follows a path through its many small snaps (the lattice's contact edges letting go site by
+    site under a wide indenter) in a fraction of the steps, and the snap that ends the most
+    tensile stretch is still located finely; the path is stepped at the coarse tolerance
+    elsewhere (the force's resolution, changes of the signature). Located only to the coarse
+    tolerance, the pull-off force is off by up to the force's change over one such step (the
+    ``pulloff-lattice-step-*`` records of the report's graded-lattice section)."""
+    fine = controls.pull_off_step
+    if fine >= controls.tolerance or not phase.refine_minimum or last.phase != phase.name or last.force >= 0:
+        return controls.tolerance
+    if any(p.force < last.force for p in path.points if p.phase == phase.name):
+        return controls.tolerance
+    return fine
 
 
 def _expected_end(points, phase, tolerance):

@@ -282,7 +282,7 @@ def _run_lattice(p):
     controls = depth_controls("lattice", p["Gs"], lattice_adhesion_law(p["eps"], p["sigma"], p["rc"]).gamma,
                               p["R"], initial=p["depth_step"], tolerance=p["min_step"], max=p["max_step"],
                               max_force_change=p["force_change"], max_force_deviation=p["force_deviation"],
-                              jump_force=p["force_deviation"])
+                              jump_force=p["force_deviation"], pull_off_tolerance=p["pulloff_step"])
 
     bilayer = tuple(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H"))
     grading = lattice_grading(p)
@@ -409,6 +409,10 @@ PULLOFF = Scene(
                   solvers=("lattice",)),
         Parameter("min_step", 0.01, "r0", "smallest depth step, to which the end of a branch "
                   "(a wrinkle or site letting go) is located", minimum=0,
+                  solvers=("lattice",)),
+        Parameter("pulloff_step", 0.01, "r0", "smallest depth step at a branch end that may set the "
+                  "pull-off (retraction, tensile, the most tensile point so far), where min_step is "
+                  "coarser: a path at min_step 0.1 locates the pull-off's snap to this", minimum=0,
                   solvers=("lattice",)),
         Parameter("max_step", 0.5, "r0", "largest depth step", minimum=0, solvers=("lattice",)),
         Parameter("force_change", 2.0, "e/r0", "largest force change in one step", minimum=0,
