@@ -155,40 +155,48 @@ def _paper_cell_pulloff(lattice_waves, eq3_waves):
                      "contact jumps", "wall (s)"], rows))
 
 
-#: the lattice pull-off path's smallest depth step (``min_step``: each snap is located to it) on
-#: the two reduced cross-check scenes, the scene's default 0.01 first: what locating the snaps
-#: only to 0.1, the published input's depth increment, costs in accuracy, where the paper's cell
-#: runs at it (record ``<stem>-<min_step>``)
-MIN_STEP_STUDY = {"small cross-check": "pulloff-lattice-step-small", "cross-check 337 x 30": "pulloff-lattice-step-337x30"}
-MIN_STEPS = (0.01, 0.02, 0.05, 0.1)
+#: the lattice pull-off path's smallest depth step (``min_step``) on the two reduced cross-check
+#: scenes, the scene's default 0.01 first, and the tolerance its pull-off's snap is located to
+#: (``pulloff_step``; a record without it located every snap to ``min_step``): what a path at 0.1,
+#: the published input's depth increment, costs in accuracy, where the paper's cell runs at it
+MIN_STEP_STUDY = {"small cross-check": ("pulloff-lattice-step-small-0.01", "pulloff-lattice-step-small-0.02",
+                                        "pulloff-lattice-step-small-0.05", "pulloff-lattice-step-small-0.1",
+                                        "pulloff-lattice-step-small-0.05-pulloff0.01",
+                                        "pulloff-lattice-step-small-0.1-pulloff0.01"),
+                  "cross-check 337 x 30": ("pulloff-lattice-step-337x30-0.01", "pulloff-lattice-step-337x30-0.1",
+                                           "pulloff-lattice-step-337x30-0.1-pulloff0.01")}
 
 
 def _min_step_study():
-    """Each reduced cross-check scene's lattice pull-off at each smallest depth step, against
-    the finest: pull-off, flat pull-off and normalized pull-off, with the paths' counts."""
+    """Each reduced cross-check scene's lattice pull-off at each smallest depth step and pull-off
+    tolerance, against the first record (min_step 0.01): pull-off, flat pull-off and normalized
+    pull-off, with the paths' counts."""
     rows = []
-    for scene, stem in MIN_STEP_STUDY.items():
-        recs = [(ms, load_record(f"{stem}-{ms:g}")) for ms in MIN_STEPS]
-        recs = [(ms, rec) for ms, rec in recs if rec]
-        finest = dict(recs).get(MIN_STEPS[0])
-        for ms, rec in recs:
-            r, size = rec["result"], rec["size"]
+    for scene, names in MIN_STEP_STUDY.items():
+        recs = [(n, load_record(n)) for n in names]
+        recs = [(n, rec) for n, rec in recs if rec]
+        finest = recs[0][1] if recs and recs[0][0] == names[0] else None
+        for name, rec in recs:
+            p, r, size = rec["params"], rec["result"], rec["size"]
             paths = [size[k] for k in ("wrinkled", "flat")]
-            errors = ["-" if finest is None or ms == MIN_STEPS[0] else f"{r[k] / finest['result'][k] - 1:+.2%}"
+            errors = ["-" if finest is None or rec is finest else f"{r[k] / finest['result'][k] - 1:+.2%}"
                       for k in ("pull_off_force", "flat_pull_off_force", "normalized_pull_off")]
-            rows.append((scene, f"`{stem}-{ms:g}`", f"{ms:g}", f"{size['atoms']:,}", f"{r['pull_off_force']:.4f}",
-                         f"{r['flat_pull_off_force']:.4f}", f"{r['normalized_pull_off']:.4f}", *errors,
-                         len(contact_jumps(r)), f"{sum(q['force_evaluations'] for q in paths):,}",
+            rows.append((scene, f"`{name}`", f"{p['min_step']:g}", f"{min(p['min_step'], p.get('pulloff_step', 1.0)):g}",
+                         f"{size['atoms']:,}", f"{r['pull_off_force']:.4f}", f"{r['flat_pull_off_force']:.4f}",
+                         f"{r['normalized_pull_off']:.4f}", *errors, len(contact_jumps(r)),
+                         f"{sum(q['force_evaluations'] for q in paths):,}",
                          f"{sum(q['factorizations'] for q in paths):,}",
                          f"{sum(q['wall_time_s'] for q in paths):.0f}"))
     if not rows:
         return ""
     return ("\nThe lattice pull-off's smallest depth step (`min_step`, to which each snap is located) on the "
-            "reduced cross-check scenes, each against its 0.01 (the scene's default); the paper's cell runs "
-            "at 0.1, the published input's depth increment (commands in the files; the paths' own wall "
-            "times, the compressed cells from the cache):\n\n"
-            + table(["scene", "record", "min_step", "atoms", "pull-off", "flat pull-off", "normalized",
-                     "pull-off vs 0.01", "flat vs 0.01", "normalized vs 0.01", "contact jumps",
+            "reduced cross-check scenes, and the step to which a snap that may set the pull-off is located "
+            "(`pulloff_step`: a snap that ends the most tensile stretch of the retraction so far), each "
+            "against min_step 0.01 (the scene's default); the paper's cell runs at min_step 0.1, the "
+            "published input's depth increment, with pulloff_step 0.01 (commands in the files; the paths' "
+            "own wall times, the compressed cells from the cache):\n\n"
+            + table(["scene", "record", "min_step", "pull-off located to", "atoms", "pull-off", "flat pull-off",
+                     "normalized", "pull-off vs 0.01", "flat vs 0.01", "normalized vs 0.01", "contact jumps",
                      "force evaluations", "factorisations", "paths' wall (s)"], rows))
 
 
