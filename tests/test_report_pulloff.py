@@ -206,26 +206,52 @@ def test_the_pull_off_cell_onset_study_keeps_each_band_and_resumes_at_the_one_it
     assert [c["fine_rows"] for c in cell["graded"]] == [10, 20, 40]
 
 
-def test_the_graded_page_shows_the_paper_cell_pull_off_with_the_wave_count_of_each_run(monkeypatch):
+def test_the_graded_page_shows_the_paper_cell_pull_off_with_the_wave_count_and_step_of_each_run(monkeypatch):
     import fem_vs_lattice.report.graded as rg
 
-    def record(solver, waves, normalized):
+    def record(solver, waves, normalized, strain=0.1):
         size = {"wrinkled": {"n_waves": waves}, "dofs": 27854} if solver == "fem" else {"atoms": 57785}
+        # contact jumps (a wrinkle came or went) and one that is not (a site of the contact edge)
+        jumps = [{"detached": 0, "attached": None}] * waves + [{"detached": None, "attached": None}]
         return {"solver": solver, "size": size, "wall_time_s": 600.0,
-                "params": {"eps": 0.1, "strain": 0.1, "R": 2000.0},
+                "params": {"eps": 0.1, "strain": strain, "R": 2000.0, "min_step": 0.1},
                 "result": {"pull_off_force": 20.0 * normalized, "flat_pull_off_force": 20.0,
-                           "normalized_pull_off": normalized, "force_jumps": [{}] * waves}}
+                           "normalized_pull_off": normalized, "force_jumps": jumps}}
     records = {"pulloff-fem-paper-L2032": record("fem", 25, 0.5275),
                "pulloff-fem-paper-L2032-24waves": record("fem", 24, 0.5237)}
     monkeypatch.setattr(rg, "load_record", records.get)
     text = rg._paper_cell_pulloff(24, 25)
-    assert "(eps 0.1, strain 0.1, R = 2000)" in text and "wave count (25) and the lattice's (24)" in text
-    assert "| `pulloff-fem-paper-L2032` | fem | 25 | 27,854 unknowns | 10.5500 | 20.0000 | 0.5275 | 25 | 600 |" in text
-    assert "| `pulloff-fem-paper-L2032-24waves` | fem | 24 |" in text and "lattice" not in text.split("\n\n")[1]
+    assert "(eps 0.1, R = 2000)" in text and "wave count (25) and the lattice's (24)" in text
+    assert ("| `pulloff-fem-paper-L2032` | fem | 0.1 | 25 | 27,854 unknowns | 0.02 | 10.5500 | 20.0000 | 0.5275 "
+            "| 25 | 600 |") in text
+    assert "| `pulloff-fem-paper-L2032-24waves` | fem | 0.1 | 24 |" in text and "lattice" not in text.split("\n\n")[1]
     records["pulloff-lattice-paper-L2032"] = record("lattice", 0, 0.55)
-    assert "| `pulloff-lattice-paper-L2032` | lattice | 24 | 57,785 atoms |" in rg._paper_cell_pulloff(24, 25)
+    records["pulloff-lattice-paper-L2032-strain0"] = record("lattice", 0, 1.0, strain=0.0)
+    text = rg._paper_cell_pulloff(24, 25)
+    assert "| `pulloff-lattice-paper-L2032` | lattice | 0.1 | 24 | 57,785 atoms | 0.1 |" in text
+    assert "| `pulloff-lattice-paper-L2032-strain0` | lattice | 0 | - | 57,785 atoms | 0.1 |" in text
     monkeypatch.setattr(rg, "load_record", lambda name: None)
     assert rg._paper_cell_pulloff(24, 25) == ""
+
+
+def test_the_min_step_study_compares_each_step_with_the_finest(monkeypatch):
+    import fem_vs_lattice.report.graded as rg
+
+    def record(min_step, pull_off, pulloff_step=None):
+        params = {"min_step": min_step, **({"pulloff_step": pulloff_step} if pulloff_step else {})}
+        path = {"force_evaluations": 100, "factorizations": 10, "wall_time_s": 5.0}
+        return {"params": params, "size": {"atoms": 1811, "wrinkled": path, "flat": path},
+                "result": {"pull_off_force": pull_off, "flat_pull_off_force": 20.0,
+                           "normalized_pull_off": pull_off / 20.0, "force_jumps": []}}
+    small = rg.MIN_STEP_STUDY["small cross-check"]
+    records = {small[0]: record(0.01, 12.0), small[3]: record(0.1, 11.88), small[5]: record(0.1, 12.0, 0.01)}
+    monkeypatch.setattr(rg, "load_record", records.get)
+    rows = [line for line in rg._min_step_study().splitlines() if line.startswith("| small")]
+    assert len(rows) == 3
+    assert "| 0.1 | 0.1 | 1,811 | 11.8800 | 20.0000 | 0.5940 | -1.00% | +0.00% | -1.00% | 0 | 200 | 20 | 10 |" in rows[1]
+    assert "| 0.1 | 0.01 |" in rows[2] and "| -0.00% |" not in rows[2] and "+0.00%" in rows[2]
+    monkeypatch.setattr(rg, "load_record", lambda name: None)
+    assert rg._min_step_study() == ""
 
 
 def test_the_preload_map_refuses_a_committed_point_whose_retraction_ended_attached(monkeypatch):
