@@ -207,29 +207,48 @@ def test_the_pull_off_cell_onset_study_keeps_each_band_and_resumes_at_the_one_it
 
 
 def test_the_graded_page_shows_the_paper_cell_pull_off_with_the_wave_count_and_step_of_each_run(monkeypatch):
+    import numpy as np
+
     import fem_vs_lattice.report.graded as rg
 
-    def record(solver, waves, normalized, strain=0.1):
+    def record(solver, waves, normalized, strain=0.1, eps=0.1, L=2032, flat=20.0):
+        period = L * (1.0 - strain)
+        x = np.linspace(0.0, period, 4 * max(waves, 1) * 8, endpoint=False)
+        surface = {"x": list(x), "y": list(np.cos(2 * np.pi * waves * x / period))}
         size = {"wrinkled": {"n_waves": waves}, "dofs": 27854} if solver == "fem" else {"atoms": 57785}
         # contact jumps (a wrinkle came or went) and one that is not (a site of the contact edge)
-        jumps = [{"detached": 0, "attached": None}] * waves + [{"detached": None, "attached": None}]
+        jumps = [{"phase": "retraction", "depth": 3.0 - k, "n_contacts_before": waves - k,
+                  "n_contacts_after": waves - k - 1, "detached": 0, "attached": None} for k in range(waves)]
+        jumps += [{"phase": "retraction", "depth": 0.5, "detached": None, "attached": None}]
         return {"solver": solver, "size": size, "wall_time_s": 600.0,
-                "params": {"eps": 0.1, "strain": strain, "R": 2000.0, "min_step": 0.1},
-                "result": {"pull_off_force": 20.0 * normalized, "flat_pull_off_force": 20.0,
-                           "normalized_pull_off": normalized, "force_jumps": jumps}}
+                "params": {"eps": eps, "strain": strain, "R": 2000.0, "min_step": 0.1, "h": 4, "L": L, "H": 1000,
+                           "max_depth": 12.0, "protocol": "default"},
+                "result": {"pull_off_force": flat * normalized, "flat_pull_off_force": flat,
+                           "normalized_pull_off": normalized, "force_jumps": jumps, "start_surface": surface}}
     records = {"pulloff-fem-paper-L2032": record("fem", 25, 0.5275),
-               "pulloff-fem-paper-L2032-24waves": record("fem", 24, 0.5237)}
+               "pulloff-fem-paper-L2032-24waves": record("fem", 24, 0.5237),
+               "pulloff-eps-sweep-fem": {"points": [record("fem", 25, 0.7574, eps=0.25, L=2022, flat=40.0)]}}
     monkeypatch.setattr(rg, "load_record", records.get)
     text = rg._paper_cell_pulloff(24, 25)
-    assert "(eps 0.1, R = 2000)" in text and "wave count (25) and the lattice's (24)" in text
-    assert ("| `pulloff-fem-paper-L2032` | fem | 0.1 | 25 | 27,854 unknowns | 0.02 | 10.5500 | 20.0000 | 0.5275 "
+    assert "(R = 2000)" in text and "wave count (25) and the lattice's (24)" in text
+    assert ("| `pulloff-fem-paper-L2032` | fem | 0.1 | 0.1 | 25 | 27,854 unknowns | 0.02 | 10.5500 | 20.0000 | 0.5275 "
             "| 25 | 600 |") in text
-    assert "| `pulloff-fem-paper-L2032-24waves` | fem | 0.1 | 24 |" in text and "lattice" not in text.split("\n\n")[1]
-    records["pulloff-lattice-paper-L2032"] = record("lattice", 0, 0.55)
+    assert "| `pulloff-fem-paper-L2032-24waves` | fem | 0.1 | 0.1 | 24 |" in text and "lattice" not in text.split("\n\n")[1]
+    assert "The lattice against the FEM" not in text
+    records["pulloff-lattice-paper-L2032"] = record("lattice", 24, 0.4606)
     records["pulloff-lattice-paper-L2032-strain0"] = record("lattice", 0, 1.0, strain=0.0)
+    records["pulloff-lattice-paper-L2032-eps0.25"] = record("lattice", 24, 0.8, eps=0.25)
     text = rg._paper_cell_pulloff(24, 25)
-    assert "| `pulloff-lattice-paper-L2032` | lattice | 0.1 | 24 | 57,785 atoms | 0.1 |" in text
-    assert "| `pulloff-lattice-paper-L2032-strain0` | lattice | 0 | - | 57,785 atoms | 0.1 |" in text
+    assert "| `pulloff-lattice-paper-L2032` | lattice | 0.1 | 0.1 | 24 | 57,785 atoms | 0.1 |" in text
+    assert "| `pulloff-lattice-paper-L2032-strain0` | lattice | 0.1 | 0 | - | 57,785 atoms | 0.1 |" in text
+    against = [line for line in text.split("The lattice against the FEM")[1].splitlines() if line.startswith("| `")]
+    # strain 0.1 against the FEM on its own cell with its 24 waves, not Eq. 3's 25; eps 0.25 against
+    # the FEM's sweep on the paper's 2022 cell; the flat run has no wrinkled counterpart
+    assert len(against) == 2
+    assert against[0].startswith("| `pulloff-lattice-paper-L2032` | 0.1 | 0.1 | 24 | 2032 x 1000, 24 waves | 9.212 | 10.474 |")
+    assert "outside the target (-12.049%, target 10.0%) | < 1 (weakened): agrees (0.461) |" in against[0]
+    assert "| 0.25 | 0.1 | 24 | 2022 x 1000, 25 waves |" in against[1] and "within the target (+5.625%" in against[1]
+    assert "lattice retraction: 24->23 at 3.000," in text and "FEM retraction: 24->23 at 3.000," in text
     monkeypatch.setattr(rg, "load_record", lambda name: None)
     assert rg._paper_cell_pulloff(24, 25) == ""
 

@@ -1,5 +1,6 @@
 """The agreement summary reads every committed record kind and compares like with like."""
 import json
+import math
 
 import numpy as np
 
@@ -160,3 +161,27 @@ def test_a_pull_off_point_between_the_two_solvers_turns_is_told_with_both_turns(
     assert "DIFFERS (-62.4%, target 10%) at travel 8 (strain 0.08, eps 0.5)" in row
     assert ("the FEM's turns between travel 7.875 and 7.9375, the lattice's between 8.0625 and 8.09375, "
             "at most 0.21875 apart; the other 2 points within 0.9%") in row
+
+
+def test_the_summary_pairs_a_lattice_pull_off_with_the_fem_run_of_its_wave_count():
+    import fem_vs_lattice.report.first_page as fp
+
+    def rec(solver, waves, normalized):
+        size = {"wrinkled": {"n_waves": waves}} if solver == "fem" else {}
+        period = 2032 * 0.9
+        x = [period * k / 400 for k in range(400)]
+        surface = {"x": x, "y": [math.cos(2 * math.pi * waves * v / period) for v in x]}
+        return {"scene": "pulloff", "solver": solver, "size": size,
+                "params": {"h": 4, "R": 2000.0, "Gf": 200.0, "Gs": 2.0, "L": 2032, "H": 1000, "strain": 0.1,
+                           "eps": 0.1, "max_depth": 12.0, "protocol": "default"},
+                "result": {"pull_off_force": 20.0 * normalized, "normalized_pull_off": normalized,
+                           "start_surface": surface}}
+    # Eq. 3's 25 waves, then the lattice's 24 (sorted by file name), then the lattice
+    records = [("pulloff-fem-paper-L2032", rec("fem", 25, 0.5275)),
+               ("pulloff-fem-paper-L2032-24waves", rec("fem", 24, 0.5237)),
+               ("pulloff-lattice-paper-L2032", rec("lattice", 24, 0.4606))]
+    [(lat, fem)] = fp._pulloff_groups(records)["2032 x 1000, h 4, R 2000"]
+    assert fem["result"]["normalized_pull_off"] == 0.5237
+    records[1] = ("pulloff-fem-paper-L2032-23waves", rec("fem", 23, 0.5111))
+    [(lat, fem)] = fp._pulloff_groups(records)["2032 x 1000, h 4, R 2000"]
+    assert fem["result"]["normalized_pull_off"] == 0.5111      # none matches: the last, as before

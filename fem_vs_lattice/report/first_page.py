@@ -13,7 +13,8 @@ from fem_vs_lattice.physics.references import jkr_pull_off_force, wrinkle_onset_
 from fem_vs_lattice.report.jkr import QUICK as JKR_QUICK
 from fem_vs_lattice.report.jkr import branch_offsets
 from fem_vs_lattice.report.pulloff import QUICK as PULLOFF_QUICK
-from fem_vs_lattice.report.pulloff import CASE_KEYS, doubling_reading, preload_turns, sec51_reading, turns_apart
+from fem_vs_lattice.report.pulloff import (CASE_KEYS, doubling_reading, preload_turns, sec51_reading, turns_apart,
+                                           wave_count)
 from fem_vs_lattice.report.summary import committed_records, paper_crossover_reading, paper_pulloff_reading
 from fem_vs_lattice.report.tools import PAPER, fmt, load_record, run_quick, side_of_one, table
 from fem_vs_lattice.report.wrinkle import QUICK as WRINKLE_QUICK
@@ -109,13 +110,17 @@ def _pulloff_groups(records):
             continue
         p = rec["params"]
         key = tuple(float(p[k]) for k in (*CASE_KEYS, "max_depth")) + (p.get("protocol", "default"),)
-        pairs.setdefault(key, {})[rec["solver"]] = rec
+        pairs.setdefault(key, {}).setdefault(rec["solver"], []).append(rec)
     groups = {}
     for key, by in sorted(pairs.items()):
         if {"lattice", "fem"} <= by.keys():
             h, R, Gf, Gs, L, H = key[:6]
             label = f"{L:g} x {H:g}, h {h:g}, R {R:g}"
-            groups.setdefault(label, []).append((by["lattice"], by["fem"]))
+            # the last record of each solver; the FEM's with the lattice's wave count where the
+            # FEM ran the cell with more than one
+            lat = by["lattice"][-1]
+            fem = next((f for f in by["fem"] if wave_count(f) == wave_count(lat)), by["fem"][-1])
+            groups.setdefault(label, []).append((lat, fem))
     return groups
 
 

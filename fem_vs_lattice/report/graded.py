@@ -9,7 +9,9 @@ import numpy as np
 from fem_vs_lattice.paths.indentation import DEPTH_TOLERANCE
 from fem_vs_lattice.physics.contact import contact_jumps
 from fem_vs_lattice.physics.references import wrinkle_onset_strain, wrinkle_wavelength
-from fem_vs_lattice.report.tools import load_record, table
+from fem_vs_lattice.report.pulloff import jump_sequence, wave_count
+from fem_vs_lattice.report.summary import paper_pulloff_reading
+from fem_vs_lattice.report.tools import load_record, rel, table
 from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
 
 DATA = "graded-lattice"
@@ -104,10 +106,11 @@ def _deep_pulloff():
 
 
 #: pull-off on the graded stand-in for the paper's cell (L = 2032): the FEM seeded with Eq. 3's 25
-#: waves and with the lattice's 24, and the lattice at the scene's strain and at the others of the
-#: paper's strain curve
+#: waves and with the lattice's 24, and the lattice at the scene's strain and eps and at the others
+#: of the paper's strain and eps curves
 PAPER_CELL_PULLOFF = ("pulloff-fem-paper-L2032", "pulloff-fem-paper-L2032-24waves", "pulloff-lattice-paper-L2032",
-                      "pulloff-lattice-paper-L2032-strain0", "pulloff-lattice-paper-L2032-strain0.05")
+                      "pulloff-lattice-paper-L2032-strain0", "pulloff-lattice-paper-L2032-strain0.05",
+                      "pulloff-lattice-paper-L2032-eps0.25", "pulloff-lattice-paper-L2032-eps1.0")
 
 
 def _wrinkle_amplitude():
@@ -129,6 +132,62 @@ def _wrinkle_amplitude():
             f"strain): {_verdict(a_g / a_u - 1, AMPLITUDE_TARGET)}.\n")
 
 
+#: the FEM's default-protocol sweeps on the paper's cell (L = 2022, Eq. 3's 25 waves): a lattice
+#: run on the L = 2032 cell that no FEM record of `PAPER_CELL_PULLOFF` matches is compared with these
+PAPER_FEM_SWEEPS = ("pulloff-strain-sweep-fem", "pulloff-eps-sweep-fem")
+#: the issue's target for the normalized pull-off, lattice against FEM
+NORMALIZED_TARGET = 0.1
+
+
+def _fem_counterpart(lat, fems):
+    """The FEM record for the lattice record ``lat`` among ``fems``: the same film, radius, eps,
+    strain, depth and protocol; on the lattice's cell with its wave count if the FEM ran one,
+    else on the nearest cell; None if the FEM has no such run."""
+    def case(rec):
+        p = rec["params"]
+        return (*(float(p[k]) for k in ("h", "R", "eps", "strain", "max_depth")), p.get("protocol") or "default")
+    same = [f for f in fems if case(f) == case(lat)]
+    if not same:
+        return None
+    L, waves = lat["params"]["L"], wave_count(lat)
+    return min(same, key=lambda f: (abs(f["params"]["L"] - L), wave_count(f) != waves))
+
+
+def _paper_cell_against_fem(lattice_records, fem_records):
+    """Each wrinkled lattice run on the paper's cell against its FEM counterpart
+    (`_fem_counterpart`): pull-off, flat and normalized pull-off, the paper's reading, and the two
+    contact-jump sequences."""
+    rows, jumps = [], []
+    for name, lat in lattice_records:
+        p = lat["params"]
+        fem = _fem_counterpart(lat, fem_records) if p["strain"] else None
+        if fem is None:
+            continue
+        a, b = lat["result"], fem["result"]
+        diff = a["normalized_pull_off"] / b["normalized_pull_off"] - 1.0
+        key, value = ("eps", p["eps"]) if p["eps"] != 0.1 else ("strain", p["strain"])
+        reading = paper_pulloff_reading(key, value, a["normalized_pull_off"]) or "-"
+        rows.append((f"`{name}`", f"{p['eps']:g}", f"{p['strain']:g}", wave_count(lat),
+                     f"{fem['params']['L']} x {fem['params']['H']}, {wave_count(fem)} waves",
+                     f"{a['pull_off_force']:.3f}", f"{b['pull_off_force']:.3f}", rel(a["pull_off_force"], b["pull_off_force"]),
+                     f"{a['flat_pull_off_force']:.3f}", f"{b['flat_pull_off_force']:.3f}",
+                     rel(a["flat_pull_off_force"], b["flat_pull_off_force"]),
+                     f"{a['normalized_pull_off']:.4f}", f"{b['normalized_pull_off']:.4f}",
+                     _verdict(diff, NORMALIZED_TARGET), reading))
+        jumps.append(f"- `{name}`: lattice {jump_sequence(a)}; FEM {jump_sequence(b)}\n")
+    if not rows:
+        return ""
+    return ("\nThe lattice against the FEM on the paper's cell, each lattice run with the FEM's run of the "
+            "same eps, strain and protocol, on the lattice's cell (2032) with its wave count where the FEM "
+            "ran it, else on the paper's (2022, Eq. 3's 25 waves); the paper's reading is that of its "
+            "h = 4 design curves (Sec. 5.2-5.3):\n\n"
+            + table(["lattice record", "eps", "strain", "lattice waves", "FEM cell", "pull-off lattice", "FEM",
+                     "lattice vs FEM", "flat lattice", "FEM", "lattice vs FEM", "normalized lattice", "FEM",
+                     "normalized: lattice vs FEM", "paper's reading (lattice)"], rows)
+            + "\nContact jumps (number of wrinkles in contact before->after, at the depth), lattice and FEM:\n\n"
+            + "".join(jumps))
+
+
 def _paper_cell_pulloff(lattice_waves, eq3_waves):
     """The pull-off scene on the L = 2032 cell: each committed record's normalized pull-off with
     the wave count it ran on (the FEM's seed; the lattice's critical mode, ``lattice_waves``;
@@ -142,17 +201,21 @@ def _paper_cell_pulloff(lattice_waves, eq3_waves):
         r, size = rec["result"], rec["size"]
         fem = rec["solver"] == "fem"
         waves = size["wrinkled"]["n_waves"] if fem else lattice_waves
-        rows.append((f"`{name}`", rec["solver"], f"{rec['params']['strain']:g}", waves if rec["params"]["strain"] else "-",
+        rows.append((f"`{name}`", rec["solver"], f"{rec['params']['eps']:g}", f"{rec['params']['strain']:g}",
+                     waves if rec["params"]["strain"] else "-",
                      f"{size['dofs']:,} unknowns" if fem else f"{size['atoms']:,} atoms",
                      f"{DEPTH_TOLERANCE['fem'] if fem else rec['params']['min_step']:g}",
                      f"{r['pull_off_force']:.4f}", f"{r['flat_pull_off_force']:.4f}", f"{r['normalized_pull_off']:.4f}",
                      len(contact_jumps(r)), f"{rec['wall_time_s']:.0f}"))
     p = recs[0][1]["params"]
-    return (f"\nThe pull-off scene (eps {p['eps']:g}, R = {p['R']:g}) on this "
+    fems = [r for _, r in recs if r["solver"] == "fem"]
+    fems += [q for n in PAPER_FEM_SWEEPS if load_record(n) for q in load_record(n)["points"]]
+    return (f"\nThe pull-off scene (R = {p['R']:g}) on this "
             f"cell; commands in the files. Eq. 3's wave count ({eq3_waves}) and the lattice's "
             f"({lattice_waves}) differ, so the FEM runs both:\n\n"
-            + table(["record", "solver", "strain", "waves", "size", "smallest depth step", "pull-off", "flat pull-off", "normalized",
-                     "contact jumps", "wall (s)"], rows))
+            + table(["record", "solver", "eps", "strain", "waves", "size", "smallest depth step", "pull-off",
+                     "flat pull-off", "normalized", "contact jumps", "wall (s)"], rows)
+            + _paper_cell_against_fem([(n, r) for n, r in recs if r["solver"] == "lattice"], fems))
 
 
 #: the lattice pull-off path's smallest depth step (``min_step``) on the two reduced cross-check

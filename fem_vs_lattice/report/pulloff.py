@@ -305,6 +305,28 @@ def _size(rec):
     return f"{s['dofs']} dofs, {iters} Newton iterations"
 
 
+def wave_count(rec):
+    """The wave count of a pull-off record's wrinkled cell: the FEM's seeded one, else the dominant
+    one of the surface before indentation over the compressed period; 0 at strain 0."""
+    p = rec["params"]
+    if not p["strain"]:
+        return 0
+    seeded = rec["size"].get("wrinkled", {}).get("n_waves")
+    if seeded:
+        return int(seeded)
+    s = rec["result"]["start_surface"]
+    return dominant_wave_count(s["x"], s["y"], p["L"] * (1.0 - p["strain"]))
+
+
+def jump_sequence(r):
+    """The contact jumps of result ``r`` in order, as 'phase: before->after at depth, ...'."""
+    phases = {}
+    for j in contact_jumps(r):
+        phases.setdefault(j["phase"], []).append(
+            f"{j['n_contacts_before']}->{j['n_contacts_after']} at {j['depth']:.3f}")
+    return "; ".join(f"{phase}: {', '.join(jumps)}" for phase, jumps in phases.items()) or "none"
+
+
 def _matched_jumps(label, lat, fem):
     """The two solvers' contact jumps side by side: the k-th jump that raised the number of
     wrinkles in contact on approach (lowered it on retraction) of one solver against the other's
