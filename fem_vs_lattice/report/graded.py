@@ -210,7 +210,7 @@ def _paper_cell_pulloff(lattice_waves, eq3_waves):
                      len(contact_jumps(r)), f"{rec['wall_time_s']:.0f}"))
     p = recs[0][1]["params"]
     fems = [r for _, r in recs if r["solver"] == "fem"]
-    fems += [q for n in PAPER_FEM_SWEEPS if load_record(n) for q in load_record(n)["points"]]
+    fems += [q for sweep in map(load_record, PAPER_FEM_SWEEPS) if sweep for q in sweep["points"]]
     return (f"\nThe pull-off scene (R = {p['R']:g}) on this "
             f"cell; commands in the files. Eq. 3's wave count ({eq3_waves}) and the lattice's "
             f"({lattice_waves}) differ, so the FEM runs both:\n\n"
