@@ -9,7 +9,7 @@ import numpy as np
 from fem_vs_lattice.paths.indentation import DEPTH_TOLERANCE
 from fem_vs_lattice.physics.contact import contact_jumps
 from fem_vs_lattice.physics.references import wrinkle_onset_strain, wrinkle_wavelength
-from fem_vs_lattice.report.pulloff import jump_sequence, wave_count
+from fem_vs_lattice.report.pulloff import jump_sequence, protocol_of, wave_count
 from fem_vs_lattice.report.summary import paper_pulloff_reading
 from fem_vs_lattice.report.tools import load_record, rel, table
 from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
@@ -146,7 +146,7 @@ def _fem_counterpart(lat, fems):
     else on the nearest cell; None if the FEM has no such run."""
     def case(rec):
         p = rec["params"]
-        return (*(float(p[k]) for k in ("h", "R", "eps", "strain", "max_depth")), p.get("protocol") or "default")
+        return (*(float(p[k]) for k in ("h", "R", "eps", "strain", "max_depth")), protocol_of(p))
     same = [f for f in fems if case(f) == case(lat)]
     if not same:
         return None

@@ -150,10 +150,15 @@ def _by_travel(runs):
 CASE_KEYS = ("h", "R", "Gf", "Gs", "L", "H", "strain", "eps")
 
 
+def protocol_of(p):
+    """The protocol a pull-off run's parameters name; "default" where they name none (records
+    made before the option existed)."""
+    return p.get("protocol") or "default"
+
+
 def same_case(p, q):
     """Whether two pull-off runs' parameters are the same case (`CASE_KEYS`, the protocol)."""
-    return all(float(p[k]) == float(q[k]) for k in CASE_KEYS) \
-        and p.get("protocol", "default") == q.get("protocol", "default")
+    return all(float(p[k]) == float(q[k]) for k in CASE_KEYS) and protocol_of(p) == protocol_of(q)
 
 
 def preload_turns(params):
@@ -468,7 +473,7 @@ def _section(scenes, paper, sweeps, travel, where, commands):
 
 
 def _protocol_name(points):
-    return points[0]["params"].get("protocol", "default") if points else "default"
+    return protocol_of(points[0]["params"]) if points else "default"
 
 
 def _protocol_cells(rec):
