@@ -39,7 +39,7 @@ import numpy as np
 
 from .builders import Grading, Lattice, Material, bilayer, graded_bilayer, indenter_arc
 from .engine import Closing, LatticeSession
-from .indent import DEEPER_ARC, MIN_RADIUS, indenter_pair_commands, interacting_reach
+from .indent import MIN_RADIUS, indenter_pair_commands, interacting_reach
 from .relax import IndenterRelaxation, check_min_style
 from .wrinkle import BilayerCompression, seed_imperfection
 
@@ -126,15 +126,28 @@ def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *,
                                  int(cell.force_evaluations))
 
 
-def cell_arc(R, rc, initial_gap, max_depth, box, center=(0.0, 0.0)):
-    """(reach, particles) of the indenter arc kept in a periodic cell of length ``box``; a
-    ValueError if it does not fit.
+#: the height above its lowest particle up to which the published input keeps the indenter's
+#: particles, the least `cell_arc` keeps: an adhesive contact draws the surface up around it,
+#: beyond the ``margin`` of `interacting_reach` (on the paper's flat cell at eps 1.0 the surface
+#: came within rc of the end of an arc kept 15 high at depth 8.4)
+PUBLISHED_ARC_REACH = 50.0
+
+
+def _wanted_reach(rc, initial_gap, max_depth, arc_reach):
+    """The arc's height before the cell caps it: ``arc_reach``, or more where the travel needs it."""
+    return max(float(arc_reach), interacting_reach(rc, initial_gap, max_depth))
+
+
+def cell_arc(R, rc, initial_gap, max_depth, box, center=(0.0, 0.0), arc_reach=PUBLISHED_ARC_REACH):
+    """(reach, particles) of the indenter arc kept in a periodic cell of length ``box``: up to
+    ``arc_reach`` above its lowest particle, or `interacting_reach` where the travel needs more;
+    a ValueError if it does not fit.
 
     The kept arc must fit the cell with rc to spare (no solid atom may see both of its ends), i.e.
     at most box/2 - rc either side of the axis. A large cylinder pressed deep (R = 1000 to depth
     10 in a cell 303 long) reaches that first; the check at every step (the solid stays more than
     rc below the dropped part) then guards it."""
-    reach = interacting_reach(rc, initial_gap, max_depth)
+    reach = _wanted_reach(rc, initial_gap, max_depth, arc_reach)
     half = 0.5 * box - rc
     if 0 < half < R:
         reach = min(reach, R - math.sqrt(R * R - half * half))
@@ -144,15 +157,15 @@ def cell_arc(R, rc, initial_gap, max_depth, box, center=(0.0, 0.0)):
         raise ValueError(
             f"the part of the indenter that can interact (R = {R:g}, width {width:.1f}) does "
             f"not fit the periodic cell of length {box:.1f}: need L (1 - strain) >= width + "
-            f"2 rc = {width + 2 * rc:.1f}; lower R or max_depth, or widen L")
+            f"2 rc = {width + 2 * rc:.1f}; lower R, max_depth or arc_reach, or widen L")
     return reach, arc
 
 
-def arc_remedy(reach, rc, initial_gap, max_depth, box):
+def arc_remedy(reach, rc, initial_gap, max_depth, box, arc_reach=PUBLISHED_ARC_REACH):
     """What widens the kept arc (of ``reach``, `cell_arc`'s) where the solid comes within rc of
-    its end: a deeper ``max_depth``, unless the periodic cell of length ``box`` caps it."""
-    if reach >= interacting_reach(rc, initial_gap, max_depth):
-        return DEEPER_ARC
+    its end: a higher ``arc_reach``, unless the periodic cell of length ``box`` caps it."""
+    if reach >= _wanted_reach(rc, initial_gap, max_depth, arc_reach):
+        return f"raise arc_reach above {reach:g} (the height up to which the indenter arc is kept)"
     return f"the arc is as wide as the periodic cell of length {box:.1f} allows: widen L or lower R"
 
 
@@ -164,10 +177,11 @@ class PulloffSession(Closing):
 
     def __init__(self, compressed: CompressedBilayer, Gs, lam_s, Gf, lam_f, h, L, H, R, eps,
                  sigma, rc, *, initial_gap=6.0, max_depth=12.0, force_tolerance=1e-6,
-                 neighbor_skin=1.0, min_style="cg", workdir=None, grading: Grading | None = None):
+                 neighbor_skin=1.0, min_style="cg", workdir=None, grading: Grading | None = None,
+                 arc_reach=PUBLISHED_ARC_REACH):
         check_min_style(min_style, tied=grading is not None)   # before LAMMPS starts
         for name, v in (("R", R), ("eps", eps), ("sigma", sigma), ("rc", rc),
-                        ("initial_gap", initial_gap), ("max_depth", max_depth),
+                        ("initial_gap", initial_gap), ("max_depth", max_depth), ("arc_reach", arc_reach),
                         ("force_tolerance", force_tolerance), ("neighbor_skin", neighbor_skin)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a positive finite number, got {v!r}")
@@ -193,9 +207,9 @@ class PulloffSession(Closing):
         self.period = box
         self.top0 = float(x[self.surface, 1].max())
         self.reach, arc = cell_arc(R, rc, initial_gap, max_depth, box,
-                                   (self.x_axis, self.top0 + initial_gap + R))
+                                   (self.x_axis, self.top0 + initial_gap + R), arc_reach)
         self.arc_top = float(arc[:, 1].max() - arc[:, 1].min())
-        self.arc_remedy = arc_remedy(self.reach, rc, initial_gap, max_depth, box)
+        self.arc_remedy = arc_remedy(self.reach, rc, initial_gap, max_depth, box, arc_reach)
         n0 = solid.n_atoms
         self.n_solid = n0
         self.solid = np.arange(n0)

@@ -134,13 +134,31 @@ def test_the_cross_check_cell_lets_its_contacts_go_one_at_a_time_where_the_fem_d
     assert all(abs(d - e) < 0.15 for (d, _, _), (e, _, _) in zip(found, expected))
 
 
-def test_the_arc_s_refusal_names_the_cell_where_the_cell_and_not_max_depth_caps_the_arc():
+def test_the_arc_s_refusal_names_the_cell_where_the_cell_and_not_arc_reach_caps_the_arc():
     from lattice.pulloff import arc_remedy, cell_arc
     # the 337 x 30 cross-check at strain 0.1 pressed to travel 10: R = 1000 in a cell 303.3 long
     box = 337 * 0.9
     reach, _ = cell_arc(1000.0, 6.0, 6.0, 10.0, box)
     assert arc_remedy(reach, 6.0, 6.0, 10.0, box) == ("the arc is as wide as the periodic cell of "
                                                       "length 303.3 allows: widen L or lower R")
-    # the small cross-check's R = 30 in its 77-long cell: the arc is the one max_depth asks for
+    # the small cross-check's R = 30 in its 77-long cell: the arc is the one arc_reach asks for
     reach, _ = cell_arc(30.0, 6.0, 6.0, 8.0, 84 * 0.92)
-    assert arc_remedy(reach, 6.0, 6.0, 8.0, 84 * 0.92) == "increase max_depth (the kept arc grows with it)"
+    assert reach == 50.0
+    assert arc_remedy(reach, 6.0, 6.0, 8.0, 84 * 0.92) == ("raise arc_reach above 50 (the height up "
+                                                           "to which the indenter arc is kept)")
+
+
+def test_the_paper_cell_keeps_the_published_arc_and_more_where_the_travel_needs_it():
+    from lattice.indent import interacting_reach
+    from lattice.pulloff import PUBLISHED_ARC_REACH, cell_arc
+    box = 2032 * 0.9
+    reach, arc = cell_arc(2000.0, 6.0, 6.0, 12.0, box)
+    assert reach == PUBLISHED_ARC_REACH == 50.0
+    # kept up to 50 above the lowest particle, spacing 1 along the circle: half-width
+    # sqrt(2 R 50 - 50^2) = 444.4
+    assert abs(arc[:, 1].max() - arc[:, 1].min() - 50.0) < 1.0
+    assert abs(arc[:, 0].max() - arc[:, 0].min() - 2 * (2 * 2000.0 * 50 - 50**2) ** 0.5) < 2.0
+    # a travel that needs more than 50 keeps what it needs
+    deep = cell_arc(2000.0, 6.0, 6.0, 60.0, box)[0]
+    assert deep == interacting_reach(6.0, 6.0, 60.0) > 50.0
+    assert cell_arc(2000.0, 6.0, 6.0, 12.0, box, arc_reach=80.0)[0] == 80.0

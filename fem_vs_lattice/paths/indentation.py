@@ -269,15 +269,16 @@ def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *
                      retract_to=None,
                      controls: PathControls | None = None, force_tolerance=1e-6, min_style="newton",
                      cache_dir=None, progress=None, dump_path=None, keep_surfaces=True, checkpoint=None,
-                     checkpoint_every=300.0, grading=None) -> dict:
+                     checkpoint_every=300.0, grading=None, arc_reach=None) -> dict:
     """The lattice pull-off path of the periodic bilayer compressed to ``strain``
     (:func:`lattice_compression`, cached in ``cache_dir``; `lattice.pulloff.PulloffSession`)
     through the driver: :func:`follow_indentation`'s record plus ``atoms``, ``x_axis``,
     ``box_length``, ``centers`` (indenter centre per point), ``critical_strain``,
     ``compression_from_cache``, ``compression_force_evaluations`` and the solver's counts.
     ``checkpoint``: the path is saved there and resumed from it (keyed by the parameters).
-    ``grading``: a graded bilayer's `lattice.builders.Grading` (None: the uniform one)."""
-    from lattice.pulloff import PulloffSession
+    ``grading``: a graded bilayer's `lattice.builders.Grading` (None: the uniform one).
+    ``arc_reach``: the indenter arc's kept height (None: `lattice.pulloff.PUBLISHED_ARC_REACH`)."""
+    from lattice.pulloff import PUBLISHED_ARC_REACH, PulloffSession
 
     from fem_vs_lattice.physics.adhesion import gap_to_cylinder, lattice_adhesion_law
     from fem_vs_lattice.physics.contact import contact_edge_gap
@@ -290,12 +291,15 @@ def lattice_pull_off(Gs, lam_s, Gf, lam_f, h, L, H, R, eps, sigma, rc, strain, *
     compressed, from_cache = lattice_compression(
         *bilayer, strain, force_tolerance=1e-6, cache_dir=cache_dir,
         progress=lambda m: progress and print(f"compression: {m}", file=sys.stderr), grading=grading)
+    arc_reach = PUBLISHED_ARC_REACH if arc_reach is None else arc_reach
     with PulloffSession(compressed, *bilayer, R, eps, sigma, rc, initial_gap=initial_gap, max_depth=max_depth,
-                        force_tolerance=force_tolerance, min_style=min_style, grading=grading) as s:
+                        force_tolerance=force_tolerance, min_style=min_style, grading=grading,
+                        arc_reach=arc_reach) as s:
         solver = LatticeIndentation(s, s.surface, gap_function=gap_to_cylinder, contact_edge_gap=contact_edge_gap(law),
                                     x_axis=s.x_axis, keep_surfaces=keep_surfaces)
         key = dict(bilayer=bilayer, R=R, eps=eps, sigma=sigma, rc=rc, strain=strain, initial_gap=initial_gap,
-                   force_tolerance=force_tolerance, min_style=min_style, grading=repr(grading), atoms=s.atoms)
+                   force_tolerance=force_tolerance, min_style=min_style, grading=repr(grading), atoms=s.atoms,
+                   arc_reach=arc_reach)
         out = follow_indentation(solver, solver.start(), controls, max_depth=max_depth, retract_to=retract_to,
                                  progress=progress,
                                  snapshot=solver.snapshot(dump_path) if dump_path else None,

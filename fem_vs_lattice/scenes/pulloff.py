@@ -67,7 +67,7 @@ def check_parameters(solver, p):
         if p["R"] < MIN_RADIUS:
             raise SceneError(f"indenter radius R = {p['R']:g} is too small for the lattice: need "
                              f"R >= {MIN_RADIUS:g} lattice spacings")
-        cell_arc(p["R"], p["rc"], start, depth, p["L"] * (1.0 - p["strain"]))
+        cell_arc(p["R"], p["rc"], start, depth, p["L"] * (1.0 - p["strain"]), arc_reach=p["arc_reach"])
         check_grading(p, [p["H"] - p["h"], p["h"]], p["rc"] + max(0.0, depth - start), periodic_x=True)
 
 
@@ -302,7 +302,8 @@ def _run_lattice(p):
                                cache_dir=store.folder(store.LATTICE_CELLS),
                                progress=print_progress(f"pulloff/lattice/{name}"),
                                dump_path=artefacts.path(f"pulloff-lattice-{name}.dump"),
-                               checkpoint=_checkpoint("lattice", p, name, strain), grading=grading)
+                               checkpoint=_checkpoint("lattice", p, name, strain), grading=grading,
+                               arc_reach=p["arc_reach"])
         c, counts = out["curve"], out["solver_counts"]
         run = dict(depth=c["depth"], force=c["force"], phase=c["phase"], jump=c["jump"],
                    surfaces=out["surfaces"], centers=out["centers"], x_axis=out["x_axis"])
@@ -415,6 +416,10 @@ PULLOFF = Scene(
                   "coarser: a path at min_step 0.1 locates the pull-off's snap to this", minimum=0,
                   solvers=("lattice",)),
         Parameter("max_step", 0.5, "r0", "largest depth step", minimum=0, solvers=("lattice",)),
+        Parameter("arc_reach", 50.0, "r0", "height above its lowest particle up to which the indenter "
+                  "arc is kept (the published input's 50; more where the travel needs it, less where "
+                  "the periodic cell caps it); a run whose surface rises to within rc of the arc's "
+                  "end refuses and names this", minimum=0, solvers=("lattice",)),
         Parameter("force_change", 2.0, "e/r0", "largest force change in one step", minimum=0,
                   solvers=("lattice",)),
         Parameter("force_deviation", 0.1, "e/r0", "largest departure of the force from its "
