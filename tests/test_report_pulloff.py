@@ -236,11 +236,17 @@ def test_the_graded_page_shows_the_paper_cell_pull_off_with_the_wave_count_and_s
     assert "| `pulloff-fem-paper-L2032-24waves` | fem | 0.1 | 0.1 | 24 |" in text and "lattice" not in text.split("\n\n")[1]
     assert "The lattice against the FEM" not in text
     records["pulloff-lattice-paper-L2032"] = record("lattice", 24, 0.4606)
-    records["pulloff-lattice-paper-L2032-strain0"] = record("lattice", 0, 1.0, strain=0.0)
+    records["pulloff-lattice-paper-L2032-strain0"] = record("lattice", 0, 1.0, strain=0.0, flat=21.0)
     records["pulloff-lattice-paper-L2032-eps0.25"] = record("lattice", 24, 0.8, eps=0.25)
+    records["pulloff-lattice-paper-L2032-eps1.0-strain0"] = record("lattice", 0, 1.0, strain=0.0, eps=1.0, flat=99.0)
     text = rg._paper_cell_pulloff(24, 25)
     assert "| `pulloff-lattice-paper-L2032` | lattice | 0.1 | 0.1 | 24 | 57,785 atoms | 0.1 |" in text
     assert "| `pulloff-lattice-paper-L2032-strain0` | lattice | 0.1 | 0 | - | 57,785 atoms | 0.1 |" in text
+    # a flat run against the flat path of a FEM record of its eps, of any strain, on the nearest
+    # cell; the eps 1.0 flat run has none
+    flats = [line for line in text.split("flat path of the same eps")[1].split("The lattice against")[0].splitlines()
+             if line.startswith("| `")]
+    assert flats == ["| `pulloff-lattice-paper-L2032-strain0` | 0.1 | 21.000 | 20.000 | 2032 x 1000 | +5.0% |"]
     against = [line for line in text.split("The lattice against the FEM")[1].splitlines() if line.startswith("| `")]
     # strain 0.1 against the FEM on its own cell with its 24 waves, not Eq. 3's 25; eps 0.25 against
     # the FEM's sweep on the paper's 2022 cell; the flat run has no wrinkled counterpart

@@ -112,7 +112,8 @@ PAPER_CELL_PULLOFF = ("pulloff-fem-paper-L2032", "pulloff-fem-paper-L2032-24wave
                       "pulloff-fem-paper-L2032-24waves-strain0.05", "pulloff-fem-paper-L2032-24waves-eps0.25",
                       "pulloff-lattice-paper-L2032",
                       "pulloff-lattice-paper-L2032-strain0", "pulloff-lattice-paper-L2032-strain0.05",
-                      "pulloff-lattice-paper-L2032-eps0.25", "pulloff-lattice-paper-L2032-eps1.0")
+                      "pulloff-lattice-paper-L2032-eps0.25", "pulloff-lattice-paper-L2032-eps1.0",
+                      "pulloff-lattice-paper-L2032-eps1.0-strain0")
 
 
 def _wrinkle_amplitude():
@@ -141,28 +142,47 @@ PAPER_FEM_SWEEPS = ("pulloff-strain-sweep-fem", "pulloff-eps-sweep-fem")
 NORMALIZED_TARGET = 0.1
 
 
+def _case(rec, keys=("h", "R", "eps", "strain", "max_depth")):
+    """What must agree for two pull-off records to be compared: ``keys`` and the protocol."""
+    p = rec["params"]
+    return (*(float(p[k]) for k in keys), protocol_of(p))
+
+
 def _fem_counterpart(lat, fems):
     """The FEM record for the lattice record ``lat`` among ``fems``: the same film, radius, eps,
     strain, depth and protocol; on the lattice's cell with its wave count if the FEM ran one,
     else on the nearest cell; None if the FEM has no such run."""
-    def case(rec):
-        p = rec["params"]
-        return (*(float(p[k]) for k in ("h", "R", "eps", "strain", "max_depth")), protocol_of(p))
-    same = [f for f in fems if case(f) == case(lat)]
+    same = [f for f in fems if _case(f) == _case(lat)]
     if not same:
         return None
     L, waves = lat["params"]["L"], wave_count(lat)
     return min(same, key=lambda f: (abs(f["params"]["L"] - L), wave_count(f) != waves))
 
 
+def _flat_counterpart(lat, fems):
+    """The FEM record whose flat reference is that of the lattice's flat run ``lat``: the same
+    film, radius, eps, depth and protocol, any strain (every pull-off record holds its flat path),
+    on the nearest cell; None if there is none."""
+    keys = ("h", "R", "eps", "max_depth")
+    same = [f for f in fems if _case(f, keys) == _case(lat, keys)]
+    return min(same, key=lambda f: abs(f["params"]["L"] - lat["params"]["L"])) if same else None
+
+
 def _paper_cell_against_fem(lattice_records, fem_records):
     """Each wrinkled lattice run on the paper's cell against its FEM counterpart
     (`_fem_counterpart`): pull-off, flat and normalized pull-off, the paper's reading, and the two
     contact-jump sequences."""
-    rows, jumps = [], []
+    rows, jumps, flats = [], [], []
     for name, lat in lattice_records:
         p = lat["params"]
-        fem = _fem_counterpart(lat, fem_records) if p["strain"] else None
+        if not p["strain"]:
+            fem = _flat_counterpart(lat, fem_records)
+            if fem is not None:
+                a, b = lat["result"]["flat_pull_off_force"], fem["result"]["flat_pull_off_force"]
+                flats.append((f"`{name}`", f"{p['eps']:g}", f"{a:.3f}", f"{b:.3f}",
+                              f"{fem['params']['L']} x {fem['params']['H']}", rel(a, b)))
+            continue
+        fem = _fem_counterpart(lat, fem_records)
         if fem is None:
             continue
         a, b = lat["result"], fem["result"]
@@ -177,9 +197,13 @@ def _paper_cell_against_fem(lattice_records, fem_records):
                      f"{a['normalized_pull_off']:.4f}", f"{b['normalized_pull_off']:.4f}",
                      _verdict(diff, NORMALIZED_TARGET), reading))
         jumps.append(f"- `{name}`: lattice {jump_sequence(a)}; FEM {jump_sequence(b)}\n")
+    flat = ("\nThe lattice's flat reference runs (strain 0) against the FEM's flat path of the same eps "
+            "(every FEM pull-off record holds one), on the nearest cell:\n\n"
+            + table(["lattice record", "eps", "flat pull-off lattice", "FEM", "FEM cell", "lattice vs FEM"], flats)
+            if flats else "")
     if not rows:
-        return ""
-    return ("\nThe lattice against the FEM on the paper's cell, each lattice run with the FEM's run of the "
+        return flat
+    return (flat + "\nThe lattice against the FEM on the paper's cell, each lattice run with the FEM's run of the "
             "same eps, strain and protocol, on the lattice's cell (2032) with its wave count where the FEM "
             "ran it, else on the paper's (2022, Eq. 3's 25 waves); the paper's reading is that of its "
             "h = 4 design curves (Sec. 5.2-5.3):\n\n"
