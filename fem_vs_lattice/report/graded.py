@@ -110,7 +110,7 @@ def _deep_pulloff():
 #: scene's strain and eps and at the others of the paper's strain and eps curves
 PAPER_CELL_PULLOFF = ("pulloff-fem-paper-L2032", "pulloff-fem-paper-L2032-24waves",
                       "pulloff-fem-paper-L2032-24waves-strain0.05", "pulloff-fem-paper-L2032-24waves-eps0.25",
-                      "pulloff-lattice-paper-L2032",
+                      "pulloff-fem-paper-L2032-24waves-eps1.0", "pulloff-lattice-paper-L2032",
                       "pulloff-lattice-paper-L2032-strain0", "pulloff-lattice-paper-L2032-strain0.05",
                       "pulloff-lattice-paper-L2032-eps0.25", "pulloff-lattice-paper-L2032-eps1.0",
                       "pulloff-lattice-paper-L2032-eps1.0-strain0")
