@@ -13,7 +13,7 @@ from fem_vs_lattice.physics.references import jkr_pull_off_force, wrinkle_onset_
 from fem_vs_lattice.report.jkr import QUICK as JKR_QUICK
 from fem_vs_lattice.report.jkr import branch_offsets
 from fem_vs_lattice.report.pulloff import QUICK as PULLOFF_QUICK
-from fem_vs_lattice.report.pulloff import (CASE_KEYS, doubling_reading, preload_turns, protocol_of, sec51_reading,
+from fem_vs_lattice.report.pulloff import (CASE_KEYS, case_key, doubling_reading, preload_turns, sec51_reading,
                                            turns_apart, wave_count)
 from fem_vs_lattice.report.summary import committed_records, paper_crossover_reading, paper_pulloff_reading
 from fem_vs_lattice.report.tools import PAPER, fmt, load_record, run_quick, side_of_one, table
@@ -109,7 +109,7 @@ def _pulloff_groups(records):
         if rec["scene"] != "pulloff":
             continue
         p = rec["params"]
-        key = tuple(float(p[k]) for k in (*CASE_KEYS, "max_depth")) + (protocol_of(p),)
+        key = case_key(p, (*CASE_KEYS, "max_depth"))
         pairs.setdefault(key, {}).setdefault(rec["solver"], []).append(rec)
     groups = {}
     for key, by in sorted(pairs.items()):

@@ -9,7 +9,7 @@ import numpy as np
 from fem_vs_lattice.paths.indentation import DEPTH_TOLERANCE
 from fem_vs_lattice.physics.contact import contact_jumps
 from fem_vs_lattice.physics.references import wrinkle_onset_strain, wrinkle_wavelength
-from fem_vs_lattice.report.pulloff import jump_sequence, protocol_of, wave_count
+from fem_vs_lattice.report.pulloff import case_key, jump_sequence, wave_count
 from fem_vs_lattice.report.summary import paper_pulloff_reading
 from fem_vs_lattice.report.tools import load_record, rel, table
 from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
@@ -142,17 +142,16 @@ PAPER_FEM_SWEEPS = ("pulloff-strain-sweep-fem", "pulloff-eps-sweep-fem")
 NORMALIZED_TARGET = 0.1
 
 
-def _case(rec, keys=("h", "R", "eps", "strain", "max_depth")):
-    """What must agree for two pull-off records to be compared: ``keys`` and the protocol."""
-    p = rec["params"]
-    return (*(float(p[k]) for k in keys), protocol_of(p))
+#: what a lattice pull-off record and its FEM counterpart share (`_fem_counterpart`), besides the protocol
+COUNTERPART_KEYS = ("h", "R", "eps", "strain", "max_depth")
 
 
 def _fem_counterpart(lat, fems):
     """The FEM record for the lattice record ``lat`` among ``fems``: the same film, radius, eps,
     strain, depth and protocol; on the lattice's cell with its wave count if the FEM ran one,
     else on the nearest cell; None if the FEM has no such run."""
-    same = [f for f in fems if _case(f) == _case(lat)]
+    case = case_key(lat["params"], COUNTERPART_KEYS)
+    same = [f for f in fems if case_key(f["params"], COUNTERPART_KEYS) == case]
     if not same:
         return None
     L, waves = lat["params"]["L"], wave_count(lat)
@@ -163,15 +162,16 @@ def _flat_counterpart(lat, fems):
     """The FEM record whose flat reference is that of the lattice's flat run ``lat``: the same
     film, radius, eps, depth and protocol, any strain (every pull-off record holds its flat path),
     on the nearest cell; None if there is none."""
-    keys = ("h", "R", "eps", "max_depth")
-    same = [f for f in fems if _case(f, keys) == _case(lat, keys)]
+    keys = tuple(k for k in COUNTERPART_KEYS if k != "strain")
+    same = [f for f in fems if case_key(f["params"], keys) == case_key(lat["params"], keys)]
     return min(same, key=lambda f: abs(f["params"]["L"] - lat["params"]["L"])) if same else None
 
 
 def _paper_cell_against_fem(lattice_records, fem_records):
     """Each wrinkled lattice run on the paper's cell against its FEM counterpart
     (`_fem_counterpart`): pull-off, flat and normalized pull-off, the paper's reading, and the two
-    contact-jump sequences."""
+    contact-jump sequences; before them each flat lattice run (strain 0) against the FEM's flat
+    path of its eps (`_flat_counterpart`)."""
     rows, jumps, flats = [], [], []
     for name, lat in lattice_records:
         p = lat["params"]

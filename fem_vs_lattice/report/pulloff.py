@@ -156,9 +156,14 @@ def protocol_of(p):
     return p.get("protocol") or "default"
 
 
+def case_key(p, keys=CASE_KEYS):
+    """The case of a pull-off run's parameters ``p``: the values of ``keys`` and the protocol."""
+    return (*(float(p[k]) for k in keys), protocol_of(p))
+
+
 def same_case(p, q):
     """Whether two pull-off runs' parameters are the same case (`CASE_KEYS`, the protocol)."""
-    return all(float(p[k]) == float(q[k]) for k in CASE_KEYS) and protocol_of(p) == protocol_of(q)
+    return case_key(p) == case_key(q)
 
 
 def preload_turns(params):
