@@ -180,7 +180,7 @@ def test_a_killed_path_resumes_from_its_checkpoint_to_the_same_pull_off(flat_cyc
     script = (f"import json, sys; sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
               "from test_fem_pulloff import _homogeneous_cycle\n"
               f"r = _homogeneous_cycle({str(cache)!r}, checkpoint={str(file)!r}, checkpoint_every=0.0)\n"
-              f"open({str(out)!r}, 'w').write(json.dumps({{k: r[k] for k in ('pull_off_force', 'resumed', 'curve')}}))\n")
+              f"open({str(out)!r}, 'w').write(json.dumps({{k: r[k] for k in ('pull_off_force', 'resumed', 'curve', 'cpu_time_s')}}))\n")
     first = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     while not file.exists() and first.poll() is None and time.monotonic() < deadline:
@@ -193,7 +193,8 @@ def test_a_killed_path_resumes_from_its_checkpoint_to_the_same_pull_off(flat_cyc
     assert f"checkpoint {file}: resumed at " in again.stderr
     resumed = json.loads(out.read_text())
     (where,) = resumed["resumed"]
-    assert where["depth"] in resumed["curve"]["depth"] and where["wall_time_s"] > 0
+    assert where["depth"] in resumed["curve"]["depth"] and where["wall_time_s"] > 0 and where["cpu_time_s"] > 0
+    assert resumed["cpu_time_s"] > where["cpu_time_s"]
     assert resumed["pull_off_force"] == pytest.approx(r["pull_off_force"], rel=1e-9)
     assert resumed["curve"]["depth"] == pytest.approx(r["curve"]["depth"], abs=1e-12)
     assert not file.exists()

@@ -172,15 +172,18 @@ class Path:
     """The followed path: ``points`` in path order, ``jumps`` (dicts: phase, load before and
     after, force before and after, descent), ``counts`` (corrector runs, rejected trials by
     reason, descents; the solver's evaluations and factorisations; ``cost``: per kind of solver
-    call, see :func:`_charge`), ``wall_time_s``,
+    call, see :func:`_charge`), ``wall_time_s``, ``cpu_time_s`` (the process's CPU time, all its
+    threads and LAMMPS's included, one MPI rank's: on a shared machine the cost that does not grow
+    with the other runs on it),
     ``complete``, ``message`` and ``resumed`` (per resume from a checkpoint: the ``phase`` and
-    ``load`` of its last point and the path's ``wall_time_s`` up to it)."""
+    ``load`` of its last point and the path's ``wall_time_s`` and ``cpu_time_s`` up to it)."""
 
     points: list = field(default_factory=list)
     jumps: list = field(default_factory=list)
     stepping: dict = field(default_factory=dict)   # the phase's step and bracket, for a resume
     counts: dict = field(default_factory=dict)
     wall_time_s: float = 0.0
+    cpu_time_s: float = 0.0
     complete: bool = False
     message: str = ""
     resumed: list = field(default_factory=list)
@@ -240,33 +243,39 @@ def follow_path(solver: PathSolver, start: Equilibrium, phases, controls: PathCo
     solver's states must be arrays, numbers or dataclasses of those of ``start.state``'s type.
     Returns the :class:`Path`; raises :class:`PathFailed`."""
     controls.check()
-    tic = time.perf_counter()
+    tic, cpu = time.perf_counter(), time.process_time()
     path = Path(points=[PathPoint(start, phases[0].name, 0.0)])
     path.counts = dict(correctors=0, descents=0, refinements=0, **{f"rejected_{r}": 0 for r in _REASONS},
                        cost={kind: _no_cost() for kind in _KINDS})
-    first_phase, elapsed_before = 0, 0.0
+    first_phase, elapsed_before, cpu_before = 0, 0.0, 0.0
     identity = json.dumps({"key": key, "controls": asdict(controls)}, sort_keys=True, default=_plain_number)
     saved = _read_checkpoint(checkpoint, start) if checkpoint is not None and FilePath(checkpoint).exists() else None
     if saved is not None:
         if saved["identity"] != identity:
             raise ValueError(f"checkpoint {checkpoint} is of another path: delete it or pass another file")
-        path, first_phase, elapsed_before = saved["path"], saved["phase_index"], saved["wall_time_s"]
+        path, first_phase = saved["path"], saved["phase_index"]
+        elapsed_before, cpu_before = saved["wall_time_s"], saved["cpu_time_s"]
         last = path.points[-1]
-        path.resumed.append(dict(phase=last.phase, load=last.load, wall_time_s=elapsed_before))
+        path.resumed.append(dict(phase=last.phase, load=last.load, wall_time_s=elapsed_before,
+                                 cpu_time_s=cpu_before))
         print(f"checkpoint {checkpoint}: resumed at {last.phase} {last.load:.6g} ({len(path.points)} points, "
               f"{elapsed_before:.0f} s before)", file=sys.stderr, flush=True)
     last_save = [time.perf_counter()]
 
+    def clock():
+        path.wall_time_s = elapsed_before + time.perf_counter() - tic
+        path.cpu_time_s = cpu_before + time.process_time() - cpu
+
     def save(phase_index):
         if checkpoint is not None:
-            path.wall_time_s = elapsed_before + time.perf_counter() - tic
+            clock()
             save_checkpoint(checkpoint, dict(identity=identity, path=path, phase_index=phase_index,
-                                             wall_time_s=path.wall_time_s))
+                                             wall_time_s=path.wall_time_s, cpu_time_s=path.cpu_time_s))
             last_save[0] = time.perf_counter()
 
     def finish(complete, message=""):
         path.complete, path.message = complete, message
-        path.wall_time_s = elapsed_before + time.perf_counter() - tic
+        clock()
         path.counts.update({f"solver_{k}": v for k, v in solver.counts().items()})
         return path
 
@@ -293,8 +302,8 @@ def _plain_number(x):
 
 
 def _read_checkpoint(file, start):
-    """The saved dict (``identity``, ``path``, ``phase_index``, ``wall_time_s``) of ``file``, or
-    None when it cannot be read (named on stderr)."""
+    """The saved dict (``identity``, ``path``, ``phase_index``, ``wall_time_s``, ``cpu_time_s``) of
+    ``file``, or None when it cannot be read (named on stderr)."""
     types = [Path, PathPoint, Equilibrium]
     if dataclasses.is_dataclass(start.state):
         types.append(type(start.state))
@@ -302,7 +311,8 @@ def _read_checkpoint(file, start):
         saved = load_checkpoint(file, types)
         if not (isinstance(saved, dict) and isinstance(saved.get("path"), Path)
                 and isinstance(saved.get("identity"), str) and isinstance(saved.get("phase_index"), int)
-                and isinstance(saved.get("wall_time_s"), float) and saved["path"].points):
+                and isinstance(saved.get("wall_time_s"), float) and isinstance(saved.get("cpu_time_s"), float)
+                and saved["path"].points):
             raise Unreadable("not a path checkpoint")
     except Unreadable as exc:
         say_unreadable(file, exc, "starting the path afresh", what="checkpoint")

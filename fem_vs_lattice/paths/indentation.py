@@ -10,8 +10,9 @@ force scale of an adhesive cylinder), :func:`indentation_record` turns a followe
 ``force_before``, ``force_after``, ``descent``), ``pull_off_force`` (magnitude of the most
 tensile retraction force), ``pull_off_depth``, ``pull_off_contact_radius``, ``pull_in_depth``,
 ``pull_in_force`` (the last stable state before the first approach jump), ``max_force``,
-``max_contact_radius``, ``counts``, ``snapshots``, ``wall_time_s``, ``complete``, ``resumed``
-(per resume from a checkpoint: ``phase``, ``depth`` and ``wall_time_s`` up to it).
+``max_contact_radius``, ``counts``, ``snapshots``, ``wall_time_s``, ``cpu_time_s``, ``complete``,
+``resumed`` (per resume from a checkpoint: ``phase``, ``depth``, ``wall_time_s`` and ``cpu_time_s``
+up to it).
 """
 from __future__ import annotations
 
@@ -135,8 +136,10 @@ def indentation_record(path) -> dict:
                   force_after=j["force_after"], descent=j["descent"], index=j["index"]) for j in path.jumps]
     out = {"curve": curve, "surfaces": [x.get("surface") for x in m], "jumps": jumps,
            "counts": dict(path.counts), "accepted_steps": len(pts) - 1, "wall_time_s": path.wall_time_s,
+           "cpu_time_s": path.cpu_time_s,
            "complete": path.complete, "message": path.message, "snapshots": [],
-           "resumed": [dict(phase=r["phase"], depth=r["load"], wall_time_s=r["wall_time_s"]) for r in path.resumed]}
+           "resumed": [dict(phase=r["phase"], depth=r["load"], wall_time_s=r["wall_time_s"],
+                            cpu_time_s=r["cpu_time_s"]) for r in path.resumed]}
     retraction = [i for i, p in enumerate(pts) if p.phase == "retraction"]
     if retraction:
         i = pull_off_index(curve["force"], curve["phase"])

@@ -217,7 +217,8 @@ def _paper_cell_against_fem(lattice_records, fem_records):
 def _paper_cell_pulloff(lattice_waves, eq3_waves):
     """The pull-off scene on the L = 2032 cell: each committed record's normalized pull-off with
     the wave count it ran on (the FEM's seed; the lattice's critical mode, ``lattice_waves``;
-    ``eq3_waves``: Eq. 3's whole number of waves in the cell)."""
+    ``eq3_waves``: Eq. 3's whole number of waves in the cell), its wall time and, where the
+    record has it, its CPU time (the cost that does not grow with other runs on the machine)."""
     recs = [(n, load_record(n)) for n in PAPER_CELL_PULLOFF]
     recs = [(n, r) for n, r in recs if r]
     if not recs:
@@ -232,7 +233,8 @@ def _paper_cell_pulloff(lattice_waves, eq3_waves):
                      f"{size['dofs']:,} unknowns" if fem else f"{size['atoms']:,} atoms",
                      f"{DEPTH_TOLERANCE['fem'] if fem else rec['params']['min_step']:g}",
                      f"{r['pull_off_force']:.4f}", f"{r['flat_pull_off_force']:.4f}", f"{r['normalized_pull_off']:.4f}",
-                     len(contact_jumps(r)), f"{rec['wall_time_s']:.0f}"))
+                     len(contact_jumps(r)), f"{rec['wall_time_s']:.0f}",
+                     f"{rec['cpu_time_s']:.0f}" if "cpu_time_s" in rec else "-"))
     p = recs[0][1]["params"]
     fems = [r for _, r in recs if r["solver"] == "fem"]
     fems += [q for sweep in map(load_record, PAPER_FEM_SWEEPS) if sweep for q in sweep["points"]]
@@ -240,7 +242,7 @@ def _paper_cell_pulloff(lattice_waves, eq3_waves):
             f"cell; commands in the files. Eq. 3's wave count ({eq3_waves}) and the lattice's "
             f"({lattice_waves}) differ, so the FEM runs both:\n\n"
             + table(["record", "solver", "eps", "strain", "waves", "size", "smallest depth step", "pull-off",
-                     "flat pull-off", "normalized", "contact jumps", "wall (s)"], rows)
+                     "flat pull-off", "normalized", "contact jumps", "wall (s)", "CPU (s)"], rows)
             + _paper_cell_against_fem([(n, r) for n, r in recs if r["solver"] == "lattice"], fems))
 
 

@@ -142,15 +142,15 @@ class Scene:
         runner: Callable | None = self.runners.get(solver)
         if runner is None:
             raise NotImplementedForSolver(f"scene {self.name}: solver {solver} is not implemented yet")
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         result, size = runner(params)
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
         missing = [k for k in self.result_keys if k not in result]
         if missing:
             raise RuntimeError(f"scene {self.name}/{solver} did not produce {missing}")
         checks = result.pop("checks", [])
         return {"scene": self.name, "solver": solver, "params": params, "result": result,
-                "checks": checks, "wall_time_s": wall, "size": size}
+                "checks": checks, "wall_time_s": wall, "cpu_time_s": cpu, "size": size}
 
 
 def check_solver(solver):

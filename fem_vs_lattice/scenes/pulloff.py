@@ -312,7 +312,7 @@ def _run_lattice(p):
                      "compression_from_cache": out["compression_from_cache"],
                      "compression_force_evaluations_when_computed": out["compression_force_evaluations"],
                      "critical_strain": out["critical_strain"], "box_length": out["box_length"],
-                     "wall_time_s": out["wall_time_s"]}
+                     "wall_time_s": out["wall_time_s"], "cpu_time_s": out["cpu_time_s"]}
 
     runs, size = {}, {}
     for name, strain in _paths(p):
@@ -363,7 +363,7 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
         return run, dict(dofs=out["dofs"], newton_iterations=int(sum(c["iterations"])),
                          compression_newton_iterations=out["compression_newton_iterations"],
                          evaluations=counts["evaluations"], factorizations=counts["factorizations"],
-                         **step_counts(out), wall_time_s=out["wall_time_s"],
+                         **step_counts(out), wall_time_s=out["wall_time_s"], cpu_time_s=out["cpu_time_s"],
                          n_waves=n_waves, compression_continued_from=out["wrinkle_state"]["continued_from"])
 
     runs, size = {}, {}
