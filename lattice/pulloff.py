@@ -128,8 +128,8 @@ def compressed_bilayer(Gs, lam_s, Gf, lam_f, h, L, H, strain, *,
 
 #: the height above its lowest particle up to which the published input keeps the indenter's
 #: particles, the least `cell_arc` keeps: an adhesive contact draws the surface up around it,
-#: beyond the ``margin`` of `interacting_reach` (on the paper's flat cell at eps 1.0 the surface
-#: came within rc of the end of an arc kept 15 high at depth 8.4)
+#: beyond the ``margin`` of `interacting_reach`, so an arc cut at that margin can have the surface
+#: within rc of its end (`arc_remedy` names what to raise when it does)
 PUBLISHED_ARC_REACH = 50.0
 
 

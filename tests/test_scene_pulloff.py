@@ -144,6 +144,17 @@ def test_the_published_protocol_starts_108_above_the_flat_surface_less_the_crest
         protocol(p, lambda: 110.0)
 
 
+def test_the_flat_reference_retracts_past_its_pull_off_under_either_protocol():
+    """The published history ends the wrinkled path's retraction at 15 - 27.5 from its start; the
+    flat reference, whose pull-off the preload does not change, is retracted until it lets go."""
+    from fem_vs_lattice.scenes.pulloff import protocol, retraction_end
+
+    published = protocol(get_scene("pulloff").resolve("fem", {"protocol": "published"}), lambda: 101.5)
+    assert retraction_end(published, "wrinkled") == -12.5 and retraction_end(published, "flat") is None
+    default = protocol(get_scene("pulloff").resolve("fem"), lambda: 1 / 0)
+    assert retraction_end(default, "wrinkled") is None and retraction_end(default, "flat") is None
+
+
 def test_the_protocol_record_states_the_published_start_and_where_the_path_began():
     from fem_vs_lattice.scenes.pulloff import protocol, protocol_record
 

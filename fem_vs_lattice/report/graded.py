@@ -107,13 +107,15 @@ def _deep_pulloff():
 
 #: pull-off on the graded stand-in for the paper's cell (L = 2032): the FEM seeded with Eq. 3's 25
 #: waves and with the lattice's 24 (at the scene's strain and at 0.05), and the lattice at the
-#: scene's strain and eps and at the others of the paper's strain and eps curves
+#: scene's strain and eps and at the others of the paper's strain and eps curves; both at eps 0.5
+#: under the published protocol (the published input's case)
 PAPER_CELL_PULLOFF = ("pulloff-fem-paper-L2032", "pulloff-fem-paper-L2032-24waves",
                       "pulloff-fem-paper-L2032-24waves-strain0.05", "pulloff-fem-paper-L2032-24waves-eps0.25",
                       "pulloff-fem-paper-L2032-24waves-eps1.0", "pulloff-lattice-paper-L2032",
                       "pulloff-lattice-paper-L2032-strain0", "pulloff-lattice-paper-L2032-strain0.05",
                       "pulloff-lattice-paper-L2032-eps0.25", "pulloff-lattice-paper-L2032-eps1.0",
-                      "pulloff-lattice-paper-L2032-eps1.0-strain0")
+                      "pulloff-lattice-paper-L2032-eps1.0-strain0", "pulloff-fem-paper-L2032-24waves-published",
+                      "pulloff-lattice-paper-L2032-published")
 
 
 def _wrinkle_amplitude():

@@ -122,6 +122,18 @@ def _published_path(gap, rc):
     return start, lead + PUBLISHED["travel"], lead + PUBLISHED["travel"] - PUBLISHED["retraction"], lead
 
 
+def retraction_end(start, name):
+    """Where the path ``name`` ("wrinkled" or "flat") retracts to under `protocol`'s ``start``:
+    the wrinkled path to the protocol's end (None: past pull-off), the flat reference always past
+    its pull-off. The flat pull-off does not depend on how hard the indenter was pressed (the
+    JKR unloading branch is one curve): the eps and strain sweeps' flat paths on the paper's cell,
+    at the default travel and under the published protocol
+    (reports/data/pulloff-eps-sweep-fem*.json), agree to 1e-5 of the force. The published
+    retraction of 27.5 can end before the flat lets go (at eps 0.5 both are near depth -8), and
+    the flat reference is not what the protocol is about."""
+    return start[2] if name == "wrinkled" else None
+
+
 def protocol_record(p, gap, max_depth, published_start, wrinkled):
     """What the record states of the protocol: the start gap above the highest crest (the
     published one, and where the path started if that was inside the adhesion's reach), the
@@ -293,11 +305,12 @@ def _run_lattice(p):
         return float(cell.positions[:, 1].max()) - p["H"]
 
     start = protocol(p, crest_rise)
-    gap, max_depth, retract_to, _ = start
+    gap, max_depth, _, _ = start
 
     def path(name, strain):
         out = lattice_pull_off(*bilayer, *(p[k] for k in ("R", "eps", "sigma", "rc")), strain,
-                               initial_gap=gap, max_depth=max_depth, retract_to=retract_to, controls=controls,
+                               initial_gap=gap, max_depth=max_depth, retract_to=retraction_end(start, name),
+                               controls=controls,
                                force_tolerance=p["ftol"], min_style=p["min_style"],
                                cache_dir=store.folder(store.LATTICE_CELLS),
                                progress=print_progress(f"pulloff/lattice/{name}"),
@@ -346,12 +359,13 @@ def run_fem(p, wrinkle_mesh=None, depth_steps=None):
         return float(np.max(cell.info["surface_y"])) - p["H"]
 
     start = protocol(p, crest_rise)
-    gap, max_depth, retract_to, _ = start
+    gap, max_depth, _, _ = start
 
     def path(name, strain):
         out = fem_pull_off(
             *(p[k] for k in ("Gs", "lam_s", "Gf", "lam_f", "h", "L", "H", "R")), law, strain,
-            n_waves=n_waves, initial_gap=gap, max_depth=max_depth, retract_to=retract_to, controls=controls,
+            n_waves=n_waves, initial_gap=gap, max_depth=max_depth, retract_to=retraction_end(start, name),
+            controls=controls,
             contact_edge_gap=contact_edge_gap(law), gap_function=gap_to_cylinder, wrinkle_mesh=mesh,
             cache_dir=store.folder(store.FEM_CELLS), progress=print_progress(f"pulloff/fem/{name}"),
             vtu_dir=folder and os.path.join(folder, f"pulloff-fem-{name}"),
@@ -392,8 +406,8 @@ PULLOFF = Scene(
                   "the highest crest, travel max_depth, retract past pull-off) or published (the "
                   "published input's history for its cell: the start gap of 6 + 102 above the flat "
                   "surface less the crest's rise at strain 0.1, kept for every strain, reached by an "
-                  "approach from rc above the crest where it is within rc; then 15 down, 27.5 up; "
-                  "initial_gap and max_depth unused)", kind=str,
+                  "approach from rc above the crest where it is within rc; then 15 down, 27.5 up, "
+                  "the flat reference up past its pull-off; initial_gap and max_depth unused)", kind=str,
                   choices=("default", "published")),
         Parameter("cells_per_wavelength", 16, "", "FEM cell mesh: x intervals per wrinkle "
                   "wavelength along the whole top (P2, two element rows through the film). At the "
