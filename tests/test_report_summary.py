@@ -185,3 +185,24 @@ def test_the_summary_pairs_a_lattice_pull_off_with_the_fem_run_of_its_wave_count
     records[1] = ("pulloff-fem-paper-L2032-23waves", rec("fem", 23, 0.5111))
     [(lat, fem)] = fp._pulloff_groups(records)["2032 x 1000, h 4, R 2000"]
     assert fem["result"]["normalized_pull_off"] == 0.5111      # none matches: the last, as before
+
+
+def test_pull_off_rows_keep_each_protocol_and_travel_apart():
+    """One case (bilayer, strain, eps, domain) indented three ways gives three pairs of rows, each
+    labelled by how it was indented, lattice and FEM paired only within one way."""
+    from fem_vs_lattice.report.summary import _pulloff_rows
+
+    def rec(solver, normalized, **indentation):
+        params = {"h": 4, "R": 2000.0, "Gf": 200.0, "Gs": 2.0, "L": 2032, "H": 1000, "strain": 0.1,
+                  "eps": 0.5, "initial_gap": 6.0, "max_depth": 12.0, "protocol": "default", **indentation}
+        return {"scene": "pulloff", "solver": solver, "params": params,
+                "result": {"pull_off_force": 60.0 * normalized, "normalized_pull_off": normalized}}
+    records = [("a", rec("fem", 1.116)), ("b", rec("fem", 1.077, protocol="published")),
+               ("c", rec("lattice", 1.10, protocol="published")), ("d", rec("fem", 0.9, max_depth=9.0))]
+    rows = {r[0]: r for r in _pulloff_rows(records)}
+    head = "pull-off: strain 0.1, eps 0.5, h 4, Gf/Gs 100, R 2000, 2032 x 1000"
+    assert rows[f"{head}: normalized pull-off"][1:3] == ("-", "1.116")
+    published = rows[f"{head}, published protocol: normalized pull-off"]
+    assert published[1:3] == ("1.1", "1.077") and published[-1] == "c, b"
+    assert rows[f"{head}, travel 9 from 6 above the crest: normalized pull-off"][1:3] == ("-", "0.9")
+    assert len(rows) == 6

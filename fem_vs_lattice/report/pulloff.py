@@ -11,7 +11,8 @@ from fem_vs_lattice.provenance import path_reuse
 from fem_vs_lattice.scenes.cases import CROSSCHECK, CROSSCHECK_FEM, PULLOFF_QUICK
 from fem_vs_lattice.scenes.cases import PULLOFF_SMALL as SMALL  # the sweeps' and the ladder's scene
 from fem_vs_lattice.report import preload_map
-from fem_vs_lattice.report.summary import PAPER_DOUBLING_CHANGE, paper_crossover_reading, paper_pulloff_reading
+from fem_vs_lattice.report.summary import (PAPER_DOUBLING_CHANGE, paper_crossover_reading, paper_pulloff_reading,
+                                           protocol_of)
 from fem_vs_lattice.physics.surface import PERIOD_DOUBLING_RATIO, dominant_wave_count, period_doubling_ratio
 from fem_vs_lattice.scenes.registry import get_scene
 from fem_vs_lattice.report.tools import (PAPER, code_versions, fmt, load_record, plt, rel, run_command, run_quick,
@@ -148,12 +149,6 @@ def _by_travel(runs):
 #: the parameters that make two pull-off runs the same physical case for both solvers (the
 #: travel aside): a solver's own settings (mesh, grading) are left out
 CASE_KEYS = ("h", "R", "Gf", "Gs", "L", "H", "strain", "eps")
-
-
-def protocol_of(p):
-    """The protocol a pull-off run's parameters name; "default" where they name none (records
-    made before the option existed)."""
-    return p.get("protocol") or "default"
 
 
 def case_key(p, keys=CASE_KEYS):

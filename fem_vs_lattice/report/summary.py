@@ -16,6 +16,7 @@ from fem_vs_lattice.physics.references import (jkr_pull_off_contact_radius, jkr_
 from fem_vs_lattice.report.tools import PAPER, REPORTS, fmt, rel, table
 from fem_vs_lattice.results import read_json
 from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
+from fem_vs_lattice.scenes.registry import get_scene
 
 #: the paper's reading of its design curves (Sec. 5.2-5.3; qualitative, no numbers given): the
 #: normalized pull-off (wrinkled / flat) at a point, as above, below or about 1
@@ -185,17 +186,36 @@ def _jkr_rows(records):
     return gamma_rows + rows
 
 
+def protocol_of(p):
+    """The protocol a pull-off run's parameters name; "default" where they name none (records
+    made before the option existed)."""
+    return p.get("protocol") or "default"
+
+
+def _indentation(p):
+    """How a pull-off run indented, where not as the scene's defaults: the published protocol,
+    or the default one's start gap and travel; "" for the scene's own."""
+    if protocol_of(p) == "published":
+        return ", published protocol"
+    defaults = get_scene("pulloff").resolve("fem", {})
+    if (p.get("initial_gap", defaults["initial_gap"]), p.get("max_depth", defaults["max_depth"])) \
+            == (defaults["initial_gap"], defaults["max_depth"]):
+        return ""
+    return f", travel {p['max_depth']:g} from {p['initial_gap']:g} above the crest"
+
+
 def _pulloff_rows(records):
-    """Pull-off force and normalized pull-off (wrinkled / flat) per pull-off scene, lattice and
-    FEM side by side where both ran it."""
+    """Pull-off force and normalized pull-off (wrinkled / flat) per pull-off case (bilayer,
+    strain, eps, domain and indentation), lattice and FEM side by side where both ran it."""
     groups = {}
     for stem, rec in records:
         if rec["scene"] == "pulloff":
             p = rec["params"]
-            key = tuple(float(p[k]) for k in ("strain", "eps", "h", "R", "Gf", "Gs")) + (_domain(rec),)
+            key = (tuple(float(p[k]) for k in ("strain", "eps", "h", "R", "Gf", "Gs"))
+                   + (_domain(rec), _indentation(p)))
             groups.setdefault(key, {}).setdefault(rec["solver"], (stem, rec))
     rows = []
-    for (strain, eps, h, R, Gf, Gs, domain), by_solver in sorted(groups.items()):
+    for (strain, eps, h, R, Gf, Gs, domain, indentation), by_solver in sorted(groups.items()):
         lat, fem = by_solver.get("lattice"), by_solver.get("fem")
         files = ", ".join(s for s, _ in filter(None, (lat, fem)))
         # the paper's readings are of its own scene (h = 4, R = 2000, Sec. 5.2), not of reduced ones
@@ -203,7 +223,7 @@ def _pulloff_rows(records):
         fv = fem[1]["result"]["normalized_pull_off"] if fem else None
         paper = paper_scene and ((paper_pulloff_reading("strain", strain, fv) if eps == 0.1 else None)
                                  or (paper_pulloff_reading("eps", eps, fv) if strain == 0.1 else None))
-        label = f"pull-off: strain {strain:g}, eps {eps:g}, h {h:g}, Gf/Gs {Gf / Gs:g}, R {R:g}, {domain}"
+        label = f"pull-off: strain {strain:g}, eps {eps:g}, h {h:g}, Gf/Gs {Gf / Gs:g}, R {R:g}, {domain}{indentation}"
         for what, key, paper_value in (("pull-off force", "pull_off_force", None),
                                        ("normalized pull-off", "normalized_pull_off", paper)):
             lv = lat[1]["result"][key] if lat else None
