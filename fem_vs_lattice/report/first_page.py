@@ -15,7 +15,8 @@ from fem_vs_lattice.report.jkr import branch_offsets
 from fem_vs_lattice.report.pulloff import QUICK as PULLOFF_QUICK
 from fem_vs_lattice.report.pulloff import (CASE_KEYS, case_key, doubling_reading, preload_turns, sec51_reading,
                                            turns_apart, wave_count)
-from fem_vs_lattice.report.summary import committed_records, paper_crossover_reading, paper_pulloff_reading
+from fem_vs_lattice.report.summary import (committed_records, paper_crossover_reading, paper_pulloff_reading,
+                                           protocol_of)
 from fem_vs_lattice.report.tools import PAPER, fmt, load_record, run_quick, side_of_one, table
 from fem_vs_lattice.report.wrinkle import QUICK as WRINKLE_QUICK
 from fem_vs_lattice.scenes.jkr import depth_weighted_gamma_fit
@@ -129,7 +130,9 @@ def pulloff_table(groups):
     for label, pairs in groups.items():
         strains = sorted({lat["params"]["strain"] for lat, _ in pairs})
         eps = sorted({lat["params"]["eps"] for lat, _ in pairs})
-        travels = sorted({lat["params"]["max_depth"] for lat, _ in pairs})
+        published = [lat for lat, _ in pairs if protocol_of(lat["params"]) == "published"]
+        travels = [f"{t:g}" for t in sorted({lat["params"]["max_depth"] for lat, _ in pairs if lat not in published})]
+        travels += ["published protocol"] if published else []
         force = [_ratio(lat["result"]["pull_off_force"], fem["result"]["pull_off_force"])
                  for lat, fem in pairs]
         norm = [_ratio(lat["result"]["normalized_pull_off"], fem["result"]["normalized_pull_off"])
@@ -156,7 +159,7 @@ def pulloff_table(groups):
                         f"enhanced differs (pull-off page, preload){where}"
                         + (f"; the other {len(same)} points within {max(same):.1%}" if same else ""))
         rows.append((label, ", ".join(f"{e:g}" for e in strains), ", ".join(f"{e:g}" for e in eps),
-                     ", ".join(f"{e:g}" for e in travels), len(pairs), f"{max(force, key=abs):+.1%}", verdict))
+                     ", ".join(travels), len(pairs), f"{max(force, key=abs):+.1%}", verdict))
     return table(["cell", "strains", "eps", "travels", "points", "pull-off force: largest lattice vs FEM",
                   "normalized pull-off: largest lattice vs FEM"], rows)
 
