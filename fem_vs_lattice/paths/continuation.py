@@ -173,8 +173,8 @@ class Path:
     after, force before and after, descent), ``counts`` (corrector runs, rejected trials by
     reason, descents; the solver's evaluations and factorisations; ``cost``: per kind of solver
     call, see :func:`_charge`), ``wall_time_s``, ``cpu_time_s`` (the process's CPU time, all its
-    threads and LAMMPS's included, one MPI rank's: on a shared machine the cost that does not grow
-    with the other runs on it),
+    threads and LAMMPS's included, one MPI rank's: on a shared machine it grows less with the
+    other runs than the wall time, though on a virtual machine it grows too),
     ``complete``, ``message`` and ``resumed`` (per resume from a checkpoint: the ``phase`` and
     ``load`` of its last point and the path's ``wall_time_s`` and ``cpu_time_s`` up to it)."""
 

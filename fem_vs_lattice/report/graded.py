@@ -220,7 +220,7 @@ def _paper_cell_pulloff(lattice_waves, eq3_waves):
     """The pull-off scene on the L = 2032 cell: each committed record's normalized pull-off with
     the wave count it ran on (the FEM's seed; the lattice's critical mode, ``lattice_waves``;
     ``eq3_waves``: Eq. 3's whole number of waves in the cell), its wall time and, where the
-    record has it, its CPU time (the cost that does not grow with other runs on the machine)."""
+    record has it, its CPU time (a cost that grows less than the wall time with other runs on the machine)."""
     recs = [(n, load_record(n)) for n in PAPER_CELL_PULLOFF]
     recs = [(n, r) for n, r in recs if r]
     if not recs:
