@@ -130,9 +130,10 @@ def pulloff_table(groups):
     for label, pairs in groups.items():
         strains = sorted({lat["params"]["strain"] for lat, _ in pairs})
         eps = sorted({lat["params"]["eps"] for lat, _ in pairs})
-        published = [lat for lat, _ in pairs if protocol_of(lat["params"]) == "published"]
-        travels = [f"{t:g}" for t in sorted({lat["params"]["max_depth"] for lat, _ in pairs if lat not in published})]
-        travels += ["published protocol"] if published else []
+        published = [protocol_of(lat["params"]) == "published" for lat, _ in pairs]
+        travels = [f"{t:g}" for t in sorted({lat["params"]["max_depth"]
+                                             for (lat, _), pub in zip(pairs, published) if not pub})]
+        travels += ["published protocol"] if any(published) else []
         force = [_ratio(lat["result"]["pull_off_force"], fem["result"]["pull_off_force"])
                  for lat, fem in pairs]
         norm = [_ratio(lat["result"]["normalized_pull_off"], fem["result"]["normalized_pull_off"])

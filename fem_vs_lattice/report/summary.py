@@ -192,27 +192,27 @@ def protocol_of(p):
     return p.get("protocol") or "default"
 
 
-def _indentation(p):
-    """How a pull-off run indented, where not as the scene's defaults: the published protocol,
-    or the default one's start gap and travel; "" for the scene's own."""
+def _indentation(p, defaults):
+    """How a pull-off run indented, where not as the scene's ``defaults`` (its resolved
+    parameters): the published protocol, or the default one's start gap and travel; "" for the
+    scene's own."""
     if protocol_of(p) == "published":
         return ", published protocol"
-    defaults = get_scene("pulloff").resolve("fem", {})
-    if (p.get("initial_gap", defaults["initial_gap"]), p.get("max_depth", defaults["max_depth"])) \
-            == (defaults["initial_gap"], defaults["max_depth"]):
+    gap, travel = (p.get(k, defaults[k]) for k in ("initial_gap", "max_depth"))
+    if (gap, travel) == (defaults["initial_gap"], defaults["max_depth"]):
         return ""
-    return f", travel {p['max_depth']:g} from {p['initial_gap']:g} above the crest"
+    return f", travel {travel:g} from {gap:g} above the crest"
 
 
 def _pulloff_rows(records):
     """Pull-off force and normalized pull-off (wrinkled / flat) per pull-off case (bilayer,
     strain, eps, domain and indentation), lattice and FEM side by side where both ran it."""
-    groups = {}
+    groups, defaults = {}, get_scene("pulloff").resolve("fem", {})
     for stem, rec in records:
         if rec["scene"] == "pulloff":
             p = rec["params"]
             key = (tuple(float(p[k]) for k in ("strain", "eps", "h", "R", "Gf", "Gs"))
-                   + (_domain(rec), _indentation(p)))
+                   + (_domain(rec), _indentation(p, defaults)))
             groups.setdefault(key, {}).setdefault(rec["solver"], (stem, rec))
     rows = []
     for (strain, eps, h, R, Gf, Gs, domain, indentation), by_solver in sorted(groups.items()):
